@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.18)
+# C is needed: PCL pulls VTK's config, which needs MPI::MPI_C (DESIGN.md §7).
+project(cmx VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CMX_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(CMX_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CMX_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+
+if(CMX_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# System packages only (Debian 12), no FetchContent.
+find_package(MPI REQUIRED COMPONENTS C)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(OpenImageIO CONFIG REQUIRED)
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(PCL REQUIRED COMPONENTS common sample_consensus segmentation)
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+find_path(SPECTRA_INCLUDE_DIR Spectra/GenEigsSolver.h REQUIRED)
+
+# Warnings for our own targets only (PRIVATE), never leaked to users.
+function(cmx_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-unknown-pragmas)
+endfunction()
+
+# The commit the binary was built from, for result.json and report headers.
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE CMX_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT CMX_GIT_COMMIT)
+  set(CMX_GIT_COMMIT "unknown")
+endif()
+
+add_subdirectory(src)
+add_subdirectory(synth)
+add_subdirectory(eval)
+add_subdirectory(src/app)
+
+if(CMX_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(CMX_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

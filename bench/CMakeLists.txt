@@ -1,0 +1,9 @@
+# Google Benchmark micro-benchmarks (speed targets live here, never in unit tests).
+function(cmx_add_bench name)
+  add_executable(${name} ${name}.cpp ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE cmxlib cmx_synth cmx_eval benchmark::benchmark)
+  cmx_warnings(${name})
+endfunction()
+
+cmx_add_bench(bench_backproject)

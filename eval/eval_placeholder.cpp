@@ -1,0 +1,1 @@
+// Replaced by the metrics sources (issue 6).

@@ -1,0 +1,44 @@
+# libcmx: the method of the paper, one folder per stage.
+set(CMX_CORE_SOURCES
+  core/camera.cpp
+  core/image_io.cpp
+  core/sequence.cpp
+  core/point_cloud.cpp
+  core/backproject.cpp
+  core/options.cpp
+  core/log.cpp
+  core/npy.cpp
+  core/ply.cpp
+  core/trajectory_io.cpp
+  core/fs.cpp
+)
+set(CMX_REGISTRATION_SOURCES
+)
+set(CMX_SEGMENTATION_SOURCES
+)
+set(CMX_CONTACT_SOURCES
+)
+set(CMX_MOTION_SOURCES
+)
+set(CMX_ROBOT_SOURCES
+)
+set(CMX_PIPELINE_SOURCES
+)
+
+add_library(cmxlib STATIC
+  ${CMX_CORE_SOURCES}
+  ${CMX_REGISTRATION_SOURCES}
+  ${CMX_SEGMENTATION_SOURCES}
+  ${CMX_CONTACT_SOURCES}
+  ${CMX_MOTION_SOURCES}
+  ${CMX_ROBOT_SOURCES}
+  ${CMX_PIPELINE_SOURCES}
+)
+set_target_properties(cmxlib PROPERTIES OUTPUT_NAME cmx)
+target_include_directories(cmxlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(cmxlib SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR} ${SPECTRA_INCLUDE_DIR} ${PCL_INCLUDE_DIRS})
+target_compile_definitions(cmxlib PRIVATE CMX_VERSION="${PROJECT_VERSION}" CMX_GIT_COMMIT="${CMX_GIT_COMMIT}")
+target_link_libraries(cmxlib
+  PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+  PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres)
+cmx_warnings(cmxlib)

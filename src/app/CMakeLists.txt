@@ -1,0 +1,12 @@
+# The cmx command: thin, one file per subcommand.
+add_executable(cmx_app
+  main.cpp
+  command.cpp
+  cmd_info.cpp
+  cmd_options.cpp
+  cmd_demo.cpp
+)
+set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_include_directories(cmx_app PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
+target_link_libraries(cmx_app PRIVATE cmxlib cmx_synth cmx_eval CLI11::CLI11)
+cmx_warnings(cmx_app)

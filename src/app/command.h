@@ -1,0 +1,28 @@
+#pragma once
+// Shared plumbing of the cmx subcommands: every subcommand takes --config FILE.json and
+// --set stage.key=value (repeatable), resolves them into its OptionSet, checks them, and writes
+// the effective parameters next to its outputs.
+#include <CLI/CLI.hpp>
+#include <string>
+#include <vector>
+
+#include "core/options.h"
+
+namespace cmx::app {
+
+struct ConfigArgs {
+  std::string config_file;
+  std::vector<std::string> sets;
+};
+
+/// Adds --config and --set to a subcommand.
+void AddConfigArgs(CLI::App* sub, ConfigArgs* args);
+/// Applies --config then --set in order, then Check(); throws with a clear message.
+void ResolveOptions(OptionSet& options, const ConfigArgs& args);
+
+// One registration function per subcommand (src/app/cmd_<name>.cpp).
+void AddInfoCommand(CLI::App& app);
+void AddOptionsCommand(CLI::App& app);
+void AddDemoCommand(CLI::App& app);
+
+}  // namespace cmx::app

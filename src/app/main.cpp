@@ -1,0 +1,44 @@
+// cmx: one binary, a table of subcommands (DESIGN.md §1). The command is thin: it parses,
+// calls the library, writes files. Errors print one clear line and exit non-zero.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "app/command.h"
+#include "core/log.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"cmx: contact and motion extraction from RGBD manipulation videos"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  int verbosity = 0;
+  bool quiet = false;
+  app.add_flag("-v,--verbose", verbosity, "more log output on stderr");
+  app.add_flag("-q,--quiet", quiet, "only warnings and errors on stderr");
+  app.set_version_flag("--version", cmx::CmxVersion() + " (" + cmx::CmxGitCommit() + ")");
+
+  app.add_subcommand("version", "print the version and the commit it was built from")->callback([] {
+    std::cout << "cmx " << cmx::CmxVersion() << " (" << cmx::CmxGitCommit() << ")\n";
+  });
+  auto* help = app.add_subcommand("help", "list the subcommands");
+  help->callback([&app] { std::cout << app.help(); });
+
+  // The subcommand table: only what exists is listed.
+  cmx::app::AddInfoCommand(app);
+  cmx::app::AddOptionsCommand(app);
+  cmx::app::AddDemoCommand(app);
+
+  app.parse_complete_callback([&] {
+    cmx::SetLogLevel(quiet ? cmx::LogLevel::kQuiet : verbosity > 0 ? cmx::LogLevel::kVerbose : cmx::LogLevel::kInfo);
+  });
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    cmx::LogError(e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,7 @@
+# The synthetic RGBD generator: scenes, meshes, articulation, actor, Embree ray caster, noise.
+add_library(cmx_synth STATIC
+  synth_placeholder.cpp
+)
+target_include_directories(cmx_synth PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(cmx_synth PUBLIC cmxlib PRIVATE embree OpenImageIO::OpenImageIO)
+cmx_warnings(cmx_synth)

@@ -1,0 +1,1 @@
+// Replaced by the generator sources (issue 3).

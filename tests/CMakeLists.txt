@@ -1,0 +1,21 @@
+# GoogleTest, one test file per module, registered with ctest.
+include(GoogleTest)
+# Test data shipped outside the repo (../shared/data) and inside it.
+set(CMX_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder holding real/ test recordings")
+
+function(cmx_add_test name)
+  add_executable(${name} ${name}.cpp ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE cmxlib cmx_synth cmx_eval GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE CMX_SHARED_DATA="${CMX_SHARED_DATA}"
+    CMX_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CMX_BINARY="$<TARGET_FILE:cmx_app>")
+  cmx_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+cmx_add_test(core_camera_test)
+cmx_add_test(core_sequence_test)
+cmx_add_test(core_backproject_test)
+cmx_add_test(core_options_test)
+cmx_add_test(core_io_test)
+cmx_add_test(app_cli_test)
