@@ -21,6 +21,11 @@ set(CMX_CONTACT_SOURCES
 set(CMX_MOTION_SOURCES
 )
 set(CMX_ROBOT_SOURCES
+  robot/articulation.cpp
+  robot/articulation_metrics.cpp
+  robot/cylinder_refine.cpp
+  robot/handle_detection.cpp
+  robot/robot.cpp
 )
 set(CMX_PIPELINE_SOURCES
 )

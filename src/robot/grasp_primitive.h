@@ -1,0 +1,56 @@
+#pragma once
+// Handle detection and the cylinder grasp primitive (paper §5.1.1).
+//
+// Plane rule (door, drawer): RANSAC plane on the object segment; points standing in front of
+// the plane (towards the camera) are handle candidates; their largest Euclidean cluster near
+// the contact point is the handle; a cylinder (PCL RANSAC with normals, refined with Ceres)
+// is the grasp primitive. Near-contact rule (pitcher, whose handle is not on a plane): the
+// cylinder is fitted to the segment points near the contact point. All in the camera frame.
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "robot/robot_options.h"
+
+namespace cmx {
+
+struct CylinderFit {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   ///< on the axis, at the middle of the inliers' extent [m]
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();   ///< unit direction (sign: largest component positive)
+  double radius = 0;        ///< [m]
+  double length = 0;        ///< percentile extent of the inliers along the axis [m]
+  double rms = 0;           ///< rms radial residual of the inliers [m]
+  std::vector<int> inliers; ///< indices into the fitted points
+  bool refined = false;     ///< Ceres refinement ran and converged
+};
+
+/// RANSAC cylinder (PCL's SampleConsensusModelCylinder, own loop seeded by options.seed) on
+/// points with unit normals, then a robust Ceres refinement. Throws std::runtime_error when
+/// fewer than min_handle_points are given or no cylinder within the radius limits gathers
+/// cylinder_min_inlier_fraction of the points.
+CylinderFit FitCylinder(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
+                        const RobotOptions& options);
+
+struct GraspPrimitive {
+  std::string rule;                     ///< "plane_outliers" or "near_contact"
+  CylinderFit cylinder;                 ///< in the camera frame; inliers index the segment
+  /// Grasp frame (camera from grasp): origin = cylinder centre, z = approach direction (towards
+  /// the handle), x = handle axis, y = z x x (the direction the fingers close along).
+  Eigen::Isometry3d T_cam_grasp = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d approach = Eigen::Vector3d::UnitZ();  ///< unit approach direction
+  // Diagnostics.
+  Eigen::Vector4d plane = Eigen::Vector4d::Zero();  ///< n.x + d = 0, n towards the camera (plane rule)
+  double plane_inlier_fraction = 0;     ///< share of the segment on the plane
+  int segment_points = 0;
+  int handle_candidates = 0;            ///< points fed to the cylinder fit
+  std::vector<int> handle_indices;      ///< the candidate points (indices into the segment)
+};
+
+/// Detects the handle on the object segment (camera frame, at onset) next to the contact point.
+/// Throws std::runtime_error with the reason when no handle can be found (a planar segment
+/// with no off-plane points, no candidate cluster near the contact, no cylinder) — never a
+/// made-up handle.
+GraspPrimitive DetectHandle(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
+                            const Eigen::Vector3d& contact_point, const RobotOptions& options);
+
+}  // namespace cmx

@@ -1,0 +1,314 @@
+// Handle detection and cylinder grasp primitive (paper §5.1.1). The only PCL translation unit
+// of the robot stage: PCL's sample-consensus model classes (plane, cylinder with normals) under
+// our own RANSAC loop, drawn from a std::mt19937_64 seeded by robot.seed, so a run is
+// reproducible (PCL's own RandomSampleConsensus draws from a fixed or time seed).
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/sac_model_cylinder.h>
+#include <pcl/sample_consensus/sac_model_plane.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "robot/cylinder_refine.h"
+#include "robot/grasp_primitive.h"
+
+namespace cmx {
+namespace {
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const std::vector<Eigen::Vector3f>& points) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->resize(points.size());
+  for (size_t i = 0; i < points.size(); ++i) (*cloud)[i].getVector3fMap() = points[i];
+  return cloud;
+}
+
+pcl::PointCloud<pcl::Normal>::Ptr ToPclNormals(const std::vector<Eigen::Vector3f>& normals) {
+  pcl::PointCloud<pcl::Normal>::Ptr cloud(new pcl::PointCloud<pcl::Normal>);
+  cloud->resize(normals.size());
+  for (size_t i = 0; i < normals.size(); ++i) (*cloud)[i].getNormalVector3fMap() = normals[i];
+  return cloud;
+}
+
+// Our RANSAC loop around a PCL model: `good` pre-screens a sample (so PCL does not log
+// rejected samples), the model computes coefficients and counts inliers. Returns the best
+// coefficients (empty when no sample gave a model) and their inlier count.
+template <class Model, class Good>
+Eigen::VectorXf SeededRansac(const Model& model, int n, int sample_size, int iterations, double threshold,
+                             std::mt19937_64& rng, Good good, size_t* best_count) {
+  Eigen::VectorXf best;
+  *best_count = 0;
+  if (n < sample_size) return best;
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  pcl::Indices sample(sample_size);
+  Eigen::VectorXf coefficients;
+  for (int it = 0; it < iterations; ++it) {
+    for (int s = 0; s < sample_size; ++s) sample[s] = pick(rng);
+    if (!good(sample)) continue;
+    if (!model.computeModelCoefficients(sample, coefficients)) continue;
+    if (!coefficients.allFinite()) continue;
+    const size_t count = model.countWithinDistance(coefficients, threshold);
+    if (count > *best_count) {
+      *best_count = count;
+      best = coefficients;
+    }
+  }
+  return best;
+}
+
+double Percentile(std::vector<double> v, double pct) {
+  std::sort(v.begin(), v.end());
+  const double pos = std::clamp(pct / 100.0, 0.0, 1.0) * (v.size() - 1);
+  const size_t i = static_cast<size_t>(std::floor(pos));
+  const size_t j = std::min(i + 1, v.size() - 1);
+  return v[i] + (pos - i) * (v[j] - v[i]);
+}
+
+double RadialDistance(const Eigen::Vector3d& x, const Eigen::Vector3d& p, const Eigen::Vector3d& d) {
+  const Eigen::Vector3d v = x - p;
+  return (v - d * d.dot(v)).norm();
+}
+
+// Connected components of `indices` (points closer than `tolerance` are neighbours), by
+// breadth-first search; deterministic order (by smallest member).
+std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3f>& points, const std::vector<int>& indices,
+                                                double tolerance) {
+  const size_t n = indices.size();
+  const float tol2 = static_cast<float>(tolerance * tolerance);
+  std::vector<int> label(n, -1);
+  std::vector<std::vector<int>> clusters;
+  for (size_t seed = 0; seed < n; ++seed) {
+    if (label[seed] >= 0) continue;
+    const int id = static_cast<int>(clusters.size());
+    clusters.emplace_back();
+    std::vector<size_t> queue{seed};
+    label[seed] = id;
+    for (size_t q = 0; q < queue.size(); ++q) {
+      const Eigen::Vector3f& a = points[indices[queue[q]]];
+      clusters[id].push_back(indices[queue[q]]);
+      for (size_t j = 0; j < n; ++j) {  // candidates are few (the handle): O(n^2) is fine
+        if (label[j] < 0 && (points[indices[j]] - a).squaredNorm() <= tol2) {
+          label[j] = id;
+          queue.push_back(j);
+        }
+      }
+    }
+  }
+  return clusters;
+}
+
+void CheckCloud(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals, const char* what) {
+  if (points.size() != normals.size()) {
+    std::ostringstream s;
+    s << what << ": " << points.size() << " points but " << normals.size() << " normals";
+    throw std::invalid_argument(s.str());
+  }
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite() || !normals[i].allFinite()) {
+      throw std::invalid_argument(std::string(what) + ": point or normal " + std::to_string(i) + " is not finite");
+    }
+  }
+}
+
+}  // namespace
+
+CylinderFit FitCylinder(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
+                        const RobotOptions& options) {
+  options.Check();
+  CheckCloud(points, normals, "robot: cylinder fit");
+  const int n = static_cast<int>(points.size());
+  if (n < options.min_handle_points) {
+    std::ostringstream s;
+    s << "robot: cylinder fit needs at least robot.min_handle_points = " << options.min_handle_points << " points (got " << n
+      << ")";
+    throw std::runtime_error(s.str());
+  }
+  const auto cloud = ToPcl(points);
+  const auto cloud_normals = ToPclNormals(normals);
+  pcl::SampleConsensusModelCylinder<pcl::PointXYZ, pcl::Normal> model(cloud);
+  model.setInputNormals(cloud_normals);
+  model.setNormalDistanceWeight(options.cylinder_normal_weight);
+  model.setRadiusLimits(options.cylinder_min_radius, options.cylinder_max_radius);
+
+  std::mt19937_64 rng(options.seed * 0x9E3779B97F4A7C15ull + 2);
+  const auto good = [&](const pcl::Indices& s) {
+    // Two distinct points with non-parallel normals define the axis.
+    if ((points[s[0]] - points[s[1]]).squaredNorm() < 1e-10f) return false;
+    return normals[s[0]].cross(normals[s[1]]).norm() > 1e-3f;
+  };
+  size_t count = 0;
+  const Eigen::VectorXf c = SeededRansac(model, n, 2, options.cylinder_iterations, options.cylinder_distance_threshold, rng, good, &count);
+  if (c.size() != 7 || count < static_cast<size_t>(std::max(options.min_handle_points,
+                                                           static_cast<int>(std::ceil(options.cylinder_min_inlier_fraction * n))))) {
+    std::ostringstream s;
+    s << "robot: no cylinder with radius in [" << options.cylinder_min_radius << ", " << options.cylinder_max_radius
+      << "] m fits the " << n << " handle points (best " << count << " inliers, need "
+      << std::max(options.min_handle_points, static_cast<int>(std::ceil(options.cylinder_min_inlier_fraction * n)))
+      << " = robot.cylinder_min_inlier_fraction of them)";
+    throw std::runtime_error(s.str());
+  }
+
+  CylinderFit fit;
+  Eigen::Vector3d p = c.head<3>().cast<double>();
+  Eigen::Vector3d d = c.segment<3>(3).cast<double>().normalized();
+  double r = c[6];
+  std::vector<Eigen::Vector3d> pts(n);
+  for (int i = 0; i < n; ++i) pts[i] = points[i].cast<double>();
+
+  if (options.refine_cylinder) {
+    // Refine on the points near the RANSAC cylinder (a wider band than the inlier threshold,
+    // the robust loss handles the rest).
+    std::vector<Eigen::Vector3d> band;
+    for (const Eigen::Vector3d& x : pts) {
+      if (std::abs(RadialDistance(x, p, d) - r) <= 2.5 * options.cylinder_distance_threshold) band.push_back(x);
+    }
+    Eigen::Vector3d p2 = p, d2 = d;
+    double r2 = r;
+    if (robot_detail::RefineCylinder(band, options.cylinder_distance_threshold, p2, d2, r2) &&
+        r2 >= options.cylinder_min_radius && r2 <= options.cylinder_max_radius) {
+      p = p2, d = d2, r = r2;
+      fit.refined = true;
+    }
+  }
+  // Deterministic sign: the largest component of the axis is positive.
+  int k = 0;
+  d.cwiseAbs().maxCoeff(&k);
+  if (d[k] < 0) d = -d;
+
+  std::vector<double> along;
+  double ss = 0;
+  for (int i = 0; i < n; ++i) {
+    const double e = RadialDistance(pts[i], p, d) - r;
+    if (std::abs(e) <= options.cylinder_distance_threshold) {
+      fit.inliers.push_back(i);
+      along.push_back(d.dot(pts[i] - p));
+      ss += e * e;
+    }
+  }
+  if (static_cast<int>(fit.inliers.size()) < options.min_handle_points) {
+    std::ostringstream s;
+    s << "robot: the fitted cylinder keeps only " << fit.inliers.size() << " of " << n
+      << " handle points within robot.cylinder_distance_threshold (need robot.min_handle_points = "
+      << options.min_handle_points << ")";
+    throw std::runtime_error(s.str());
+  }
+  const double lo = Percentile(along, options.length_percentile);
+  const double hi = Percentile(along, 100.0 - options.length_percentile);
+  fit.axis = d;
+  fit.point = p + d * (0.5 * (lo + hi));
+  fit.radius = r;
+  fit.length = hi - lo;
+  fit.rms = std::sqrt(ss / fit.inliers.size());
+  return fit;
+}
+
+GraspPrimitive DetectHandle(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
+                            const Eigen::Vector3d& contact_point, const RobotOptions& options) {
+  options.Check();
+  CheckCloud(points, normals, "robot: handle detection");
+  if (!contact_point.allFinite()) throw std::invalid_argument("robot: handle detection: contact point is not finite");
+  const int n = static_cast<int>(points.size());
+  if (n < 3) throw std::runtime_error("robot: handle detection: the object segment has " + std::to_string(n) + " points");
+
+  GraspPrimitive g;
+  g.segment_points = n;
+  std::string rule = options.handle_rule;
+  if (rule != "near_contact") {
+    const auto cloud = ToPcl(points);
+    pcl::SampleConsensusModelPlane<pcl::PointXYZ> plane_model(cloud);
+    std::mt19937_64 rng(options.seed * 0x9E3779B97F4A7C15ull + 1);
+    const auto good = [&](const pcl::Indices& s) {
+      return (points[s[1]] - points[s[0]]).cross(points[s[2]] - points[s[0]]).norm() > 1e-5f;
+    };
+    size_t count = 0;
+    Eigen::VectorXf c = SeededRansac(plane_model, n, 3, options.plane_iterations, options.plane_distance_threshold, rng, good, &count);
+    if (c.size() != 4) throw std::runtime_error("robot: handle detection: no plane could be fitted to the object segment");
+    pcl::Indices inliers;
+    plane_model.selectWithinDistance(c, options.plane_distance_threshold, inliers);
+    Eigen::VectorXf refined;
+    plane_model.optimizeModelCoefficients(inliers, c, refined);  // least squares on the inliers
+    if (refined.size() == 4 && refined.allFinite()) c = refined;
+    Eigen::Vector4d plane = c.cast<double>();
+    plane /= plane.head<3>().norm();
+    if (plane[3] < 0) plane = -plane;  // the camera (origin) on the positive side
+    g.plane = plane;
+    plane_model.selectWithinDistance(c, options.plane_distance_threshold, inliers);
+    g.plane_inlier_fraction = static_cast<double>(inliers.size()) / n;
+    if (rule == "auto") rule = g.plane_inlier_fraction >= options.planar_min_inlier_fraction ? "plane" : "near_contact";
+  }
+
+  if (rule == "plane") {
+    g.rule = "plane_outliers";
+    std::vector<int> off;
+    for (int i = 0; i < n; ++i) {
+      const double s = g.plane.head<3>().dot(points[i].cast<double>()) + g.plane[3];
+      if (s >= options.off_plane_min_distance && s <= options.off_plane_max_distance) off.push_back(i);
+    }
+    std::ostringstream where;
+    where.precision(3);
+    where << "robot: handle detection (plane rule, " << n << " segment points, " << 100 * g.plane_inlier_fraction
+          << "% on the plane): ";
+    if (off.empty()) {
+      where << "no point stands " << options.off_plane_min_distance << "-" << options.off_plane_max_distance
+            << " m in front of the plane (robot.off_plane_min_distance / max_distance); no handle";
+      throw std::runtime_error(where.str());
+    }
+    // The handle: of the clusters that come within contact_radius of the contact, the nearest
+    // one; clusters as near as each other (within cluster_tolerance) are ranked by size.
+    const auto clusters = EuclideanClusters(points, off, options.cluster_tolerance);
+    int best = -1;
+    double best_dist = 0, nearest_any = 1e9;
+    for (size_t ci = 0; ci < clusters.size(); ++ci) {
+      double dist = 1e9;
+      for (int i : clusters[ci]) dist = std::min(dist, (points[i].cast<double>() - contact_point).norm());
+      nearest_any = std::min(nearest_any, dist);
+      if (static_cast<int>(clusters[ci].size()) < options.min_handle_points || dist > options.contact_radius) continue;
+      const bool better = best < 0 || dist < best_dist - options.cluster_tolerance ||
+                          (dist <= best_dist + options.cluster_tolerance && clusters[ci].size() > clusters[best].size());
+      if (better) best = static_cast<int>(ci), best_dist = dist;
+    }
+    if (best < 0) {
+      where << off.size() << " off-plane points in " << clusters.size() << " clusters, none with robot.min_handle_points = "
+            << options.min_handle_points << " points within robot.contact_radius = " << options.contact_radius
+            << " m of the contact point (nearest " << nearest_any << " m); no handle";
+      throw std::runtime_error(where.str());
+    }
+    g.handle_indices = clusters[best];
+    std::sort(g.handle_indices.begin(), g.handle_indices.end());
+  } else {
+    g.rule = "near_contact";
+    for (int i = 0; i < n; ++i) {
+      if ((points[i].cast<double>() - contact_point).norm() <= options.near_contact_radius) g.handle_indices.push_back(i);
+    }
+  }
+  g.handle_candidates = static_cast<int>(g.handle_indices.size());
+
+  std::vector<Eigen::Vector3f> hp, hn;
+  for (int i : g.handle_indices) hp.push_back(points[i]), hn.push_back(normals[i]);
+  try {
+    g.cylinder = FitCylinder(hp, hn, options);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(std::string("robot: handle detection (") + g.rule + " rule): " + e.what());
+  }
+  for (int& i : g.cylinder.inliers) i = g.handle_indices[i];  // index the segment
+
+  // Grasp frame: z = approach (towards the handle: into the plane, or along the line of sight),
+  // x = handle axis, y = z x x.
+  const Eigen::Vector3d x = g.cylinder.axis;
+  Eigen::Vector3d a = g.rule == "plane_outliers" ? Eigen::Vector3d(-g.plane.head<3>()) : g.cylinder.point.normalized();
+  a -= x * x.dot(a);
+  if (a.norm() < 1e-6) a = x.unitOrthogonal();
+  a.normalize();
+  g.approach = a;
+  g.T_cam_grasp.setIdentity();
+  g.T_cam_grasp.linear().col(0) = x;
+  g.T_cam_grasp.linear().col(1) = a.cross(x);
+  g.T_cam_grasp.linear().col(2) = a;
+  g.T_cam_grasp.translation() = g.cylinder.point;
+  return g;
+}
+
+}  // namespace cmx
