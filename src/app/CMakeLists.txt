@@ -3,7 +3,6 @@ add_executable(cmx_app
   main.cpp
   command.cpp
   cmd_info.cpp
-  cmd_options.cpp
   cmd_demo.cpp
 )
 set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

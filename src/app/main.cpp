@@ -26,7 +26,6 @@ int main(int argc, char** argv) {
 
   // The subcommand table: only what exists is listed.
   cmx::app::AddInfoCommand(app);
-  cmx::app::AddOptionsCommand(app);
   cmx::app::AddDemoCommand(app);
 
   app.parse_complete_callback([&] {

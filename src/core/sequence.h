@@ -27,6 +27,23 @@ struct SequenceOpenOptions {
   bool force_camera_override = false;
 };
 
+/// Where the intrinsics come from (stage "input"): camera.json when present, otherwise these
+/// values (a captured TUM sequence), otherwise the TUM defaults.
+struct SequenceInputOptions {
+  std::vector<double> intrinsics;  ///< fx,fy,cx,cy [px]; empty = camera.json or TUM defaults
+  double depth_scale = 5000;       ///< depth PNG units per metre when there is no camera.json
+  bool override_camera_json = false;  ///< use `intrinsics` even when camera.json exists
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("intrinsics", intrinsics, "fx,fy,cx,cy [px] for sequences without camera.json (empty: TUM 525,525,319.5,239.5)");
+    f("depth_scale", depth_scale, "depth units per metre for sequences without camera.json");
+    f("override_camera_json", override_camera_json, "use input.intrinsics even when camera.json exists");
+  }
+  void Check() const;
+  SequenceOpenOptions ToOpenOptions() const;
+};
+
 class RgbdSequenceReader {
  public:
   /// Opens and validates the folder's lists and camera (not the images: those are checked when

@@ -1,0 +1,42 @@
+// Back-projection plus normals of one 640x480 frame (issue 2 target: <= 5 ms on one core).
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <cmath>
+
+#include "core/backproject.h"
+
+namespace {
+
+cmx::RgbdFrame SlantedPlaneFrame(const cmx::Camera& cam) {
+  cmx::RgbdFrame f;
+  f.depth = cmx::DepthImage(cam.width, cam.height);
+  f.color = cmx::ColorImage(cam.width, cam.height, 128);
+  // A plane tilted 30 degrees, 1.5 m away at the centre.
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = 0; u < cam.width; ++u) {
+      const double x = (u - cam.cx) / cam.fx, y = (v - cam.cy) / cam.fy;
+      const double nz = std::cos(0.5236), nx = std::sin(0.5236);
+      *f.depth.at(u, v) = static_cast<float>(1.5 * nz / (nx * x + nz));
+      (void)y;
+    }
+  return f;
+}
+
+void BM_BackProjectImageNormals(benchmark::State& state) {
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const cmx::Camera cam;
+  const cmx::RgbdFrame frame = SlantedPlaneFrame(cam);
+  size_t n = 0;
+  for (auto _ : state) {
+    cmx::PointCloud cloud = cmx::BackProjectFrame(frame, cam);
+    n = cloud.size();
+    benchmark::DoNotOptimize(cloud.points.data());
+  }
+  state.counters["points"] = static_cast<double>(n);
+}
+BENCHMARK(BM_BackProjectImageNormals)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

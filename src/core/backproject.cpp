@@ -1,0 +1,186 @@
+#include "core/backproject.h"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <nanoflann.hpp>
+#include <unordered_map>
+
+#include "core/check.h"
+
+namespace cmx {
+
+void BackProjectOptions::Check() const {
+  CheckRange("pixel_stride", pixel_stride, 1, 64);
+  CheckNonNegative("voxel_size", voxel_size);
+  CheckNonNegative("min_depth", min_depth);
+  if (!(max_depth > min_depth)) throw std::invalid_argument("max_depth must be > min_depth");
+  CheckOneOf("normals", normals, {"image", "knn"});
+  CheckRange("normal_radius_px", normal_radius_px, 1, 20);
+  CheckPositive("max_depth_jump", max_depth_jump);
+  CheckRange("knn", knn, 3, 200);
+}
+
+namespace {
+
+// Normal from the depth neighbourhood: cross product of central differences along u and v,
+// falling back to one-sided differences across depth discontinuities.
+bool ImageNormal(const DepthImage& depth, const Camera& cam, int u, int v, int r, float max_jump, const Eigen::Vector3f& p,
+                 Eigen::Vector3f* normal) {
+  auto point_at = [&](int uu, int vv, Eigen::Vector3f* q) {
+    if (uu < 0 || vv < 0 || uu >= depth.width || vv >= depth.height) return false;
+    const float z = *depth.at(uu, vv);
+    if (!(z > 0) || std::abs(z - p.z()) > max_jump) return false;
+    *q = cam.BackProject(static_cast<float>(uu), static_cast<float>(vv), z);
+    return true;
+  };
+  auto tangent = [&](int du, int dv, Eigen::Vector3f* t) {
+    Eigen::Vector3f a, b;
+    const bool has_a = point_at(u + du, v + dv, &a), has_b = point_at(u - du, v - dv, &b);
+    if (has_a && has_b) *t = a - b;
+    else if (has_a) *t = a - p;
+    else if (has_b) *t = p - b;
+    else return false;
+    return true;
+  };
+  Eigen::Vector3f tu, tv;
+  if (!tangent(r, 0, &tu) || !tangent(0, r, &tv)) return false;
+  Eigen::Vector3f n = tu.cross(tv);
+  const float len = n.norm();
+  if (!(len > 1e-12f)) return false;
+  n /= len;
+  if (n.dot(p) > 0) n = -n;
+  *normal = n;
+  return true;
+}
+
+struct CloudAdaptor {
+  const std::vector<Eigen::Vector3f>& pts;
+  size_t kdtree_get_point_count() const { return pts.size(); }
+  float kdtree_get_pt(size_t i, size_t d) const { return pts[i][static_cast<int>(d)]; }
+  template <class B>
+  bool kdtree_get_bbox(B&) const { return false; }
+};
+
+void KnnNormals(PointCloud& cloud, int k) {
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3>;
+  CloudAdaptor adaptor{cloud.points};
+  Tree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  const int n = static_cast<int>(cloud.size());
+  const size_t kk = std::min<size_t>(k, cloud.size());
+  cloud.normals.assign(cloud.size(), Eigen::Vector3f::Zero());
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) {
+    std::vector<uint32_t> idx(kk);
+    std::vector<float> d2(kk);
+    const size_t found = tree.knnSearch(cloud.points[i].data(), kk, idx.data(), d2.data());
+    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+    for (size_t j = 0; j < found; ++j) mean += cloud.points[idx[j]];
+    mean /= static_cast<float>(found);
+    Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+    for (size_t j = 0; j < found; ++j) {
+      const Eigen::Vector3f d = cloud.points[idx[j]] - mean;
+      cov += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eig(cov);
+    Eigen::Vector3f nrm = eig.eigenvectors().col(0);
+    if (nrm.dot(cloud.points[i]) > 0) nrm = -nrm;
+    cloud.normals[i] = nrm;
+  }
+}
+
+// Keeps, per voxel, the point nearest to the voxel's centroid, so every kept point is still a
+// real measurement with its own source pixel.
+PointCloud VoxelDownsample(const PointCloud& cloud, double voxel) {
+  struct Cell {
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    int count = 0;
+    int best = -1;
+    float best_d2 = 0;
+  };
+  std::unordered_map<uint64_t, int> cell_of_key;
+  std::vector<Cell> cells;
+  std::vector<int> cell_index(cloud.size());
+  const float inv = static_cast<float>(1.0 / voxel);
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.points[i];
+    const auto key = [&](float x) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(x * inv)) + (1 << 20)) & 0x1FFFFF; };
+    const uint64_t k = key(p.x()) | (key(p.y()) << 21) | (key(p.z()) << 42);
+    auto [it, inserted] = cell_of_key.emplace(k, static_cast<int>(cells.size()));
+    if (inserted) cells.emplace_back();
+    Cell& c = cells[it->second];
+    c.sum += p;
+    ++c.count;
+    cell_index[i] = it->second;
+  }
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    Cell& c = cells[cell_index[i]];
+    const float d2 = (cloud.points[i] - c.sum / static_cast<float>(c.count)).squaredNorm();
+    if (c.best < 0 || d2 < c.best_d2) {
+      c.best = static_cast<int>(i);
+      c.best_d2 = d2;
+    }
+  }
+  std::vector<int> keep;
+  keep.reserve(cells.size());
+  for (const Cell& c : cells) keep.push_back(c.best);
+  std::sort(keep.begin(), keep.end());  // scan order, independent of hashing
+  return cloud.Select(keep);
+}
+
+}  // namespace
+
+PointCloud BackProjectFrame(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options) {
+  options.Check();
+  const DepthImage& depth = frame.depth;
+  if (depth.width != camera.width || depth.height != camera.height)
+    throw std::invalid_argument("back-projection: depth image " + std::to_string(depth.width) + "x" +
+                                std::to_string(depth.height) + " does not match the camera");
+  const bool has_color = !frame.color.empty();
+  if (has_color && (frame.color.width != depth.width || frame.color.height != depth.height))
+    throw std::invalid_argument("back-projection: color and depth images differ in size");
+
+  const int stride = options.pixel_stride;
+  const int rows = (depth.height + stride - 1) / stride;
+  const bool image_normals = options.normals == "image";
+  // Per-row buffers keep the output in scan order for any thread count.
+  std::vector<PointCloud> row_clouds(rows);
+#pragma omp parallel for schedule(static)
+  for (int r = 0; r < rows; ++r) {
+    const int v = r * stride;
+    PointCloud& row = row_clouds[r];
+    for (int u = 0; u < depth.width; u += stride) {
+      const float z = *depth.at(u, v);
+      if (!(z >= options.min_depth && z <= options.max_depth)) continue;
+      const Eigen::Vector3f p = camera.BackProject(static_cast<float>(u), static_cast<float>(v), z);
+      Eigen::Vector3f n = Eigen::Vector3f::Zero();
+      if (image_normals && !ImageNormal(depth, camera, u, v, options.normal_radius_px,
+                                        static_cast<float>(options.max_depth_jump), p, &n))
+        continue;
+      row.points.push_back(p);
+      row.normals.push_back(n);
+      if (has_color) {
+        const uint8_t* c = frame.color.at(u, v);
+        row.colors.emplace_back(c[0] / 255.f, c[1] / 255.f, c[2] / 255.f);
+      } else {
+        row.colors.emplace_back(0.5f, 0.5f, 0.5f);
+      }
+      row.pixels.emplace_back(u, v);
+    }
+  }
+  PointCloud cloud;
+  size_t total = 0;
+  for (const auto& row : row_clouds) total += row.size();
+  cloud.reserve(total);
+  for (const auto& row : row_clouds) {
+    cloud.points.insert(cloud.points.end(), row.points.begin(), row.points.end());
+    cloud.normals.insert(cloud.normals.end(), row.normals.begin(), row.normals.end());
+    cloud.colors.insert(cloud.colors.end(), row.colors.begin(), row.colors.end());
+    cloud.pixels.insert(cloud.pixels.end(), row.pixels.begin(), row.pixels.end());
+  }
+  if (!image_normals && cloud.size() >= 3) KnnNormals(cloud, options.knn);
+  if (options.voxel_size > 0 && !cloud.empty()) cloud = VoxelDownsample(cloud, options.voxel_size);
+  return cloud;
+}
+
+}  // namespace cmx
