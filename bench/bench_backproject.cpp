@@ -28,8 +28,9 @@ void BM_BackProjectImageNormals(benchmark::State& state) {
   const cmx::Camera cam;
   const cmx::RgbdFrame frame = SlantedPlaneFrame(cam);
   size_t n = 0;
+  cmx::PointCloud cloud;  // reused across frames, as in tracking
   for (auto _ : state) {
-    cmx::PointCloud cloud = cmx::BackProjectFrame(frame, cam);
+    cmx::BackProjectFrameInto(frame, cam, {}, &cloud);
     n = cloud.size();
     benchmark::DoNotOptimize(cloud.points.data());
   }

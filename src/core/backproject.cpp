@@ -24,13 +24,21 @@ namespace {
 
 // Normal from the depth neighbourhood: cross product of central differences along u and v,
 // falling back to one-sided differences across depth discontinuities.
-bool ImageNormal(const DepthImage& depth, const Camera& cam, int u, int v, int r, float max_jump, const Eigen::Vector3f& p,
+// Float back-projection with precomputed inverse focal lengths (the hot loop).
+struct FastPinhole {
+  float ifx, ify, cx, cy;
+  explicit FastPinhole(const Camera& c)
+      : ifx(static_cast<float>(1 / c.fx)), ify(static_cast<float>(1 / c.fy)), cx(static_cast<float>(c.cx)), cy(static_cast<float>(c.cy)) {}
+  Eigen::Vector3f operator()(int u, int v, float z) const { return {(u - cx) * z * ifx, (v - cy) * z * ify, z}; }
+};
+
+bool ImageNormal(const DepthImage& depth, const FastPinhole& cam, int u, int v, int r, float max_jump, const Eigen::Vector3f& p,
                  Eigen::Vector3f* normal) {
   auto point_at = [&](int uu, int vv, Eigen::Vector3f* q) {
     if (uu < 0 || vv < 0 || uu >= depth.width || vv >= depth.height) return false;
     const float z = *depth.at(uu, vv);
     if (!(z > 0) || std::abs(z - p.z()) > max_jump) return false;
-    *q = cam.BackProject(static_cast<float>(uu), static_cast<float>(vv), z);
+    *q = cam(uu, vv, z);
     return true;
   };
   auto tangent = [&](int du, int dv, Eigen::Vector3f* t) {
@@ -130,7 +138,7 @@ PointCloud VoxelDownsample(const PointCloud& cloud, double voxel) {
 
 }  // namespace
 
-PointCloud BackProjectFrame(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options) {
+void BackProjectFrameInto(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options, PointCloud* out) {
   options.Check();
   const DepthImage& depth = frame.depth;
   if (depth.width != camera.width || depth.height != camera.height)
@@ -143,43 +151,74 @@ PointCloud BackProjectFrame(const RgbdFrame& frame, const Camera& camera, const 
   const int stride = options.pixel_stride;
   const int rows = (depth.height + stride - 1) / stride;
   const bool image_normals = options.normals == "image";
-  // Per-row buffers keep the output in scan order for any thread count.
-  std::vector<PointCloud> row_clouds(rows);
+  const float max_jump = static_cast<float>(options.max_depth_jump);
+  // Two passes (count per row, then write at the row's offset) keep the output in scan order
+  // for any thread count and write straight into the output arrays: allocation, not arithmetic,
+  // is what costs here.
+  const FastPinhole pinhole(camera);
+  const float min_depth = static_cast<float>(options.min_depth), max_depth = static_cast<float>(options.max_depth);
+  auto valid_point = [&](int u, int v, Eigen::Vector3f* p, Eigen::Vector3f* n) {
+    const float z = *depth.at(u, v);
+    if (!(z >= min_depth && z <= max_depth)) return false;
+    *p = pinhole(u, v, z);
+    *n = Eigen::Vector3f::Zero();
+    return !image_normals || ImageNormal(depth, pinhole, u, v, options.normal_radius_px, max_jump, *p, n);
+  };
+  // Pass 1 computes validity and normals per pixel into a reused scratch buffer; pass 2 writes
+  // straight into the output at each row's offset.
+  const int cols = (depth.width + stride - 1) / stride;
+  thread_local std::vector<Eigen::Vector3f> scratch_normals;
+  thread_local std::vector<uint8_t> scratch_valid;
+  scratch_normals.resize(static_cast<size_t>(rows) * cols);
+  scratch_valid.resize(static_cast<size_t>(rows) * cols);
+  std::vector<size_t> row_start(rows + 1, 0);
+  Eigen::Vector3f* normals = scratch_normals.data();
+  uint8_t* valid = scratch_valid.data();
+#pragma omp parallel for schedule(static)
+  for (int r = 0; r < rows; ++r) {
+    size_t count = 0;
+    Eigen::Vector3f p;
+    for (int c = 0; c < cols; ++c) {
+      const size_t idx = static_cast<size_t>(r) * cols + c;
+      valid[idx] = valid_point(c * stride, r * stride, &p, &normals[idx]);
+      count += valid[idx];
+    }
+    row_start[r + 1] = count;
+  }
+  for (int r = 0; r < rows; ++r) row_start[r + 1] += row_start[r];
+  const size_t total = row_start[rows];
+  PointCloud& cloud = *out;
+  cloud.points.resize(total);
+  cloud.normals.resize(total);
+  cloud.colors.resize(total);
+  cloud.pixels.resize(total);
 #pragma omp parallel for schedule(static)
   for (int r = 0; r < rows; ++r) {
     const int v = r * stride;
-    PointCloud& row = row_clouds[r];
-    for (int u = 0; u < depth.width; u += stride) {
-      const float z = *depth.at(u, v);
-      if (!(z >= options.min_depth && z <= options.max_depth)) continue;
-      const Eigen::Vector3f p = camera.BackProject(static_cast<float>(u), static_cast<float>(v), z);
-      Eigen::Vector3f n = Eigen::Vector3f::Zero();
-      if (image_normals && !ImageNormal(depth, camera, u, v, options.normal_radius_px,
-                                        static_cast<float>(options.max_depth_jump), p, &n))
-        continue;
-      row.points.push_back(p);
-      row.normals.push_back(n);
+    size_t k = row_start[r];
+    for (int c = 0; c < cols; ++c) {
+      const size_t idx = static_cast<size_t>(r) * cols + c;
+      if (!valid[idx]) continue;
+      const int u = c * stride;
+      cloud.points[k] = pinhole(u, v, *depth.at(u, v));
+      cloud.normals[k] = normals[idx];
       if (has_color) {
-        const uint8_t* c = frame.color.at(u, v);
-        row.colors.emplace_back(c[0] / 255.f, c[1] / 255.f, c[2] / 255.f);
+        const uint8_t* rgb = frame.color.at(u, v);
+        cloud.colors[k] = Eigen::Vector3f(rgb[0] / 255.f, rgb[1] / 255.f, rgb[2] / 255.f);
       } else {
-        row.colors.emplace_back(0.5f, 0.5f, 0.5f);
+        cloud.colors[k] = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
       }
-      row.pixels.emplace_back(u, v);
+      cloud.pixels[k] = Eigen::Vector2i(u, v);
+      ++k;
     }
-  }
-  PointCloud cloud;
-  size_t total = 0;
-  for (const auto& row : row_clouds) total += row.size();
-  cloud.reserve(total);
-  for (const auto& row : row_clouds) {
-    cloud.points.insert(cloud.points.end(), row.points.begin(), row.points.end());
-    cloud.normals.insert(cloud.normals.end(), row.normals.begin(), row.normals.end());
-    cloud.colors.insert(cloud.colors.end(), row.colors.begin(), row.colors.end());
-    cloud.pixels.insert(cloud.pixels.end(), row.pixels.begin(), row.pixels.end());
   }
   if (!image_normals && cloud.size() >= 3) KnnNormals(cloud, options.knn);
   if (options.voxel_size > 0 && !cloud.empty()) cloud = VoxelDownsample(cloud, options.voxel_size);
+}
+
+PointCloud BackProjectFrame(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options) {
+  PointCloud cloud;
+  BackProjectFrameInto(frame, camera, options, &cloud);
   return cloud;
 }
 

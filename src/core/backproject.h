@@ -35,5 +35,7 @@ struct BackProjectOptions {
 /// Back-projects every valid pixel (stride / voxel as set); points without a valid normal
 /// (isolated pixels) are dropped. Normals face the camera (n . p < 0).
 PointCloud BackProjectFrame(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options = {});
+/// The same into an existing cloud, reusing its memory (for per-frame loops).
+void BackProjectFrameInto(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options, PointCloud* out);
 
 }  // namespace cmx
