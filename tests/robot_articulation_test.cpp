@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "robot/articulation.h"
@@ -77,6 +78,9 @@ TEST(RobotArticulation, NoisyHingeWithBadEndFramesStaysWithinTargets) {
   motions.back() = Perturb(motions.back(), 6 * kDeg, 0.04, rng);
   const ArticulationModel m = FitArticulation(motions, h.handle, RobotOptions{});
   ASSERT_EQ(m.type, "revolute") << m.reason;
+  std::printf("noisy hinge: axis %.3f deg, line %.2f mm, range error %.3f deg, confidence %.2f\n",
+              AxisAngleErrorDeg(m.axis, h.axis), 1000 * AxisLineDistance(m.point, m.axis, h.pivot, h.axis, h.handle),
+              RangeError(m.range_lo, m.range_hi, 0.0, h.opening) / kDeg, m.confidence);
   EXPECT_LT(AxisAngleErrorDeg(m.axis, h.axis), 1.0);
   EXPECT_LT(AxisLineDistance(m.point, m.axis, h.pivot, h.axis, h.handle), 0.01);
   EXPECT_LT(RangeError(m.range_lo, m.range_hi, 0.0, h.opening), 2 * kDeg);
@@ -100,6 +104,10 @@ TEST(RobotArticulation, RobustnessMatters) {
   naive.rotation_tolerance_deg = 100;
   const ArticulationModel a = FitArticulation(motions, h.handle, robust);
   const ArticulationModel b = FitArticulation(motions, h.handle, naive);
+  std::printf("noisy hinge, robust vs naive: line %.2f vs %.2f mm, axis %.3f vs %.3f deg\n",
+              1000 * AxisLineDistance(a.point, a.axis, h.pivot, h.axis, h.handle),
+              1000 * AxisLineDistance(b.point, b.axis, h.pivot, h.axis, h.handle), AxisAngleErrorDeg(a.axis, h.axis),
+              AxisAngleErrorDeg(b.axis, h.axis));
   EXPECT_LT(AxisLineDistance(a.point, a.axis, h.pivot, h.axis, h.handle),
             AxisLineDistance(b.point, b.axis, h.pivot, h.axis, h.handle));
 }
@@ -118,6 +126,8 @@ TEST(RobotArticulation, StraightSlideIsPrismatic) {
   }
   const ArticulationModel m = FitArticulation(motions, handle, RobotOptions{});
   ASSERT_EQ(m.type, "prismatic") << m.reason;
+  std::printf("noisy slide: direction %.3f deg, range error %.2f mm, confidence %.2f\n", AxisAngleErrorDeg(m.axis, dir),
+              1000 * RangeError(m.range_lo, m.range_hi, 0.0, travel), m.confidence);
   EXPECT_LT(AxisAngleErrorDeg(m.axis, dir), 1.0);
   EXPECT_GT(m.axis.dot(dir), 0) << "direction points along the pull";
   EXPECT_LT(RangeError(m.range_lo, m.range_hi, 0.0, travel), 0.01);
@@ -143,6 +153,7 @@ TEST(RobotArticulation, TumblingMotionIsFree) {
   }
   const ArticulationModel m = FitArticulation(motions, handle, RobotOptions{});
   EXPECT_EQ(m.type, "free") << m.reason;
+  std::printf("tumble: %s (confidence %.2f)\n", m.reason.c_str(), m.confidence);
   EXPECT_GT(m.revolute.rms_position, RobotOptions{}.position_tolerance);
   EXPECT_GT(m.confidence, 0.5);
 }

@@ -1,6 +1,7 @@
 // Handle detection and the cylinder grasp primitive on synthetic segments.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
 #include "robot/articulation_metrics.h"
@@ -25,6 +26,8 @@ TEST(RobotGrasp, CylinderFitRecoversAxisAndRadiusFromNoisyHalfCylinder) {
     s.Add(truth.center + Eigen::Vector3d(u(rng), u(rng), u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)));
   }
   const CylinderFit fit = FitCylinder(s.points, s.normals, RobotOptions{});
+  std::printf("noisy half cylinder: axis %.3f deg, radius %.3f mm, centre %.2f mm\n", AxisAngleErrorDeg(fit.axis, truth.axis),
+              1000 * RadiusError(fit.radius, truth.radius), 1000 * HandlePositionError(fit.point, truth.center));
   EXPECT_LT(AxisAngleErrorDeg(fit.axis, truth.axis), 1.0);
   EXPECT_LT(RadiusError(fit.radius, truth.radius), 0.001);
   EXPECT_LT(AxisLineDistance(fit.point, fit.axis, truth.center, truth.axis, truth.center), 0.001);
@@ -57,6 +60,10 @@ TEST(RobotGrasp, CylinderFitRejectsTooFewPoints) {
 }
 
 void ExpectDoorHandle(const robot_test::Door& d, const GraspPrimitive& g, double tol_pos, double tol_radius) {
+  std::printf("door handle: position %.2f mm, radius %.2f mm, axis %.2f deg, length %.1f mm (true %.1f)\n",
+              1000 * HandlePositionError(g.cylinder.point, d.handle.center),
+              1000 * RadiusError(g.cylinder.radius, d.handle.radius), AxisAngleErrorDeg(g.cylinder.axis, d.handle.axis),
+              1000 * g.cylinder.length, 1000 * d.handle.length);
   EXPECT_EQ(g.rule, "plane_outliers");
   EXPECT_GT(g.plane_inlier_fraction, 0.8);
   EXPECT_LT(AxisAngleErrorDeg(g.plane.head<3>(), d.T_cam_door.linear().col(2)), 1.0);
@@ -115,6 +122,9 @@ TEST(RobotGrasp, PitcherHandleNearContact) {
   const robot_test::Pitcher p = robot_test::MakePitcher(0.0005);
   const GraspPrimitive g = DetectHandle(p.segment.points, p.segment.normals, p.contact, RobotOptions{});
   EXPECT_EQ(g.rule, "near_contact");
+  std::printf("pitcher handle: axis %.2f deg, radius %.2f mm, line %.2f mm\n", AxisAngleErrorDeg(g.cylinder.axis, p.handle.axis),
+              1000 * RadiusError(g.cylinder.radius, p.handle.radius),
+              1000 * AxisLineDistance(g.cylinder.point, g.cylinder.axis, p.handle.center, p.handle.axis, p.contact));
   EXPECT_LT(g.plane_inlier_fraction, 0.5);
   EXPECT_LT(AxisAngleErrorDeg(g.cylinder.axis, p.handle.axis), 3.0);
   EXPECT_LT(RadiusError(g.cylinder.radius, p.handle.radius), 0.002);

@@ -33,7 +33,8 @@ inline void SampleCylinder(const Cylinder& c, double step, Segment& s, double no
       const Eigen::Vector3d n = std::cos(phi) * e1 + std::sin(phi) * e2;
       const Eigen::Vector3d p = c.center + (i * c.length / nl - 0.5 * c.length) * c.axis + c.radius * n;
       if (n.dot(-p) <= 0) continue;  // back side: not seen
-      s.Add(p + noise * Eigen::Vector3d(g(rng), g(rng), g(rng)), n);
+      // Normals get noisier with the depth noise (about 1 deg per 0.5 mm here).
+      s.Add(p + noise * Eigen::Vector3d(g(rng), g(rng), g(rng)), n + 35.0 * noise * Eigen::Vector3d(g(rng), g(rng), g(rng)));
     }
   }
 }

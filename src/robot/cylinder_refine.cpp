@@ -30,7 +30,7 @@ struct RadialResidual {
 
 }  // namespace
 
-bool RefineCylinder(const std::vector<Eigen::Vector3d>& points, double huber_scale, Eigen::Vector3d& point,
+bool RefineCylinder(const std::vector<Eigen::Vector3d>& points, double loss_scale, Eigen::Vector3d& point,
                     Eigen::Vector3d& axis, double& radius) {
   if (points.size() < 5) return false;
   const Eigen::Vector3d d0 = axis.normalized();
@@ -42,7 +42,7 @@ bool RefineCylinder(const std::vector<Eigen::Vector3d>& points, double huber_sca
   ceres::Problem problem;
   for (const Eigen::Vector3d& x : points) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RadialResidual, 1, 3, 2, 1>(new RadialResidual(x, point, e1, e2)),
-                             new ceres::HuberLoss(huber_scale), d, ab, &r);
+                             new ceres::CauchyLoss(0.5 * loss_scale), d, ab, &r);
   }
   problem.SetManifold(d, new ceres::SphereManifold<3>());
   problem.SetParameterLowerBound(&r, 0, 1e-4);

@@ -141,15 +141,15 @@ CylinderFit FitCylinder(const std::vector<Eigen::Vector3f>& points, const std::v
   };
   size_t count = 0;
   const Eigen::VectorXf c = SeededRansac(model, n, 2, options.cylinder_iterations, options.cylinder_distance_threshold, rng, good, &count);
-  if (c.size() != 7 || count < static_cast<size_t>(std::max(options.min_handle_points,
-                                                           static_cast<int>(std::ceil(options.cylinder_min_inlier_fraction * n))))) {
+  const int need = std::max(options.min_handle_points, static_cast<int>(std::ceil(options.cylinder_min_inlier_fraction * n)));
+  const auto no_cylinder = [&](size_t best) {
     std::ostringstream s;
     s << "robot: no cylinder with radius in [" << options.cylinder_min_radius << ", " << options.cylinder_max_radius
-      << "] m fits the " << n << " handle points (best " << count << " inliers, need "
-      << std::max(options.min_handle_points, static_cast<int>(std::ceil(options.cylinder_min_inlier_fraction * n)))
-      << " = robot.cylinder_min_inlier_fraction of them)";
-    throw std::runtime_error(s.str());
-  }
+      << "] m fits the " << n << " handle points (best " << best << " within robot.cylinder_distance_threshold = "
+      << options.cylinder_distance_threshold << " m, need " << need << " = robot.cylinder_min_inlier_fraction of them)";
+    return std::runtime_error(s.str());
+  };
+  if (c.size() != 7 || count < static_cast<size_t>(options.min_handle_points)) throw no_cylinder(count);
 
   CylinderFit fit;
   Eigen::Vector3d p = c.head<3>().cast<double>();
@@ -188,13 +188,8 @@ CylinderFit FitCylinder(const std::vector<Eigen::Vector3f>& points, const std::v
       ss += e * e;
     }
   }
-  if (static_cast<int>(fit.inliers.size()) < options.min_handle_points) {
-    std::ostringstream s;
-    s << "robot: the fitted cylinder keeps only " << fit.inliers.size() << " of " << n
-      << " handle points within robot.cylinder_distance_threshold (need robot.min_handle_points = "
-      << options.min_handle_points << ")";
-    throw std::runtime_error(s.str());
-  }
+  // The consensus that counts is the refined cylinder's (radial distance only).
+  if (static_cast<int>(fit.inliers.size()) < need) throw no_cylinder(fit.inliers.size());
   const double lo = Percentile(along, options.length_percentile);
   const double hi = Percentile(along, 100.0 - options.length_percentile);
   fit.axis = d;

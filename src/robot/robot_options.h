@@ -21,13 +21,13 @@ struct RobotOptions {
   double contact_radius = 0.08;           ///< plane rule: the handle cluster must come this close to the contact point [m]
   double near_contact_radius = 0.06;      ///< near_contact rule: points within this radius of the contact [m]
   double cylinder_distance_threshold = 0.004;  ///< cylinder RANSAC inlier distance [m]
-  double cylinder_normal_weight = 0.1;    ///< weight of the normal angle in PCL's cylinder distance [0, 1]
+  double cylinder_normal_weight = 0.02;   ///< weight of the normal angle [rad] against the distance [m] in PCL's RANSAC score [0, 1]
   int cylinder_iterations = 1000;         ///< cylinder RANSAC iterations
   double cylinder_min_radius = 0.004;     ///< grasp primitive radius lower limit [m]
   double cylinder_max_radius = 0.04;      ///< grasp primitive radius upper limit [m]
   double cylinder_min_inlier_fraction = 0.3;  ///< fewer inliers (share of the candidates): no handle
   bool refine_cylinder = true;            ///< refine the RANSAC cylinder with Ceres (robust loss)
-  double length_percentile = 2.0;         ///< handle length = percentile range of inlier projections [%]
+  double length_percentile = 1.0;         ///< handle length = percentile range of inlier projections [%]
   bool require_handle = false;            ///< AnalyzeInteraction throws when no handle is found (else reports it)
 
   // Articulation model.
