@@ -6,6 +6,7 @@
 
 #include "robot/articulation_metrics.h"
 #include "robot/grasp_primitive.h"
+#include "robot_render_scene.h"
 #include "robot_test_scenes.h"
 
 namespace cmx {
@@ -144,6 +145,28 @@ TEST(RobotGrasp, ForcedPlaneRuleOnPitcherDoesNotMakeUpAHandle) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("plane rule"), std::string::npos) << e.what();
   }
+}
+
+void ExpectRenderedHandle(const robot_test::RenderedDoor& d, double tol_pos, double tol_radius, double tol_axis_deg) {
+  const GraspPrimitive g = DetectHandle(d.points, d.normals, d.contact, RobotOptions{});
+  std::printf("rendered door (%zu points, %d handle candidates): position %.2f mm, radius %.2f mm, axis %.2f deg, length %.1f mm\n",
+              d.points.size(), g.handle_candidates, 1000 * HandlePositionError(g.cylinder.point, d.handle_center),
+              1000 * RadiusError(g.cylinder.radius, d.handle_radius), AxisAngleErrorDeg(g.cylinder.axis, d.handle_axis),
+              1000 * g.cylinder.length);
+  EXPECT_EQ(g.rule, "plane_outliers");
+  EXPECT_LT(AxisAngleErrorDeg(g.plane.head<3>(), d.door_normal), 1.0);
+  EXPECT_LT(HandlePositionError(g.cylinder.point, d.handle_center), tol_pos);
+  EXPECT_LT(RadiusError(g.cylinder.radius, d.handle_radius), tol_radius);
+  EXPECT_LT(AxisAngleErrorDeg(g.cylinder.axis, d.handle_axis), tol_axis_deg);
+}
+
+TEST(RobotGrasp, RenderedDoorHandleNoiseFree) {
+  // Depth-image sampling and image normals, as the pipeline's model has them.
+  ExpectRenderedHandle(robot_test::RenderDoor(false), 0.01, 0.002, 2.0);
+}
+
+TEST(RobotGrasp, RenderedDoorHandleKinectNoise) {
+  ExpectRenderedHandle(robot_test::RenderDoor(true), 0.02, 0.005, 5.0);
 }
 
 TEST(RobotGrasp, MismatchedNormalsAreAnError) {

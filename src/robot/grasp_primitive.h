@@ -22,14 +22,22 @@ struct CylinderFit {
   double rms = 0;           ///< rms radial residual of the inliers [m]
   std::vector<int> inliers; ///< indices into the fitted points
   bool refined = false;     ///< Ceres refinement ran and converged
+  std::string seed;         ///< which hypothesis won: "ransac" or "pca"
+  double noise_sigma = 0;   ///< robust sigma of the radial residuals [m]
+  double threshold = 0;     ///< inlier distance used in the end [m]
 };
 
-/// RANSAC cylinder (PCL's SampleConsensusModelCylinder, own loop seeded by options.seed) on
-/// points with unit normals, then a robust Ceres refinement. Throws std::runtime_error when
-/// fewer than min_handle_points are given or no cylinder within the radius limits gathers
-/// cylinder_min_inlier_fraction of the points.
+/// Cylinder on points with unit normals. Two hypotheses: RANSAC with PCL's
+/// SampleConsensusModelCylinder (own loop seeded by options.seed; needs usable normals) and the
+/// points' principal axis with a circle fit across it (a bar handle is elongated; needs no
+/// normals, which are poor on a 2 cm bar seen by a noisy sensor). Each is refined with Ceres
+/// (Cauchy loss); the one with more inliers wins; then the threshold widens to noise_factor
+/// robust sigmas of the residuals (at least cylinder_distance_threshold, at least
+/// `noise_sigma` * noise_factor when the caller knows the noise) and the fit is refined again.
+/// Throws std::runtime_error when fewer than min_handle_points are given or no cylinder within
+/// the radius limits gathers cylinder_min_inlier_fraction of the points.
 CylinderFit FitCylinder(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
-                        const RobotOptions& options);
+                        const RobotOptions& options, double noise_sigma = 0);
 
 struct GraspPrimitive {
   std::string rule;                     ///< "plane_outliers" or "near_contact"
@@ -41,6 +49,7 @@ struct GraspPrimitive {
   // Diagnostics.
   Eigen::Vector4d plane = Eigen::Vector4d::Zero();  ///< n.x + d = 0, n towards the camera (plane rule)
   double plane_inlier_fraction = 0;     ///< share of the segment on the plane
+  double plane_noise_sigma = 0;         ///< robust sigma of the segment's plane distances [m]
   int segment_points = 0;
   int handle_candidates = 0;            ///< points fed to the cylinder fit
   std::vector<int> handle_indices;      ///< the candidate points (indices into the segment)

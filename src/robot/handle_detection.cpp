@@ -7,6 +7,7 @@
 #include <pcl/sample_consensus/sac_model_cylinder.h>
 #include <pcl/sample_consensus/sac_model_plane.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -100,6 +101,64 @@ std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3
   return clusters;
 }
 
+struct CylinderModel {
+  Eigen::Vector3d p = Eigen::Vector3d::Zero(), d = Eigen::Vector3d::UnitX();
+  double r = 0;
+};
+
+size_t CountInliers(const std::vector<Eigen::Vector3d>& pts, const CylinderModel& m, double thr) {
+  size_t c = 0;
+  for (const Eigen::Vector3d& x : pts) c += std::abs(RadialDistance(x, m.p, m.d) - m.r) <= thr;
+  return c;
+}
+
+// Principal axis of the points and an algebraic (Kasa) circle fit of their projections across
+// it: min sum (|q|^2 + D q_x + E q_y + F)^2, centre (-D/2, -E/2), r^2 = |centre|^2 - F.
+bool PrincipalAxisSeed(const std::vector<Eigen::Vector3d>& pts, CylinderModel* out) {
+  if (pts.size() < 5) return false;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& x : pts) mean += x;
+  mean /= static_cast<double>(pts.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& x : pts) C += (x - mean) * (x - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  const Eigen::Vector3d d = es.eigenvectors().col(2), e1 = es.eigenvectors().col(1), e2 = es.eigenvectors().col(0);
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& x : pts) {
+    const Eigen::Vector3d row((x - mean).dot(e1), (x - mean).dot(e2), 1.0);
+    A += row * row.transpose();
+    b -= row * (row.x() * row.x() + row.y() * row.y());
+  }
+  const Eigen::Vector3d def = A.ldlt().solve(b);
+  const Eigen::Vector2d c(-0.5 * def.x(), -0.5 * def.y());
+  const double r2 = c.squaredNorm() - def.z();
+  if (!def.allFinite() || !(r2 > 0)) return false;
+  out->p = mean + c.x() * e1 + c.y() * e2;
+  out->d = d;
+  out->r = std::sqrt(r2);
+  return true;
+}
+
+bool Refine(const std::vector<Eigen::Vector3d>& pts, double thr, CylinderModel* m) {
+  std::vector<Eigen::Vector3d> band;
+  for (const Eigen::Vector3d& x : pts) {
+    if (std::abs(RadialDistance(x, m->p, m->d) - m->r) <= 2.5 * thr) band.push_back(x);
+  }
+  CylinderModel r = *m;
+  if (!robot_detail::RefineCylinder(band, thr, r.p, r.d, r.r)) return false;
+  *m = r;
+  return true;
+}
+
+std::runtime_error NoCylinder(const RobotOptions& options, int n, size_t best, int need, double thr) {
+  std::ostringstream s;
+  s << "robot: no cylinder with radius in [" << options.cylinder_min_radius << ", " << options.cylinder_max_radius
+    << "] m fits the " << n << " handle points (best " << best << " within " << thr << " m, need " << need
+    << " = robot.cylinder_min_inlier_fraction of them)";
+  return std::runtime_error(s.str());
+}
+
 void CheckCloud(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals, const char* what) {
   if (points.size() != normals.size()) {
     std::ostringstream s;
@@ -116,7 +175,7 @@ void CheckCloud(const std::vector<Eigen::Vector3f>& points, const std::vector<Ei
 }  // namespace
 
 CylinderFit FitCylinder(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
-                        const RobotOptions& options) {
+                        const RobotOptions& options, double noise_sigma) {
   options.Check();
   CheckCloud(points, normals, "robot: cylinder fit");
   const int n = static_cast<int>(points.size());
@@ -126,77 +185,92 @@ CylinderFit FitCylinder(const std::vector<Eigen::Vector3f>& points, const std::v
       << ")";
     throw std::runtime_error(s.str());
   }
-  const auto cloud = ToPcl(points);
-  const auto cloud_normals = ToPclNormals(normals);
-  pcl::SampleConsensusModelCylinder<pcl::PointXYZ, pcl::Normal> model(cloud);
-  model.setInputNormals(cloud_normals);
-  model.setNormalDistanceWeight(options.cylinder_normal_weight);
-  model.setRadiusLimits(options.cylinder_min_radius, options.cylinder_max_radius);
-
-  std::mt19937_64 rng(options.seed * 0x9E3779B97F4A7C15ull + 2);
-  const auto good = [&](const pcl::Indices& s) {
-    // Two distinct points with non-parallel normals define the axis.
-    if ((points[s[0]] - points[s[1]]).squaredNorm() < 1e-10f) return false;
-    return normals[s[0]].cross(normals[s[1]]).norm() > 1e-3f;
-  };
-  size_t count = 0;
-  const Eigen::VectorXf c = SeededRansac(model, n, 2, options.cylinder_iterations, options.cylinder_distance_threshold, rng, good, &count);
-  const int need = std::max(options.min_handle_points, static_cast<int>(std::ceil(options.cylinder_min_inlier_fraction * n)));
-  const auto no_cylinder = [&](size_t best) {
-    std::ostringstream s;
-    s << "robot: no cylinder with radius in [" << options.cylinder_min_radius << ", " << options.cylinder_max_radius
-      << "] m fits the " << n << " handle points (best " << best << " within robot.cylinder_distance_threshold = "
-      << options.cylinder_distance_threshold << " m, need " << need << " = robot.cylinder_min_inlier_fraction of them)";
-    return std::runtime_error(s.str());
-  };
-  if (c.size() != 7 || count < static_cast<size_t>(options.min_handle_points)) throw no_cylinder(count);
-
-  CylinderFit fit;
-  Eigen::Vector3d p = c.head<3>().cast<double>();
-  Eigen::Vector3d d = c.segment<3>(3).cast<double>().normalized();
-  double r = c[6];
   std::vector<Eigen::Vector3d> pts(n);
   for (int i = 0; i < n; ++i) pts[i] = points[i].cast<double>();
+  double thr = std::max(options.cylinder_distance_threshold, options.noise_factor * noise_sigma);
+  const int need = std::max(options.min_handle_points, static_cast<int>(std::ceil(options.cylinder_min_inlier_fraction * n)));
+  const auto in_limits = [&](const CylinderModel& m) {
+    return m.r >= options.cylinder_min_radius && m.r <= options.cylinder_max_radius && m.d.allFinite() && m.p.allFinite();
+  };
 
-  if (options.refine_cylinder) {
-    // Refine on the points near the RANSAC cylinder (a wider band than the inlier threshold,
-    // the robust loss handles the rest).
-    std::vector<Eigen::Vector3d> band;
-    for (const Eigen::Vector3d& x : pts) {
-      if (std::abs(RadialDistance(x, p, d) - r) <= 2.5 * options.cylinder_distance_threshold) band.push_back(x);
-    }
-    Eigen::Vector3d p2 = p, d2 = d;
-    double r2 = r;
-    if (robot_detail::RefineCylinder(band, options.cylinder_distance_threshold, p2, d2, r2) &&
-        r2 >= options.cylinder_min_radius && r2 <= options.cylinder_max_radius) {
-      p = p2, d = d2, r = r2;
-      fit.refined = true;
+  std::vector<std::pair<std::string, CylinderModel>> hypotheses;
+  {
+    // PCL's cylinder from two points with normals, under our seeded loop.
+    const auto cloud = ToPcl(points);
+    const auto cloud_normals = ToPclNormals(normals);
+    pcl::SampleConsensusModelCylinder<pcl::PointXYZ, pcl::Normal> model(cloud);
+    model.setInputNormals(cloud_normals);
+    model.setNormalDistanceWeight(options.cylinder_normal_weight);
+    model.setRadiusLimits(options.cylinder_min_radius, options.cylinder_max_radius);
+    std::mt19937_64 rng(options.seed * 0x9E3779B97F4A7C15ull + 2);
+    const auto good = [&](const pcl::Indices& s) {
+      // Two distinct points with non-parallel normals define an axis.
+      if ((points[s[0]] - points[s[1]]).squaredNorm() < 1e-10f) return false;
+      return normals[s[0]].cross(normals[s[1]]).norm() > 1e-3f;
+    };
+    size_t count = 0;
+    const Eigen::VectorXf c = SeededRansac(model, n, 2, options.cylinder_iterations, thr, rng, good, &count);
+    if (c.size() == 7) {
+      hypotheses.emplace_back("ransac", CylinderModel{c.head<3>().cast<double>(), c.segment<3>(3).cast<double>().normalized(), c[6]});
     }
   }
+  CylinderModel pca;
+  if (PrincipalAxisSeed(pts, &pca)) hypotheses.emplace_back("pca", pca);
+
+  // Refine each hypothesis on the points near it; keep the one with the most inliers.
+  CylinderFit fit;
+  CylinderModel best;
+  size_t best_count = 0;
+  for (auto& [name, m] : hypotheses) {
+    if (!in_limits(m)) continue;
+    bool refined = false;
+    if (options.refine_cylinder) refined = Refine(pts, thr, &m);
+    if (!in_limits(m)) continue;
+    const size_t count = CountInliers(pts, m, thr);
+    if (count > best_count) best_count = count, best = m, fit.seed = name, fit.refined = refined;
+  }
+  if (best_count < static_cast<size_t>(options.min_handle_points)) throw NoCylinder(options, n, best_count, need, thr);
+
+  // Widen the threshold to the noise the residuals show, and refine again.
+  for (int round = 0; round < 3 && options.noise_factor > 0; ++round) {
+    std::vector<double> e;
+    for (const Eigen::Vector3d& x : pts) {
+      const double r = std::abs(RadialDistance(x, best.p, best.d) - best.r);
+      if (r <= 2.5 * thr) e.push_back(r);
+    }
+    fit.noise_sigma = 1.4826 * Percentile(e, 50.0);
+    const double widened = std::max(thr, options.noise_factor * fit.noise_sigma);
+    if (widened <= 1.1 * thr) break;
+    thr = widened;
+    CylinderModel m = best;
+    if (options.refine_cylinder && Refine(pts, thr, &m) && in_limits(m)) best = m;
+  }
+
   // Deterministic sign: the largest component of the axis is positive.
+  Eigen::Vector3d d = best.d.normalized();
   int k = 0;
   d.cwiseAbs().maxCoeff(&k);
   if (d[k] < 0) d = -d;
-
   std::vector<double> along;
   double ss = 0;
   for (int i = 0; i < n; ++i) {
-    const double e = RadialDistance(pts[i], p, d) - r;
-    if (std::abs(e) <= options.cylinder_distance_threshold) {
+    const double e = RadialDistance(pts[i], best.p, d) - best.r;
+    if (std::abs(e) <= thr) {
       fit.inliers.push_back(i);
-      along.push_back(d.dot(pts[i] - p));
+      along.push_back(d.dot(pts[i] - best.p));
       ss += e * e;
     }
   }
   // The consensus that counts is the refined cylinder's (radial distance only).
-  if (static_cast<int>(fit.inliers.size()) < need) throw no_cylinder(fit.inliers.size());
+  if (static_cast<int>(fit.inliers.size()) < need) throw NoCylinder(options, n, fit.inliers.size(), need, thr);
   const double lo = Percentile(along, options.length_percentile);
   const double hi = Percentile(along, 100.0 - options.length_percentile);
   fit.axis = d;
-  fit.point = p + d * (0.5 * (lo + hi));
-  fit.radius = r;
+  fit.point = best.p + d * (0.5 * (lo + hi));
+  fit.radius = best.r;
   fit.length = hi - lo;
   fit.rms = std::sqrt(ss / fit.inliers.size());
+  fit.threshold = thr;
   return fit;
 }
 
@@ -215,39 +289,73 @@ GraspPrimitive DetectHandle(const std::vector<Eigen::Vector3f>& points, const st
     const auto cloud = ToPcl(points);
     pcl::SampleConsensusModelPlane<pcl::PointXYZ> plane_model(cloud);
     std::mt19937_64 rng(options.seed * 0x9E3779B97F4A7C15ull + 1);
+    // Hypotheses are scored on a seeded subset of a large segment (the plane is most of it);
+    // inliers and the refit use every point.
+    std::vector<Eigen::Vector3f> subset = points;
+    if (n > options.plane_max_points) {
+      std::vector<int> order(n);
+      for (int i = 0; i < n; ++i) order[i] = i;
+      for (int i = 0; i < options.plane_max_points; ++i) {  // partial Fisher-Yates, portable
+        const int j = i + static_cast<int>(rng() % static_cast<unsigned long long>(n - i));
+        std::swap(order[i], order[j]);
+      }
+      order.resize(options.plane_max_points);
+      std::sort(order.begin(), order.end());
+      subset.clear();
+      for (int i : order) subset.push_back(points[i]);
+    }
+    pcl::SampleConsensusModelPlane<pcl::PointXYZ> subset_model(subset.size() == points.size() ? cloud : ToPcl(subset));
     const auto good = [&](const pcl::Indices& s) {
-      return (points[s[1]] - points[s[0]]).cross(points[s[2]] - points[s[0]]).norm() > 1e-5f;
+      return (subset[s[1]] - subset[s[0]]).cross(subset[s[2]] - subset[s[0]]).norm() > 1e-5f;
     };
     size_t count = 0;
-    Eigen::VectorXf c = SeededRansac(plane_model, n, 3, options.plane_iterations, options.plane_distance_threshold, rng, good, &count);
+    Eigen::VectorXf c = SeededRansac(subset_model, static_cast<int>(subset.size()), 3, options.plane_iterations,
+                                     options.plane_distance_threshold, rng, good, &count);
     if (c.size() != 4) throw std::runtime_error("robot: handle detection: no plane could be fitted to the object segment");
     pcl::Indices inliers;
     plane_model.selectWithinDistance(c, options.plane_distance_threshold, inliers);
     Eigen::VectorXf refined;
     plane_model.optimizeModelCoefficients(inliers, c, refined);  // least squares on the inliers
     if (refined.size() == 4 && refined.allFinite()) c = refined;
-    Eigen::Vector4d plane = c.cast<double>();
-    plane /= plane.head<3>().norm();
-    if (plane[3] < 0) plane = -plane;  // the camera (origin) on the positive side
-    g.plane = plane;
+    const auto to_plane = [](const Eigen::VectorXf& coefficients) {
+      Eigen::Vector4d p = coefficients.cast<double>();
+      p /= p.head<3>().norm();
+      return p[3] < 0 ? Eigen::Vector4d(-p) : p;  // the camera (origin) on the positive side
+    };
+    g.plane = to_plane(c);
     plane_model.selectWithinDistance(c, options.plane_distance_threshold, inliers);
     g.plane_inlier_fraction = static_cast<double>(inliers.size()) / n;
+    // The rule is decided at the fixed threshold (a wider one would make a curved body planar).
     if (rule == "auto") rule = g.plane_inlier_fraction >= options.planar_min_inlier_fraction ? "plane" : "near_contact";
+    // Sensor noise from the plane residuals (inliers at the fixed threshold: truncated at
+    // about 1.5 sigma, so the estimate runs ~10% low); the plane is then refitted at
+    // noise_factor sigmas, at most 4x the fixed threshold.
+    std::vector<double> dist;
+    for (const auto i : inliers) dist.push_back(std::abs(g.plane.head<3>().dot(points[i].cast<double>()) + g.plane[3]));
+    g.plane_noise_sigma = dist.empty() ? 0.0 : 1.4826 * Percentile(dist, 50.0);
+    const double thr = std::min(4 * options.plane_distance_threshold,
+                                std::max(options.plane_distance_threshold, options.noise_factor * g.plane_noise_sigma));
+    if (thr > options.plane_distance_threshold) {
+      plane_model.selectWithinDistance(c, thr, inliers);
+      plane_model.optimizeModelCoefficients(inliers, c, refined);
+      if (refined.size() == 4 && refined.allFinite()) g.plane = to_plane(refined);
+    }
   }
 
   if (rule == "plane") {
     g.rule = "plane_outliers";
+    const double off_min = std::max(options.off_plane_min_distance, 3.0 * g.plane_noise_sigma);
     std::vector<int> off;
     for (int i = 0; i < n; ++i) {
       const double s = g.plane.head<3>().dot(points[i].cast<double>()) + g.plane[3];
-      if (s >= options.off_plane_min_distance && s <= options.off_plane_max_distance) off.push_back(i);
+      if (s >= off_min && s <= options.off_plane_max_distance) off.push_back(i);
     }
     std::ostringstream where;
     where.precision(3);
     where << "robot: handle detection (plane rule, " << n << " segment points, " << 100 * g.plane_inlier_fraction
           << "% on the plane): ";
     if (off.empty()) {
-      where << "no point stands " << options.off_plane_min_distance << "-" << options.off_plane_max_distance
+      where << "no point stands " << off_min << "-" << options.off_plane_max_distance
             << " m in front of the plane (robot.off_plane_min_distance / max_distance); no handle";
       throw std::runtime_error(where.str());
     }
@@ -284,7 +392,7 @@ GraspPrimitive DetectHandle(const std::vector<Eigen::Vector3f>& points, const st
   std::vector<Eigen::Vector3f> hp, hn;
   for (int i : g.handle_indices) hp.push_back(points[i]), hn.push_back(normals[i]);
   try {
-    g.cylinder = FitCylinder(hp, hn, options);
+    g.cylinder = FitCylinder(hp, hn, options, g.rule == "plane_outliers" ? g.plane_noise_sigma : 0.0);
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(std::string("robot: handle detection (") + g.rule + " rule): " + e.what());
   }

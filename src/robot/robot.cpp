@@ -15,6 +15,7 @@ void RobotOptions::Check() const {
   CheckOneOf("robot.handle_rule", handle_rule, {"auto", "plane", "near_contact"});
   CheckPositive("robot.plane_distance_threshold", plane_distance_threshold);
   CheckRange("robot.plane_iterations", plane_iterations, 1, 1000000);
+  CheckRange("robot.plane_max_points", plane_max_points, 100, 100000000);
   CheckRange("robot.planar_min_inlier_fraction", planar_min_inlier_fraction, 0.0, 1.0);
   CheckPositive("robot.off_plane_min_distance", off_plane_min_distance);
   CheckRange("robot.off_plane_max_distance", off_plane_max_distance, off_plane_min_distance, 10.0);
@@ -23,6 +24,7 @@ void RobotOptions::Check() const {
   CheckPositive("robot.contact_radius", contact_radius);
   CheckPositive("robot.near_contact_radius", near_contact_radius);
   CheckPositive("robot.cylinder_distance_threshold", cylinder_distance_threshold);
+  CheckRange("robot.noise_factor", noise_factor, 0.0, 100.0);
   CheckRange("robot.cylinder_normal_weight", cylinder_normal_weight, 0.0, 1.0);
   CheckRange("robot.cylinder_iterations", cylinder_iterations, 1, 1000000);
   CheckPositive("robot.cylinder_min_radius", cylinder_min_radius);

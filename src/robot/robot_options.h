@@ -11,16 +11,18 @@ struct RobotOptions {
 
   // Handle detection (§5.1.1).
   std::string handle_rule = "auto";       ///< "auto" | "plane" (plane outliers) | "near_contact"
-  double plane_distance_threshold = 0.006;  ///< plane RANSAC inlier distance [m]
+  double plane_distance_threshold = 0.006;  ///< plane inlier distance, at least (widened with the noise) [m]
   int plane_iterations = 500;             ///< plane RANSAC iterations
+  int plane_max_points = 5000;            ///< plane hypotheses are scored on a seeded subset of this size
   double planar_min_inlier_fraction = 0.5;  ///< auto: plane rule if this share of the segment is on the plane
-  double off_plane_min_distance = 0.012;  ///< handle candidates stand at least this far in front of the plane [m]
+  double off_plane_min_distance = 0.012;  ///< handle candidates stand at least this far (and 3 noise sigmas) in front of the plane [m]
   double off_plane_max_distance = 0.15;   ///< ... and at most this far [m]
   double cluster_tolerance = 0.015;       ///< Euclidean clustering of handle candidates: neighbour distance [m]
   int min_handle_points = 15;             ///< fewer candidate / cylinder points than this: no handle
   double contact_radius = 0.08;           ///< plane rule: the handle cluster must come this close to the contact point [m]
   double near_contact_radius = 0.06;      ///< near_contact rule: points within this radius of the contact [m]
-  double cylinder_distance_threshold = 0.004;  ///< cylinder RANSAC inlier distance [m]
+  double cylinder_distance_threshold = 0.004;  ///< cylinder inlier distance, at least (widened with the noise) [m]
+  double noise_factor = 2.5;              ///< inlier thresholds widen to this many estimated noise sigmas (0 = fixed)
   double cylinder_normal_weight = 0.02;   ///< weight of the normal angle [rad] against the distance [m] in PCL's RANSAC score [0, 1]
   int cylinder_iterations = 1000;         ///< cylinder RANSAC iterations
   double cylinder_min_radius = 0.004;     ///< grasp primitive radius lower limit [m]
@@ -46,8 +48,9 @@ struct RobotOptions {
   void ForEachField(F&& f) {
     f("seed", seed, "seed of the RANSAC draws");
     f("handle_rule", handle_rule, "handle detection rule: auto | plane | near_contact");
-    f("plane_distance_threshold", plane_distance_threshold, "plane RANSAC inlier distance [m]");
+    f("plane_distance_threshold", plane_distance_threshold, "plane inlier distance, lower bound [m]");
     f("plane_iterations", plane_iterations, "plane RANSAC iterations");
+    f("plane_max_points", plane_max_points, "score plane hypotheses on at most this many points");
     f("planar_min_inlier_fraction", planar_min_inlier_fraction, "auto rule: min plane inlier share for the plane rule [0,1]");
     f("off_plane_min_distance", off_plane_min_distance, "handle candidates: min distance in front of the plane [m]");
     f("off_plane_max_distance", off_plane_max_distance, "handle candidates: max distance in front of the plane [m]");
@@ -55,7 +58,8 @@ struct RobotOptions {
     f("min_handle_points", min_handle_points, "min handle candidate / cylinder points");
     f("contact_radius", contact_radius, "plane rule: max distance of the handle cluster to the contact [m]");
     f("near_contact_radius", near_contact_radius, "near_contact rule: neighbourhood radius of the contact [m]");
-    f("cylinder_distance_threshold", cylinder_distance_threshold, "cylinder RANSAC inlier distance [m]");
+    f("cylinder_distance_threshold", cylinder_distance_threshold, "cylinder inlier distance, lower bound [m]");
+    f("noise_factor", noise_factor, "plane / cylinder thresholds widen to this many estimated noise sigmas (0 = fixed)");
     f("cylinder_normal_weight", cylinder_normal_weight, "cylinder distance: weight of the normal angle [0,1]");
     f("cylinder_iterations", cylinder_iterations, "cylinder RANSAC iterations");
     f("cylinder_min_radius", cylinder_min_radius, "grasp primitive min radius [m]");
