@@ -158,3 +158,49 @@ TEST(RobotMetrics, Definitions) {
 
 }  // namespace
 }  // namespace cmx
+
+namespace cmx {
+namespace {
+
+TEST(RobotMetrics, ScoreRobotUnitsAndApplicability) {
+  RobotSummary e;
+  e.joint_type = "revolute";
+  e.joint_axis = Eigen::Vector3d(0, 0, -1);  // sign-free
+  e.joint_point = Eigen::Vector3d(0.005, 0, 0.3);
+  e.range_lo = 0;
+  e.range_hi = 44 * M_PI / 180;
+  e.has_grasp = true;
+  e.handle_center = Eigen::Vector3d(0.7, 0.003, 1.0);
+  e.handle_axis = Eigen::Vector3d(1, 0, 0);
+  e.handle_radius = 0.012;
+  RobotTruth t;
+  t.joint_type = "revolute";
+  t.joint_axis = Eigen::Vector3d::UnitZ();
+  t.range_hi = 45 * M_PI / 180;
+  t.contact_point = Eigen::Vector3d(0.7, 0, 1.0);
+  t.has_handle = true;
+  t.handle_center = Eigen::Vector3d(0.7, 0, 1.0);
+  t.handle_axis = Eigen::Vector3d(-1, 0, 0);
+  t.handle_radius = 0.011;
+  const RobotScores s = ScoreRobot(e, t);
+  EXPECT_TRUE(s.joint_type_correct);
+  EXPECT_NEAR(s.axis_error_deg, 0.0, 1e-9);
+  EXPECT_NEAR(s.axis_line_distance_mm, 5.0, 1e-9);
+  EXPECT_NEAR(s.range_error, 1.0, 1e-9);
+  EXPECT_EQ(s.range_unit, "deg");
+  EXPECT_NEAR(s.handle_position_error_mm, 3.0, 1e-9);
+  EXPECT_NEAR(s.handle_radius_error_mm, 1.0, 1e-9);
+  const Json j = RobotScoresToJson(e, s);
+  EXPECT_TRUE(j["range_error_mm"].is_null());
+  EXPECT_NEAR(j["range_error_deg"].get<double>(), 1.0, 1e-9);
+  // Wrong type: no joint scores, still handle scores.
+  t.joint_type = "prismatic";
+  const RobotScores w = ScoreRobot(e, t);
+  EXPECT_FALSE(w.joint_type_correct);
+  EXPECT_FALSE(w.joint);
+  EXPECT_TRUE(RobotScoresToJson(e, w)["axis_error_deg"].is_null());
+  EXPECT_TRUE(w.handle);
+}
+
+}  // namespace
+}  // namespace cmx

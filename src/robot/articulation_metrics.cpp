@@ -34,4 +34,48 @@ double HandlePositionError(const Eigen::Vector3d& estimated_center, const Eigen:
 
 double RadiusError(double estimated_radius, double true_radius) { return std::abs(estimated_radius - true_radius); }
 
+RobotScores ScoreRobot(const RobotSummary& e, const RobotTruth& t) {
+  RobotScores s;
+  s.joint_type_correct = e.joint_type == t.joint_type;
+  if (s.joint_type_correct && t.joint_type != "free") {
+    s.joint = true;
+    s.axis_error_deg = AxisAngleErrorDeg(e.joint_axis, t.joint_axis);
+    const double range = RangeError(e.range_lo, e.range_hi, t.range_lo, t.range_hi);
+    if (t.joint_type == "revolute") {
+      s.axis_line_distance_mm = 1000 * AxisLineDistance(e.joint_point, e.joint_axis, t.joint_pivot, t.joint_axis, t.contact_point);
+      s.range_error = range * 180.0 / M_PI;
+      s.range_unit = "deg";
+    } else {
+      s.range_error = 1000 * range;
+      s.range_unit = "mm";
+    }
+  }
+  if (e.has_grasp && t.has_handle) {
+    s.handle = true;
+    s.handle_position_error_mm = 1000 * HandlePositionError(e.handle_center, t.handle_center);
+    s.handle_axis_error_deg = AxisAngleErrorDeg(e.handle_axis, t.handle_axis);
+    s.radius_known = t.handle_radius > 0;
+    if (s.radius_known) s.handle_radius_error_mm = 1000 * RadiusError(e.handle_radius, t.handle_radius);
+  }
+  return s;
+}
+
+nlohmann::ordered_json RobotScoresToJson(const RobotSummary& e, const RobotScores& s) {
+  using J = nlohmann::ordered_json;
+  J j;
+  j["joint_type"] = e.joint_type;
+  j["joint_type_correct"] = s.joint_type_correct;
+  j["joint_confidence"] = e.confidence;
+  j["axis_error_deg"] = s.joint ? J(s.axis_error_deg) : J();
+  j["axis_line_distance_mm"] = s.joint && s.range_unit == "deg" ? J(s.axis_line_distance_mm) : J();
+  j["range_error_deg"] = s.joint && s.range_unit == "deg" ? J(s.range_error) : J();
+  j["range_error_mm"] = s.joint && s.range_unit == "mm" ? J(s.range_error) : J();
+  j["handle_detected"] = e.has_grasp;
+  j["handle_rule"] = e.rule;
+  j["handle_position_error_mm"] = s.handle ? J(s.handle_position_error_mm) : J();
+  j["handle_axis_error_deg"] = s.handle ? J(s.handle_axis_error_deg) : J();
+  j["handle_radius_error_mm"] = s.handle && s.radius_known ? J(s.handle_radius_error_mm) : J();
+  return j;
+}
+
 }  // namespace cmx
