@@ -22,11 +22,24 @@ int main(int argc, char** argv) {
     std::cout << "cmx " << cmx::CmxVersion() << " (" << cmx::CmxGitCommit() << ")\n";
   });
   auto* help = app.add_subcommand("help", "list the subcommands");
-  help->callback([&app] { std::cout << app.help(); });
+  help->callback([&app] { std::cout << app.get_formatter()->make_help(&app, "cmx", CLI::AppFormatMode::Normal); });
 
   // The subcommand table: only what exists is listed.
   cmx::app::AddInfoCommand(app);
   cmx::app::AddDemoCommand(app);
+
+  // CLI11 reads an unknown word as a stray positional; name it instead.
+  for (int i = 1; i < argc; ++i) {
+    const std::string word = argv[i];
+    if (word.empty() || word[0] == '-') continue;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) known |= sub->check_name(word);
+    if (!known) {
+      std::cerr << "error: unknown subcommand \"" << word << "\" (see cmx help)\n";
+      return 2;
+    }
+    break;
+  }
 
   app.parse_complete_callback([&] {
     cmx::SetLogLevel(quiet ? cmx::LogLevel::kQuiet : verbosity > 0 ? cmx::LogLevel::kVerbose : cmx::LogLevel::kInfo);

@@ -165,8 +165,7 @@ RgbdFrame RgbdSequenceReader::ReadFrame(int i) const {
     Fail(rgb_file, "color image is " + std::to_string(frame.color.width) + "x" + std::to_string(frame.color.height) +
                        " but its depth image is " + std::to_string(raw.width) + "x" + std::to_string(raw.height));
   frame.depth = DepthImage(raw.width, raw.height);
-  const float inv_scale = static_cast<float>(1.0 / camera_.depth_scale);
-  for (size_t p = 0; p < raw.data.size(); ++p) frame.depth.data[p] = raw.data[p] * inv_scale;
+  for (size_t p = 0; p < raw.data.size(); ++p) frame.depth.data[p] = static_cast<float>(raw.data[p] / camera_.depth_scale);
   return frame;
 }
 
