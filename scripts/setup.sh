@@ -21,7 +21,7 @@ if ((${#missing[@]})); then
   echo "installing ${#missing[@]} Debian packages (PCL's install takes about 5 minutes)..." >&2
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq
-  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
