@@ -158,6 +158,52 @@ TEST(RobotArticulation, TumblingMotionIsFree) {
   EXPECT_GT(m.confidence, 0.5);
 }
 
+// Noise about a point of the object (as a pose estimate's error is distributed).
+Eigen::Isometry3d PerturbAbout(const Eigen::Isometry3d& T, const Eigen::Vector3d& c, double rot_sigma, double trans_sigma,
+                               std::mt19937_64& rng) {
+  const Eigen::Vector3d ct = T * c;
+  Eigen::Isometry3d N = Perturb(Eigen::Isometry3d::Identity(), rot_sigma, trans_sigma, rng);
+  N.translation() += ct - N.linear() * ct;
+  return N * T;
+}
+
+TEST(RobotArticulation, TolerancesWidenWithPoseNoise) {
+  // 1 cm per-axis pose noise at the handle (rms 17 mm, beyond the fixed 15 mm tolerance): the
+  // jitter estimate widens the tolerance, the hinge stays a hinge ...
+  const Hinge h;
+  std::vector<Eigen::Isometry3d> motions = h.Motions();
+  std::mt19937_64 rng(21);
+  for (int t = 1; t < h.frames; ++t) motions[t] = PerturbAbout(motions[t], h.handle, 0.5 * kDeg, 0.010, rng);
+  const ArticulationModel m = FitArticulation(motions, h.handle, RobotOptions{});
+  ASSERT_EQ(m.type, "revolute") << m.reason;
+  EXPECT_NEAR(m.noise_position, std::sqrt(3.0) * 0.010, 0.006);
+  EXPECT_GT(m.position_tolerance, RobotOptions{}.position_tolerance);
+  EXPECT_LT(AxisAngleErrorDeg(m.axis, h.axis), 2.0);
+  EXPECT_LT(AxisLineDistance(m.point, m.axis, h.pivot, h.axis, h.handle), 0.02);
+  // ... and with fixed tolerances it would not be.
+  RobotOptions fixed;
+  fixed.noise_factor = 0;
+  EXPECT_EQ(FitArticulation(motions, h.handle, fixed).type, "free");
+}
+
+TEST(RobotArticulation, NoisyTumbleStaysFree) {
+  const Eigen::Vector3d handle(0.0, 0.0, 1.2), centre(0.05, 0.02, 1.25);
+  const int n = 50;
+  std::mt19937_64 rng(4);
+  std::vector<Eigen::Isometry3d> motions;
+  for (int t = 0; t < n; ++t) {
+    const double s = t / (n - 1.0);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = (Eigen::AngleAxisd(140 * kDeg * Smooth(s), Eigen::Vector3d::UnitZ()) *
+                  Eigen::AngleAxisd(60 * kDeg * std::sin(M_PI * s), Eigen::Vector3d::UnitX()))
+                     .toRotationMatrix();
+    T.translation() = centre + Eigen::Vector3d(0.25 * s, -0.15 * std::sin(M_PI * s), 0.0) - T.linear() * centre;
+    motions.push_back(t == 0 ? T : PerturbAbout(T, handle, 0.5 * kDeg, 0.005, rng));
+  }
+  const ArticulationModel m = FitArticulation(motions, handle, RobotOptions{});
+  EXPECT_EQ(m.type, "free") << m.reason;
+}
+
 TEST(RobotArticulation, NoMotionIsFreeWithZeroConfidence) {
   const std::vector<Eigen::Isometry3d> motions(10, Eigen::Isometry3d::Identity());
   const ArticulationModel m = FitArticulation(motions, Eigen::Vector3d(0, 0, 1), RobotOptions{});

@@ -130,6 +130,24 @@ Candidate FitPrismatic(const std::vector<Eigen::Isometry3d>& T, const Eigen::Vec
   return c;
 }
 
+// Frame-to-frame jitter of the pose series: second differences of the reference point's
+// positions and of the rotation increments. For white noise of sigma per axis a second
+// difference has variance 6 sigma^2 per axis, and the median of a chi(3) variable is 1.538, so
+// sigma = median |second difference| / (sqrt(6) 1.538). A smooth motion adds only its
+// acceleration * dt^2 (about a millimetre for a door opened in 2 s at 30 fps).
+void EstimateJitter(const std::vector<Eigen::Isometry3d>& T, const Eigen::Vector3d& ref, double* sigma_pos, double* sigma_rot) {
+  std::vector<double> ep, er;
+  for (size_t t = 1; t + 1 < T.size(); ++t) {
+    ep.push_back((T[t + 1] * ref - 2.0 * (T[t] * ref) + T[t - 1] * ref).norm());
+    const Eigen::AngleAxisd a(T[t + 1].linear() * T[t].linear().transpose());
+    const Eigen::AngleAxisd b(T[t].linear() * T[t - 1].linear().transpose());
+    er.push_back((a.angle() * a.axis() - b.angle() * b.axis()).norm());
+  }
+  const double k = 1.0 / (std::sqrt(6.0) * 1.538);
+  *sigma_pos = k * Median(ep);
+  *sigma_rot = k * Median(er);
+}
+
 struct RobustFit {
   Candidate cand;
   std::vector<int> inlier;  // per frame
@@ -210,12 +228,23 @@ ArticulationModel FitArticulation(const std::vector<Eigen::Isometry3d>& motions,
   const int trim = std::max(0, std::min(options.trim_frames, (n - options.min_frames) / 2));
 
   ArticulationModel m;
+  // Tolerances widen with the pose noise: a joint fit to poses with per-axis noise sigma has an
+  // rms residual of about sqrt(3) sigma.
+  double sigma_pos = 0, sigma_rot = 0;
+  EstimateJitter(motions, reference_point, &sigma_pos, &sigma_rot);
+  m.noise_position = std::sqrt(3.0) * sigma_pos;
+  m.noise_rotation_deg = std::sqrt(3.0) * sigma_rot * kRadToDeg;
+  RobotOptions o = options;
+  o.position_tolerance = std::max(options.position_tolerance, options.noise_factor * m.noise_position);
+  o.rotation_tolerance_deg = std::max(options.rotation_tolerance_deg, options.noise_factor * m.noise_rotation_deg);
+  m.position_tolerance = o.position_tolerance;
+  m.rotation_tolerance_deg = o.rotation_tolerance_deg;
   for (int t = 0; t < n; ++t) {
     m.max_rotation_deg = std::max(m.max_rotation_deg, RotationAngle(motions[t].linear()) * kRadToDeg);
     m.max_displacement = std::max(m.max_displacement, (motions[t] * reference_point - reference_point).norm());
   }
-  const RobustFit rev = FitRobust(FitRevolute, motions, reference_point, trim, options);
-  const RobustFit pri = FitRobust(FitPrismatic, motions, reference_point, trim, options);
+  const RobustFit rev = FitRobust(FitRevolute, motions, reference_point, trim, o);
+  const RobustFit pri = FitRobust(FitPrismatic, motions, reference_point, trim, o);
   m.revolute = rev.summary;
   m.prismatic = pri.summary;
 
@@ -236,7 +265,7 @@ ArticulationModel FitArticulation(const std::vector<Eigen::Isometry3d>& motions,
   if (m.max_displacement < options.min_motion && m.max_rotation_deg < options.prismatic_max_rotation_deg) {
     why << "no significant motion (contact point moves " << m.max_displacement * 1000 << " mm, rotation "
         << m.max_rotation_deg << " deg)";
-  } else if (pri.summary.valid && pri.summary.rms_position <= options.position_tolerance &&
+  } else if (pri.summary.valid && pri.summary.rms_position <= o.position_tolerance &&
              inlier_rotation < options.prismatic_max_rotation_deg) {
     chosen = &pri;
     m.type = "prismatic";
@@ -268,16 +297,29 @@ ArticulationModel FitArticulation(const std::vector<Eigen::Isometry3d>& motions,
     m.rms_position = chosen->summary.rms_position;
     m.rms_rotation_deg = chosen->summary.rms_rotation_deg;
     m.confidence = conf(*chosen);
-    bool first = true;
+    // Range: min / max of a moving median over the inlier frames (symmetric windows shrinking
+    // at the ends, so a monotonic noise-free series keeps its values exactly).
+    std::vector<int> frames;
     for (int t = 0; t < n; ++t) {
-      if (!m.inlier[t]) continue;
-      m.range_lo = first ? m.values[t] : std::min(m.range_lo, m.values[t]);
-      m.range_hi = first ? m.values[t] : std::max(m.range_hi, m.values[t]);
-      first = false;
+      if (m.inlier[t]) frames.push_back(t);
+    }
+    m.values_smoothed = m.values;
+    const int f = static_cast<int>(frames.size()), h = options.range_smoothing / 2;
+    for (int i = 0; i < f; ++i) {
+      const int w = std::min({h, i, f - 1 - i});
+      std::vector<double> window;
+      for (int j = i - w; j <= i + w; ++j) window.push_back(m.values[frames[j]]);
+      m.values_smoothed[frames[i]] = Median(window);
+    }
+    for (int i = 0; i < f; ++i) {
+      const double v = m.values_smoothed[frames[i]];
+      m.range_lo = i == 0 ? v : std::min(m.range_lo, v);
+      m.range_hi = i == 0 ? v : std::max(m.range_hi, v);
     }
   } else {
     m.type = "free";
     m.values.assign(n, 0.0);
+    m.values_smoothed.assign(n, 0.0);
     m.inlier.assign(n, 1);
     m.position_residual.assign(n, 0.0);
     m.rotation_residual_deg.assign(n, 0.0);

@@ -9,7 +9,9 @@
 // fixed at the foot of the reference point). Prismatic: T_t x = x + d_t u, u the principal
 // direction of the reference point's displacements. Robust: trim_frames at each end are left
 // out of the fit, then frames whose residual exceeds outlier_sigma robust sigmas are dropped
-// and the fit repeated. Values (angle / distance) are reported for every frame.
+// and the fit repeated. Values (angle / distance) are reported for every frame. The joint
+// tolerances widen to noise_factor times the pose jitter (second differences), so noisy poses
+// of a hinge stay a hinge while a tumbling motion's systematic residual stays "free".
 #include <Eigen/Geometry>
 #include <string>
 #include <vector>
@@ -31,12 +33,16 @@ struct ArticulationModel {
   Eigen::Vector3d axis = Eigen::Vector3d::Zero();   ///< unit: rotation axis / slide direction (zero for free)
   Eigen::Vector3d point = Eigen::Vector3d::Zero();  ///< revolute: axis point nearest the reference [m]
   std::vector<double> values;   ///< per frame: angle [rad] (revolute) / distance [m] (prismatic), 0 at onset
-  std::vector<int> inlier;      ///< per frame: 1 if used by the final fit
-  double range_lo = 0, range_hi = 0;  ///< min / max of values over inlier frames
+  std::vector<double> values_smoothed;  ///< moving median (range_smoothing frames) over inlier frames; outliers keep their raw value
+  std::vector<int> inlier;      ///< per frame: 1 if its residual is within the robust threshold
+  double range_lo = 0, range_hi = 0;  ///< min / max of values_smoothed over inlier frames
   std::vector<double> position_residual;   ///< per frame, at the reference point [m]
   std::vector<double> rotation_residual_deg;  ///< per frame [deg]
   double rms_position = 0, rms_rotation_deg = 0;  ///< of the chosen model over inlier frames
   double confidence = 0;        ///< [0, 1]: exp(-score^2 / 2) * inlier share; free: 1 - best joint's
+  double noise_position = 0;      ///< pose jitter at the reference point, as an rms residual [m]
+  double noise_rotation_deg = 0;  ///< rotation jitter, as an rms residual [deg]
+  double position_tolerance = 0, rotation_tolerance_deg = 0;  ///< used: the options' widened to noise_factor x jitter
   double max_rotation_deg = 0;  ///< largest observed rotation from onset
   double max_displacement = 0;  ///< largest observed displacement of the reference point [m]
   JointFitSummary revolute, prismatic;  ///< both candidate fits, for the record

@@ -38,6 +38,7 @@ void RobotOptions::Check() const {
   CheckPositive("robot.rotation_tolerance_deg", rotation_tolerance_deg);
   CheckRange("robot.prismatic_max_rotation_deg", prismatic_max_rotation_deg, 0.0, 180.0);
   CheckNonNegative("robot.min_motion", min_motion);
+  CheckRange("robot.range_smoothing", range_smoothing, 1, 1001);
   CheckNonNegative("robot.approach_distance", approach_distance);
 }
 
@@ -102,7 +103,7 @@ RobotResult AnalyzeInteraction(const RobotInput& input, const RobotOptions& opti
   const bool joint = r.articulation.type != "free";
   for (size_t t = 0; t < input.motions.size(); ++t) {
     r.grasp_observed.push_back({input.timestamps[t], input.motions[t] * T_cam_grasp});
-    const Eigen::Isometry3d M = joint ? JointMotion(r.articulation, r.articulation.values[t]) : input.motions[t];
+    const Eigen::Isometry3d M = joint ? JointMotion(r.articulation, r.articulation.values_smoothed[t]) : input.motions[t];
     r.grasp_model.push_back({input.timestamps[t], M * T_cam_grasp});
   }
   return r;
@@ -157,6 +158,7 @@ OJson RobotResultToJson(int k, const RobotResult& r) {
     a["unit"] = revolute ? "rad" : "m";
     if (revolute) a["range_deg"] = OJson::array({m.range_lo * 180 / M_PI, m.range_hi * 180 / M_PI});
     a["values"] = m.values;
+    a["values_smoothed"] = m.values_smoothed;
     a["inlier"] = m.inlier;
     a["position_residual"] = m.position_residual;
     a["rotation_residual_deg"] = m.rotation_residual_deg;
@@ -165,6 +167,10 @@ OJson RobotResultToJson(int k, const RobotResult& r) {
   a["rms_rotation_deg"] = m.rms_rotation_deg;
   a["confidence"] = m.confidence;
   a["reason"] = m.reason;
+  a["noise_position"] = m.noise_position;
+  a["noise_rotation_deg"] = m.noise_rotation_deg;
+  a["position_tolerance"] = m.position_tolerance;
+  a["rotation_tolerance_deg"] = m.rotation_tolerance_deg;
   a["max_rotation_deg"] = m.max_rotation_deg;
   a["max_displacement"] = m.max_displacement;
   const auto fit = [](const JointFitSummary& f) {

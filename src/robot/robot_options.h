@@ -22,7 +22,7 @@ struct RobotOptions {
   double contact_radius = 0.08;           ///< plane rule: the handle cluster must come this close to the contact point [m]
   double near_contact_radius = 0.06;      ///< near_contact rule: points within this radius of the contact [m]
   double cylinder_distance_threshold = 0.004;  ///< cylinder inlier distance, at least (widened with the noise) [m]
-  double noise_factor = 2.5;              ///< inlier thresholds widen to this many estimated noise sigmas (0 = fixed)
+  double noise_factor = 2.5;              ///< plane / cylinder thresholds and joint tolerances widen to this many estimated noise sigmas (0 = fixed)
   double cylinder_normal_weight = 0.02;   ///< weight of the normal angle [rad] against the distance [m] in PCL's RANSAC score [0, 1]
   int cylinder_iterations = 1000;         ///< cylinder RANSAC iterations
   double cylinder_min_radius = 0.004;     ///< grasp primitive radius lower limit [m]
@@ -40,6 +40,7 @@ struct RobotOptions {
   double rotation_tolerance_deg = 3.0;    ///< rms rotation residual a joint may have [deg]
   double prismatic_max_rotation_deg = 5.0;  ///< a slide rotates less than this [deg]
   double min_motion = 0.005;              ///< less motion of the contact point than this: no joint [m]
+  int range_smoothing = 5;                ///< moving-median window for the joint range and the model path [frames, 1 = off]
 
   // Exports.
   double approach_distance = 0.10;        ///< pre-grasp stand-off along the approach direction [m]
@@ -59,7 +60,7 @@ struct RobotOptions {
     f("contact_radius", contact_radius, "plane rule: max distance of the handle cluster to the contact [m]");
     f("near_contact_radius", near_contact_radius, "near_contact rule: neighbourhood radius of the contact [m]");
     f("cylinder_distance_threshold", cylinder_distance_threshold, "cylinder inlier distance, lower bound [m]");
-    f("noise_factor", noise_factor, "plane / cylinder thresholds widen to this many estimated noise sigmas (0 = fixed)");
+    f("noise_factor", noise_factor, "plane / cylinder thresholds and joint tolerances widen to this many noise sigmas (0 = fixed)");
     f("cylinder_normal_weight", cylinder_normal_weight, "cylinder distance: weight of the normal angle [0,1]");
     f("cylinder_iterations", cylinder_iterations, "cylinder RANSAC iterations");
     f("cylinder_min_radius", cylinder_min_radius, "grasp primitive min radius [m]");
@@ -75,6 +76,7 @@ struct RobotOptions {
     f("rotation_tolerance_deg", rotation_tolerance_deg, "joint rms rotation residual [deg]");
     f("prismatic_max_rotation_deg", prismatic_max_rotation_deg, "max rotation of a slide [deg]");
     f("min_motion", min_motion, "min motion of the contact point for a joint [m]");
+    f("range_smoothing", range_smoothing, "moving-median window for the joint range and model path [frames]");
     f("approach_distance", approach_distance, "pre-grasp stand-off [m]");
   }
   void Check() const;
