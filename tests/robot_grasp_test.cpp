@@ -97,6 +97,22 @@ TEST(RobotGrasp, DoorHandleWithSensorNoise) {
   ExpectDoorHandle(d, g, 0.01, 0.003);
 }
 
+TEST(RobotGrasp, TheClusterAtTheContactWinsOverALargerOne) {
+  robot_test::Door d = robot_test::MakeDoor(0.0);
+  // A larger bar elsewhere on the door (a second handle, a towel rail): not the one grasped.
+  std::mt19937_64 rng(9);
+  const robot_test::Cylinder rail{d.T_cam_door * Eigen::Vector3d(0.3, 0.3, 0.05), d.T_cam_door.linear().col(0), 0.015, 0.4};
+  robot_test::SampleCylinder(rail, 0.004, d.segment, 0.0, rng);
+  const GraspPrimitive g = DetectHandle(d.segment.points, d.segment.normals, d.contact, RobotOptions{});
+  EXPECT_LT(HandlePositionError(g.cylinder.point, d.handle.center), 0.003);
+  EXPECT_LT(RadiusError(g.cylinder.radius, d.handle.radius), 0.001);
+  // Grasping the rail instead finds the rail.
+  const Eigen::Vector3d at_rail = rail.center + rail.radius * d.T_cam_door.linear().col(2);
+  const GraspPrimitive r = DetectHandle(d.segment.points, d.segment.normals, at_rail, RobotOptions{});
+  EXPECT_LT(HandlePositionError(r.cylinder.point, rail.center), 0.005);
+  EXPECT_LT(RadiusError(r.cylinder.radius, rail.radius), 0.001);
+}
+
 TEST(RobotGrasp, FlatSegmentHasNoHandle) {
   const robot_test::Door d = robot_test::MakeDoor(0.001, /*with_handle=*/false);
   try {

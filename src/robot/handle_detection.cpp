@@ -13,6 +13,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "robot/cylinder_refine.h"
 #include "robot/grasp_primitive.h"
@@ -74,11 +75,23 @@ double RadialDistance(const Eigen::Vector3d& x, const Eigen::Vector3d& p, const 
 }
 
 // Connected components of `indices` (points closer than `tolerance` are neighbours), by
-// breadth-first search; deterministic order (by smallest member).
+// breadth-first search over a hash grid of cells of edge `tolerance` (neighbours are in the 27
+// cells around); deterministic: components in order of their first member.
 std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3f>& points, const std::vector<int>& indices,
                                                 double tolerance) {
   const size_t n = indices.size();
   const float tol2 = static_cast<float>(tolerance * tolerance);
+  const auto cell_of = [&](const Eigen::Vector3f& p) {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / tolerance)), static_cast<int>(std::floor(p.y() / tolerance)),
+                           static_cast<int>(std::floor(p.z() / tolerance)));
+  };
+  const auto key = [](const Eigen::Vector3i& c) {
+    return (static_cast<uint64_t>(static_cast<uint32_t>(c.x()) & 0x1FFFFF) << 42) |
+           (static_cast<uint64_t>(static_cast<uint32_t>(c.y()) & 0x1FFFFF) << 21) |
+           static_cast<uint64_t>(static_cast<uint32_t>(c.z()) & 0x1FFFFF);
+  };
+  std::unordered_map<uint64_t, std::vector<size_t>> grid;
+  for (size_t i = 0; i < n; ++i) grid[key(cell_of(points[indices[i]]))].push_back(i);
   std::vector<int> label(n, -1);
   std::vector<std::vector<int>> clusters;
   for (size_t seed = 0; seed < n; ++seed) {
@@ -90,10 +103,19 @@ std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3
     for (size_t q = 0; q < queue.size(); ++q) {
       const Eigen::Vector3f& a = points[indices[queue[q]]];
       clusters[id].push_back(indices[queue[q]]);
-      for (size_t j = 0; j < n; ++j) {  // candidates are few (the handle): O(n^2) is fine
-        if (label[j] < 0 && (points[indices[j]] - a).squaredNorm() <= tol2) {
-          label[j] = id;
-          queue.push_back(j);
+      const Eigen::Vector3i c = cell_of(a);
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            const auto it = grid.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+            if (it == grid.end()) continue;
+            for (size_t j : it->second) {
+              if (label[j] < 0 && (points[indices[j]] - a).squaredNorm() <= tol2) {
+                label[j] = id;
+                queue.push_back(j);
+              }
+            }
+          }
         }
       }
     }
