@@ -13,12 +13,17 @@ set(CMX_CORE_SOURCES
   core/fs.cpp
 )
 set(CMX_REGISTRATION_SOURCES
+  registration/rigid_estimation.cpp
 )
 set(CMX_SEGMENTATION_SOURCES
+  segmentation/actor_segmentation.cpp
+  segmentation/spectral_clustering.cpp
 )
 set(CMX_CONTACT_SOURCES
+  contact/contact_detection.cpp
 )
 set(CMX_MOTION_SOURCES
+  motion/object_motion.cpp
 )
 set(CMX_ROBOT_SOURCES
 )

@@ -1,0 +1,133 @@
+#include "contact/contact_detection.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "core/check.h"
+#include "segmentation/point_index.h"
+
+namespace cmx {
+
+void ContactOptions::Check() const {
+  CheckPositive("enter_threshold", enter_threshold);
+  if (!(exit_threshold >= enter_threshold))
+    throw std::invalid_argument("exit_threshold must be >= enter_threshold (" + std::to_string(enter_threshold) +
+                                ", got " + std::to_string(exit_threshold) + ")");
+  CheckPositive("min_frames", min_frames);
+  CheckNonNegative("max_gap_frames", max_gap_frames);
+  CheckOneOf("point", point, {"centroid", "closest_pair"});
+  CheckNonNegative("point_band", point_band);
+}
+
+std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& distance, const ContactOptions& options) {
+  options.Check();
+  // 1. Hysteresis: enter below enter_threshold, stay until above exit_threshold.
+  std::vector<std::pair<int, int>> raw;
+  bool in = false;
+  const int n = static_cast<int>(distance.size());
+  for (int t = 0; t < n; ++t) {
+    const double d = std::isfinite(distance[t]) ? distance[t] : std::numeric_limits<double>::infinity();
+    if (!in && d < options.enter_threshold) {
+      in = true;
+      raw.push_back({t, t});
+    } else if (in && d > options.exit_threshold) {
+      in = false;
+    }
+    if (in) raw.back().second = t;
+  }
+  // 2. Merge intervals separated by short gaps (a one-frame loss of contact is noise).
+  std::vector<std::pair<int, int>> merged;
+  for (const auto& r : raw) {
+    if (!merged.empty() && r.first - merged.back().second - 1 <= options.max_gap_frames)
+      merged.back().second = r.second;
+    else
+      merged.push_back(r);
+  }
+  // 3. Minimum duration (a one-frame touch is noise).
+  std::vector<std::pair<int, int>> out;
+  for (const auto& m : merged)
+    if (m.second - m.first + 1 >= options.min_frames) out.push_back(m);
+  return out;
+}
+
+ContactResult DetectContacts(const ContactInput& input, const ContactOptions& options) {
+  options.Check();
+  if (!input.trajectories || !input.is_actor) throw std::invalid_argument("DetectContacts: missing input");
+  const PointTrajectories& traj = *input.trajectories;
+  const std::vector<uint8_t>& is_actor = *input.is_actor;
+  if (static_cast<int>(is_actor.size()) != traj.points)
+    throw std::invalid_argument("DetectContacts: " + std::to_string(is_actor.size()) + " labels for " +
+                                std::to_string(traj.points) + " points");
+  std::vector<int> actor, background;
+  for (int i = 0; i < traj.points; ++i) (is_actor[i] ? actor : background).push_back(i);
+  if (actor.empty()) throw std::invalid_argument("contact detection: no actor points");
+  if (background.empty()) throw std::invalid_argument("contact detection: no background points");
+
+  const int frames = traj.frames;
+  ContactResult res;
+  res.distance.assign(frames, 0.f);
+  res.closest_actor.assign(frames, -1);
+  res.closest_background.assign(frames, -1);
+  res.point.assign(frames, Eigen::Vector3f::Zero());
+  const bool centroid = options.point == "centroid";
+
+  // Frames are independent: each builds its own tree, so the result does not depend on threads.
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int t = 0; t < frames; ++t) {
+    std::vector<Eigen::Vector3f> a(actor.size());
+    for (size_t k = 0; k < actor.size(); ++k) a[k] = traj.at(t, actor[k]);
+    detail::PointIndex index(a);
+    std::vector<float> d2(background.size());
+    std::vector<int> nn(background.size());
+    float best = std::numeric_limits<float>::infinity();
+    size_t best_k = 0;
+    for (size_t k = 0; k < background.size(); ++k) {
+      const auto [j, dd] = index.Nearest(traj.at(t, background[k]));
+      nn[k] = j;
+      d2[k] = dd;
+      if (dd < best) {  // strict: the lowest index wins ties
+        best = dd;
+        best_k = k;
+      }
+    }
+    const float dmin = std::sqrt(best);
+    res.distance[t] = dmin;
+    res.closest_background[t] = background[best_k];
+    res.closest_actor[t] = actor[nn[best_k]];
+    const Eigen::Vector3f pb = traj.at(t, background[best_k]);
+    const Eigen::Vector3f pa = traj.at(t, actor[nn[best_k]]);
+    if (!centroid) {
+      res.point[t] = 0.5f * (pa + pb);
+    } else {
+      // The centroid of the background points nearly as close as the closest one: where the
+      // actor touches, less sensitive to which single sample happens to be nearest.
+      const double lim = dmin + options.point_band;
+      const float lim2 = static_cast<float>(lim * lim);
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      int count = 0;
+      for (size_t k = 0; k < background.size(); ++k)
+        if (d2[k] <= lim2) {
+          sum += traj.at(t, background[k]).cast<double>();
+          ++count;
+        }
+      res.point[t] = count ? Eigen::Vector3f((sum / count).cast<float>()) : pb;
+    }
+  }
+
+  for (const auto& [on, off] : ContactIntervals(res.distance, options)) {
+    ContactInterval ci;
+    ci.onset = on;
+    ci.offset = off;
+    ci.min_distance = std::numeric_limits<double>::infinity();
+    for (int t = on; t <= off; ++t) {
+      ci.points.push_back(res.point[t]);
+      ci.min_distance = std::min<double>(ci.min_distance, res.distance[t]);
+    }
+    res.interactions.push_back(std::move(ci));
+  }
+  return res;
+}
+
+}  // namespace cmx

@@ -1,0 +1,64 @@
+#pragma once
+// Contact detection (paper §3.4): actor and background are in contact when the minimum distance
+// between their tracked points falls below a threshold. A hysteresis (enter below one
+// threshold, leave above a larger one), a minimum duration and the merging of short gaps keep
+// noise from flickering the state. Gives when (intervals) and where (a 3D point per frame).
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "core/trajectories.h"
+
+namespace cmx {
+
+struct ContactOptions {
+  double enter_threshold = 0.015;  ///< contact begins when the actor-background distance falls below [m]
+  double exit_threshold = 0.02;    ///< and ends when it rises above [m] (>= enter_threshold)
+  int min_frames = 3;              ///< intervals shorter than this are dropped [frames]
+  int max_gap_frames = 1;          ///< intervals separated by at most this many frames are merged [frames]
+  std::string point = "centroid";  ///< contact point: "centroid" of the closest background points | "closest_pair" midpoint
+  double point_band = 0.005;       ///< centroid: background points within (min distance + band) of the actor [m]
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("enter_threshold", enter_threshold, "contact begins below this actor-background distance [m]");
+    f("exit_threshold", exit_threshold, "contact ends above this distance [m] (>= enter_threshold)");
+    f("min_frames", min_frames, "shortest interval kept [frames]");
+    f("max_gap_frames", max_gap_frames, "gaps up to this long are merged [frames]");
+    f("point", point, "contact point: centroid | closest_pair");
+    f("point_band", point_band, "centroid: band above the minimum distance [m]");
+  }
+  void Check() const;
+};
+
+struct ContactInput {
+  const PointTrajectories* trajectories = nullptr;  ///< all model points, camera frame
+  const std::vector<uint8_t>* is_actor = nullptr;   ///< per model point: 1 actor, 0 background
+};
+
+struct ContactInterval {
+  int onset = 0;   ///< first frame in contact (trajectory frame index)
+  int offset = 0;  ///< last frame in contact, inclusive
+  std::vector<Eigen::Vector3f> points;  ///< contact point per frame onset..offset (camera frame) [m]
+  double min_distance = 0;              ///< smallest actor-background distance within [m]
+  int frames() const { return offset - onset + 1; }
+};
+
+struct ContactResult {
+  std::vector<float> distance;              ///< per frame: minimum actor-background distance [m]
+  std::vector<int> closest_actor;           ///< per frame: model index of the closest actor point
+  std::vector<int> closest_background;      ///< per frame: model index of the closest background point
+  std::vector<Eigen::Vector3f> point;       ///< per frame: contact point as if in contact [m]
+  std::vector<ContactInterval> interactions;  ///< in time order
+};
+
+/// The interval logic alone, on a per-frame distance curve: hysteresis, gap merging, then the
+/// minimum duration. Returns inclusive [onset, offset] pairs in time order.
+std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& distance, const ContactOptions& options = {});
+
+/// Per frame distances and contact points (kd-tree over the actor's points at frame t, queried
+/// with every background point), then ContactIntervals. No actor or no background points is an
+/// error (std::invalid_argument); no contact is an empty interaction list.
+ContactResult DetectContacts(const ContactInput& input, const ContactOptions& options = {});
+
+}  // namespace cmx

@@ -1,0 +1,223 @@
+#include "motion/object_motion.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "core/check.h"
+#include "core/log.h"
+#include "registration/rigid_estimation.h"
+#include "segmentation/spectral_clustering.h"
+
+namespace cmx {
+
+void ObjectMotionOptions::Check() const {
+  CheckPositive("neighbourhood_radius", neighbourhood_radius);
+  CheckRange("max_cluster_points", max_cluster_points, 10, 20000);
+  CheckPositive("similarity_sigma", similarity_sigma);
+  CheckPositive("kmeans_restarts", kmeans_restarts);
+  CheckPositive("ransac_iterations", ransac_iterations);
+  CheckPositive("ransac_threshold", ransac_threshold);
+  CheckPositive("inlier_threshold", inlier_threshold);
+  CheckRange("min_inlier_fraction", min_inlier_fraction, 0.0, 1.0);
+  CheckNonNegative("min_motion", min_motion);
+}
+
+std::vector<int> ConsistentInliers(const std::vector<std::vector<uint8_t>>& inlier, double fraction) {
+  if (inlier.empty()) return {};
+  const size_t n = inlier[0].size();
+  const int frames = static_cast<int>(inlier.size());
+  // Small epsilon so fraction 1 means exactly all frames and e.g. 0.9 of 10 frames means 9.
+  const int need = std::max(1, static_cast<int>(std::ceil(fraction * frames - 1e-9)));
+  std::vector<int> keep;
+  for (size_t i = 0; i < n; ++i) {
+    int c = 0;
+    for (int t = 0; t < frames; ++t) c += inlier[t][i] != 0;
+    if (c >= need) keep.push_back(static_cast<int>(i));
+  }
+  return keep;
+}
+
+Eigen::Matrix3d PrincipalAxes(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& view_from) {
+  if (points.size() < 3) return Eigen::Matrix3d::Identity();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p.cast<double>();
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) {
+    const Eigen::Vector3d d = p.cast<double>() - mean;
+    cov += d * d.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  Eigen::Vector3d x = es.eigenvectors().col(2), z = es.eigenvectors().col(0);
+  if (z.dot(view_from - mean) < 0) z = -z;
+  Eigen::Index arg = 0;
+  x.cwiseAbs().maxCoeff(&arg);
+  if (x[arg] < 0) x = -x;
+  Eigen::Matrix3d R;
+  R.col(0) = x;
+  R.col(1) = z.cross(x).normalized();
+  R.col(2) = z;
+  return R;
+}
+
+ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotionOptions& options) {
+  options.Check();
+  if (!in.trajectories || !in.is_actor) throw std::invalid_argument("SegmentObject: missing input");
+  const PointTrajectories& traj = *in.trajectories;
+  const std::vector<uint8_t>& is_actor = *in.is_actor;
+  if (static_cast<int>(is_actor.size()) != traj.points)
+    throw std::invalid_argument("SegmentObject: " + std::to_string(is_actor.size()) + " labels for " +
+                                std::to_string(traj.points) + " points");
+  if (in.onset < 0 || in.offset >= traj.frames || in.onset > in.offset)
+    throw std::invalid_argument("SegmentObject: interaction " + std::to_string(in.onset) + ".." +
+                                std::to_string(in.offset) + " outside frames 0.." + std::to_string(traj.frames - 1));
+  const int on = in.onset, off = in.offset, frames = off - on + 1;
+  std::vector<int> background;
+  for (int i = 0; i < traj.points; ++i)
+    if (!is_actor[i]) background.push_back(i);
+
+  ObjectMotionResult res;
+  // 1. Neighbourhood of the contact point at onset, subsampled (seeded) when large.
+  const float r2 = static_cast<float>(options.neighbourhood_radius * options.neighbourhood_radius);
+  for (int i : background)
+    if ((traj.at(on, i) - in.contact_point).squaredNorm() <= r2) res.neighbourhood.push_back(i);
+  std::mt19937_64 rng(in.seed);
+  if (static_cast<int>(res.neighbourhood.size()) > options.max_cluster_points) {
+    std::shuffle(res.neighbourhood.begin(), res.neighbourhood.end(), rng);
+    res.neighbourhood.resize(options.max_cluster_points);
+    std::sort(res.neighbourhood.begin(), res.neighbourhood.end());
+  }
+  const int n = static_cast<int>(res.neighbourhood.size());
+  if (n < 3) {
+    LogWarning("object segmentation: only " + std::to_string(n) + " background points within " +
+               std::to_string(options.neighbourhood_radius) + " m of the contact point");
+    res.motion.assign(frames, Eigen::Isometry3d::Identity());
+    res.ransac_inliers.assign(frames, 0);
+    res.motion_inliers.assign(frames, 0);
+    res.residual_rms.assign(frames, 0.0);
+    return res;
+  }
+
+  auto mean_motion = [&](const std::vector<int>& pts) {
+    if (pts.empty() || frames < 2) return 0.0;
+    double s = 0;
+    for (int t = on + 1; t <= off; ++t)
+      for (int i : pts) s += (traj.at(t, i) - traj.at(on, i)).norm();
+    return s / (static_cast<double>(pts.size()) * (frames - 1));
+  };
+
+  // 2. Spectral clustering into two groups by rigidity over the interaction; the cluster that
+  //    moves most is the object candidate.
+  if (frames >= 2) {
+    const Eigen::MatrixXd S = TrajectorySimilarity(traj, res.neighbourhood, on, off, options.similarity_sigma);
+    SpectralClusteringOptions sc;
+    sc.clusters = 2;
+    sc.kmeans_restarts = options.kmeans_restarts;
+    sc.seed = rng();
+    const SpectralClusteringResult cl = SpectralCluster(S, sc);
+    std::vector<int> groups[2];
+    for (int k = 0; k < n; ++k) groups[cl.labels[k] == 0 ? 0 : 1].push_back(res.neighbourhood[k]);
+    const double m0 = mean_motion(groups[0]), m1 = mean_motion(groups[1]);
+    const int pick = (groups[1].size() >= 3 && (m1 > m0 || groups[0].size() < 3)) ? 1 : 0;
+    res.cluster = groups[pick];
+    res.cluster_motion = pick ? m1 : m0;
+    res.other_motion = pick ? m0 : m1;
+  } else {
+    res.cluster = res.neighbourhood;
+  }
+
+  // 3. Per frame: RANSAC + Umeyama on the cluster (onset -> t), then the motion inliers among
+  //    all background points. Frames are independent (own seeds): thread-count invariant.
+  res.motion.assign(frames, Eigen::Isometry3d::Identity());
+  res.ransac_inliers.assign(frames, static_cast<int>(res.cluster.size()));
+  res.motion_inliers.assign(frames, static_cast<int>(background.size()));
+  res.residual_rms.assign(frames, 0.0);
+  const unsigned long frame_seed = rng();
+  std::vector<std::vector<uint8_t>> inlier(frames > 1 ? frames - 1 : 0, std::vector<uint8_t>(background.size(), 0));
+  const float th2 = static_cast<float>(options.inlier_threshold * options.inlier_threshold);
+  std::vector<Eigen::Vector3f> src(res.cluster.size());
+  for (size_t k = 0; k < res.cluster.size(); ++k) src[k] = traj.at(on, res.cluster[k]);
+  std::vector<int> failed(frames, 0);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int f = 1; f < frames; ++f) {
+    const int t = on + f;
+    std::vector<Eigen::Vector3f> dst(res.cluster.size());
+    for (size_t k = 0; k < res.cluster.size(); ++k) dst[k] = traj.at(t, res.cluster[k]);
+    RigidRansacOptions ro;
+    ro.max_iterations = options.ransac_iterations;
+    ro.inlier_threshold = options.ransac_threshold;
+    ro.seed = frame_seed + 0x9E3779B97F4A7C15ull * static_cast<unsigned long>(f);
+    const RansacRigidResult rr = EstimateRigidRansac(src, dst, ro);
+    if (!rr.success) failed[f] = 1;
+    const Eigen::Isometry3f T = rr.T_dst_src.cast<float>();
+    res.motion[f] = rr.T_dst_src;
+    res.ransac_inliers[f] = static_cast<int>(rr.inliers.size());
+    int count = 0;
+    for (size_t k = 0; k < background.size(); ++k) {
+      const int i = background[k];
+      const bool ok = (T * traj.at(on, i) - traj.at(t, i)).squaredNorm() < th2;
+      inlier[f - 1][k] = ok;
+      count += ok;
+    }
+    res.motion_inliers[f] = count;
+  }
+  for (int f = 1; f < frames; ++f)
+    if (failed[f]) LogWarning("object segmentation: RANSAC found no motion at frame " + std::to_string(on + f));
+
+  // 4. The segment: points consistent with the cluster's motion over the whole interaction.
+  if (frames >= 2) {
+    for (int k : ConsistentInliers(inlier, options.min_inlier_fraction)) res.segment.push_back(background[k]);
+  } else {
+    res.segment = res.cluster;
+  }
+
+  // 5. Optional refit on the segment: least squares over its inliers of that frame (all of it
+  //    under the strict intersection), more points than the cluster, so less noise.
+  if (options.refit_poses && res.segment.size() >= 3) {
+    std::vector<int> seg_pos;  // positions of segment points in `background`
+    {
+      size_t k = 0;
+      for (int i : res.segment) {
+        while (background[k] != i) ++k;
+        seg_pos.push_back(static_cast<int>(k));
+      }
+    }
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int f = 1; f < frames; ++f) {
+      std::vector<Eigen::Vector3f> a, b;
+      for (int k : seg_pos)
+        if (inlier[f - 1][k]) {
+          a.push_back(traj.at(on, background[k]));
+          b.push_back(traj.at(on + f, background[k]));
+        }
+      if (a.size() >= 3) res.motion[f] = EstimateRigidUmeyama(a, b);
+    }
+  }
+
+  // Residuals and displacement of the segment under the final motions.
+  for (int f = 0; f < frames && !res.segment.empty(); ++f) {
+    double s2 = 0, disp = 0;
+    const Eigen::Isometry3f T = res.motion[f].cast<float>();
+    for (int i : res.segment) {
+      s2 += (T * traj.at(on, i) - traj.at(on + f, i)).squaredNorm();
+      disp += (traj.at(on + f, i) - traj.at(on, i)).norm();
+    }
+    res.residual_rms[f] = std::sqrt(s2 / res.segment.size());
+    res.max_displacement = std::max(res.max_displacement, disp / res.segment.size());
+  }
+  res.moved = !res.segment.empty() && res.max_displacement >= options.min_motion;
+
+  // Local frame at the contact point with the segment's principal axes (at onset).
+  std::vector<Eigen::Vector3f> seg_pts;
+  for (int i : res.segment) seg_pts.push_back(traj.at(on, i));
+  res.T_cam_local.linear() = PrincipalAxes(seg_pts, Eigen::Vector3d::Zero());
+  res.T_cam_local.translation() = in.contact_point.cast<double>();
+  return res;
+}
+
+}  // namespace cmx

@@ -1,0 +1,83 @@
+#pragma once
+// Contact-guided segmentation of the manipulated object and its 6DOF motion (paper §3.5):
+// 1. background trajectories within a radius of the contact point at onset, spectral clustering
+//    into two groups with the rigidity similarity, the cluster that moves most;
+// 2. per frame t, RANSAC + Umeyama between that cluster at onset and at t; the motion inliers
+//    among all background points; the segment is the intersection of the inliers over the
+//    interaction (optionally: inlier in at least a fraction of the frames).
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "core/trajectories.h"
+
+namespace cmx {
+
+struct ObjectMotionOptions {
+  double neighbourhood_radius = 0.2;   ///< background trajectories within this of the contact point at onset [m]
+  int max_cluster_points = 1200;       ///< larger neighbourhoods are subsampled (seeded) for the O(n^2) similarity
+  double similarity_sigma = 0.01;      ///< sigma of s_ij = exp(-(d_max - d_min)^2 / (2 sigma^2)) [m]
+  int kmeans_restarts = 10;            ///< k-means++ restarts of the spectral clustering
+  int ransac_iterations = 500;         ///< RANSAC hypotheses per frame at most
+  double ransac_threshold = 0.005;     ///< RANSAC inlier distance on the cluster [m]
+  double inlier_threshold = 0.01;      ///< motion inlier distance over all background points [m]
+  double min_inlier_fraction = 1.0;    ///< in the segment when a motion inlier in this fraction of the frames (1 = intersection)
+  bool refit_poses = true;             ///< re-estimate each frame's motion on the final segment (least squares on its inliers)
+  double min_motion = 0.005;           ///< the object counts as moved when its mean displacement reaches this [m]
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("neighbourhood_radius", neighbourhood_radius, "radius around the contact point at onset [m]");
+    f("max_cluster_points", max_cluster_points, "subsample the neighbourhood to at most this many points");
+    f("similarity_sigma", similarity_sigma, "sigma of the trajectory similarity [m]");
+    f("kmeans_restarts", kmeans_restarts, "k-means++ restarts");
+    f("ransac_iterations", ransac_iterations, "RANSAC hypotheses per frame");
+    f("ransac_threshold", ransac_threshold, "RANSAC inlier distance on the motion cluster [m]");
+    f("inlier_threshold", inlier_threshold, "motion inlier distance over the background [m]");
+    f("min_inlier_fraction", min_inlier_fraction, "fraction of frames a segment point must be an inlier (1 = intersection)");
+    f("refit_poses", refit_poses, "refit the per-frame motion on the final segment");
+    f("min_motion", min_motion, "least mean displacement of a moved object [m]");
+  }
+  void Check() const;
+};
+
+struct ObjectMotionInput {
+  const PointTrajectories* trajectories = nullptr;  ///< all model points, camera frame
+  const std::vector<uint8_t>* is_actor = nullptr;   ///< per model point: 1 actor, 0 background
+  int onset = 0, offset = 0;                        ///< the interaction's frames (inclusive)
+  Eigen::Vector3f contact_point = Eigen::Vector3f::Zero();  ///< contact point at onset (camera frame) [m]
+  unsigned long seed = 1;                           ///< seeds subsampling, k-means++ and RANSAC
+};
+
+struct ObjectMotionResult {
+  std::vector<int> neighbourhood;  ///< model indices clustered (after subsampling), ascending
+  std::vector<int> cluster;        ///< the moving cluster (model indices), ascending
+  double cluster_motion = 0;       ///< its mean displacement from onset over the interaction [m]
+  double other_motion = 0;         ///< the other cluster's [m]
+  std::vector<int> segment;        ///< the final object segment (model indices), ascending
+  /// Per frame onset..offset: the object's motion relative to onset in the camera frame,
+  /// p_t = motion[t - onset] * p_onset (identity at onset).
+  std::vector<Eigen::Isometry3d> motion;
+  std::vector<int> ransac_inliers;     ///< per frame: RANSAC inliers in the cluster
+  std::vector<int> motion_inliers;     ///< per frame: motion inliers among the background
+  std::vector<double> residual_rms;    ///< per frame: RMS of the segment under the final motion [m]
+  /// Local frame at the contact point (onset): origin the contact point, axes the segment's
+  /// principal axes (x largest extent, z smallest, facing the camera), in the camera frame.
+  Eigen::Isometry3d T_cam_local = Eigen::Isometry3d::Identity();
+  double max_displacement = 0;  ///< the segment's largest mean displacement from onset [m]
+  bool moved = false;           ///< max_displacement >= min_motion
+};
+
+/// Throws std::invalid_argument on inconsistent input (sizes, frames out of range).
+ObjectMotionResult SegmentObject(const ObjectMotionInput& input, const ObjectMotionOptions& options = {});
+
+/// Intersection rule on a per-frame inlier table: item i is kept when inlier[t][i] holds in at
+/// least ceil(fraction * frames) of the frames (fraction 1: all). Returns kept items, ascending.
+std::vector<int> ConsistentInliers(const std::vector<std::vector<uint8_t>>& inlier, double fraction);
+
+/// Principal axes of points as a rotation (columns: largest to smallest spread), right-handed,
+/// the third axis pointing towards `view_from` and the first with a non-negative largest entry.
+Eigen::Matrix3d PrincipalAxes(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& view_from);
+
+}  // namespace cmx

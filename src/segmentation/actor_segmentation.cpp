@@ -1,0 +1,279 @@
+#include "segmentation/actor_segmentation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/check.h"
+#include "core/log.h"
+#include "segmentation/point_index.h"
+
+namespace cmx {
+
+void ActorSegmentationOptions::Check() const {
+  CheckPositive("proximity_threshold", proximity_threshold);
+  CheckNonNegative("min_component_points", min_component_points);
+  CheckOneOf("rule", rule, {"auto", "motion", "skin"});
+  if (!seed_pixel.empty() && seed_pixel.size() != 2)
+    throw std::invalid_argument("seed_pixel must be empty or two integers u,v (got " +
+                                std::to_string(seed_pixel.size()) + " values)");
+  CheckNonNegative("seed_max_pixel_distance", seed_max_pixel_distance);
+  CheckPositive("motion_threshold", motion_threshold);
+  CheckRange("min_skin_fraction", min_skin_fraction, 0.0, 1.0);
+}
+
+namespace {
+
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int Find(int i) {
+    while (parent[i] != i) {
+      parent[i] = parent[parent[i]];
+      i = parent[i];
+    }
+    return i;
+  }
+  void Union(int a, int b) {
+    a = Find(a);
+    b = Find(b);
+    if (a == b) return;
+    if (a < b) std::swap(a, b);
+    parent[a] = b;  // the root is the lowest index: independent of the order of unions
+  }
+};
+
+}  // namespace
+
+std::vector<int> ProximityComponents(const std::vector<Eigen::Vector3f>& points, double threshold,
+                                     std::vector<int>* sizes) {
+  const int n = static_cast<int>(points.size());
+  std::vector<int> comp(n, -1);
+  if (sizes) sizes->clear();
+  if (n == 0) return comp;
+  detail::PointIndex index(points);
+  // Neighbour lists in parallel (each point's list is independent), unions serially.
+  std::vector<std::vector<int>> nbrs(n);
+  const float r = static_cast<float>(threshold);
+#pragma omp parallel
+  {
+    std::vector<std::pair<int, float>> found;
+#pragma omp for schedule(dynamic, 256)
+    for (int i = 0; i < n; ++i) {
+      index.Radius(points[i], r, &found);
+      for (const auto& [j, d2] : found)
+        if (j > i && d2 < r * r) nbrs[i].push_back(j);
+    }
+  }
+  UnionFind uf(n);
+  for (int i = 0; i < n; ++i)
+    for (int j : nbrs[i]) uf.Union(i, j);
+
+  // Number components by decreasing size, ties by their lowest point index (= the root).
+  std::vector<int> root_size(n, 0);
+  for (int i = 0; i < n; ++i) ++root_size[uf.Find(i)];
+  std::vector<int> roots;
+  for (int i = 0; i < n; ++i)
+    if (uf.Find(i) == i) roots.push_back(i);
+  std::stable_sort(roots.begin(), roots.end(), [&](int a, int b) { return root_size[a] > root_size[b]; });
+  std::vector<int> id_of_root(n, -1);
+  for (size_t k = 0; k < roots.size(); ++k) id_of_root[roots[k]] = static_cast<int>(k);
+  for (int i = 0; i < n; ++i) comp[i] = id_of_root[uf.Find(i)];
+  if (sizes) {
+    sizes->resize(roots.size());
+    for (size_t k = 0; k < roots.size(); ++k) (*sizes)[k] = root_size[roots[k]];
+  }
+  return comp;
+}
+
+std::vector<int> GrowRegion(const std::vector<Eigen::Vector3f>& points, int seed, double threshold) {
+  const int n = static_cast<int>(points.size());
+  if (seed < 0 || seed >= n) throw std::invalid_argument("GrowRegion: seed " + std::to_string(seed) + " out of range");
+  detail::PointIndex index(points);
+  std::vector<uint8_t> seen(n, 0);
+  std::vector<int> queue{seed}, region;
+  seen[seed] = 1;
+  std::vector<std::pair<int, float>> found;
+  const float r = static_cast<float>(threshold);
+  while (!queue.empty()) {
+    const int i = queue.back();
+    queue.pop_back();
+    region.push_back(i);
+    index.Radius(points[i], r, &found);
+    for (const auto& [j, d2] : found)
+      if (!seen[j] && d2 < r * r) {
+        seen[j] = 1;
+        queue.push_back(j);
+      }
+  }
+  std::sort(region.begin(), region.end());
+  return region;
+}
+
+std::vector<float> SkinResponse(const std::vector<Eigen::Vector3f>& colors) {
+  const int n = static_cast<int>(colors.size());
+  std::vector<float> out(n, 0.f);
+  if (n == 0) return out;
+  cv::Mat rgb(1, n, CV_8UC3);
+  for (int i = 0; i < n; ++i) {
+    cv::Vec3b& px = rgb.at<cv::Vec3b>(0, i);
+    for (int c = 0; c < 3; ++c)
+      px[c] = static_cast<uint8_t>(std::lround(std::clamp(colors[i][c], 0.f, 1.f) * 255.f));
+  }
+  cv::Mat ycrcb, hsv;
+  cv::cvtColor(rgb, ycrcb, cv::COLOR_RGB2YCrCb);
+  cv::cvtColor(rgb, hsv, cv::COLOR_RGB2HSV);  // 8-bit: H in [0, 180), S, V in [0, 255]
+  for (int i = 0; i < n; ++i) {
+    const cv::Vec3b y = ycrcb.at<cv::Vec3b>(0, i);
+    const cv::Vec3b h = hsv.at<cv::Vec3b>(0, i);
+    // Gaussian around the centre of the Chai & Ngan box (Cr 133..173, Cb 77..127), with the
+    // half-widths as 2 sigma, so the box edge scores exp(-2) ~ 0.14 per channel.
+    const double cr = (y[1] - 153.0) / 10.0, cb = (y[2] - 102.0) / 12.5;
+    double r = std::exp(-0.5 * (cr * cr + cb * cb));
+    // Skin hues are red-orange (H < 50 deg or > 340 deg) with moderate saturation; very dark
+    // pixels carry no colour information.
+    const double hue_deg = h[0] * 2.0, sat = h[1] / 255.0, val = h[2] / 255.0;
+    const bool hue_ok = hue_deg <= 50.0 || hue_deg >= 340.0;
+    if (!hue_ok || sat < 0.1 || sat > 0.8 || val < 0.15) r *= 0.2;
+    out[i] = static_cast<float>(r);
+  }
+  return out;
+}
+
+ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options) {
+  options.Check();
+  if (!input.model) throw std::invalid_argument("SegmentActor: no model");
+  const PointCloud& model = *input.model;
+  const int n = static_cast<int>(model.size());
+  if (n == 0) throw std::runtime_error("actor segmentation: the frame-0 model is empty (no valid depth?)");
+  const PointTrajectories* traj = input.trajectories;
+  if (traj && traj->points != n)
+    throw std::invalid_argument("SegmentActor: trajectories hold " + std::to_string(traj->points) +
+                                " points, the model " + std::to_string(n));
+
+  ActorSegmentationResult res;
+  res.component = ProximityComponents(model.points, options.proximity_threshold, &res.component_sizes);
+  const int nc = static_cast<int>(res.component_sizes.size());
+  std::vector<std::vector<int>> members(nc);
+  for (int i = 0; i < n; ++i) members[res.component[i]].push_back(i);
+
+  // Skin fraction per component (cheap; recorded for every rule).
+  std::vector<float> skin;
+  if (model.colors.size() == model.points.size()) skin = SkinResponse(model.colors);
+  res.component_skin_fraction.assign(nc, 0.0);
+  if (!skin.empty())
+    for (int c = 0; c < nc; ++c) {
+      int k = 0;
+      for (int i : members[c]) k += skin[i] > 0.5f;
+      res.component_skin_fraction[c] = members[c].empty() ? 0.0 : static_cast<double>(k) / members[c].size();
+    }
+
+  // Motion per component: the median displacement from frame 0, frame by frame, until the first
+  // frame where a qualifying component moves. Nothing but the actor moves before a contact (the
+  // object moves only when touched, and the actor has to move to touch it), so the first
+  // component to move is the actor's.
+  const double inf = std::numeric_limits<double>::infinity();
+  res.component_motion_onset.assign(nc, -1);
+  res.component_motion.assign(nc, 0.0);
+  int motion_choice = -1;
+  if (traj && traj->frames >= 2) {
+    std::vector<float> d;
+    for (int t = 1; t < traj->frames && motion_choice < 0; ++t) {
+      double best = 0;
+      for (int c = 0; c < nc; ++c) {
+        if (static_cast<int>(members[c].size()) < std::max(1, options.min_component_points)) continue;
+        d.clear();
+        for (int i : members[c]) d.push_back((traj->at(t, i) - traj->at(0, i)).norm());
+        std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+        const double med = d[d.size() / 2];
+        if (med > options.motion_threshold) {
+          res.component_motion_onset[c] = t;
+          res.component_motion[c] = med;
+          if (med > best) {
+            best = med;
+            motion_choice = c;
+          }
+        }
+      }
+    }
+  }
+
+  int skin_choice = -1;
+  {
+    double best = options.min_skin_fraction;
+    for (int c = 0; c < nc; ++c) {
+      if (static_cast<int>(members[c].size()) < std::max(1, options.min_component_points)) continue;
+      const double f = res.component_skin_fraction[c];
+      if (f >= best && (skin_choice < 0 || f > res.component_skin_fraction[skin_choice])) {
+        best = f;
+        skin_choice = c;
+      }
+    }
+  }
+
+  if (!options.seed_pixel.empty()) {
+    const int u = options.seed_pixel[0], v = options.seed_pixel[1];
+    if (input.image_width > 0 && (u < 0 || v < 0 || u >= input.image_width || v >= input.image_height)) {
+      std::ostringstream s;
+      s << "actor.seed_pixel=" << u << "," << v << " is off the image (" << input.image_width << "x"
+        << input.image_height << ")";
+      throw std::invalid_argument(s.str());
+    }
+    double best = inf;
+    for (int i = 0; i < n; ++i) {
+      const double du = model.pixels[i].x() - u, dv = model.pixels[i].y() - v;
+      const double dd = du * du + dv * dv;
+      if (dd < best) {
+        best = dd;
+        res.seed_point = i;
+      }
+    }
+    if (std::sqrt(best) > options.seed_max_pixel_distance) {
+      std::ostringstream s;
+      s << "actor.seed_pixel=" << u << "," << v << ": no model point within " << options.seed_max_pixel_distance
+        << " px (no valid depth there?)";
+      throw std::runtime_error(s.str());
+    }
+    res.actor_component = res.component[res.seed_point];
+    res.rule = "seed_pixel";
+  } else {
+    const bool try_motion = options.rule == "auto" || options.rule == "motion";
+    const bool try_skin = options.rule == "auto" || options.rule == "skin";
+    if (try_motion && motion_choice >= 0) {
+      res.actor_component = motion_choice;
+      res.rule = "motion";
+      if (options.rule == "auto" && skin_choice >= 0 && skin_choice != motion_choice)
+        LogWarning("actor segmentation: the moving component differs from the most skin-coloured one; using motion");
+    } else if (try_skin && skin_choice >= 0) {
+      res.actor_component = skin_choice;
+      res.rule = "skin";
+    } else {
+      std::ostringstream s;
+      s << "actor segmentation: no actor candidate among " << nc << " components (rule " << options.rule
+        << ": none with >= " << options.min_component_points << " points moves by more than "
+        << options.motion_threshold << " m or is >= " << options.min_skin_fraction * 100
+        << " % skin-coloured); set actor.seed_pixel=u,v";
+      throw std::runtime_error(s.str());
+    }
+    // Seed = the strongest skin response inside the actor (informative; the component is the result).
+    if (!skin.empty()) {
+      float best = -1;
+      for (int i : members[res.actor_component])
+        if (skin[i] > best) {
+          best = skin[i];
+          res.seed_point = i;
+        }
+    }
+  }
+
+  res.is_actor.assign(n, 0);
+  res.actor_indices = members[res.actor_component];
+  for (int i : res.actor_indices) res.is_actor[i] = 1;
+  return res;
+}
+
+}  // namespace cmx

@@ -1,0 +1,70 @@
+#pragma once
+// Actor / background segmentation of the frame-0 model (paper §3.3): a proximity graph over the
+// model points (edge when closer than a threshold), its connected components, and the choice of
+// the actor's component (or region growing from a seed point, which gives the same component).
+// Since the model's point set is fixed and tracked, the labels hold for every frame.
+#include <string>
+#include <vector>
+
+#include "core/point_cloud.h"
+#include "core/trajectories.h"
+
+namespace cmx {
+
+struct ActorSegmentationOptions {
+  double proximity_threshold = 0.02;  ///< graph edge when two frame-0 points are closer than this [m]
+  int min_component_points = 50;      ///< components smaller than this are never the actor
+  std::string rule = "auto";          ///< "auto" (motion, else skin) | "motion" | "skin"; a seed pixel overrides
+  std::vector<int> seed_pixel;        ///< manual seed "u,v" in frame-0 pixels (empty = automatic)
+  double seed_max_pixel_distance = 8; ///< the seed's model point must lie this close to the seed pixel [px]
+  double motion_threshold = 0.01;     ///< motion rule: a component moves once its median displacement exceeds [m]
+  double min_skin_fraction = 0.3;     ///< skin rule: least fraction of skin-coloured points in the actor's component
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("proximity_threshold", proximity_threshold, "proximity graph edge length [m]");
+    f("min_component_points", min_component_points, "smallest actor component [points]");
+    f("rule", rule, "actor choice: auto | motion | skin (seed_pixel overrides)");
+    f("seed_pixel", seed_pixel, "manual actor seed u,v in frame-0 pixels (empty = automatic)");
+    f("seed_max_pixel_distance", seed_max_pixel_distance, "seed pixel to nearest model point [px]");
+    f("motion_threshold", motion_threshold, "motion rule: median displacement that counts as moving [m]");
+    f("min_skin_fraction", min_skin_fraction, "skin rule: least skin-coloured fraction of the actor component");
+  }
+  void Check() const;
+};
+
+struct ActorSegmentationInput {
+  const PointCloud* model = nullptr;                ///< frame-0 model (points, colors, pixels)
+  const PointTrajectories* trajectories = nullptr;  ///< optional (motion rule); frame 0 = the model
+  int image_width = 0, image_height = 0;            ///< frame size, to reject a seed pixel off the image
+};
+
+struct ActorSegmentationResult {
+  std::vector<int> component;           ///< per model point: its component id (0 = largest)
+  std::vector<int> component_sizes;     ///< points per component, descending
+  int actor_component = -1;
+  std::vector<uint8_t> is_actor;        ///< per model point: 1 actor, 0 background
+  std::vector<int> actor_indices;       ///< model indices of the actor, ascending
+  std::string rule;                     ///< how the actor was chosen: "seed_pixel" | "motion" | "skin"
+  int seed_point = -1;                  ///< model index of the seed (seed pixel / strongest skin response), -1 if none
+  std::vector<int> component_motion_onset;     ///< per component: first frame it moves (-1 = not before the actor / never)
+  std::vector<double> component_motion;        ///< per component: median displacement at the first moving frame [m]
+  std::vector<double> component_skin_fraction; ///< per component: fraction of skin-coloured points
+};
+
+/// Connected components of the proximity graph (edge when |p_i - p_j| < threshold), numbered by
+/// decreasing size (ties by lowest point index). Returns the component id per point.
+std::vector<int> ProximityComponents(const std::vector<Eigen::Vector3f>& points, double threshold,
+                                     std::vector<int>* sizes = nullptr);
+/// Region growing from a seed over the same graph: the model indices reached, ascending.
+std::vector<int> GrowRegion(const std::vector<Eigen::Vector3f>& points, int seed, double threshold);
+
+/// Skin-colour response per RGB colour in [0, 1]: 1 inside the YCrCb skin box (Chai & Ngan:
+/// Cr 133..173, Cb 77..127) and the HSV hue/saturation range of skin, falling off outside.
+std::vector<float> SkinResponse(const std::vector<Eigen::Vector3f>& colors);
+
+/// Segments the actor. Throws std::invalid_argument on a seed pixel off the image, and
+/// std::runtime_error when no component qualifies as the actor.
+ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options = {});
+
+}  // namespace cmx
