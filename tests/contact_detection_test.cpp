@@ -1,0 +1,114 @@
+// Contact intervals from scripted distance curves (exact onsets/offsets, flicker ignored), and
+// distances / contact points from constructed trajectories.
+#include <gtest/gtest.h>
+
+#include "contact/contact_detection.h"
+
+namespace cmx {
+namespace {
+
+using Intervals = std::vector<std::pair<int, int>>;
+
+ContactOptions Thresholds() {
+  ContactOptions o;
+  o.enter_threshold = 0.01;
+  o.exit_threshold = 0.015;
+  o.min_frames = 3;
+  o.max_gap_frames = 1;
+  return o;
+}
+
+TEST(ContactIntervals, ExactOnsetAndOffset) {
+  // far (0.1) until frame 9, below enter from 10 to 19, far again after.
+  std::vector<float> d(30, 0.1f);
+  for (int t = 10; t <= 19; ++t) d[t] = 0.004f;
+  EXPECT_EQ(ContactIntervals(d, Thresholds()), (Intervals{{10, 19}}));
+}
+
+TEST(ContactIntervals, OneFrameDipIsNotAContact) {
+  std::vector<float> d(30, 0.1f);
+  d[5] = 0.001f;  // one-frame flicker into contact
+  for (int t = 12; t <= 20; ++t) d[t] = 0.003f;
+  EXPECT_EQ(ContactIntervals(d, Thresholds()), (Intervals{{12, 20}}));
+}
+
+TEST(ContactIntervals, OneFrameDropoutDoesNotSplitAContact) {
+  std::vector<float> d(30, 0.1f);
+  for (int t = 8; t <= 22; ++t) d[t] = 0.003f;
+  d[15] = 0.05f;  // one-frame loss of contact (tracking noise)
+  EXPECT_EQ(ContactIntervals(d, Thresholds()), (Intervals{{8, 22}}));
+  // A real release (a gap of several frames) does split it.
+  d[14] = d[16] = 0.05f;
+  EXPECT_EQ(ContactIntervals(d, Thresholds()), (Intervals{{8, 13}, {17, 22}}));
+}
+
+TEST(ContactIntervals, HysteresisKeepsContactBetweenThresholds) {
+  std::vector<float> d(30, 0.1f);
+  for (int t = 5; t <= 9; ++t) d[t] = 0.005f;
+  for (int t = 10; t <= 14; ++t) d[t] = 0.012f;  // above enter, below exit: still in contact
+  d[15] = 0.02f;
+  // 0.012 alone (never below enter) never starts a contact.
+  for (int t = 20; t <= 28; ++t) d[t] = 0.012f;
+  EXPECT_EQ(ContactIntervals(d, Thresholds()), (Intervals{{5, 14}}));
+}
+
+TEST(ContactIntervals, SeveralInteractionsAndEdges) {
+  std::vector<float> d(40, 0.1f);
+  for (int t = 0; t <= 4; ++t) d[t] = 0.002f;   // in contact from the first frame
+  for (int t = 15; t <= 20; ++t) d[t] = 0.002f;
+  for (int t = 35; t <= 39; ++t) d[t] = 0.002f;  // until the last frame
+  EXPECT_EQ(ContactIntervals(d, Thresholds()), (Intervals{{0, 4}, {15, 20}, {35, 39}}));
+  ContactOptions o = Thresholds();
+  o.min_frames = 6;  // the short ones go
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{15, 20}}));
+}
+
+TEST(ContactIntervals, RejectsBadOptions) {
+  ContactOptions o = Thresholds();
+  o.exit_threshold = 0.005;  // below enter
+  EXPECT_THROW(ContactIntervals({0.1f}, o), std::invalid_argument);
+}
+
+// An "actor" point moving along x towards a static background row of points at x = 0.
+TEST(DetectContacts, DistancesAndContactPointFromTrajectories) {
+  const int frames = 20;
+  PointTrajectories traj(frames, 4);
+  std::vector<uint8_t> is_actor = {0, 0, 0, 1};
+  for (int t = 0; t < frames; ++t) {
+    traj.at(t, 0) = Eigen::Vector3f(0, -0.01f, 1);
+    traj.at(t, 1) = Eigen::Vector3f(0, 0, 1);
+    traj.at(t, 2) = Eigen::Vector3f(0, 0.5f, 1);
+    // 0.052 m away at t = 0, 5 mm closer each frame until 2 mm at t = 10, then back.
+    const float x = 0.005f * std::abs(10 - t) + 0.002f;
+    traj.at(t, 3) = Eigen::Vector3f(x, 0, 1);
+  }
+  ContactOptions o = Thresholds();
+  o.point = "closest_pair";
+  const ContactResult r = DetectContacts({&traj, &is_actor}, o);
+  ASSERT_EQ(r.distance.size(), static_cast<size_t>(frames));
+  EXPECT_NEAR(r.distance[0], 0.052f, 1e-6);
+  EXPECT_NEAR(r.distance[10], 0.002f, 1e-6);
+  EXPECT_EQ(r.closest_actor[10], 3);
+  EXPECT_EQ(r.closest_background[10], 1);
+  // d = 0.007 at t = 9 (< enter 0.01: onset), 0.012 at t = 12 (< exit 0.015: still in contact),
+  // 0.017 at t = 13 (> exit: out). The hysteresis makes the interval asymmetric.
+  ASSERT_EQ(r.interactions.size(), 1u);
+  EXPECT_EQ(r.interactions[0].onset, 9);
+  EXPECT_EQ(r.interactions[0].offset, 12);
+  ASSERT_EQ(r.interactions[0].points.size(), 4u);
+  EXPECT_TRUE(r.interactions[0].points[1].isApprox(Eigen::Vector3f(0.001f, 0, 1), 1e-6f));
+  // Centroid: the two background points within the band above the closest distance at frame 10.
+  o.point = "centroid";
+  o.point_band = 0.015;
+  const ContactResult c = DetectContacts({&traj, &is_actor}, o);
+  EXPECT_TRUE(c.point[10].isApprox(Eigen::Vector3f(0, -0.005f, 1), 1e-6f));
+}
+
+TEST(DetectContacts, NoActorIsAnError) {
+  PointTrajectories traj(3, 2);
+  std::vector<uint8_t> none = {0, 0};
+  EXPECT_THROW(DetectContacts({&traj, &none}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cmx
