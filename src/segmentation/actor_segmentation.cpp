@@ -223,16 +223,22 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
         << input.image_height << ")";
       throw std::invalid_argument(s.str());
     }
+    // The model point nearest to the pixel; among points about as near (a downsampled model,
+    // or surfaces behind each other), the one nearest to the camera: the visible one.
+    std::vector<double> pd(n);
     double best = inf;
     for (int i = 0; i < n; ++i) {
       const double du = model.pixels[i].x() - u, dv = model.pixels[i].y() - v;
-      const double dd = du * du + dv * dv;
-      if (dd < best) {
-        best = dd;
+      pd[i] = std::sqrt(du * du + dv * dv);
+      best = std::min(best, pd[i]);
+    }
+    double best_z = inf;
+    for (int i = 0; i < n; ++i)
+      if (pd[i] <= best + 1.0 && model.points[i].z() < best_z) {
+        best_z = model.points[i].z();
         res.seed_point = i;
       }
-    }
-    if (std::sqrt(best) > options.seed_max_pixel_distance) {
+    if (best > options.seed_max_pixel_distance) {
       std::ostringstream s;
       s << "actor.seed_pixel=" << u << "," << v << ": no model point within " << options.seed_max_pixel_distance
         << " px (no valid depth there?)";

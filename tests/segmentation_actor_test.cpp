@@ -1,0 +1,157 @@
+// Actor segmentation: proximity components of a constructed frame-0 model and the automatic
+// choice of the actor (the component that moves first; skin colour without trajectories; a
+// manual seed pixel overrides).
+#include <gtest/gtest.h>
+
+#include "core/camera.h"
+#include "segmentation/actor_segmentation.h"
+
+namespace cmx {
+namespace {
+
+struct Scene {
+  PointCloud model;
+  std::vector<int> part;  // 0 wall, 1 object, 2 actor, 3 speck
+  PointTrajectories traj;
+};
+
+void AddGrid(Scene* s, int part, Eigen::Vector3f origin, int nx, int ny, float step, Eigen::Vector3f rgb) {
+  const Camera cam;
+  for (int y = 0; y < ny; ++y)
+    for (int x = 0; x < nx; ++x) {
+      const Eigen::Vector3f p = origin + Eigen::Vector3f(x * step, y * step, 0);
+      s->model.points.push_back(p);
+      s->model.normals.push_back(Eigen::Vector3f(0, 0, -1));
+      s->model.colors.push_back(rgb);
+      const Eigen::Vector2f px = cam.Project(p);
+      s->model.pixels.push_back(Eigen::Vector2i(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y()))));
+      s->part.push_back(part);
+    }
+}
+
+// A wall, an object 0.2 m in front of it, an actor 0.2 m in front of that (all 1 cm sampling),
+// and a 6-point speck. The actor moves from frame 1, the object (more, but later) from frame 5,
+// the speck jumps at frame 1.
+Scene MakeScene(int frames = 10) {
+  Scene s;
+  const Eigen::Vector3f grey(0.45f, 0.5f, 0.6f), blue(0.1f, 0.2f, 0.8f), skin(0.88f, 0.67f, 0.55f);
+  AddGrid(&s, 0, {-0.3f, -0.2f, 1.5f}, 60, 40, 0.01f, grey);
+  AddGrid(&s, 1, {-0.05f, -0.05f, 1.3f}, 10, 10, 0.01f, blue);
+  AddGrid(&s, 2, {0.1f, 0.0f, 1.1f}, 15, 6, 0.01f, skin);
+  AddGrid(&s, 3, {-0.25f, 0.15f, 1.0f}, 3, 2, 0.01f, skin);
+  const int n = static_cast<int>(s.model.size());
+  s.traj = PointTrajectories(frames, n);
+  for (int t = 0; t < frames; ++t)
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector3f p = s.model.points[i];
+      if (s.part[i] == 2) p.x() -= 0.015f * t;
+      if (s.part[i] == 1 && t >= 5) p.z() -= 0.05f * (t - 4);
+      if (s.part[i] == 3 && t >= 1) p.y() += 0.1f;
+      s.traj.at(t, i) = p;
+    }
+  return s;
+}
+
+int CountPart(const Scene& s, int part) { return static_cast<int>(std::count(s.part.begin(), s.part.end(), part)); }
+
+TEST(ActorSegmentation, ProximityComponentsBySize) {
+  const Scene s = MakeScene();
+  std::vector<int> sizes;
+  const std::vector<int> comp = ProximityComponents(s.model.points, 0.015, &sizes);
+  EXPECT_EQ(sizes, (std::vector<int>{2400, 100, 90, 6}));
+  for (size_t i = 0; i < comp.size(); ++i) {
+    const int expected[] = {0, 1, 2, 3};
+    EXPECT_EQ(comp[i], expected[s.part[i]]);
+  }
+  // Below the sampling distance every point is alone; far above it everything is one component.
+  std::vector<int> small;
+  ProximityComponents(s.model.points, 0.005, &small);
+  EXPECT_EQ(small.size(), s.model.size());
+  std::vector<int> big;
+  ProximityComponents(s.model.points, 0.5, &big);
+  EXPECT_EQ(big.size(), 1u);
+}
+
+TEST(ActorSegmentation, GrowRegionEqualsTheComponent) {
+  const Scene s = MakeScene();
+  const int seed = 2400 + 100 + 7;  // an actor point
+  const std::vector<int> region = GrowRegion(s.model.points, seed, 0.015);
+  ASSERT_EQ(static_cast<int>(region.size()), CountPart(s, 2));
+  for (int i : region) EXPECT_EQ(s.part[i], 2);
+}
+
+TEST(ActorSegmentation, PicksTheComponentThatMovesFirst) {
+  const Scene s = MakeScene();
+  ActorSegmentationInput in{&s.model, &s.traj, 640, 480};
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  o.rule = "motion";
+  const ActorSegmentationResult r = SegmentActor(in, o);
+  EXPECT_EQ(r.rule, "motion");
+  ASSERT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 2));
+  for (size_t i = 0; i < s.part.size(); ++i) EXPECT_EQ(r.is_actor[i], s.part[i] == 2 ? 1 : 0);
+  EXPECT_EQ(r.component_motion_onset[r.actor_component], 1);
+  // The speck moved too, but is below min_component_points.
+  EXPECT_EQ(r.component_sizes[r.component[2400 + 100 + 90]], 6);
+}
+
+TEST(ActorSegmentation, MotionRuleIgnoresLaterLargerMotion) {
+  // The object moves far more overall, but only after the actor: still the actor.
+  Scene s = MakeScene(30);
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  const ActorSegmentationResult r = SegmentActor({&s.model, &s.traj, 640, 480}, o);
+  EXPECT_EQ(r.rule, "motion");
+  EXPECT_EQ(r.is_actor[2400 + 100], 1);
+  EXPECT_EQ(r.is_actor[2400], 0);
+}
+
+TEST(ActorSegmentation, SkinRuleWithoutTrajectories) {
+  const Scene s = MakeScene();
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  const ActorSegmentationResult r = SegmentActor({&s.model, nullptr, 640, 480}, o);
+  EXPECT_EQ(r.rule, "skin");
+  EXPECT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 2));
+  EXPECT_GE(r.component_skin_fraction[r.actor_component], 0.99);
+  EXPECT_LE(r.component_skin_fraction[r.component[0]], 0.01);  // the grey wall
+  EXPECT_EQ(s.part[r.seed_point], 2);
+}
+
+TEST(ActorSegmentation, NoCandidateIsAClearError) {
+  Scene s = MakeScene();
+  for (auto& c : s.model.colors) c = Eigen::Vector3f(0.2f, 0.3f, 0.9f);  // nothing skin-coloured
+  PointTrajectories still(3, static_cast<int>(s.model.size()));
+  for (int t = 0; t < 3; ++t)
+    for (size_t i = 0; i < s.model.size(); ++i) still.at(t, static_cast<int>(i)) = s.model.points[i];
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  try {
+    SegmentActor({&s.model, &still, 640, 480}, o);
+    FAIL() << "expected an error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no actor candidate"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ActorSegmentation, SeedPixelOverrides) {
+  const Scene s = MakeScene();
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  const Eigen::Vector2i px = s.model.pixels[2400 + 55];  // on the object
+  o.seed_pixel = {px.x(), px.y()};
+  const ActorSegmentationResult r = SegmentActor({&s.model, &s.traj, 640, 480}, o);
+  EXPECT_EQ(r.rule, "seed_pixel");
+  EXPECT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 1));
+  EXPECT_EQ(s.part[r.seed_point], 1);
+
+  o.seed_pixel = {700, 10};
+  EXPECT_THROW(SegmentActor({&s.model, &s.traj, 640, 480}, o), std::invalid_argument);
+  o.seed_pixel = {5, 5};  // on the image, but no model point near it
+  EXPECT_THROW(SegmentActor({&s.model, &s.traj, 640, 480}, o), std::runtime_error);
+  o.seed_pixel = {1, 2, 3};
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cmx
