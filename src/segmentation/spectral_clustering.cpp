@@ -19,6 +19,7 @@ void SpectralClusteringOptions::Check() const {
   CheckPositive("kmeans_restarts", kmeans_restarts);
   CheckPositive("kmeans_iterations", kmeans_iterations);
   CheckNonNegative("dense_max_points", dense_max_points);
+  CheckRange("regularization", regularization, 0.0, 1.0);
 }
 
 std::vector<int> KMeans(const Eigen::MatrixXd& rows, int k, int restarts, int iterations, unsigned long seed,
@@ -102,16 +103,20 @@ std::vector<int> KMeans(const Eigen::MatrixXd& rows, int k, int restarts, int it
   return best_labels;
 }
 
-SpectralClusteringResult SpectralCluster(const Eigen::MatrixXd& W, const SpectralClusteringOptions& options) {
+SpectralClusteringResult SpectralCluster(const Eigen::MatrixXd& similarity, const SpectralClusteringOptions& options) {
   options.Check();
-  const int n = static_cast<int>(W.rows());
-  if (W.cols() != n) throw std::invalid_argument("SpectralCluster: similarity matrix is not square");
+  const int n = static_cast<int>(similarity.rows());
+  if (similarity.cols() != n) throw std::invalid_argument("SpectralCluster: similarity matrix is not square");
   SpectralClusteringResult res;
   if (n == 0) return res;
   const int k = std::min(options.clusters, n);
+  {
+    const Eigen::VectorXd degree = similarity.rowwise().sum();
+    for (int i = 0; i < n; ++i)
+      if (!(degree[i] > 0)) throw std::invalid_argument("SpectralCluster: item " + std::to_string(i) + " has zero degree");
+  }
+  const Eigen::MatrixXd W = similarity.array() + options.regularization;
   const Eigen::VectorXd degree = W.rowwise().sum();
-  for (int i = 0; i < n; ++i)
-    if (!(degree[i] > 0)) throw std::invalid_argument("SpectralCluster: item " + std::to_string(i) + " has zero degree");
 
   // L_rw u = lambda u  <=>  L_sym v = lambda v with u = D^-1/2 v, and the smallest eigenvalues of
   // L_sym = I - D^-1/2 W D^-1/2 are 1 - the largest of N = D^-1/2 W D^-1/2 (symmetric).

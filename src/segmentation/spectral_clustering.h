@@ -15,6 +15,7 @@ struct SpectralClusteringOptions {
   int kmeans_iterations = 100;  ///< Lloyd iterations at most per restart
   int dense_max_points = 300;   ///< up to this size a full dense eigen-decomposition (Eigen), above it Spectra
   unsigned long seed = 1;       ///< k-means++ seed
+  double regularization = 1e-3; ///< constant added to every similarity (see SpectralCluster)
 
   template <class F>
   void ForEachField(F&& f) {
@@ -23,6 +24,7 @@ struct SpectralClusteringOptions {
     f("kmeans_iterations", kmeans_iterations, "Lloyd iterations per restart");
     f("dense_max_points", dense_max_points, "largest problem solved by a dense eigen-decomposition");
     f("seed", seed, "k-means++ seed");
+    f("regularization", regularization, "constant added to every similarity");
   }
   void Check() const;
 };
@@ -34,7 +36,11 @@ struct SpectralClusteringResult {
 };
 
 /// Clusters items given their symmetric, non-negative similarity matrix (the diagonal is used
-/// as given). Items with zero degree are an error (std::invalid_argument).
+/// as given). A small constant is added to every similarity (regularized spectral clustering,
+/// Amini et al. 2013): groups that are disconnected (rigid parts moving apart have similarity
+/// ~0) stay weakly linked, so the eigenvalue 0 of L_rw is simple and a Krylov solver, which
+/// finds only one copy of a repeated eigenvalue, still sees the split as the second eigenvector.
+/// Items with zero degree are an error (std::invalid_argument).
 SpectralClusteringResult SpectralCluster(const Eigen::MatrixXd& similarity, const SpectralClusteringOptions& options = {});
 
 /// k-means with k-means++ seeding on the rows of `rows`; returns labels (canonical: in order of

@@ -1,0 +1,217 @@
+// Contact-guided object segmentation and motion on constructed trajectories: a drawer pulled out
+// of a cabinet and a door turning on its hinge, with their true segments and motions.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "motion/object_motion.h"
+
+namespace cmx {
+namespace {
+
+struct Scene {
+  PointTrajectories traj;
+  std::vector<uint8_t> is_actor;
+  std::vector<int> moving;  // truth: model indices of the moved part
+  std::vector<Eigen::Isometry3d> truth;  // per frame: p_t = truth[t] * p_0 for the moved part
+  int onset = 6, offset = 25;
+  Eigen::Vector3f contact = Eigen::Vector3f::Zero();
+};
+
+// A cabinet front (z = 1.2, 0.6 x 0.5 m, 1 cm grid) with an opening in which a part (0.3 x 0.2
+// m) sits 1 cm in front; a hand patch on the part's centre. The part follows `motion(s)`,
+// s in [0, 1] over the interaction, and stays put after it; the hand moves with it from onset.
+template <class Motion>
+Scene MakeScene(Motion motion, float noise, unsigned seed, int frames = 30) {
+  Scene s;
+  std::vector<Eigen::Vector3f> p0;
+  std::vector<int> kind;  // 0 static, 1 part, 2 hand
+  for (int y = 0; y < 50; ++y)
+    for (int x = 0; x < 60; ++x) {
+      const float px = -0.3f + 0.01f * x, py = -0.25f + 0.01f * y;
+      const bool in_part = std::abs(px) <= 0.15f && std::abs(py) <= 0.1f;
+      p0.push_back({px, py, in_part ? 1.19f : 1.2f});
+      kind.push_back(in_part ? 1 : 0);
+    }
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 6; ++x) {
+      p0.push_back({-0.025f + 0.01f * x, -0.015f + 0.01f * y, 1.17f});
+      kind.push_back(2);
+    }
+  const int n = static_cast<int>(p0.size());
+  s.traj = PointTrajectories(frames, n);
+  s.is_actor.assign(n, 0);
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0.f, noise);
+  for (int i = 0; i < n; ++i) {
+    if (kind[i] == 1) s.moving.push_back(i);
+    if (kind[i] == 2) s.is_actor[i] = 1;
+  }
+  for (int t = 0; t < frames; ++t) {
+    const double a = std::clamp((t - s.onset) / double(s.offset - s.onset), 0.0, 1.0);
+    const Eigen::Isometry3d T = motion(a);
+    s.truth.push_back(T);
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector3f p = p0[i];
+      if (kind[i] == 1) p = T.cast<float>() * p;
+      if (kind[i] == 2) p = t < s.onset ? Eigen::Vector3f(p + Eigen::Vector3f(0, 0, -0.01f * (s.onset - t))) : Eigen::Vector3f(T.cast<float>() * p);
+      s.traj.at(t, i) = p + (noise > 0 ? Eigen::Vector3f(g(rng), g(rng), g(rng)) : Eigen::Vector3f::Zero());
+    }
+  }
+  s.contact = Eigen::Vector3f(0, 0, 1.18f);
+  return s;
+}
+
+Eigen::Isometry3d Drawer(double s) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0, 0, -0.25 * s);  // pulled towards the camera
+  return T;
+}
+
+Eigen::Isometry3d Door(double s) {
+  // Hinge along y at the part's left edge (x = -0.15, z = 1.19), up to 50 degrees.
+  const Eigen::Vector3d pivot(-0.15, 0, 1.19);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.87 * s, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  T.translation() = pivot - T.linear() * pivot;
+  return T;
+}
+
+double IoU(const std::vector<int>& a, const std::vector<int>& b) {
+  std::vector<int> i, u;
+  std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(i));
+  std::set_union(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(u));
+  return u.empty() ? 0.0 : static_cast<double>(i.size()) / u.size();
+}
+
+double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180.0 / M_PI;
+}
+
+// Pose errors over the interaction (relative to onset, as the result defines them).
+void ExpectPoses(const Scene& s, const ObjectMotionResult& r, double max_deg, double max_m) {
+  ASSERT_EQ(static_cast<int>(r.motion.size()), s.offset - s.onset + 1);
+  const Eigen::Isometry3d T_on = s.truth[s.onset];
+  for (int t = s.onset; t <= s.offset; ++t) {
+    const Eigen::Isometry3d truth = s.truth[t] * T_on.inverse();
+    const Eigen::Isometry3d& est = r.motion[t - s.onset];
+    EXPECT_LT(RotationErrorDeg(est, truth), max_deg) << "frame " << t;
+    // Translation error measured at the part's centre (the origin is 1.2 m away).
+    const Eigen::Vector3d c = T_on * Eigen::Vector3d(0, 0, 1.19);
+    EXPECT_LT((est * c - truth * c).norm(), max_m) << "frame " << t;
+  }
+}
+
+ObjectMotionInput InputOf(const Scene& s) {
+  ObjectMotionInput in;
+  in.trajectories = &s.traj;
+  in.is_actor = &s.is_actor;
+  in.onset = s.onset;
+  in.offset = s.offset;
+  in.contact_point = s.contact;
+  in.seed = 3;
+  return in;
+}
+
+TEST(ObjectMotion, DrawerSegmentAndPosesExact) {
+  const Scene s = MakeScene(Drawer, 0.0f, 1);
+  const ObjectMotionResult r = SegmentObject(InputOf(s));
+  EXPECT_EQ(r.segment, s.moving);
+  EXPECT_TRUE(r.moved);
+  EXPECT_GT(r.cluster_motion, 10 * r.other_motion);
+  for (int i : r.cluster) EXPECT_TRUE(std::binary_search(s.moving.begin(), s.moving.end(), i));
+  ExpectPoses(s, r, 1e-3, 1e-5);
+  EXPECT_TRUE(r.motion[0].matrix().isIdentity());
+}
+
+TEST(ObjectMotion, DoorWithNoise) {
+  const Scene s = MakeScene(Door, 0.001f, 2);
+  ObjectMotionOptions o;
+  const ObjectMotionResult r = SegmentObject(InputOf(s), o);
+  // Every door point is found; the only extra points are static ones on the hinge line (within
+  // ~1.5 cm of the axis they move by less than the inlier threshold: indistinguishable).
+  std::vector<int> fp, fn;
+  std::set_difference(r.segment.begin(), r.segment.end(), s.moving.begin(), s.moving.end(), std::back_inserter(fp));
+  std::set_difference(s.moving.begin(), s.moving.end(), r.segment.begin(), r.segment.end(), std::back_inserter(fn));
+  EXPECT_EQ(fn.size(), 0u);
+  for (int i : fp) {
+    const Eigen::Vector3f p = s.traj.at(0, i);
+    EXPECT_LT(std::hypot(p.x() + 0.15f, p.z() - 1.19f), 0.015f) << "point " << i;
+  }
+  EXPECT_GE(IoU(r.segment, s.moving), 0.93);
+  ExpectPoses(s, r, 0.3, 0.002);
+  // The local frame: origin at the contact point, x along the part's long side (world x),
+  // z facing the camera.
+  EXPECT_TRUE(r.T_cam_local.translation().isApprox(s.contact.cast<double>()));
+  EXPECT_GT(std::abs(r.T_cam_local.linear().col(0).x()), 0.99);
+  EXPECT_LT(r.T_cam_local.linear().col(2).z(), -0.99);
+  EXPECT_NEAR(r.T_cam_local.linear().determinant(), 1.0, 1e-9);
+}
+
+TEST(ObjectMotion, IntersectionRemovesAPointThatDeviatesInOneFrameOnly) {
+  Scene s = MakeScene(Drawer, 0.0f, 1);
+  const int bad = s.moving[37];
+  s.traj.at(15, bad) += Eigen::Vector3f(0.03f, 0, 0);  // one frame off the drawer's motion
+  ObjectMotionResult r = SegmentObject(InputOf(s));
+  EXPECT_FALSE(std::binary_search(r.segment.begin(), r.segment.end(), bad));
+  EXPECT_EQ(r.segment.size(), s.moving.size() - 1);
+  // The relaxed rule (inlier in 90 % of the frames) keeps it.
+  ObjectMotionOptions o;
+  o.min_inlier_fraction = 0.9;
+  r = SegmentObject(InputOf(s), o);
+  EXPECT_TRUE(std::binary_search(r.segment.begin(), r.segment.end(), bad));
+  EXPECT_EQ(r.segment, s.moving);
+}
+
+TEST(ObjectMotion, ConsistentInliersRule) {
+  const std::vector<std::vector<uint8_t>> table = {{1, 1, 0, 1}, {1, 0, 0, 1}, {1, 1, 0, 0}};
+  EXPECT_EQ(ConsistentInliers(table, 1.0), (std::vector<int>{0}));
+  EXPECT_EQ(ConsistentInliers(table, 0.6), (std::vector<int>{0, 1, 3}));
+}
+
+TEST(ObjectMotion, SameResultOnAnyThreadCount) {
+  const Scene s = MakeScene(Door, 0.002f, 4);
+  ObjectMotionOptions o;
+  o.max_cluster_points = 400;  // subsampled: the seed matters
+  omp_set_num_threads(1);
+  const ObjectMotionResult a = SegmentObject(InputOf(s), o);
+  omp_set_num_threads(2);
+  const ObjectMotionResult b = SegmentObject(InputOf(s), o);
+  omp_set_num_threads(omp_get_num_procs());
+  EXPECT_EQ(a.neighbourhood, b.neighbourhood);
+  EXPECT_EQ(a.segment, b.segment);
+  for (size_t f = 0; f < a.motion.size(); ++f) EXPECT_TRUE(a.motion[f].matrix() == b.motion[f].matrix());
+}
+
+TEST(ObjectMotion, RefitMatchesOrImprovesRansacPoses) {
+  const Scene s = MakeScene(Door, 0.002f, 5);
+  ObjectMotionOptions o;
+  o.refit_poses = false;
+  const ObjectMotionResult plain = SegmentObject(InputOf(s), o);
+  o.refit_poses = true;
+  const ObjectMotionResult refit = SegmentObject(InputOf(s), o);
+  double e_plain = 0, e_refit = 0;
+  const Eigen::Isometry3d T_on = s.truth[s.onset];
+  for (int t = s.onset; t <= s.offset; ++t) {
+    const Eigen::Isometry3d truth = s.truth[t] * T_on.inverse();
+    e_plain += RotationErrorDeg(plain.motion[t - s.onset], truth);
+    e_refit += RotationErrorDeg(refit.motion[t - s.onset], truth);
+  }
+  EXPECT_LE(e_refit, e_plain * 1.05);
+}
+
+TEST(ObjectMotion, PrincipalAxesAreARightHandedRotation) {
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 10; ++j) pts.push_back({0.01f * j, 0.01f * i, 1.0f + 0.001f * ((i + j) % 2)});
+  const Eigen::Matrix3d R = PrincipalAxes(pts, Eigen::Vector3d::Zero());
+  EXPECT_TRUE((R.transpose() * R).isIdentity(1e-9));
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-9);
+  EXPECT_GT(R.col(0).y(), 0.99);   // longest extent along y, positive
+  EXPECT_LT(R.col(2).z(), -0.99);  // towards the camera at the origin
+}
+
+}  // namespace
+}  // namespace cmx
