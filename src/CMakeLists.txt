@@ -28,6 +28,7 @@ set(CMX_MOTION_SOURCES
 set(CMX_ROBOT_SOURCES
 )
 set(CMX_PIPELINE_SOURCES
+  pipeline.cpp
 )
 
 add_library(cmxlib STATIC

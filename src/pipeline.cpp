@@ -1,0 +1,335 @@
+#include "pipeline.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/check.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "core/npy.h"
+#include "core/ply.h"
+#include "core/trajectory_io.h"
+
+namespace cmx {
+
+void RunOptions::Check() const {
+  CheckNonNegative("threads", threads);
+  CheckNonNegative("first_frame", first_frame);
+  if (end_frame != -1 && end_frame <= first_frame)
+    throw std::invalid_argument("end_frame must be -1 or > first_frame (" + std::to_string(first_frame) + ", got " +
+                                std::to_string(end_frame) + ")");
+}
+
+PipelineOptions::PipelineOptions() {
+  // The model is fixed in its point set and every point carries a 6DOF warp: keep it at ~1 cm
+  // spacing. Frames are only searched for correspondences: denser is cheap.
+  model.pixel_stride = 2;
+  model.voxel_size = 0.01;
+  frames.pixel_stride = 2;
+}
+
+void BindOptions(OptionSet& set, PipelineOptions& o) {
+  set.Add("input", &o.input, "intrinsics for sequences without camera.json");
+  set.Add("model", &o.model, "back-projection of the frame-0 model (downsampled)");
+  set.Add("frames", &o.frames, "back-projection of every tracked frame");
+#if CMX_HAVE_TRACKER
+  set.Add("nonrigid", &o.nonrigid, "non-rigid ICP (paper 3.2)");
+#endif
+  set.Add("actor", &o.actor, "actor segmentation (paper 3.3)");
+  set.Add("contact", &o.contact, "contact detection (paper 3.4)");
+  set.Add("object", &o.object, "object segmentation and motion (paper 3.5)");
+  set.Add("run", &o.run, "seed, threads, frame range");
+}
+
+InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
+                                        int image_height, const PipelineOptions& options) {
+  if (traj.points != static_cast<int>(model.size()))
+    throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(traj.points) + " trajectories for " +
+                                std::to_string(model.size()) + " model points");
+  InteractionAnalysis out;
+  Stopwatch sw;
+  out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor);
+  out.stage_seconds.emplace_back("actor", sw.seconds());
+  {
+    std::ostringstream s;
+    s << "actor: " << out.actor.actor_indices.size() << " of " << model.size() << " points (rule " << out.actor.rule
+      << ", component " << out.actor.actor_component << " of " << out.actor.component_sizes.size() << ")";
+    LogInfo(s.str());
+  }
+  if (out.actor.actor_indices.size() == model.size())
+    throw std::runtime_error("actor segmentation: the actor's component is the whole model (no background); "
+                             "lower actor.proximity_threshold");
+
+  sw.reset();
+  out.contact = DetectContacts({&traj, &out.actor.is_actor}, options.contact);
+  out.stage_seconds.emplace_back("contact", sw.seconds());
+  LogInfo("contact: " + std::to_string(out.contact.interactions.size()) + " interval(s)");
+
+  sw.reset();
+  out.labels.assign(model.size(), 0);
+  for (int i : out.actor.actor_indices) out.labels[i] = 1;
+  for (size_t c = 0; c < out.contact.interactions.size(); ++c) {
+    const ContactInterval& ci = out.contact.interactions[c];
+    ObjectMotionInput in;
+    in.trajectories = &traj;
+    in.is_actor = &out.actor.is_actor;
+    in.onset = ci.onset;
+    in.offset = ci.offset;
+    in.contact_point = ci.points.front();
+    in.seed = options.run.seed + 1000003ul * (c + 1);
+    ObjectMotionResult obj = SegmentObject(in, options.object);
+    std::ostringstream s;
+    s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
+      << " points, moved " << obj.max_displacement << " m";
+    if (!obj.moved && !options.run.keep_static_contacts) {
+      LogInfo(s.str() + " -> nothing moved, not an interaction");
+      out.static_contacts.push_back(static_cast<int>(c));
+      continue;
+    }
+    LogInfo(s.str());
+    out.interactions.push_back(static_cast<int>(c));
+    const int k = static_cast<int>(out.objects.size()) + 1;
+    if (k + 1 <= 255 && obj.moved)
+      for (int i : obj.segment)
+        if (out.labels[i] == 0) out.labels[i] = static_cast<uint8_t>(k + 1);  // an earlier interaction keeps its points
+    out.objects.push_back(std::move(obj));
+  }
+  out.stage_seconds.emplace_back("object", sw.seconds());
+  return out;
+}
+
+#if CMX_HAVE_TRACKER
+namespace {
+
+Json SummarizeTracking(const std::vector<double>& seconds, const std::vector<int>& iterations,
+                       const std::vector<int>& correspondences) {
+  Json j;
+  j["frames"] = seconds.size();
+  double total = 0;
+  for (double s : seconds) total += s;
+  j["seconds_total"] = total;
+  j["seconds_per_frame"] = seconds.empty() ? 0.0 : total / seconds.size();
+  j["icp_iterations"] = iterations;
+  j["correspondences"] = correspondences;
+  return j;
+}
+
+}  // namespace
+#endif
+
+PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
+  {
+    PipelineOptions copy = options;
+    OptionSet set;
+    BindOptions(set, copy);
+    set.Check();
+  }
+  if (options.run.threads > 0) omp_set_num_threads(options.run.threads);
+  Stopwatch total;
+  PipelineResult res;
+  res.threads = omp_get_max_threads();
+  res.sequence_folder = sequence.folder();
+  res.sequence_frames = sequence.size();
+  res.camera = sequence.camera();
+  const int first = options.run.first_frame;
+  const int end = options.run.end_frame < 0 ? sequence.size() : options.run.end_frame;
+  if (first >= sequence.size() || end > sequence.size()) {
+    std::ostringstream s;
+    s << "frames " << first << ":" << end << " outside the sequence " << sequence.folder() << " (" << sequence.size()
+      << " frames)";
+    throw std::invalid_argument(s.str());
+  }
+  const int last = end - 1;
+  if (last - first + 1 < 2) {
+    std::ostringstream s;
+    s << "sequence too short: " << (last - first + 1) << " frame(s) in range " << first << ":" << end << " of "
+      << sequence.folder() << ", need at least 2";
+    throw std::runtime_error(s.str());
+  }
+  res.first_frame = first;
+  for (int f = first; f <= last; ++f) res.timestamps.push_back(sequence.timestamp(f));
+
+  Stopwatch sw;
+  res.model = BackProjectFrame(sequence.ReadFrame(first), sequence.camera(), options.model);
+  if (res.model.size() < 10)
+    throw std::runtime_error("frame " + std::to_string(first) + " of " + sequence.folder() + " gives a model of " +
+                             std::to_string(res.model.size()) + " points (no valid depth?)");
+  res.stage_seconds.emplace_back("model", sw.seconds());
+  LogInfo("model: " + std::to_string(res.model.size()) + " points from frame " + std::to_string(first));
+
+  sw.reset();
+  if (hooks.track) {
+    res.trajectories = hooks.track(res.model, first, last);
+    if (res.trajectories.frames != last - first + 1 || res.trajectories.points != static_cast<int>(res.model.size()))
+      throw std::runtime_error("tracking hook returned trajectories of the wrong shape");
+    res.tracking = Json::object();
+  } else {
+#if CMX_HAVE_TRACKER
+    Progress progress("tracking", last - first);
+    TrackingCallback cb = [&](const FrameDiagnostics&, int done, int total_frames) {
+      progress.Step(done);
+      if (hooks.tracking_progress) hooks.tracking_progress(done, total_frames);
+    };
+    TrackingResult tr = TrackSequence(sequence, first, last, res.model, options.nonrigid, options.frames, cb);
+    progress.Finish();
+    res.trajectories = std::move(tr.trajectories);
+    std::vector<double> seconds;
+    std::vector<int> iterations, correspondences;
+    for (const FrameDiagnostics& d : tr.frames) {
+      seconds.push_back(d.seconds_total);
+      iterations.push_back(d.icp_iterations);
+      correspondences.push_back(d.correspondences);
+    }
+    res.tracking = SummarizeTracking(seconds, iterations, correspondences);
+#else
+    throw std::runtime_error("this build has no non-rigid tracker (src/registration/tracker.h)");
+#endif
+  }
+  res.stage_seconds.emplace_back("tracking", sw.seconds());
+
+  res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options);
+  for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
+  res.total_seconds = total.seconds();
+  return res;
+}
+
+namespace {
+
+Json Vec3(const Eigen::Vector3f& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+Json Pose16(const Eigen::Isometry3d& T) {
+  Json a = Json::array();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) a.push_back(T.matrix()(r, c));
+  return a;
+}
+
+}  // namespace
+
+Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
+  PipelineOptions copy = options;
+  OptionSet set;
+  BindOptions(set, copy);
+  Json j;
+  j["parameters"] = set.ToJson();
+  j["seed"] = options.run.seed;
+  j["threads"] = r.threads;
+  j["version"] = CmxVersion();
+  j["commit"] = CmxGitCommit();
+  Json seq;
+  seq["folder"] = r.sequence_folder;
+  seq["frames"] = r.trajectories.frames;
+  seq["first_frame"] = r.first_frame;
+  seq["sequence_frames"] = r.sequence_frames;
+  seq["timestamps"] = r.timestamps;
+  j["sequence"] = seq;
+  j["camera"] = {{"width", r.camera.width}, {"height", r.camera.height}, {"fx", r.camera.fx}, {"fy", r.camera.fy},
+                 {"cx", r.camera.cx}, {"cy", r.camera.cy}, {"depth_scale", r.camera.depth_scale}};
+  j["model_points"] = r.model.size();
+  Json stages = Json::object();
+  for (const auto& [name, s] : r.stage_seconds) stages[name] = s;
+  j["stage_seconds"] = stages;
+  j["total_seconds"] = r.total_seconds;
+  j["peak_rss_mb"] = PeakRssMb();
+
+  const InteractionAnalysis& a = r.analysis;
+  Json actor;
+  actor["rule"] = a.actor.rule;
+  actor["points"] = a.actor.actor_indices.size();
+  actor["component"] = a.actor.actor_component;
+  actor["components"] = a.actor.component_sizes.size();
+  actor["component_sizes"] = a.actor.component_sizes;
+  actor["seed_point"] = a.actor.seed_point;
+  if (a.actor.seed_point >= 0) {
+    const Eigen::Vector2i px = r.model.pixels[a.actor.seed_point];
+    actor["seed_pixel"] = Json::array({px.x(), px.y()});
+  }
+  j["actor"] = actor;
+
+  auto frame_of = [&](int t) { return r.first_frame + t; };
+  auto time_of = [&](int t) { return r.timestamps.at(t); };
+  Json contact;
+  contact["min_distance"] = a.contact.distance;
+  Json intervals = Json::array();
+  for (const ContactInterval& ci : a.contact.interactions)
+    intervals.push_back({{"onset_frame", frame_of(ci.onset)}, {"offset_frame", frame_of(ci.offset)},
+                         {"min_distance", ci.min_distance}});
+  contact["intervals"] = intervals;
+  Json statics = Json::array();
+  for (int c : a.static_contacts) statics.push_back(c);
+  contact["static_contacts"] = statics;
+  j["contact"] = contact;
+
+  Json inter = Json::array();
+  for (size_t k = 0; k < a.interactions.size(); ++k) {
+    const ContactInterval& ci = a.contact.interactions[a.interactions[k]];
+    const ObjectMotionResult& o = a.objects[k];
+    const std::string K = std::to_string(k + 1);
+    Json e;
+    e["onset_frame"] = frame_of(ci.onset);
+    e["offset_frame"] = frame_of(ci.offset);
+    e["onset_time"] = time_of(ci.onset);
+    e["offset_time"] = time_of(ci.offset);
+    e["segment_size"] = o.moved ? o.segment.size() : 0;
+    e["label"] = k + 2;
+    e["contact_file"] = "contact_" + K + ".txt";
+    e["poses_file"] = "object_" + K + "_poses.txt";
+    e["object_moved"] = o.moved;
+    e["max_displacement"] = o.max_displacement;
+    e["neighbourhood_size"] = o.neighbourhood.size();
+    e["cluster_size"] = o.cluster.size();
+    e["cluster_motion"] = o.cluster_motion;
+    e["other_cluster_motion"] = o.other_motion;
+    e["contact_point_onset"] = Vec3(ci.points.front());
+    e["T_cam_local"] = Pose16(o.T_cam_local);
+    e["residual_rms"] = o.residual_rms;
+    inter.push_back(e);
+  }
+  j["interactions"] = inter;
+  j["tracking"] = r.tracking;
+  return j;
+}
+
+void WriteRunFolder(const std::string& out_dir, const PipelineResult& r, const PipelineOptions& options) {
+  StagedOutputDir out(out_dir);
+  const InteractionAnalysis& a = r.analysis;
+  WritePly(out.file("model.ply"), r.model, &a.labels);
+  {
+    const PointTrajectories& t = r.trajectories;
+    std::vector<float> data;
+    data.reserve(t.positions.size() * 3);
+    for (const Eigen::Vector3f& p : t.positions) data.insert(data.end(), {p.x(), p.y(), p.z()});
+    WriteNpyFloat32(out.file("trajectories.npy"), data,
+                    {static_cast<size_t>(t.frames), static_cast<size_t>(t.points), size_t(3)});
+  }
+  WriteNpyUint8(out.file("labels.npy"), a.labels, {a.labels.size()});
+  for (size_t k = 0; k < a.interactions.size(); ++k) {
+    const ContactInterval& ci = a.contact.interactions[a.interactions[k]];
+    const ObjectMotionResult& o = a.objects[k];
+    const std::string K = std::to_string(k + 1);
+    std::vector<StampedPose> contact, poses;
+    for (int t = ci.onset; t <= ci.offset; ++t) {
+      const Eigen::Isometry3d& motion = o.motion[t - ci.onset];
+      StampedPose c;
+      c.timestamp = r.timestamps.at(t);
+      // The local frame moves with the object; its origin is the detected contact point.
+      c.pose.linear() = motion.linear() * o.T_cam_local.linear();
+      c.pose.translation() = ci.points[t - ci.onset].cast<double>();
+      contact.push_back(c);
+      StampedPose p;
+      p.timestamp = r.timestamps.at(t);
+      p.pose = motion;
+      poses.push_back(p);
+    }
+    WriteTumTrajectory(out.file("contact_" + K + ".txt"), contact);
+    WriteTumTrajectory(out.file("object_" + K + "_poses.txt"), poses);
+  }
+  WriteJsonFile(out.file("result.json"), RunResultJson(r, options));
+  out.Commit();
+}
+
+}  // namespace cmx

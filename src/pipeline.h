@@ -1,0 +1,123 @@
+#pragma once
+// The whole chain of the paper, one function from an RGBD sequence to a result (DESIGN.md §3):
+// frame-0 model -> non-rigid tracking (dense trajectories) -> actor segmentation -> contact
+// detection -> contact-guided object segmentation and 6DOF motion per interaction.
+// Never reads ground truth. WriteRunFolder writes RUN/ (DESIGN.md §4 and the helper brief).
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "contact/contact_detection.h"
+#include "core/backproject.h"
+#include "core/camera.h"
+#include "core/options.h"
+#include "core/point_cloud.h"
+#include "core/sequence.h"
+#include "core/trajectories.h"
+#include "motion/object_motion.h"
+#include "segmentation/actor_segmentation.h"
+
+#if __has_include("registration/tracker.h")
+#include "registration/tracker.h"
+#define CMX_HAVE_TRACKER 1
+#else
+#define CMX_HAVE_TRACKER 0
+#endif
+
+namespace cmx {
+
+/// Options of the run itself (stage "run").
+struct RunOptions {
+  unsigned long seed = 1;    ///< seeds every random choice of the run (subsampling, k-means++, RANSAC)
+  int threads = 0;           ///< OpenMP threads (0 = all cores)
+  int first_frame = 0;       ///< first sequence frame processed (its cloud is the model)
+  int end_frame = -1;        ///< one past the last frame processed (-1 = the sequence's end)
+  bool keep_static_contacts = false;  ///< report contacts that move nothing as interactions too
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("seed", seed, "random seed of the run");
+    f("threads", threads, "OpenMP threads (0 = all cores)");
+    f("first_frame", first_frame, "first frame processed (the model's frame)");
+    f("end_frame", end_frame, "one past the last frame processed (-1 = end)");
+    f("keep_static_contacts", keep_static_contacts, "keep contacts whose object does not move");
+  }
+  void Check() const;
+};
+
+/// Every stage's options, bound as "stage.key" by BindOptions.
+struct PipelineOptions {
+  SequenceInputOptions input;  ///< stage "input": intrinsics for sequences without camera.json
+  BackProjectOptions model;    ///< stage "model": the frame-0 model (downsampled)
+  BackProjectOptions frames;   ///< stage "frames": every tracked frame
+#if CMX_HAVE_TRACKER
+  NonRigidIcpOptions nonrigid;  ///< stage "nonrigid"
+#endif
+  ActorSegmentationOptions actor;  ///< stage "actor"
+  ContactOptions contact;          ///< stage "contact"
+  ObjectMotionOptions object;      ///< stage "object"
+  RunOptions run;                  ///< stage "run"
+
+  PipelineOptions();  ///< the pipeline's defaults (model: every 2nd pixel, 1 cm voxels; frames: every 2nd pixel)
+};
+
+/// Binds every stage of `options` (which must outlive `set`) under its stage name.
+void BindOptions(OptionSet& set, PipelineOptions& options);
+
+/// The stages after tracking, their results per model point and per interaction.
+struct InteractionAnalysis {
+  ActorSegmentationResult actor;
+  ContactResult contact;            ///< every contact interval found
+  std::vector<int> interactions;    ///< indices into contact.interactions kept as interactions (in time order)
+  std::vector<int> static_contacts; ///< indices into contact.interactions dropped: nothing moved
+  std::vector<ObjectMotionResult> objects;  ///< per kept interaction
+  std::vector<uint8_t> labels;      ///< per model point: 0 background, 1 actor, k + 1 object of interaction k (k from 1)
+  std::vector<std::pair<std::string, double>> stage_seconds;  ///< "actor", "contact", "object"
+};
+
+/// Actor segmentation, contact detection and object segmentation + motion on a model and its
+/// trajectories (frame 0 = the model). image_width/height bound the seed pixel. Frame indices
+/// in the result are trajectory frames.
+InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& trajectories, int image_width,
+                                        int image_height, const PipelineOptions& options);
+
+struct PipelineResult {
+  std::string sequence_folder;
+  int sequence_frames = 0;           ///< frames in the sequence
+  int first_frame = 0;               ///< sequence index of trajectory frame 0
+  std::vector<double> timestamps;    ///< per processed frame [s]
+  Camera camera;
+  PointCloud model;                  ///< frame first_frame, downsampled; pixels = source (u, v)
+  PointTrajectories trajectories;    ///< [processed frames, model points], camera frame
+  Json tracking;                     ///< tracking summary (per-frame diagnostics)
+  InteractionAnalysis analysis;
+  std::vector<std::pair<std::string, double>> stage_seconds;  ///< "model", "tracking", "actor", "contact", "object"
+  double total_seconds = 0;
+  int threads = 0;                   ///< OpenMP threads used
+};
+
+struct PipelineHooks {
+  /// Replaces the non-rigid tracker (tests, oracle studies): (model, first_frame, last_frame
+  /// inclusive) -> trajectories with frame 0 = the model.
+  std::function<PointTrajectories(const PointCloud& model, int first_frame, int last_frame)> track;
+  /// Progress of the tracking: (frames done, frames total).
+  std::function<void(int, int)> tracking_progress;
+};
+
+/// Runs the whole chain. Throws std::invalid_argument on bad options or a frame range outside
+/// the sequence, std::runtime_error on a sequence too short (< 2 frames in range), an empty
+/// model, no actor candidate, a seed pixel off the image, or unreadable frames.
+/// No interaction found is a valid result (analysis.interactions empty).
+PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options,
+                           const PipelineHooks& hooks = {});
+
+/// result.json content (see the helper brief: parameters, seed, threads, version, commit,
+/// sequence, model_points, stage_seconds, interactions, plus actor / contact details).
+Json RunResultJson(const PipelineResult& result, const PipelineOptions& options);
+
+/// Writes RUN/: result.json, model.ply, trajectories.npy, labels.npy, contact_K.txt,
+/// object_K_poses.txt (K = 1, 2, ...), into a staging folder renamed into place at the end.
+void WriteRunFolder(const std::string& out_dir, const PipelineResult& result, const PipelineOptions& options);
+
+}  // namespace cmx

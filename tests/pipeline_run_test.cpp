@@ -1,0 +1,226 @@
+// The pipeline end to end on a small ray-cast box scene (a drawer pulled by a thin arm), with
+// the tracker replaced by the scene's exact trajectories: actor, contact, object segment and
+// poses against the scene's truth, RUN/ files, no-interaction and error cases.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/fs.h"
+#include "core/npy.h"
+#include "core/trajectory_io.h"
+#include "pipeline.h"
+#include "pipeline_box_scene.h"
+
+namespace cmx {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string TempFolder(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("cmx_pipeline_test_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(p);
+  return p.string();
+}
+
+PipelineOptions TestOptions() {
+  PipelineOptions o;
+  o.model.pixel_stride = 1;
+  o.model.voxel_size = 0.01;
+  return o;
+}
+
+PipelineHooks ExactTracking(const test::BoxScene& scene) {
+  PipelineHooks h;
+  h.track = [scene](const PointCloud& model, int first, int last) { return scene.Trajectories(model, first, last); };
+  return h;
+}
+
+std::vector<int> PointsOnBox(const test::BoxScene& scene, const PointCloud& model, int box) {
+  std::vector<int> v;
+  for (size_t i = 0; i < model.size(); ++i)
+    if (scene.BoxOf(model.pixels[i]) == box) v.push_back(static_cast<int>(i));
+  return v;
+}
+
+double IoU(const std::vector<int>& a, const std::vector<int>& b) {
+  std::vector<int> i, u;
+  std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(i));
+  std::set_union(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(u));
+  return u.empty() ? 0.0 : static_cast<double>(i.size()) / u.size();
+}
+
+class PipelineRun : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    scene_ = new test::BoxScene(test::DrawerScene());
+    seq_ = new std::string(TempFolder("drawer"));
+    scene_->Write(*seq_);
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*seq_);
+    delete scene_;
+    delete seq_;
+  }
+  static test::BoxScene* scene_;
+  static std::string* seq_;
+};
+test::BoxScene* PipelineRun::scene_ = nullptr;
+std::string* PipelineRun::seq_ = nullptr;
+
+TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
+  const RgbdSequenceReader reader(*seq_);
+  const PipelineResult r = RunPipeline(reader, TestOptions(), ExactTracking(*scene_));
+  const InteractionAnalysis& a = r.analysis;
+  // Actor: exactly the arm's points, found by motion.
+  EXPECT_EQ(a.actor.rule, "motion");
+  EXPECT_EQ(a.actor.actor_indices, PointsOnBox(*scene_, r.model, 3));
+  // One interaction: the arm's back face is within 1 cm of the drawer from frame 9 to 18.
+  ASSERT_EQ(a.interactions.size(), 1u);
+  const ContactInterval& ci = a.contact.interactions[a.interactions[0]];
+  EXPECT_EQ(ci.onset, 9);
+  EXPECT_EQ(ci.offset, 18);
+  // The contact point lies on the drawer front (x in [-0.2, 0.2], where the arm overlaps it).
+  for (const Eigen::Vector3f& p : ci.points) {
+    EXPECT_GT(p.x(), -0.01f);
+    EXPECT_LT(p.x(), 0.21f);
+  }
+  // Segment = the drawer front; poses = its translation relative to onset.
+  const ObjectMotionResult& o = a.objects[0];
+  EXPECT_GE(IoU(o.segment, PointsOnBox(*scene_, r.model, 2)), 0.95);
+  ASSERT_EQ(o.motion.size(), 10u);
+  for (int t = ci.onset; t <= ci.offset; ++t) {
+    const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
+    const Eigen::Isometry3d& m = o.motion[t - ci.onset];
+    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1e-3f) << "frame " << t;
+    EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3);
+  }
+  // Labels: actor 1, object 2, the rest 0.
+  for (int i : a.actor.actor_indices) EXPECT_EQ(a.labels[i], 1);
+  for (int i : o.segment) EXPECT_EQ(a.labels[i], 2);
+}
+
+TEST_F(PipelineRun, WritesTheRunFolder) {
+  const RgbdSequenceReader reader(*seq_);
+  const PipelineOptions opt = TestOptions();
+  const PipelineResult r = RunPipeline(reader, opt, ExactTracking(*scene_));
+  const std::string run = TempFolder("run");
+  WriteRunFolder(run, r, opt);
+  for (const char* f : {"result.json", "model.ply", "trajectories.npy", "labels.npy", "contact_1.txt", "object_1_poses.txt"})
+    EXPECT_TRUE(fs::exists(fs::path(run) / f)) << f;
+  // No staging folder left next to it.
+  for (const auto& e : fs::directory_iterator(fs::path(run).parent_path()))
+    EXPECT_EQ(e.path().filename().string().find(fs::path(run).filename().string() + ".tmp"), std::string::npos);
+
+  const Json j = ReadJsonFile(run + "/result.json");
+  EXPECT_EQ(j["seed"], 1);
+  EXPECT_EQ(j["sequence"]["frames"], 24);
+  EXPECT_EQ(j["sequence"]["first_frame"], 0);
+  EXPECT_EQ(j["model_points"], r.model.size());
+  EXPECT_TRUE(j["parameters"].contains("object"));
+  EXPECT_EQ(j["parameters"]["contact"]["enter_threshold"], opt.contact.enter_threshold);
+  for (const char* s : {"model", "tracking", "actor", "contact", "object"}) EXPECT_TRUE(j["stage_seconds"].contains(s)) << s;
+  ASSERT_EQ(j["interactions"].size(), 1u);
+  EXPECT_EQ(j["interactions"][0]["onset_frame"], 9);
+  EXPECT_EQ(j["interactions"][0]["offset_frame"], 18);
+  EXPECT_DOUBLE_EQ(j["interactions"][0]["onset_time"].get<double>(), reader.timestamp(9));
+  EXPECT_EQ(j["interactions"][0]["contact_file"], "contact_1.txt");
+  EXPECT_EQ(j["interactions"][0]["poses_file"], "object_1_poses.txt");
+
+  const NpyArray traj = ReadNpy(run + "/trajectories.npy");
+  EXPECT_EQ(traj.shape, (std::vector<size_t>{24, r.model.size(), 3}));
+  EXPECT_FLOAT_EQ(traj.f32[3 * 5 + 2], r.trajectories.at(0, 5).z());
+  const NpyArray labels = ReadNpy(run + "/labels.npy");
+  EXPECT_EQ(labels.u8, r.analysis.labels);
+  const auto poses = ReadTumTrajectory(run + "/object_1_poses.txt");
+  ASSERT_EQ(poses.size(), 10u);
+  EXPECT_NEAR(poses.front().timestamp, reader.timestamp(9), 1e-6);
+  EXPECT_TRUE(poses.front().pose.matrix().isIdentity(1e-9));
+  EXPECT_NEAR(poses.back().pose.translation().z(), -0.15, 1e-3);
+  EXPECT_EQ(ReadTumTrajectory(run + "/contact_1.txt").size(), 10u);
+  fs::remove_all(run);
+}
+
+TEST_F(PipelineRun, FrameRangeAndTooShort) {
+  const RgbdSequenceReader reader(*seq_);
+  PipelineOptions opt = TestOptions();
+  opt.run.first_frame = 2;
+  opt.run.end_frame = 16;  // cut inside the interaction
+  const PipelineResult r = RunPipeline(reader, opt, ExactTracking(*scene_));
+  EXPECT_EQ(r.trajectories.frames, 14);
+  ASSERT_EQ(r.analysis.interactions.size(), 1u);
+  const ContactInterval& ci = r.analysis.contact.interactions[r.analysis.interactions[0]];
+  EXPECT_EQ(r.first_frame + ci.onset, 9);
+  EXPECT_EQ(r.first_frame + ci.offset, 15);  // in contact until the last processed frame
+
+  opt.run.first_frame = 23;
+  opt.run.end_frame = -1;
+  try {
+    RunPipeline(reader, opt, ExactTracking(*scene_));
+    FAIL() << "expected an error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("too short"), std::string::npos) << e.what();
+  }
+  opt.run.first_frame = 30;
+  EXPECT_THROW(RunPipeline(reader, opt, ExactTracking(*scene_)), std::invalid_argument);
+}
+
+TEST_F(PipelineRun, SeedPixelOffTheImageIsAnError) {
+  const RgbdSequenceReader reader(*seq_);
+  PipelineOptions opt = TestOptions();
+  opt.actor.seed_pixel = {400, 10};
+  EXPECT_THROW(RunPipeline(reader, opt, ExactTracking(*scene_)), std::invalid_argument);
+  // On the arm (its frame-0 pixels), the seed gives the same actor as the motion rule.
+  opt.actor.seed_pixel = {255, 116};  // x 0.4, y -0.015 at z 1.1
+  const PipelineResult r = RunPipeline(reader, opt, ExactTracking(*scene_));
+  EXPECT_EQ(r.analysis.actor.rule, "seed_pixel");
+  EXPECT_EQ(r.analysis.actor.actor_indices, PointsOnBox(*scene_, r.model, 3));
+}
+
+TEST(PipelineRunScenes, NoInteractionIsAValidResult) {
+  test::BoxScene s = test::DrawerScene();
+  s.boxes[3].offset = [](int t) { return Eigen::Vector3f(-0.01f * t, 0, 0); };  // waves, never touches
+  s.boxes[2].offset = [](int) { return Eigen::Vector3f::Zero(); };
+  const std::string seq = TempFolder("none");
+  s.Write(seq);
+  const RgbdSequenceReader reader(seq);
+  const PipelineOptions opt = TestOptions();
+  const PipelineResult r = RunPipeline(reader, opt, ExactTracking(s));
+  EXPECT_TRUE(r.analysis.interactions.empty());
+  const std::string run = TempFolder("none_run");
+  WriteRunFolder(run, r, opt);
+  EXPECT_EQ(ReadJsonFile(run + "/result.json")["interactions"].size(), 0u);
+  EXPECT_FALSE(fs::exists(run + "/contact_1.txt"));
+  fs::remove_all(run);
+  fs::remove_all(seq);
+}
+
+TEST(PipelineRunScenes, TouchingWithoutMovingIsNotAnInteraction) {
+  test::BoxScene s = test::DrawerScene();
+  s.boxes[2].offset = [](int) { return Eigen::Vector3f::Zero(); };  // the drawer is stuck
+  s.boxes[3].offset = [](int t) {
+    const float reach = std::clamp(t / 10.0f, 0.f, 1.f);
+    const float s2 = reach * reach * (3 - 2 * reach);
+    Eigen::Vector3f o(-0.3f * s2, 0, 0.114f * s2);
+    if (t > 18) o.z() -= 0.02f * (t - 18);
+    return o;
+  };
+  const std::string seq = TempFolder("stuck");
+  s.Write(seq);
+  const RgbdSequenceReader reader(seq);
+  PipelineOptions opt = TestOptions();
+  PipelineResult r = RunPipeline(reader, opt, ExactTracking(s));
+  EXPECT_EQ(r.analysis.contact.interactions.size(), 1u);  // the contact is there ...
+  EXPECT_TRUE(r.analysis.interactions.empty());          // ... but nothing was manipulated
+  EXPECT_EQ(r.analysis.static_contacts.size(), 1u);
+  opt.run.keep_static_contacts = true;
+  r = RunPipeline(reader, opt, ExactTracking(s));
+  ASSERT_EQ(r.analysis.interactions.size(), 1u);
+  EXPECT_FALSE(r.analysis.objects[0].moved);
+  for (uint8_t l : r.analysis.labels) EXPECT_LE(l, 1);  // no object label for an unmoved "object"
+  fs::remove_all(seq);
+}
+
+}  // namespace
+}  // namespace cmx
