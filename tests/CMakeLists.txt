@@ -3,6 +3,13 @@ include(GoogleTest)
 # Test data shipped outside the repo (../shared/data) and inside it.
 set(CMX_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder holding real/ test recordings")
 
+# Under sanitizers, third-party leaks are suppressed by name (tests/sanitizers/lsan.supp); the
+# slow unwinder is needed so that the suppressed frames appear in the stacks.
+set(CMX_TEST_ENV "")
+if(CMX_SANITIZE)
+  set(CMX_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/lsan.supp:fast_unwind_on_malloc=0")
+endif()
+
 function(cmx_add_test name)
   add_executable(${name} ${name}.cpp ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
@@ -10,7 +17,7 @@ function(cmx_add_test name)
   target_compile_definitions(${name} PRIVATE CMX_SHARED_DATA="${CMX_SHARED_DATA}"
     CMX_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CMX_BINARY="$<TARGET_FILE:cmx_app>")
   cmx_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "${CMX_TEST_ENV}")
 endfunction()
 
 cmx_add_test(core_camera_test)
