@@ -1,6 +1,6 @@
 # Metrics and scoring against the generator's ground truth; tables and plots.
 add_library(cmx_eval STATIC
-  eval_placeholder.cpp
+  metrics.cpp
 )
 target_include_directories(cmx_eval PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(cmx_eval PUBLIC cmxlib PRIVATE OpenImageIO::OpenImageIO)

@@ -1,1 +1,0 @@
-// Replaced by the metrics sources (issue 6).
