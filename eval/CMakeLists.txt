@@ -1,7 +1,12 @@
 # Metrics and scoring against the generator's ground truth; tables and plots.
 add_library(cmx_eval STATIC
   metrics.cpp
+  ground_truth.cpp
+  evaluate.cpp
+  report.cpp
+  plot.cpp
 )
 target_include_directories(cmx_eval PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(cmx_eval PUBLIC cmxlib PRIVATE OpenImageIO::OpenImageIO)
+target_include_directories(cmx_eval SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(cmx_eval PUBLIC cmxlib PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS})
 cmx_warnings(cmx_eval)

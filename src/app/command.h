@@ -24,5 +24,7 @@ void ResolveOptions(OptionSet& options, const ConfigArgs& args);
 void AddInfoCommand(CLI::App& app);
 void AddOptionsCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
+void AddEvalCommand(CLI::App& app);
+void AddReportCommand(CLI::App& app);
 
 }  // namespace cmx::app

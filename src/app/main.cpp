@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   cmx::app::AddInfoCommand(app);
   cmx::app::AddOptionsCommand(app);
   cmx::app::AddDemoCommand(app);
+  cmx::app::AddEvalCommand(app);
+  cmx::app::AddReportCommand(app);
 
   app.parse_complete_callback([&] {
     cmx::SetLogLevel(quiet ? cmx::LogLevel::kQuiet : verbosity > 0 ? cmx::LogLevel::kVerbose : cmx::LogLevel::kInfo);

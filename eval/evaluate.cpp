@@ -1,0 +1,568 @@
+#include "eval/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iomanip>
+#include <nanoflann.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/check.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "core/npy.h"
+#include "core/ply.h"
+#include "core/sequence.h"
+#include "core/trajectory_io.h"
+#include "eval/ground_truth.h"
+#include "eval/metrics.h"
+
+namespace cmx {
+
+void EvalOptions::Check() const {
+  CheckRange("eval.recall_fraction", recall_fraction, 1e-6, 10.0);
+  CheckPositive("eval.max_depth_mismatch", max_depth_mismatch);
+  CheckPositive("eval.timestamp_tolerance", timestamp_tolerance);
+  CheckRange("eval.epe_bin_mm", epe_bin_mm, 1e-4, 10.0);
+}
+
+namespace {
+
+[[noreturn]] void Fail(const std::string& file, const std::string& what) { throw std::runtime_error(file + ": " + what); }
+
+Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+Json StatsJson(const SummaryStats& s, bool with_max = true, bool with_p90 = false) {
+  Json j = Json::object();
+  j["mean"] = s.count ? Num(s.mean) : Json(nullptr);
+  j["median"] = s.count ? Num(s.median) : Json(nullptr);
+  if (with_max) j["max"] = s.count ? Num(s.max) : Json(nullptr);
+  if (with_p90) j["p90"] = s.count ? Num(s.p90) : Json(nullptr);
+  return j;
+}
+
+Json NullStats(bool with_max = true, bool with_p90 = false) { return StatsJson(SummaryStats{}, with_max, with_p90); }
+
+// Frame index of a timestamp (nearest SEQ timestamp within the tolerance), -1 if none.
+int FrameOfTimestamp(const std::vector<double>& timestamps, double t, double tol) {
+  const auto it = std::lower_bound(timestamps.begin(), timestamps.end(), t);
+  int best = -1;
+  double best_d = tol;
+  for (auto c : {it, it == timestamps.begin() ? it : it - 1}) {
+    if (c == timestamps.end()) continue;
+    const double d = std::abs(*c - t);
+    if (d <= best_d) {
+      best_d = d;
+      best = static_cast<int>(c - timestamps.begin());
+    }
+  }
+  return best;
+}
+
+// Per-frame poses of a TUM file keyed by SEQ frame index.
+std::vector<std::pair<int, Eigen::Isometry3d>> ReadFramePoses(const std::string& path, const std::vector<double>& timestamps, double tol) {
+  std::vector<std::pair<int, Eigen::Isometry3d>> out;
+  for (const StampedPose& sp : ReadTumTrajectory(path)) {
+    const int f = FrameOfTimestamp(timestamps, sp.timestamp, tol);
+    if (f < 0) {
+      std::ostringstream s;
+      s << "timestamp " << std::fixed << std::setprecision(6) << sp.timestamp << " is not a frame of the sequence (a run of another sequence?)";
+      Fail(path, s.str());
+    }
+    out.emplace_back(f, sp.pose);
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return out;
+}
+
+std::string RunFile(const std::string& run_dir, const std::string& name) {
+  const std::string p = (!name.empty() && name[0] == '/') ? name : run_dir + "/" + name;
+  if (!PathExists(p)) Fail(p, "missing (the run is incomplete; rerun cmx run)");
+  return p;
+}
+
+struct Adaptor {
+  const std::vector<Eigen::Vector3f>* pts;
+  size_t kdtree_get_point_count() const { return pts->size(); }
+  float kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
+  template <class B>
+  bool kdtree_get_bbox(B&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Adaptor>, Adaptor, 3, size_t>;
+
+// Smallest distance from any point of `a` to any point of `b` [m]; NaN when either is empty.
+double MinDistance(const std::vector<Eigen::Vector3f>& a_in, const std::vector<Eigen::Vector3f>& b_in) {
+  if (a_in.empty() || b_in.empty()) return NAN;
+  // Symmetric: build the tree on the smaller set (cheaper than querying it).
+  const auto& a = a_in.size() >= b_in.size() ? a_in : b_in;
+  const auto& b = a_in.size() >= b_in.size() ? b_in : a_in;
+  Adaptor ad{&b};
+  KdTree tree(3, ad, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree.buildIndex();
+  float best = std::numeric_limits<float>::infinity();
+  for (const Eigen::Vector3f& p : a) {
+    size_t idx = 0;
+    float d2 = 0;
+    if (tree.knnSearch(p.data(), 1, &idx, &d2) == 1) best = std::min(best, d2);
+  }
+  return std::sqrt(static_cast<double>(best));
+}
+
+double JsonNumberOr(const Json& j, const char* key, double fallback) {
+  return (j.is_object() && j.contains(key) && j.at(key).is_number()) ? j.at(key).get<double>() : fallback;
+}
+
+}  // namespace
+
+EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::string& run_dir, const EvalOptions& options) {
+  options.Check();
+  if (!IsDirectory(run_dir)) Fail(run_dir, "not a folder (expected a RUN/ written by cmx run)");
+  if (!IsDirectory(seq_dir)) Fail(seq_dir, "not a folder (expected a SEQ/ written by cmx synth)");
+
+  // --- inputs -----------------------------------------------------------------------------
+  const std::string result_file = RunFile(run_dir, "result.json");
+  const std::string model_file = RunFile(run_dir, "model.ply");
+  const std::string traj_file = RunFile(run_dir, "trajectories.npy");
+  const std::string labels_file = RunFile(run_dir, "labels.npy");
+  const Json result = ReadJsonFile(result_file);
+  const GroundTruth gt = LoadGroundTruth(seq_dir);
+
+  if (!result.contains("sequence") || !result["sequence"].is_object()) Fail(result_file, "missing object \"sequence\"");
+  const Json& rs = result["sequence"];
+  if (!rs.contains("frames") || !rs["frames"].is_number_integer()) Fail(result_file, "missing integer sequence.frames");
+  const int F = rs["frames"].get<int>();
+  const int f0 = rs.value("first_frame", 0);
+  if (F <= 0) Fail(result_file, "sequence.frames must be > 0");
+  // Bad pair, first by the frames: the run must lie inside the sequence and share its timestamps.
+  if (f0 < 0 || f0 + F > gt.frames)
+    Fail(result_file, "the run covers frames " + std::to_string(f0) + ".." + std::to_string(f0 + F - 1) + " but " + seq_dir +
+                          " has " + std::to_string(gt.frames) + " frames: a run of another sequence?");
+  if (rs.contains("timestamps")) {
+    const Json& ts = rs["timestamps"];
+    if (!ts.is_array() || static_cast<int>(ts.size()) != F)
+      Fail(result_file, "sequence.timestamps must hold sequence.frames (" + std::to_string(F) + ") numbers");
+    for (int i = 0; i < F; ++i) {
+      const double t = ts[static_cast<size_t>(i)].get<double>();
+      if (std::abs(t - gt.timestamps[static_cast<size_t>(f0 + i)]) > options.timestamp_tolerance) {
+        std::ostringstream s;
+        s << "timestamp of frame " << f0 + i << " is " << std::fixed << std::setprecision(6) << t << " but " << seq_dir
+          << " has " << gt.timestamps[static_cast<size_t>(f0 + i)] << ": a run of another sequence";
+        Fail(result_file, s.str());
+      }
+    }
+  }
+  const RgbdSequenceReader seq(seq_dir);
+  if (seq.size() != gt.frames)
+    Fail(seq_dir, "holds " + std::to_string(seq.size()) + " frames but groundtruth/parts.json says " + std::to_string(gt.frames));
+  for (const char* where : {"camera", "sequence"}) {  // a camera stored by the run must be the SEQ's
+    const Json* cam = nullptr;
+    if (std::string(where) == "camera" && result.contains("camera")) cam = &result["camera"];
+    if (std::string(where) == "sequence" && rs.contains("camera")) cam = &rs["camera"];
+    if (!cam || !cam->is_object()) continue;
+    const Camera& c = seq.camera();
+    const double want[] = {double(c.width), double(c.height), c.fx, c.fy, c.cx, c.cy};
+    const char* keys[] = {"width", "height", "fx", "fy", "cx", "cy"};
+    for (int k = 0; k < 6; ++k)
+      if (cam->contains(keys[k]) && std::abs(JsonNumberOr(*cam, keys[k], want[k]) - want[k]) > 1e-6)
+        Fail(result_file, std::string("camera ") + keys[k] + " differs from " + seq_dir + "/camera.json: a run of another sequence");
+  }
+
+  std::vector<uint8_t> ply_labels;
+  const PointCloud model = ReadPly(model_file, &ply_labels);
+  const int P = static_cast<int>(model.size());
+  if (P == 0) Fail(model_file, "holds no points");
+  if (model.pixels.size() != model.size()) Fail(model_file, "lacks the per-point source pixel (u, v)");
+  const NpyArray lab = ReadNpy(labels_file);
+  if (lab.dtype != "|u1" || lab.shape.size() != 1 || static_cast<int>(lab.shape[0]) != P)
+    Fail(labels_file, "must be uint8 [points] with points = " + std::to_string(P) + " (model.ply)");
+  const std::vector<uint8_t>& labels = lab.u8;
+  const NpyArray traj = ReadNpy(traj_file);
+  if (traj.dtype != "<f4" || traj.shape.size() != 3 || traj.shape[2] != 3 || static_cast<int>(traj.shape[1]) != P ||
+      static_cast<int>(traj.shape[0]) != F)
+    Fail(traj_file, "must be float32 [frames, points, 3] = [" + std::to_string(F) + ", " + std::to_string(P) + ", 3]");
+  auto tracked = [&](int t, int i) {
+    const size_t o = (static_cast<size_t>(t) * P + i) * 3;
+    return Eigen::Vector3f(traj.f32[o], traj.f32[o + 1], traj.f32[o + 2]);
+  };
+
+  // Bad pair, by the geometry: the model's depth at its pixels must be the SEQ's depth of the
+  // reference frame (same scene, same noise draw) up to downsampling and quantisation.
+  {
+    const RgbdFrame frame = seq.ReadFrame(f0);
+    std::vector<double> diff;
+    for (int i = 0; i < P; ++i) {
+      const Eigen::Vector2i px = model.pixels[static_cast<size_t>(i)];
+      if (px.x() < 0 || px.y() < 0 || px.x() >= frame.depth.width || px.y() >= frame.depth.height)
+        Fail(model_file, "point " + std::to_string(i) + " has pixel (" + std::to_string(px.x()) + ", " + std::to_string(px.y()) +
+                             ") outside the " + std::to_string(frame.depth.width) + "x" + std::to_string(frame.depth.height) +
+                             " images of " + seq_dir + ": a run of another sequence");
+      const float z = *frame.depth.at(px.x(), px.y());
+      diff.push_back(z > 0 ? std::abs(static_cast<double>(model.points[static_cast<size_t>(i)].z()) - z) : 1.0);
+    }
+    const double med = Quantile(diff, 0.5);
+    if (med > options.max_depth_mismatch) {
+      std::ostringstream s;
+      s << "model points are " << std::setprecision(3) << med * 1000 << " mm (median) off the depth of frame " << f0 << " of "
+        << seq_dir << ": a run of another sequence";
+      Fail(model_file, s.str());
+    }
+  }
+
+  const ModelPointTruth truth = ComputeModelPointTruth(gt, model.pixels, seq_dir, f0);
+  std::vector<Eigen::Vector3d> p_cam_ref(static_cast<size_t>(P));
+  for (int i = 0; i < P; ++i) p_cam_ref[static_cast<size_t>(i)] = gt.T_world_cam.inverse() * truth.p_world[static_cast<size_t>(i)];
+  // Camera-frame motion of every part from the reference frame to frame f.
+  auto part_motions = [&](int f) {
+    std::vector<Eigen::Isometry3d> m;
+    for (const GtPart& p : gt.parts) m.push_back(gt.PartMotionCam(p, f0, f));
+    return m;
+  };
+  auto true_pos = [&](const std::vector<Eigen::Isometry3d>& motions, int i) {
+    return motions[static_cast<size_t>(truth.part_index[static_cast<size_t>(i)])] * p_cam_ref[static_cast<size_t>(i)];
+  };
+
+  // Truth classes of the model points.
+  enum Cls : uint8_t { kNone = 0, kActor, kObject, kBackground };
+  std::vector<uint8_t> cls(static_cast<size_t>(P), kNone);
+  std::vector<bool> moved_part(gt.parts.size(), false);
+  for (const GtInteraction& it : gt.interactions)
+    for (int id : it.moved_part_ids)
+      for (size_t k = 0; k < gt.parts.size(); ++k)
+        if (gt.parts[k].id == id) moved_part[k] = true;
+  for (int i = 0; i < P; ++i) {
+    if (!truth.valid(static_cast<size_t>(i))) continue;
+    const size_t k = static_cast<size_t>(truth.part_index[static_cast<size_t>(i)]);
+    cls[static_cast<size_t>(i)] = gt.parts[k].role == "actor" ? kActor : moved_part[k] ? kObject : kBackground;
+  }
+
+  Json metrics = Json::object();
+  Json frames_json = Json::object();
+  // --- scene identity ----------------------------------------------------------------------
+  Json scene_json = Json::object();
+  if (PathExists(seq_dir + "/scene.json")) {
+    try {
+      scene_json = ReadJsonFile(seq_dir + "/scene.json");
+    } catch (const std::exception& e) {
+      LogWarning(std::string("ignoring unreadable scene copy: ") + e.what());
+    }
+  }
+  std::string scene_name = scene_json.value("name", std::string());
+  if (scene_name.empty()) scene_name = result.value("scene", std::string());
+  if (scene_name.empty()) {
+    std::string s = seq_dir;
+    while (!s.empty() && s.back() == '/') s.pop_back();
+    scene_name = s.substr(s.find_last_of('/') == std::string::npos ? 0 : s.find_last_of('/') + 1);
+  }
+  metrics["scene"] = scene_name;
+  metrics["frames"] = F;
+  metrics["threads"] = result.contains("threads") ? result["threads"] : Json(nullptr);
+  metrics["noise"] = scene_json.contains("noise") ? scene_json["noise"] : Json(nullptr);
+  metrics["seed"] = scene_json.contains("seed") ? scene_json["seed"] : Json(nullptr);
+
+  // --- interactions --------------------------------------------------------------------------
+  std::vector<FrameInterval> true_iv, det_iv;
+  for (const GtInteraction& it : gt.interactions) true_iv.push_back({it.onset_frame, it.offset_frame});
+  const Json det_list = result.contains("interactions") ? result["interactions"] : Json::array();
+  if (!det_list.is_array()) Fail(result_file, "\"interactions\" must be an array");
+  for (size_t d = 0; d < det_list.size(); ++d) {
+    const Json& di = det_list[d];
+    if (!di.contains("onset_frame") || !di.contains("offset_frame")) Fail(result_file, "interactions[" + std::to_string(d) + "] lacks onset_frame/offset_frame");
+    FrameInterval iv{di["onset_frame"].get<int>(), di["offset_frame"].get<int>()};
+    if (iv.first < f0 || iv.last < iv.first || iv.last >= f0 + F)
+      Fail(result_file, "interactions[" + std::to_string(d) + "]: frames " + std::to_string(iv.first) + ".." + std::to_string(iv.last) +
+                            " outside the run's frames " + std::to_string(f0) + ".." + std::to_string(f0 + F - 1));
+    det_iv.push_back(iv);
+  }
+  const IntervalMatching match = MatchIntervals(true_iv, det_iv);
+  auto ms = [&](int fa, int fb) { return 1000.0 * (gt.timestamps[static_cast<size_t>(fa)] - gt.timestamps[static_cast<size_t>(fb)]); };
+
+  Json ints = Json::array(), ints_frames = Json::array();
+  for (size_t k = 0; k < gt.interactions.size(); ++k) {
+    const GtInteraction& it = gt.interactions[k];
+    Json m = Json::object(), mf = Json::object();
+    const int d = match.detected_of_true[k];
+    std::vector<int> true_seg;
+    for (int i = 0; i < P; ++i) {
+      const int pi = truth.part_index[static_cast<size_t>(i)];
+      if (pi >= 0 && std::find(it.moved_part_ids.begin(), it.moved_part_ids.end(), gt.parts[static_cast<size_t>(pi)].id) != it.moved_part_ids.end())
+        true_seg.push_back(i);
+    }
+    m["detected"] = d >= 0;
+    m["object"] = it.object;
+    m["true_onset_frame"] = it.onset_frame;
+    m["true_offset_frame"] = it.offset_frame;
+    m["true_segment_size"] = static_cast<int>(true_seg.size());
+    mf["object"] = it.object;
+    mf["true_interval"] = {it.onset_frame, it.offset_frame};
+    if (d < 0) {
+      m["onset_error_frames"] = nullptr;
+      m["offset_error_frames"] = nullptr;
+      m["contact_point_error_mm"] = NullStats();
+      m["segmentation_iou"] = 0.0;  // nothing predicted: a miss scores 0, never "no value"
+      m["rotation_error_deg"] = NullStats();
+      m["translation_error_mm"] = NullStats();
+      m["add_mm"] = NullStats();
+      m["onset_error_ms"] = nullptr;
+      m["offset_error_ms"] = nullptr;
+      m["bop_recall"] = 0.0;
+      m["detected_index"] = nullptr;
+      ints.push_back(m);
+      ints_frames.push_back(mf);
+      continue;
+    }
+    const Json& di = det_list[static_cast<size_t>(d)];
+    const FrameInterval dv = det_iv[static_cast<size_t>(d)];
+    const OnsetOffsetError e = IntervalError(true_iv[k], dv);
+    m["detected_index"] = d + 1;  // K of contact_K.txt
+    m["onset_error_frames"] = e.onset_frames;
+    m["offset_error_frames"] = e.offset_frames;
+    m["onset_error_ms"] = ms(dv.first, it.onset_frame);
+    m["offset_error_ms"] = ms(dv.last, it.offset_frame);
+    m["detected_onset_frame"] = dv.first;
+    m["detected_offset_frame"] = dv.last;
+    mf["detected_interval"] = {dv.first, dv.last};
+
+    // Contact point error, per frame in contact in both.
+    const std::string cfile = di.value("contact_file", "contact_" + std::to_string(d + 1) + ".txt");
+    std::vector<double> cerr;
+    Json cframes = Json::array(), cerrs = Json::array();
+    if (!it.contact_points_world.empty()) {
+      for (const auto& [f, T] : ReadFramePoses(RunFile(run_dir, cfile), gt.timestamps, options.timestamp_tolerance)) {
+        if (f < it.onset_frame || f > it.offset_frame) continue;
+        const Eigen::Vector3d truth_cam = gt.T_world_cam.inverse() * it.contact_points_world[static_cast<size_t>(f - it.onset_frame)];
+        const double err = 1000.0 * (T.translation() - truth_cam).norm();
+        cerr.push_back(err);
+        cframes.push_back(f);
+        cerrs.push_back(Num(err));
+      }
+    }
+    m["contact_point_error_mm"] = StatsJson(Summarize(cerr));
+    m["contact_frames"] = static_cast<int>(cerr.size());
+    mf["contact_frames"] = cframes;
+    mf["contact_point_error_mm"] = cerrs;
+
+    // Segmentation IoU over model points.
+    std::vector<int> pred_seg;
+    for (int i = 0; i < P; ++i)
+      if (labels[static_cast<size_t>(i)] == static_cast<uint8_t>(d + 2)) pred_seg.push_back(i);
+    m["segmentation_iou"] = IndexSetIoU(pred_seg, true_seg);
+    m["predicted_segment_size"] = static_cast<int>(pred_seg.size());
+
+    // Pose error over the frames of the true interval that have an estimate; both motions are
+    // taken relative to the first such frame (the run's poses are relative to its own onset).
+    const std::string pfile = di.value("poses_file", "object_" + std::to_string(d + 1) + "_poses.txt");
+    std::vector<std::pair<int, Eigen::Isometry3d>> est;
+    for (const auto& fp : ReadFramePoses(RunFile(run_dir, pfile), gt.timestamps, options.timestamp_tolerance))
+      if (fp.first >= it.onset_frame && fp.first <= it.offset_frame) est.push_back(fp);
+    std::vector<double> rot, tra, add;
+    Json pf = Json::array(), pr = Json::array(), pt = Json::array(), pa = Json::array();
+    double diameter = 0;
+    if (!est.empty()) {
+      const int first = est.front().first;
+      const GtPart* part = gt.FindPart(it.moved_part_ids.front());
+      std::vector<Eigen::Vector3d> seg_first;  // true segment at the evaluated first frame, camera frame
+      const std::vector<Eigen::Isometry3d> mot_first = part_motions(first);
+      for (int i : true_seg) seg_first.push_back(true_pos(mot_first, i));
+      diameter = DiameterMm(seg_first);
+      for (const auto& [f, T] : est) {
+        const Eigen::Isometry3d T_est = RebaseMotion(T, est.front().second);
+        const Eigen::Isometry3d T_true = gt.PartMotionCam(*part, first, f);
+        const double r = RotationErrorDeg(T_est.linear(), T_true.linear());
+        const double tr = TranslationErrorMm(T_est, T_true);
+        const double a = seg_first.empty() ? NAN : AddMm(T_est, T_true, seg_first);
+        pf.push_back(f);
+        pr.push_back(Num(r));
+        pt.push_back(Num(tr));
+        pa.push_back(Num(a));
+        if (f == first) continue;  // identity against identity by construction: not a measurement
+        rot.push_back(r);
+        tra.push_back(tr);
+        add.push_back(a);
+      }
+    }
+    m["rotation_error_deg"] = StatsJson(Summarize(rot));
+    m["translation_error_mm"] = StatsJson(Summarize(tra));
+    m["add_mm"] = StatsJson(Summarize(add));
+    m["bop_recall"] = AddRecall(add, diameter, options.recall_fraction);
+    m["object_diameter_mm"] = diameter;
+    m["pose_frames"] = static_cast<int>(rot.size());
+    mf["pose_frames"] = pf;
+    mf["rotation_error_deg"] = pr;
+    mf["translation_error_mm"] = pt;
+    mf["add_mm"] = pa;
+    ints.push_back(m);
+    ints_frames.push_back(mf);
+  }
+  metrics["interactions"] = ints;
+  metrics["false_interactions"] = match.false_interactions;
+  Json false_ivs = Json::array();
+  for (size_t d = 0; d < det_iv.size(); ++d)
+    if (match.true_of_detected[d] < 0) false_ivs.push_back({det_iv[d].first, det_iv[d].last});
+  metrics["false_interaction_intervals"] = false_ivs;
+
+  // Actor IoU over model points.
+  std::vector<int> pred_actor, true_actor;
+  for (int i = 0; i < P; ++i) {
+    if (labels[static_cast<size_t>(i)] == 1) pred_actor.push_back(i);
+    if (cls[static_cast<size_t>(i)] == kActor) true_actor.push_back(i);
+  }
+  metrics["actor_iou"] = IndexSetIoU(pred_actor, true_actor);
+
+  // --- tracking EPE over all frames and valid points ---------------------------------------
+  StreamingStats s_all(options.epe_bin_mm), s_actor(options.epe_bin_mm), s_obj(options.epe_bin_mm), s_bg(options.epe_bin_mm);
+  Json fr = Json::array(), e_all = Json::array(), e_act = Json::array(), e_obj = Json::array(), e_bg = Json::array();
+  Json cd_est = Json::array(), cd_true = Json::array();
+  std::vector<Eigen::Vector3f> a_est, b_est, a_true, b_true;
+  for (int t = 0; t < F; ++t) {
+    const int f = f0 + t;
+    const std::vector<Eigen::Isometry3d> mot = part_motions(f);
+    double sum[4] = {0, 0, 0, 0};
+    long cnt[4] = {0, 0, 0, 0};
+    a_est.clear(), b_est.clear(), a_true.clear(), b_true.clear();
+    for (int i = 0; i < P; ++i) {
+      const Eigen::Vector3f x = tracked(t, i);
+      if (options.contact_distance_series) (labels[static_cast<size_t>(i)] == 1 ? a_est : b_est).push_back(x);
+      const uint8_t c = cls[static_cast<size_t>(i)];
+      if (c == kNone) continue;
+      const Eigen::Vector3d y = true_pos(mot, i);
+      if (options.contact_distance_series) (c == kActor ? a_true : b_true).push_back(y.cast<float>());
+      const double err = 1000.0 * (x.cast<double>() - y).norm();
+      if (!std::isfinite(err)) continue;
+      s_all.Add(err);
+      (c == kActor ? s_actor : c == kObject ? s_obj : s_bg).Add(err);
+      sum[0] += err, ++cnt[0];
+      sum[c] += err, ++cnt[c];
+    }
+    fr.push_back(f);
+    auto mean = [&](int c) { return cnt[c] ? Json(sum[c] / static_cast<double>(cnt[c])) : Json(nullptr); };
+    e_all.push_back(mean(0));
+    e_act.push_back(mean(kActor));
+    e_obj.push_back(mean(kObject));
+    e_bg.push_back(mean(kBackground));
+    if (options.contact_distance_series) {
+      cd_est.push_back(Num(1000.0 * MinDistance(a_est, b_est)));
+      cd_true.push_back(Num(1000.0 * MinDistance(a_true, b_true)));
+    }
+  }
+  metrics["tracking_epe_mm"] = {{"all", StatsJson(s_all.Summary(), false, true)},
+                                {"actor", StatsJson(s_actor.Summary(), false, true)},
+                                {"background", StatsJson(s_bg.Summary(), false, true)},
+                                {"object", StatsJson(s_obj.Summary(), false, true)}};
+  // --- runtime -------------------------------------------------------------------------------
+  // Taken from result.json as written by cmx run; fields it lacks are null (with a warning).
+  Json runtime = Json::object();
+  if (result.contains("stage_seconds") && result["stage_seconds"].is_object()) {
+    double total = 0;
+    for (const auto& [stage, s] : result["stage_seconds"].items())
+      if (s.is_number()) total += s.get<double>();
+    runtime["total"] = result.contains("total_seconds") && result["total_seconds"].is_number() ? result["total_seconds"].get<double>() : total;
+    for (const auto& [stage, s] : result["stage_seconds"].items()) runtime[stage] = s;
+  } else {
+    LogWarning(result_file + ": no stage_seconds; runtime_s.total and fps are null");
+    runtime["total"] = nullptr;
+  }
+  metrics["runtime_s"] = runtime;
+  metrics["fps"] = runtime["total"].is_number() && runtime["total"].get<double>() > 0 ? Json(F / runtime["total"].get<double>()) : Json(nullptr);
+  metrics["peak_rss_mb"] = result.contains("peak_rss_mb") && result["peak_rss_mb"].is_number() ? result["peak_rss_mb"] : Json(nullptr);
+  if (metrics["peak_rss_mb"].is_null()) LogWarning(result_file + ": no peak_rss_mb; metrics peak_rss_mb is null");
+
+  // --- added keys ----------------------------------------------------------------------------
+  metrics["sequence"] = seq_dir;
+  metrics["run"] = run_dir;
+  metrics["first_frame"] = f0;
+  metrics["model_points"] = P;
+  metrics["truth_points"] = static_cast<int>(std::count_if(cls.begin(), cls.end(), [](uint8_t c) { return c != kNone; }));
+  metrics["detected_interactions"] = static_cast<int>(det_iv.size());
+  metrics["run_seed"] = result.contains("seed") ? result["seed"] : Json(nullptr);
+  metrics["run_commit"] = result.value("commit", std::string());
+  metrics["eval_commit"] = CmxGitCommit();
+  metrics["parameters"] = result.contains("parameters") ? result["parameters"] : Json::object();
+  metrics["eval_parameters"] = [&] {
+    Json j = Json::object();
+    EvalOptions o = options;
+    o.ForEachField([&](const char* key, auto& v, const char*) { j[key] = v; });
+    return j;
+  }();
+
+  frames_json["scene"] = scene_name;
+  frames_json["frames"] = fr;
+  Json tsj = Json::array();
+  for (int t = 0; t < F; ++t) tsj.push_back(gt.timestamps[static_cast<size_t>(f0 + t)]);
+  frames_json["timestamps"] = tsj;
+  frames_json["tracking_epe_mm"] = {{"all", e_all}, {"actor", e_act}, {"background", e_bg}, {"object", e_obj}};
+  frames_json["contact_threshold_mm"] = 1000.0 * gt.contact_threshold;
+  frames_json["contact_distance_mm"] = {{"estimated", cd_est}, {"true", cd_true}};
+  Json tiv = Json::array(), div = Json::array();
+  for (const auto& iv : true_iv) tiv.push_back({iv.first, iv.last});
+  for (const auto& iv : det_iv) div.push_back({iv.first, iv.last});
+  frames_json["true_intervals"] = tiv;
+  frames_json["detected_intervals"] = div;
+  frames_json["interactions"] = ints_frames;
+  return {metrics, frames_json};
+}
+
+Json EvaluateRun(const std::string& seq_dir, const std::string& run_dir, const EvalOptions& options) {
+  return EvaluateRunDetailed(seq_dir, run_dir, options).metrics;
+}
+
+void WriteEvaluation(const std::string& run_dir, const EvaluationResult& result) {
+  WriteJsonFile(run_dir + "/metrics.json", result.metrics);
+  WriteJsonFile(run_dir + "/metrics_frames.json", result.frames);
+}
+
+namespace {
+std::string Fmt(const Json& v, int prec = 2) {
+  if (v.is_null()) return "-";
+  if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+  if (v.is_number_integer()) return std::to_string(v.get<long>());
+  if (v.is_number()) {
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(prec) << v.get<double>();
+    return s.str();
+  }
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();
+}
+const Json& At(const Json& j, std::initializer_list<const char*> path) {
+  static const Json null_json;
+  const Json* p = &j;
+  for (const char* k : path) {
+    if (!p->is_object() || !p->contains(k)) return null_json;
+    p = &(*p)[k];
+  }
+  return *p;
+}
+}  // namespace
+
+std::string FormatMetricsTable(const Json& m) {
+  std::ostringstream s;
+  auto row = [&](const std::string& name, const std::string& value) { s << "  " << std::left << std::setw(34) << name << value << "\n"; };
+  s << "scene " << Fmt(m.value("scene", Json(""))) << ", " << Fmt(At(m, {"frames"})) << " frames, noise " << Fmt(At(m, {"noise"}))
+    << ", seed " << Fmt(At(m, {"seed"})) << "\n";
+  const Json ints = m.value("interactions", Json::array());
+  for (size_t k = 0; k < ints.size(); ++k) {
+    const Json& it = ints[k];
+    s << "interaction " << k + 1 << " (" << Fmt(it.value("object", Json(""))) << "):\n";
+    row("detected", Fmt(At(it, {"detected"})));
+    row("onset / offset error [frames]", Fmt(At(it, {"onset_error_frames"})) + " / " + Fmt(At(it, {"offset_error_frames"})));
+    row("onset / offset error [ms]", Fmt(At(it, {"onset_error_ms"}), 1) + " / " + Fmt(At(it, {"offset_error_ms"}), 1));
+    row("contact point error mean/max [mm]", Fmt(At(it, {"contact_point_error_mm", "mean"})) + " / " + Fmt(At(it, {"contact_point_error_mm", "max"})));
+    row("segmentation IoU", Fmt(At(it, {"segmentation_iou"}), 3));
+    row("rotation error mean/max [deg]", Fmt(At(it, {"rotation_error_deg", "mean"})) + " / " + Fmt(At(it, {"rotation_error_deg", "max"})));
+    row("translation error mean/max [mm]", Fmt(At(it, {"translation_error_mm", "mean"})) + " / " + Fmt(At(it, {"translation_error_mm", "max"})));
+    row("ADD mean/max [mm]", Fmt(At(it, {"add_mm", "mean"})) + " / " + Fmt(At(it, {"add_mm", "max"})));
+    row("BOP recall (ADD < 10% diameter)", Fmt(At(it, {"bop_recall"}), 3));
+  }
+  row("false interactions", Fmt(At(m, {"false_interactions"})));
+  row("actor IoU", Fmt(At(m, {"actor_iou"}), 3));
+  for (const char* c : {"all", "actor", "background", "object"})
+    row(std::string("tracking EPE ") + c + " mean/median/p90 [mm]",
+        Fmt(At(m, {"tracking_epe_mm", c, "mean"})) + " / " + Fmt(At(m, {"tracking_epe_mm", c, "median"})) + " / " +
+            Fmt(At(m, {"tracking_epe_mm", c, "p90"})));
+  row("runtime total [s] / fps", Fmt(At(m, {"runtime_s", "total"})) + " / " + Fmt(At(m, {"fps"})));
+  row("peak RSS [MB] / threads", Fmt(At(m, {"peak_rss_mb"}), 0) + " / " + Fmt(At(m, {"threads"})));
+  return s.str();
+}
+
+}  // namespace cmx

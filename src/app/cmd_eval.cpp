@@ -1,0 +1,41 @@
+// cmx eval SEQ/ RUN/: scores a run against the sequence's ground truth, writes RUN/metrics.json
+// (and RUN/metrics_frames.json, the per-frame series for plots) and prints a short table.
+#include <iostream>
+#include <memory>
+
+#include "app/command.h"
+#include "core/log.h"
+#include "eval/evaluate.h"
+
+namespace cmx::app {
+
+void AddEvalCommand(CLI::App& app) {
+  struct Args {
+    std::string seq, run;
+    ConfigArgs config;
+    EvalOptions eval;
+  };
+  auto args = std::make_shared<Args>();
+  auto* sub = app.add_subcommand("eval", "score a run against the sequence's ground truth: writes RUN/metrics.json");
+  sub->add_option("SEQ", args->seq, "sequence folder with groundtruth/ (made by cmx synth)")->required()->check(CLI::ExistingDirectory);
+  sub->add_option("RUN", args->run, "run folder (made by cmx run)")->required()->check(CLI::ExistingDirectory);
+  AddConfigArgs(sub, &args->config);
+  sub->footer("Options (--set eval.KEY=VALUE):\n" + [] {
+    OptionSet o;
+    EvalOptions e;
+    o.Add("eval", &e, "scoring");
+    return o.Describe();
+  }());
+  sub->callback([args] {
+    OptionSet options;
+    options.Add("eval", &args->eval, "scoring");
+    ResolveOptions(options, args->config);
+    Stopwatch watch;
+    const EvaluationResult r = EvaluateRunDetailed(args->seq, args->run, args->eval);
+    WriteEvaluation(args->run, r);
+    std::cout << FormatMetricsTable(r.metrics);
+    LogInfo("wrote " + args->run + "/metrics.json and metrics_frames.json (" + std::to_string(watch.seconds()).substr(0, 4) + " s)");
+  });
+}
+
+}  // namespace cmx::app

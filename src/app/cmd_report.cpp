@@ -1,0 +1,44 @@
+// cmx report DIR... [--out reports/]: merges every metrics.json found under the folders into
+// Markdown, CSV and JSON tables (same numbers, headed by the command and the commit) and PNG plots.
+#include <iostream>
+#include <memory>
+
+#include "app/command.h"
+#include "core/log.h"
+#include "eval/report.h"
+
+namespace cmx::app {
+
+void AddReportCommand(CLI::App& app) {
+  struct Args {
+    std::vector<std::string> dirs;
+    ConfigArgs config;
+    ReportOptions report;
+  };
+  auto args = std::make_shared<Args>();
+  auto* sub = app.add_subcommand("report", "merge metrics.json files (found recursively) into tables and plots");
+  sub->add_option("DIR", args->dirs, "folders holding RUN/metrics.json (searched recursively)")->required();
+  sub->add_option("--out", args->report.out_dir, "output folder")->capture_default_str();
+  sub->add_option("--name", args->report.name, "file stem of the tables")->capture_default_str();
+  sub->add_flag("--no-plots", [args](int64_t) { args->report.plots = false; }, "tables only");
+  AddConfigArgs(sub, &args->config);
+  sub->callback([args] {
+    OptionSet options;
+    options.Add("report", &args->report, "tables and plots");
+    ResolveOptions(options, args->config);
+    if (args->report.command.empty()) {
+      std::string cmd = "cmx report";
+      for (const auto& d : args->dirs) cmd += " " + d;
+      cmd += " --out " + args->report.out_dir;
+      if (args->report.name != "report") cmd += " --name " + args->report.name;
+      if (!args->report.plots) cmd += " --no-plots";
+      args->report.command = cmd;
+    }
+    const ReportResult r = WriteReport(args->dirs, args->report);
+    std::cout << r.markdown;
+    LogInfo("merged " + std::to_string(r.runs) + " runs into " + args->report.out_dir + "/" + args->report.name +
+            ".{md,csv,json} (" + std::to_string(r.files.size() - 3) + " plots)");
+  });
+}
+
+}  // namespace cmx::app

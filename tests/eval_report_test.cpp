@@ -1,0 +1,136 @@
+// cmx report: merging metrics.json files into tables with the same numbers, means across seeds,
+// sweep axes with the best cell, plots; an empty folder is a clear error (issue 6).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "core/fs.h"
+#include "core/image_io.h"
+#include "eval/plot.h"
+#include "eval/report.h"
+
+namespace cmx {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string TempDir(const std::string& name) {
+  const std::string d = (fs::temp_directory_path() / ("cmx_report_test_" + std::to_string(::getpid()) + "_" + name)).string();
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+Json Metrics(const std::string& scene, int seed, double add, double iou, double w_stiff) {
+  auto stats = [](double v) { return Json{{"mean", v}, {"median", v}, {"max", v}}; };
+  Json it = {{"detected", true}, {"onset_error_frames", 1}, {"offset_error_frames", -2}, {"onset_error_ms", 33.3},
+             {"contact_point_error_mm", stats(4.0)}, {"segmentation_iou", iou}, {"rotation_error_deg", stats(1.5)},
+             {"translation_error_mm", stats(3.0)}, {"add_mm", stats(add)}, {"bop_recall", 1.0}};
+  auto epe = [](double v) { return Json{{"mean", v}, {"median", v}, {"p90", v}}; };
+  return {{"scene", scene}, {"frames", 60}, {"threads", 2}, {"noise", "none"}, {"seed", seed},
+          {"interactions", {it}}, {"false_interactions", 0}, {"actor_iou", 0.9},
+          {"tracking_epe_mm", {{"all", epe(2)}, {"actor", epe(3)}, {"background", epe(1)}, {"object", epe(2.5)}}},
+          {"runtime_s", {{"total", 10.0}, {"tracking", 8.0}}}, {"fps", 6.0}, {"peak_rss_mb", 500.0},
+          {"parameters", {{"nonrigid", {{"stiffness_weight", w_stiff}, {"seed", seed}}}}}};
+}
+
+void WriteMetrics(const std::string& path, const Json& m) {
+  fs::create_directories(fs::path(path).parent_path());
+  WriteJsonFile(path, m);
+}
+
+TEST(EvalReport, EmptyFolderIsAClearError) {
+  const std::string d = TempDir("empty");
+  try {
+    ReportOptions o;
+    o.out_dir = d + "/out";
+    WriteReport({d}, o);
+    ADD_FAILURE() << "no error for an empty folder";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no metrics.json under " + d), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(WriteReport({d + "/does_not_exist"}), std::runtime_error);
+  fs::remove_all(d);
+}
+
+TEST(EvalReport, MeansAcrossSeedsAreTheSameInAllTables) {
+  const std::string d = TempDir("seeds");
+  WriteMetrics(d + "/a/s1/metrics.json", Metrics("drawer", 1, 10.0, 0.8, 200));
+  WriteMetrics(d + "/a/s2/metrics.json", Metrics("drawer", 2, 20.0, 0.6, 200));
+  WriteMetrics(d + "/b/metrics.json", Metrics("door", 1, 7.0, 0.5, 200));
+  ReportOptions o;
+  o.out_dir = d + "/out";
+  o.command = "cmx report test";
+  const ReportResult r = WriteReport({d + "/a", d + "/b"}, o);
+  EXPECT_EQ(r.runs, 3);
+  const Json t = ReadJsonFile(d + "/out/report.json");
+  EXPECT_EQ(t["command"], "cmx report test");
+  EXPECT_TRUE(t["sweep_axes"].empty());  // same stiffness everywhere; seeds are never axes
+  // Rows: door s1, door mean, drawer s1, drawer s2, drawer mean.
+  ASSERT_EQ(t["rows"].size(), 5u);
+  const Json& mean = t["rows"][4];
+  EXPECT_TRUE(mean["is_mean"].get<bool>());
+  EXPECT_EQ(mean["scene"], "drawer");
+  EXPECT_NEAR(mean["add_mm"].get<double>(), 15.0, 1e-9);
+  EXPECT_NEAR(mean["seg_iou"].get<double>(), 0.7, 1e-9);
+  const std::string md = ReadTextFile(d + "/out/report.md");
+  EXPECT_NE(md.find("cmx report test"), std::string::npos);
+  EXPECT_NE(md.find("**15.000**"), std::string::npos);
+  const std::string csv = ReadTextFile(d + "/out/report.csv");
+  EXPECT_EQ(csv.rfind("# command: cmx report test", 0), 0u);
+  EXPECT_NE(csv.find("drawer,none,mean (2),,1.000,1.000,-2.000,33.300,4.000,0.700,1.500,3.000,15.000"), std::string::npos) << csv;
+  fs::remove_all(d);
+}
+
+TEST(EvalReport, SweepAxesAndBestCell) {
+  const std::string d = TempDir("sweep");
+  int i = 0;
+  for (double w : {100.0, 200.0, 400.0})
+    for (int seed : {1, 2}) WriteMetrics(d + "/c" + std::to_string(i++) + "/metrics.json", Metrics("drawer", seed, w == 200 ? 5.0 : 9.0 + seed, 0.7, w));
+  ReportOptions o;
+  o.out_dir = d + "/out";
+  const ReportResult r = WriteReport({d}, o);
+  const Json t = ReadJsonFile(d + "/out/report.json");
+  ASSERT_EQ(t["sweep_axes"].size(), 1u);
+  EXPECT_EQ(t["sweep_axes"][0], "nonrigid.stiffness_weight");
+  bool found = false;
+  for (const Json& b : t["best_cells"])
+    if (b["metric"] == "add_mm") {
+      found = true;
+      EXPECT_EQ(b["cell"]["nonrigid.stiffness_weight"], "200.0");
+      EXPECT_NEAR(b["value"].get<double>(), 5.0, 1e-9);
+    }
+  EXPECT_TRUE(found);
+  EXPECT_TRUE(PathExists(d + "/out/plots/sweep_add_mm.png"));
+  fs::remove_all(d);
+}
+
+TEST(EvalReport, PlotsDrawTheirSeries) {
+  PlotPanel p;
+  p.title = "test";
+  p.series.push_back({"s", {0, 1, 2, 3}, {0, 1, 4, 9}, {255, 0, 0}});
+  p.shaded_x = {{1, 2}};
+  const ColorImage img = RenderLinePlot({p, p}, 400, 200);
+  ASSERT_EQ(img.width, 400);
+  ASSERT_EQ(img.height, 400);
+  int red = 0, grey = 0;
+  for (int v = 0; v < img.height; ++v)
+    for (int u = 0; u < img.width; ++u) {
+      const uint8_t* c = img.at(u, v);
+      red += (c[0] > 200 && c[1] < 60 && c[2] < 60);
+      grey += (c[0] == 225 && c[1] == 225 && c[2] == 225);
+    }
+  EXPECT_GT(red, 200);   // the curve
+  EXPECT_GT(grey, 1000); // the shaded interval
+  HeatMap h;
+  h.values = {{1, 2}, {3, NAN}};
+  h.x_ticks = {"a", "b"};
+  h.y_ticks = {"c", "d"};
+  const ColorImage hm = RenderHeatMap(h, 100, 50);
+  EXPECT_EQ(hm.width, 120 + 20 + 200);
+  EXPECT_EQ(hm.height, 50 + 50 + 100);
+}
+
+}  // namespace
+}  // namespace cmx
