@@ -173,6 +173,8 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   const int P = static_cast<int>(model.size());
   if (P == 0) Fail(model_file, "holds no points");
   if (model.pixels.size() != model.size()) Fail(model_file, "lacks the per-point source pixel (u, v)");
+  if (result.contains("model_points") && result["model_points"].is_number_integer() && result["model_points"].get<int>() != P)
+    Fail(model_file, "holds " + std::to_string(P) + " points but result.json says model_points = " + std::to_string(result["model_points"].get<int>()));
   const NpyArray lab = ReadNpy(labels_file);
   if (lab.dtype != "|u1" || lab.shape.size() != 1 || static_cast<int>(lab.shape[0]) != P)
     Fail(labels_file, "must be uint8 [points] with points = " + std::to_string(P) + " (model.ply)");
