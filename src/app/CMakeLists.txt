@@ -3,7 +3,6 @@ add_executable(cmx_app
   main.cpp
   command.cpp
   cmd_info.cpp
-  cmd_options.cpp
   cmd_demo.cpp
   cmd_eval.cpp
   cmd_report.cpp
