@@ -134,11 +134,12 @@ void WriteSeq(const std::string& dir, double wall, int frames = kFrames, bool wi
   for (int t = 0; t < frames; ++t) ts.push_back(Stamp(t));
   WriteJsonFile(dir + "/groundtruth/parts.json", {{"frames", frames}, {"fps", 30}, {"timestamps", ts}, {"parts", parts}});
   Json cp = Json::array();
-  for (int t = kOnset; t <= kOffset; ++t) {
+  const int offset = std::min(kOffset, frames - 1);
+  for (int t = kOnset; t <= offset; ++t) {
     const Eigen::Vector3d p = PartPose(kBox, t) * Eigen::Vector3d(0.2, -0.5, 1.1);
     cp.push_back({p.x(), p.y(), p.z()});
   }
-  Json inter = {{"object", "drawer"}, {"moved_part_ids", {kBox, kHandle}}, {"onset_frame", kOnset}, {"offset_frame", kOffset},
+  Json inter = {{"object", "drawer"}, {"moved_part_ids", {kBox, kHandle}}, {"onset_frame", kOnset}, {"offset_frame", offset},
                 {"contact_points_world", cp},
                 {"joint", {{"type", "free"}, {"axis", {0, 0, 1}}, {"pivot", {0.3, 0, 1}}, {"range", {0, 1}}}}};
   WriteJsonFile(dir + "/groundtruth/interactions.json", {{"contact_threshold", 0.01}, {"interactions", {inter}}});
@@ -308,8 +309,9 @@ TEST_F(EvalEvaluate, PlantedErrorsAreMeasured) {
   }
   const SummaryStats s = Summarize(add);
   EXPECT_GT(s.mean, 5.0);
-  EXPECT_NEAR(it["add_mm"]["mean"].get<double>(), s.mean, 1e-6);
-  EXPECT_NEAR(it["add_mm"]["max"].get<double>(), s.max, 1e-6);
+  // (TUM files hold poses to ~1e-7: 1e-4 mm is float rounding, not a regression)
+  EXPECT_NEAR(it["add_mm"]["mean"].get<double>(), s.mean, 1e-4);
+  EXPECT_NEAR(it["add_mm"]["max"].get<double>(), s.max, 1e-4);
   EXPECT_NEAR(it["object_diameter_mm"].get<double>(), DiameterMm(seg), 1e-6);
   EXPECT_NEAR(it["bop_recall"].get<double>(), AddRecall(add, DiameterMm(seg)), 1e-12);
   EXPECT_EQ(m["false_interactions"], 1);
