@@ -248,8 +248,9 @@ void WriteRunPlots(const Row& r, const std::string& dir, std::vector<std::string
   const Json f = ReadJsonFile(r.frames_file);
   const std::string title = r.scene + " / " + r.noise + " / seed " + r.seed;
   std::vector<std::pair<double, double>> truth, detected;
-  for (const Json& iv : f.value("true_intervals", Json::array())) truth.emplace_back(iv[0].get<double>(), iv[1].get<double>());
-  for (const Json& iv : f.value("detected_intervals", Json::array())) detected.emplace_back(iv[0].get<double>(), iv[1].get<double>());
+  // Inclusive frame intervals [a, b] cover the frames' full width: a - 0.5 .. b + 0.5.
+  for (const Json& iv : f.value("true_intervals", Json::array())) truth.emplace_back(iv[0].get<double>() - 0.5, iv[1].get<double>() + 0.5);
+  for (const Json& iv : f.value("detected_intervals", Json::array())) detected.emplace_back(iv[0].get<double>() - 0.5, iv[1].get<double>() + 0.5);
 
   // Per-frame pose error of every interaction.
   PlotPanel rot{title + ": rotation error per frame", "frame", "rotation error [deg]", {}, truth, detected, {}, true};
@@ -271,8 +272,8 @@ void WriteRunPlots(const Row& r, const std::string& dir, std::vector<std::string
   // Contact distance over time with the true interval shaded; tracking EPE per frame.
   const std::vector<double> frames = Series(f.value("frames", Json::array()));
   PlotPanel cd{title + ": actor-to-scene distance", "frame", "distance [mm]", {}, truth, detected, {}, true};
-  cd.series.push_back({"estimated (run)", frames, Series(At(f, {"contact_distance_mm", "estimated"})), Palette(0)});
-  cd.series.push_back({"true (model points)", frames, Series(At(f, {"contact_distance_mm", "true"})), Palette(2)});
+  cd.series.push_back({"run", frames, Series(At(f, {"contact_distance_mm", "estimated"})), Palette(0)});
+  cd.series.push_back({"true", frames, Series(At(f, {"contact_distance_mm", "true"})), Palette(2)});
   if (At(f, {"contact_threshold_mm"}).is_number()) cd.h_lines.push_back(At(f, {"contact_threshold_mm"}).get<double>());
   PlotPanel epe{"tracking end-point error per frame (mean)", "frame", "EPE [mm]", {}, truth, {}, {}, true};
   size_t c = 0;
@@ -370,6 +371,10 @@ ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptio
       l.id.push_back(rows[k].run);
       l.values = rows[k].values;
       lines.push_back(l);
+    }
+    if (j - i < 2) {  // a single seed: its mean row would repeat it
+      i = j;
+      continue;
     }
     Line mean;
     mean.mean = true;

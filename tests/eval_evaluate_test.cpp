@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 
@@ -253,7 +254,9 @@ class EvalEvaluate : public ::testing::Test {
     WriteSeq(root_ + "/seq", 2.0);
     WriteRun(root_ + "/run");
   }
-  static void TearDownTestSuite() { fs::remove_all(root_); }
+  static void TearDownTestSuite() {
+    if (!std::getenv("CMX_KEEP_TEST_OUTPUT")) fs::remove_all(root_);  // set it to look at the plots
+  }
   static std::string root_;
 };
 std::string EvalEvaluate::root_;
@@ -377,6 +380,31 @@ TEST_F(EvalEvaluate, RunWithMissingFileIsRefused) {
   WriteRun(run);
   fs::remove(run + "/object_1_poses.txt");
   ExpectThrowWith([&] { EvaluateRun(root_ + "/seq", run); }, "object_1_poses.txt");
+}
+
+int RunCmx(const std::string& args, const std::string& log) {
+  const std::string cmd = std::string(CMX_BINARY) + " " + args + " > " + log + " 2>&1";
+  return std::system(cmd.c_str());
+}
+
+TEST_F(EvalEvaluate, CommandLineEvalAndReport) {
+  const std::string run = root_ + "/run_cli";
+  WriteRun(run);
+  const std::string log = root_ + "/cli.log";
+  ASSERT_EQ(RunCmx("eval " + root_ + "/seq " + run, log), 0) << ReadTextFile(log);
+  EXPECT_NE(ReadTextFile(log).find("segmentation IoU"), std::string::npos);
+  const Json m = ReadJsonFile(run + "/metrics.json");
+  EXPECT_NEAR(m["interactions"][0]["translation_error_mm"]["mean"].get<double>(), 5.0, 1e-6);
+  WriteSeq(root_ + "/other_cli", 2.7);
+  EXPECT_NE(RunCmx("eval " + root_ + "/other_cli " + run, log), 0);
+  EXPECT_NE(ReadTextFile(log).find("another sequence"), std::string::npos) << ReadTextFile(log);
+  ASSERT_EQ(RunCmx("report " + run + " --out " + root_ + "/rep", log), 0) << ReadTextFile(log);
+  EXPECT_TRUE(PathExists(root_ + "/rep/report.md"));
+  EXPECT_TRUE(PathExists(root_ + "/rep/report.csv"));
+  int pngs = 0;
+  for (const auto& e : fs::directory_iterator(root_ + "/rep/plots")) pngs += e.path().extension() == ".png";
+  EXPECT_EQ(pngs, 2);  // pose error and contact distance of the one run
+  EXPECT_NE(ReadTextFile(root_ + "/rep/report.md").find("cmx report " + run), std::string::npos);
 }
 
 }  // namespace

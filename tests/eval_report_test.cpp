@@ -67,9 +67,10 @@ TEST(EvalReport, MeansAcrossSeedsAreTheSameInAllTables) {
   const Json t = ReadJsonFile(d + "/out/report.json");
   EXPECT_EQ(t["command"], "cmx report test");
   EXPECT_TRUE(t["sweep_axes"].empty());  // same stiffness everywhere; seeds are never axes
-  // Rows: door s1, door mean, drawer s1, drawer s2, drawer mean.
-  ASSERT_EQ(t["rows"].size(), 5u);
-  const Json& mean = t["rows"][4];
+  // Rows: door s1 (one seed: no mean row), drawer s1, drawer s2, drawer mean.
+  ASSERT_EQ(t["rows"].size(), 4u);
+  EXPECT_FALSE(t["rows"][0]["is_mean"].get<bool>());
+  const Json& mean = t["rows"][3];
   EXPECT_TRUE(mean["is_mean"].get<bool>());
   EXPECT_EQ(mean["scene"], "drawer");
   EXPECT_NEAR(mean["add_mm"].get<double>(), 15.0, 1e-9);
