@@ -241,15 +241,20 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   Json metrics = Json::object();
   Json frames_json = Json::object();
   // --- scene identity ----------------------------------------------------------------------
+  // The effective scene is copied by cmx synth to SEQ/groundtruth/scene.json (or SEQ/scene.json).
   Json scene_json = Json::object();
-  if (PathExists(seq_dir + "/scene.json")) {
+  for (const std::string& f : {seq_dir + "/scene.json", gt.folder + "/scene.json"}) {
+    if (!PathExists(f)) continue;
     try {
-      scene_json = ReadJsonFile(seq_dir + "/scene.json");
+      scene_json = ReadJsonFile(f);
+      if (!scene_json.is_object()) scene_json = Json::object();
+      break;
     } catch (const std::exception& e) {
       LogWarning(std::string("ignoring unreadable scene copy: ") + e.what());
     }
   }
   std::string scene_name = scene_json.value("name", std::string());
+  if (scene_name.empty()) scene_name = gt.scene;
   if (scene_name.empty()) scene_name = result.value("scene", std::string());
   if (scene_name.empty()) {
     std::string s = seq_dir;

@@ -97,6 +97,7 @@ GroundTruth LoadGroundTruth(const std::string& seq_dir) {
   const std::string parts_file = gt.folder + "/parts.json";
   if (!PathExists(parts_file)) Fail(parts_file, "missing");
   const Json pj = ReadJsonFile(parts_file);
+  if (pj.contains("scene") && pj["scene"].is_string()) gt.scene = pj["scene"].get<std::string>();
   gt.frames = IntAt(pj, "frames", parts_file);
   if (gt.frames <= 0) Fail(parts_file, "\"frames\" must be > 0");
   if (pj.contains("fps")) gt.fps = NumberAt(pj, "fps", parts_file);

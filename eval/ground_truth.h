@@ -37,6 +37,7 @@ struct GtInteraction {
 
 struct GroundTruth {
   std::string folder;  ///< SEQ/groundtruth
+  std::string scene;   ///< parts.json "scene" (name of the scene), "" if absent
   int frames = 0;
   double fps = 30;
   std::vector<double> timestamps;  ///< [frames] seconds

@@ -167,7 +167,11 @@ void FillIdentity(Row& r, const Json& m) {
     if (PathExists(result_file)) result = ReadJsonFile(result_file);
     std::string seq = Text(At(m, {"sequence"}));
     if (seq.empty()) seq = Text(At(result, {"sequence", "folder"}));
-    if (!seq.empty() && PathExists(seq + "/scene.json")) scene = ReadJsonFile(seq + "/scene.json");
+    for (const std::string& f : {seq + "/scene.json", seq + "/groundtruth/scene.json"})
+      if (!seq.empty() && PathExists(f)) {
+        scene = ReadJsonFile(f);
+        break;
+      }
   } catch (const std::exception& e) {
     LogWarning(std::string("report: ") + e.what());
   }
