@@ -91,22 +91,33 @@ struct Adaptor {
 };
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Adaptor>, Adaptor, 3, size_t>;
 
-// Smallest distance from any point of `a` to any point of `b` [m]; NaN when either is empty.
+// Smallest distance between a point of `a_in` and a point of `b_in` [m]; NaN when either is
+// empty. Symmetric, so: a kd-tree on the smaller set S; an upper bound d from a strided sample
+// of the larger set L; then only the points of L inside S's bounding box grown by d can do
+// better and are queried. Exact, and far cheaper than querying all of L every frame.
 double MinDistance(const std::vector<Eigen::Vector3f>& a_in, const std::vector<Eigen::Vector3f>& b_in) {
   if (a_in.empty() || b_in.empty()) return NAN;
-  // Symmetric: build the tree on the smaller set (cheaper than querying it).
-  const auto& a = a_in.size() >= b_in.size() ? a_in : b_in;
-  const auto& b = a_in.size() >= b_in.size() ? b_in : a_in;
-  Adaptor ad{&b};
+  const auto& S = a_in.size() <= b_in.size() ? a_in : b_in;
+  const auto& L = a_in.size() <= b_in.size() ? b_in : a_in;
+  Adaptor ad{&S};
   KdTree tree(3, ad, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   tree.buildIndex();
-  float best = std::numeric_limits<float>::infinity();
-  for (const Eigen::Vector3f& p : a) {
+  float best2 = std::numeric_limits<float>::infinity();
+  auto query = [&](const Eigen::Vector3f& p) {
     size_t idx = 0;
     float d2 = 0;
-    if (tree.knnSearch(p.data(), 1, &idx, &d2) == 1) best = std::min(best, d2);
-  }
-  return std::sqrt(static_cast<double>(best));
+    if (tree.knnSearch(p.data(), 1, &idx, &d2) == 1) best2 = std::min(best2, d2);
+  };
+  const size_t stride = std::max<size_t>(1, L.size() / 256);
+  for (size_t i = 0; i < L.size(); i += stride) query(L[i]);
+  Eigen::Vector3f lo = S[0], hi = S[0];
+  for (const Eigen::Vector3f& p : S) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  const float d = std::sqrt(best2);
+  lo.array() -= d;
+  hi.array() += d;
+  for (const Eigen::Vector3f& p : L)
+    if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) query(p);
+  return std::sqrt(static_cast<double>(best2));
 }
 
 double JsonNumberOr(const Json& j, const char* key, double fallback) {
@@ -117,6 +128,7 @@ double JsonNumberOr(const Json& j, const char* key, double fallback) {
 
 EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::string& run_dir, const EvalOptions& options) {
   options.Check();
+  Stopwatch watch;
   if (!IsDirectory(run_dir)) Fail(run_dir, "not a folder (expected a RUN/ written by cmx run)");
   if (!IsDirectory(seq_dir)) Fail(seq_dir, "not a folder (expected a SEQ/ written by cmx synth)");
 
@@ -416,6 +428,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   }
   metrics["actor_iou"] = IndexSetIoU(pred_actor, true_actor);
 
+  LogVerbose("eval: inputs and interactions " + std::to_string(watch.seconds()) + " s");
   // --- tracking EPE over all frames and valid points ---------------------------------------
   StreamingStats s_all(options.epe_bin_mm), s_actor(options.epe_bin_mm), s_obj(options.epe_bin_mm), s_bg(options.epe_bin_mm);
   Json fr = Json::array(), e_all = Json::array(), e_act = Json::array(), e_obj = Json::array(), e_bg = Json::array();
@@ -452,6 +465,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
       cd_true.push_back(Num(1000.0 * MinDistance(a_true, b_true)));
     }
   }
+  LogVerbose("eval: tracking EPE and contact distance " + std::to_string(watch.seconds()) + " s");
   metrics["tracking_epe_mm"] = {{"all", StatsJson(s_all.Summary(), false, true)},
                                 {"actor", StatsJson(s_actor.Summary(), false, true)},
                                 {"background", StatsJson(s_bg.Summary(), false, true)},

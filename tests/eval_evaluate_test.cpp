@@ -337,6 +337,18 @@ TEST_F(EvalEvaluate, PlantedErrorsAreMeasured) {
   EXPECT_EQ(f["frames"].size(), static_cast<size_t>(kFrames));
   EXPECT_EQ(f["interactions"][0]["rotation_error_deg"].size(), static_cast<size_t>(kOffset - kOnset + 1));
   EXPECT_EQ(f["contact_distance_mm"]["estimated"].size(), static_cast<size_t>(kFrames));
+  // Contact distance of frame 5 against brute force over the run's labels and trajectories.
+  std::vector<Eigen::Vector3d> act, rest;
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      Eigen::Vector3d p = TrueCam(u, v, 5);
+      if (LabelAt(u, v) == kActor) p += Eigen::Vector3d(0, 0.002, 0);
+      (PredictedActor(u, v) ? act : rest).push_back(p);
+    }
+  double brute = 1e9;
+  for (const auto& a : act)
+    for (const auto& b : rest) brute = std::min(brute, (a - b).norm());
+  EXPECT_NEAR(f["contact_distance_mm"]["estimated"][5].get<double>(), 1000 * brute, 1e-3);
   // No NaN anywhere: the JSON must round-trip through a strict parser.
   EXPECT_NO_THROW(Json::parse(m.dump()));
 }
