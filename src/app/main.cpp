@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   cmx::app::AddInfoCommand(app);
   cmx::app::AddDemoCommand(app);
   cmx::app::AddRunCommand(app);
+  cmx::app::AddEvalCommand(app);
+  cmx::app::AddReportCommand(app);
 
   // CLI11 reads an unknown word as a stray positional; name it instead.
   for (int i = 1; i < argc; ++i) {
