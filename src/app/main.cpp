@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
   // The subcommand table: only what exists is listed.
   cmx::app::AddInfoCommand(app);
   cmx::app::AddDemoCommand(app);
+  cmx::app::AddRunCommand(app);
+  cmx::app::AddEvalCommand(app);
+  cmx::app::AddReportCommand(app);
 
   // CLI11 reads an unknown word as a stray positional; name it instead.
   for (int i = 1; i < argc; ++i) {
