@@ -1,6 +1,7 @@
 // AnalyzeInteraction end to end on a synthetic door, and the files it writes.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <unistd.h>
@@ -9,6 +10,7 @@
 #include "core/trajectory_io.h"
 #include "robot/articulation_metrics.h"
 #include "robot/robot.h"
+#include "robot_render_scene.h"
 #include "robot_test_scenes.h"
 
 namespace cmx {
@@ -129,6 +131,45 @@ TEST(RobotExports, MissingHandleIsReportedNotMadeUp) {
   RobotOptions strict;
   strict.require_handle = true;
   EXPECT_THROW(AnalyzeInteraction(in, strict), std::runtime_error);
+}
+
+TEST(RobotExports, DenseCloudSharpensTheHandleOfADownsampledModel) {
+  // The pipeline's model (every 2nd pixel, 1 cm voxels) keeps ~40 points of the bar; the
+  // full-resolution frame near the segment has ~300. Same rendering and noise for both.
+  BackProjectOptions model_sampling;
+  model_sampling.pixel_stride = 2;
+  model_sampling.voxel_size = 0.01;
+  const robot_test::RenderedDoor sparse = robot_test::RenderDoor(true, model_sampling);
+  const robot_test::RenderedDoor full = robot_test::RenderDoor(true);
+  RobotInput in;
+  in.segment.points = sparse.points;
+  in.segment.normals = sparse.normals;
+  in.contact_point = sparse.contact;
+  for (int t = 0; t < 20; ++t) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(-0.04 * t, sparse.hinge_axis).toRotationMatrix();
+    T.translation() = sparse.hinge_point - T.linear() * sparse.hinge_point;
+    in.motions.push_back(T);
+    in.timestamps.push_back(t / 30.0);
+  }
+  const RobotResult without = AnalyzeInteraction(in, RobotOptions{});
+  in.dense = full.all;  // the whole frame: the wall around the door too
+  const RobotResult with = AnalyzeInteraction(in, RobotOptions{});
+  ASSERT_TRUE(without.has_grasp && with.has_grasp) << without.grasp_error << with.grasp_error;
+  EXPECT_FALSE(without.grasp_from_dense);
+  EXPECT_TRUE(with.grasp_from_dense);
+  const double e_without = HandlePositionError(without.grasp.cylinder.point, sparse.handle_center);
+  const double e_with = HandlePositionError(with.grasp.cylinder.point, sparse.handle_center);
+  std::printf("kinect door handle: model points %.2f mm (radius %.2f mm), with the dense frame %.2f mm (radius %.2f mm)\n",
+              1000 * e_without, 1000 * RadiusError(without.grasp.cylinder.radius, sparse.handle_radius), 1000 * e_with,
+              1000 * RadiusError(with.grasp.cylinder.radius, sparse.handle_radius));
+  EXPECT_LT(e_with, 0.01);
+  EXPECT_LT(e_with, e_without);
+  EXPECT_LT(RadiusError(with.grasp.cylinder.radius, sparse.handle_radius), 0.004);
+  // The dense points kept are about those of the door, not the wall's.
+  EXPECT_GT(with.grasp.segment_points, 3 * without.grasp.segment_points);
+  EXPECT_LT(with.grasp.segment_points, static_cast<int>(full.points.size() * 11 / 10));
+  EXPECT_LT(static_cast<int>(full.points.size() * 11 / 10), static_cast<int>(full.all.size()));
 }
 
 TEST(RobotExports, MismatchedTimestampsAreAnError) {

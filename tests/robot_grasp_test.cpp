@@ -185,6 +185,21 @@ TEST(RobotGrasp, RenderedDoorHandleKinectNoise) {
   ExpectRenderedHandle(robot_test::RenderDoor(true), 0.02, 0.005, 5.0);
 }
 
+BackProjectOptions ModelSampling() {
+  BackProjectOptions o;  // as the pipeline's frame-0 model
+  o.pixel_stride = 2;
+  o.voxel_size = 0.01;
+  return o;
+}
+
+TEST(RobotGrasp, RenderedDoorHandleModelSamplingNoiseFree) {
+  ExpectRenderedHandle(robot_test::RenderDoor(false, ModelSampling()), 0.01, 0.003, 3.0);
+}
+
+TEST(RobotGrasp, RenderedDoorHandleModelSamplingKinectNoise) {
+  ExpectRenderedHandle(robot_test::RenderDoor(true, ModelSampling()), 0.02, 0.006, 6.0);
+}
+
 TEST(RobotGrasp, MismatchedNormalsAreAnError) {
   robot_test::Door d = robot_test::MakeDoor(0.0);
   d.segment.normals.pop_back();

@@ -2,7 +2,8 @@
 // A door with a bar handle, ray-cast analytically into a 640x480 depth image (the geometry and
 // camera of scenes/door_open.json), optionally with kinect-like noise (axial sigma of Nguyen et
 // al. 2012 and 1/8 px disparity quantization), then back-projected by the core's
-// BackProjectFrame: the normals and sampling the pipeline really gives the robot stage.
+// BackProjectFrame: the normals and sampling the pipeline really gives the robot stage (the
+// pipeline's model: every 2nd pixel, 1 cm voxels).
 #include <Eigen/Geometry>
 #include <cmath>
 #include <random>
@@ -22,6 +23,7 @@ struct RenderedDoor {
   Eigen::Vector3d handle_center, handle_axis, hinge_point, hinge_axis, door_normal, contact;
   double handle_radius = 0.011, handle_length = 0.12;
   std::vector<Eigen::Vector3f> points, normals;  // the object segment (door panel + handle), camera frame
+  PointCloud all;                                 // the whole frame (door, wall around it)
 };
 
 namespace detail {
@@ -40,7 +42,7 @@ inline double HitCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d, co
 }
 }  // namespace detail
 
-inline RenderedDoor RenderDoor(bool kinect_noise, unsigned seed = 3) {
+inline RenderedDoor RenderDoor(bool kinect_noise, const BackProjectOptions& sampling = {}, unsigned seed = 3) {
   RenderedDoor out;
   // World: z up, the door in the wall plane y = 0, front face at y = -0.02 towards the camera.
   const Eigen::Vector3d cam_pos(0.5, -1.7, 1.35), look_at(0.05, -0.2, 1.0), up(0, 0, 1);
@@ -96,7 +98,8 @@ inline RenderedDoor RenderDoor(bool kinect_noise, unsigned seed = 3) {
       on_object[static_cast<size_t>(v) * cam.width + u] = object;
     }
   }
-  const PointCloud cloud = BackProjectFrame(frame, cam, BackProjectOptions{});
+  const PointCloud cloud = BackProjectFrame(frame, cam, sampling);
+  out.all = cloud;
   for (size_t i = 0; i < cloud.size(); ++i) {
     if (on_object[static_cast<size_t>(cloud.pixels[i].y()) * cam.width + cloud.pixels[i].x()]) {
       out.points.push_back(cloud.points[i]);

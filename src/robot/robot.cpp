@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "core/check.h"
 #include "core/fs.h"
@@ -40,6 +41,7 @@ void RobotOptions::Check() const {
   CheckNonNegative("robot.min_motion", min_motion);
   CheckRange("robot.range_smoothing", range_smoothing, 1, 1001);
   CheckNonNegative("robot.approach_distance", approach_distance);
+  CheckPositive("robot.dense_radius", dense_radius);
 }
 
 namespace {
@@ -76,6 +78,43 @@ Eigen::Isometry3d ContactFrame(const Eigen::Vector3d& contact, const Articulatio
 
 }  // namespace
 
+PointCloud SelectNear(const PointCloud& dense, const PointCloud& segment, double radius) {
+  const auto cell_of = [&](const Eigen::Vector3f& p) {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / radius)), static_cast<int>(std::floor(p.y() / radius)),
+                           static_cast<int>(std::floor(p.z() / radius)));
+  };
+  const auto key = [](const Eigen::Vector3i& c) {
+    return (static_cast<uint64_t>(static_cast<uint32_t>(c.x()) & 0x1FFFFF) << 42) |
+           (static_cast<uint64_t>(static_cast<uint32_t>(c.y()) & 0x1FFFFF) << 21) |
+           static_cast<uint64_t>(static_cast<uint32_t>(c.z()) & 0x1FFFFF);
+  };
+  std::unordered_map<uint64_t, std::vector<int>> grid;
+  for (size_t i = 0; i < segment.size(); ++i) grid[key(cell_of(segment.points[i]))].push_back(static_cast<int>(i));
+  const float r2 = static_cast<float>(radius * radius);
+  PointCloud out;
+  for (size_t i = 0; i < dense.size(); ++i) {
+    const Eigen::Vector3f& p = dense.points[i];
+    const Eigen::Vector3i c = cell_of(p);
+    bool near = false;
+    for (int dx = -1; dx <= 1 && !near; ++dx) {
+      for (int dy = -1; dy <= 1 && !near; ++dy) {
+        for (int dz = -1; dz <= 1 && !near; ++dz) {
+          const auto it = grid.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == grid.end()) continue;
+          for (int j : it->second) {
+            if ((segment.points[j] - p).squaredNorm() <= r2) {
+              near = true;
+              break;
+            }
+          }
+        }
+      }
+    }
+    if (near) out.push_back_from(dense, i);
+  }
+  return out;
+}
+
 RobotResult AnalyzeInteraction(const RobotInput& input, const RobotOptions& options) {
   options.Check();
   if (input.motions.size() != input.timestamps.size()) {
@@ -92,8 +131,17 @@ RobotResult AnalyzeInteraction(const RobotInput& input, const RobotOptions& opti
   r.timestamps = input.timestamps;
   r.contact_point = input.contact_point;
   r.articulation = FitArticulation(input.motions, input.contact_point, options);
+  if (input.dense.points.size() != input.dense.normals.size()) {
+    throw std::invalid_argument("robot: the dense cloud needs a normal per point");
+  }
   try {
-    r.grasp = DetectHandle(input.segment.points, input.segment.normals, input.contact_point, options);
+    if (!input.dense.empty()) {
+      const PointCloud near = SelectNear(input.dense, input.segment, options.dense_radius);
+      r.grasp = DetectHandle(near.points, near.normals, input.contact_point, options);
+      r.grasp_from_dense = true;
+    } else {
+      r.grasp = DetectHandle(input.segment.points, input.segment.normals, input.contact_point, options);
+    }
     r.has_grasp = true;
   } catch (const std::runtime_error& e) {
     if (options.require_handle) throw;
@@ -144,7 +192,11 @@ OJson RobotResultToJson(int k, const RobotResult& r) {
                        {"candidates", g.handle_candidates},
                        {"segment_points", g.segment_points},
                        {"plane", g.rule == "plane_outliers" ? OJson::array({g.plane[0], g.plane[1], g.plane[2], g.plane[3]}) : OJson()},
-                       {"plane_inlier_fraction", g.plane_inlier_fraction}};
+                       {"plane_inlier_fraction", g.plane_inlier_fraction},
+                       {"plane_noise_sigma", g.plane_noise_sigma},
+                       {"cylinder_seed", g.cylinder.seed},
+                       {"cylinder_threshold", g.cylinder.threshold},
+                       {"from_dense_cloud", r.grasp_from_dense}};
   } else {
     j["grasp"] = nullptr;
     j["grasp_error"] = r.grasp_error;

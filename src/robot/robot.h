@@ -21,6 +21,11 @@ struct RobotInput {
   Eigen::Vector3d contact_point = Eigen::Vector3d::Zero();  ///< at onset, camera frame [m]
   std::vector<Eigen::Isometry3d> motions;  ///< per frame onset..offset: p_t = T * p_onset (camera frame)
   std::vector<double> timestamps;        ///< per frame onset..offset [s]
+  /// Optional: a full-resolution cloud of the same geometry (e.g. BackProjectFrame of frame 0
+  /// with default options when nothing moved before onset). The handle is then detected on its
+  /// points within robot.dense_radius of a segment point: a downsampled model keeps only a few
+  /// dozen points of a 2 cm bar.
+  PointCloud dense;
   int onset_frame = 0;                   ///< sequence indices, for the action graph
   int offset_frame = 0;
 };
@@ -29,8 +34,9 @@ struct RobotResult {
   int onset_frame = 0, offset_frame = 0;
   std::vector<double> timestamps;
   bool has_grasp = false;
+  bool grasp_from_dense = false;         ///< the handle was detected on RobotInput::dense
   std::string grasp_error;               ///< why there is no grasp primitive (when !has_grasp)
-  GraspPrimitive grasp;
+  GraspPrimitive grasp;                  ///< indices refer to the cloud it was detected on (segment or dense)
   ArticulationModel articulation;
   Eigen::Vector3d contact_point = Eigen::Vector3d::Zero();
   /// Grasp frame per frame: observed (T_t * T_cam_grasp) and as the articulation model
@@ -38,6 +44,9 @@ struct RobotResult {
   /// Empty without a grasp primitive.
   std::vector<StampedPose> grasp_observed, grasp_model;
 };
+
+/// The points of `dense` within `radius` of a point of `segment` (hash grid; order kept).
+PointCloud SelectNear(const PointCloud& dense, const PointCloud& segment, double radius);
 
 /// Grasp primitive + articulation + grasp trajectories. Throws std::invalid_argument on bad
 /// input (sizes, too few frames, non-finite values). A missing handle is reported in

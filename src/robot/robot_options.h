@@ -31,6 +31,7 @@ struct RobotOptions {
   bool refine_cylinder = true;            ///< refine the RANSAC cylinder with Ceres (robust loss)
   double length_percentile = 1.0;         ///< handle length = percentile range of inlier projections [%]
   bool require_handle = false;            ///< AnalyzeInteraction throws when no handle is found (else reports it)
+  double dense_radius = 0.015;            ///< with a dense cloud: its points this close to the segment are used [m]
 
   // Articulation model.
   int min_frames = 5;                     ///< fewer frames (after trimming) is an error
@@ -69,6 +70,7 @@ struct RobotOptions {
     f("refine_cylinder", refine_cylinder, "refine the cylinder with Ceres");
     f("length_percentile", length_percentile, "handle length from this percentile range of projections [%]");
     f("require_handle", require_handle, "fail the interaction when no handle is found");
+    f("dense_radius", dense_radius, "dense cloud points within this of the segment are used [m]");
     f("min_frames", min_frames, "min frames for the articulation fit");
     f("trim_frames", trim_frames, "frames left out at each end of the interaction");
     f("outlier_sigma", outlier_sigma, "robust refit threshold [robust sigmas]");
