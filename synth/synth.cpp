@@ -1,0 +1,243 @@
+#include "synth/synth.h"
+
+#include <omp.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/check.h"
+#include "core/fs.h"
+#include "core/image_io.h"
+#include "core/log.h"
+#include "core/sequence.h"
+#include "synth/noise.h"
+#include "synth/raycaster.h"
+
+namespace cmx::synth {
+
+void SynthOptions::Check() const { CheckRange("threads", threads, 1, 1024); }
+
+Json LoadSceneFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open scene file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  // Duplicate keys: nlohmann keeps one silently, so track the keys of every open object.
+  std::vector<std::set<std::string>> open;
+  std::string duplicate;
+  Json::parser_callback_t cb = [&](int, Json::parse_event_t event, Json& parsed) {
+    if (event == Json::parse_event_t::object_start) open.emplace_back();
+    if (event == Json::parse_event_t::object_end && !open.empty()) open.pop_back();
+    if (event == Json::parse_event_t::key && !open.empty()) {
+      const std::string k = parsed.get<std::string>();
+      if (!open.back().insert(k).second && duplicate.empty()) duplicate = k;
+    }
+    return true;
+  };
+  Json j;
+  try {
+    j = Json::parse(ss.str(), cb);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": not valid JSON: " + e.what());
+  }
+  if (!duplicate.empty()) throw std::runtime_error(path + ": field '" + duplicate + "' appears more than once in one object");
+  if (!j.is_object()) throw std::runtime_error(path + ": a scene file must be a JSON object");
+  return j;
+}
+
+void ApplySceneOverride(Json& scene, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) throw std::invalid_argument("scene override '" + assignment + "' must look like field=value");
+  const std::string path = assignment.substr(0, eq), text = assignment.substr(eq + 1);
+  Json* node = &scene;
+  std::stringstream ps(path);
+  std::string part;
+  std::vector<std::string> parts;
+  while (std::getline(ps, part, '.')) parts.push_back(part);
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const std::string& key = parts[i];
+    const bool last = i + 1 == parts.size();
+    if (node->is_array()) {
+      size_t idx = 0;
+      try {
+        idx = std::stoul(key);
+      } catch (...) {
+        throw std::invalid_argument("scene override '" + path + "': '" + key + "' must be an array index");
+      }
+      if (idx >= node->size()) throw std::invalid_argument("scene override '" + path + "': index " + key + " out of range");
+      node = &(*node)[idx];
+    } else {
+      if (!node->is_object()) throw std::invalid_argument("scene override '" + path + "': '" + key + "' is inside a non-object");
+      if (!last && !node->contains(key)) (*node)[key] = Json::object();
+      node = &(*node)[key];
+    }
+  }
+  // Parse like the current value; new fields: JSON literal, else a bare string.
+  Json value;
+  if (!node->is_null()) {
+    if (node->is_array() && text.size() && text.front() == '[') {
+      value = Json::parse(text, nullptr, false);
+    } else {
+      try {
+        value = detail::ParseSetValue(text, *node);
+      } catch (const std::exception& e) {
+        throw std::invalid_argument("scene override '" + path + "': " + e.what());
+      }
+    }
+    if (node->is_array() && value.is_array() && !node->empty() && node->front().is_number()) {
+      for (auto& x : value)
+        if (x.is_string()) x = Json::parse(x.get<std::string>(), nullptr, false);
+    }
+  } else {
+    value = Json::parse(text, nullptr, false);
+    if (value.is_discarded() && text.find(',') != std::string::npos) value = Json::parse("[" + text + "]", nullptr, false);
+    if (value.is_discarded()) value = text;
+  }
+  if (value.is_discarded()) throw std::invalid_argument("scene override '" + path + "': cannot parse '" + text + "'");
+  *node = value;
+}
+
+namespace {
+
+Json Pose16(const Eigen::Isometry3d& T) {
+  Json a = Json::array();
+  const Eigen::Matrix4d M = T.matrix();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) a.push_back(M(r, c));
+  return a;
+}
+Json Vec3Json(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+std::string FrameName(int i) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%06d", i);
+  return b;
+}
+
+void WriteGroundTruthJson(const SceneModel& m, const std::string& gt) {
+  Json parts = Json::object();
+  parts["scene"] = m.name;
+  parts["frames"] = m.frames;
+  parts["fps"] = m.fps;
+  parts["timestamps"] = m.timestamps;
+  Json list = Json::array();
+  for (size_t k = 0; k < m.parts.size(); ++k) {
+    Json p = Json::object();
+    p["id"] = m.parts[k].id;
+    p["name"] = m.parts[k].name;
+    p["role"] = m.parts[k].role;
+    p["object"] = m.parts[k].object;
+    Json poses = Json::array();
+    for (int i = 0; i < m.frames; ++i) poses.push_back(Pose16(m.T_world_part[i][k]));
+    p["T_world_part"] = std::move(poses);
+    list.push_back(std::move(p));
+  }
+  parts["parts"] = std::move(list);
+  WriteJsonFile(gt + "/parts.json", parts);
+
+  Json inter = Json::object();
+  inter["contact_threshold"] = m.contact_threshold;
+  Json il = Json::array();
+  for (const auto& it : m.interactions) {
+    Json j = Json::object();
+    j["object"] = it.object;
+    j["moved_part_ids"] = it.moved_part_ids;
+    j["handle_part_ids"] = it.handle_part_ids;
+    j["hand_part_id"] = it.hand_part_id;
+    j["onset_frame"] = it.onset_frame;
+    j["offset_frame"] = it.offset_frame;
+    j["onset_time"] = m.timestamps[it.onset_frame];
+    j["offset_time"] = m.timestamps[it.offset_frame];
+    Json cps = Json::array();
+    for (int i = it.onset_frame; i <= it.offset_frame; ++i) cps.push_back(Vec3Json(it.contact_points[i]));
+    j["contact_points_world"] = std::move(cps);
+    j["hand_handle_distance"] = it.hand_distance;
+    Json joint = Json::object();
+    joint["type"] = it.joint.type;
+    joint["axis"] = Vec3Json(it.joint.axis);
+    joint["pivot"] = Vec3Json(it.joint.pivot);
+    joint["range"] = Json::array({it.joint.lo, it.joint.hi});
+    j["joint"] = std::move(joint);
+    il.push_back(std::move(j));
+  }
+  inter["interactions"] = std::move(il);
+  WriteJsonFile(gt + "/interactions.json", inter);
+
+  Json cam = Json::object();
+  cam["width"] = m.camera.width;
+  cam["height"] = m.camera.height;
+  cam["fx"] = m.camera.fx;
+  cam["fy"] = m.camera.fy;
+  cam["cx"] = m.camera.cx;
+  cam["cy"] = m.camera.cy;
+  cam["depth_scale"] = m.camera.depth_scale;
+  cam["T_world_cam"] = Pose16(m.T_world_cam);
+  WriteJsonFile(gt + "/camera.json", cam);
+  WriteJsonFile(gt + "/scene.json", m.effective);
+}
+
+}  // namespace
+
+SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads, const std::string& source,
+                             const SynthOptions& options) {
+  Stopwatch total;
+  if (threads < 1) throw std::invalid_argument("SynthesizeScene: threads must be >= 1 (got " + std::to_string(threads) + ")");
+  omp_set_num_threads(threads);
+  const SceneModel m = BuildScene(scene, source);
+  LogVerbose(source + ": " + std::to_string(m.parts.size()) + " parts, " + std::to_string(m.frames) + " frames, max step " +
+             std::to_string(m.max_step_m * 1000) + " mm/frame, start clearance " + std::to_string(m.start_clearance_m * 1000) + " mm");
+  const RayCaster caster(m);
+  RgbdSequenceWriter writer(out_dir, m.camera);
+  const std::string gt = writer.staging_folder() + "/groundtruth";
+  if (options.groundtruth) {
+    std::filesystem::create_directories(gt + "/labels");
+    std::filesystem::create_directories(gt + "/depth");
+  }
+  SynthSummary summary;
+  Progress progress("synth", m.frames);
+  for (int i = 0; i < m.frames; ++i) {
+    Stopwatch sw;
+    FrameRender r = caster.Render(i, threads);
+    if (i == 0) {
+      long actor = 0;
+      for (uint16_t l : r.labels.data)
+        if (l > 0 && m.parts[l - 1].role == "actor") ++actor;
+      if (actor < static_cast<long>(r.labels.data.size() / 500))
+        throw std::invalid_argument(source + ": the actor is not visible at frame 0 (" + std::to_string(actor) +
+                                    " pixels): move actor.start, actor.shoulder or the camera");
+    }
+    RgbdFrame f;
+    f.index = i;
+    f.timestamp = m.timestamps[i];
+    if (m.noise == "kinect") {
+      f.depth = ApplyKinectDepthNoise(r.depth, r.cos_incidence, m.camera, m.seed, i, threads);
+      f.color = r.color;
+      ApplyColorNoise(f.color, m.seed, i, threads, KinectNoiseModel{}.color_sigma);
+    } else {
+      f.depth = r.depth;
+      f.color = r.color;
+    }
+    summary.render_seconds += sw.seconds();
+    writer.Write(f);
+    if (options.groundtruth) {
+      WriteUint16Png(gt + "/labels/" + FrameName(i) + ".png", r.labels);
+      WriteFloatExr(gt + "/depth/" + FrameName(i) + ".exr", r.depth);
+    }
+    progress.Step(i + 1);
+  }
+  if (options.groundtruth) WriteGroundTruthJson(m, gt);
+  writer.Finish();
+  progress.Finish();
+  summary.frames = m.frames;
+  summary.max_step_m = m.max_step_m;
+  summary.start_clearance_m = m.start_clearance_m;
+  for (const auto& it : m.interactions) summary.contacts.emplace_back(it.onset_frame, it.offset_frame);
+  summary.seconds = total.seconds();
+  return summary;
+}
+
+}  // namespace cmx::synth

@@ -1,0 +1,52 @@
+#pragma once
+// The synthetic RGBD generator's entry points (used by `cmx synth`, `cmx demo`, tests, benches).
+//   Json scene = LoadSceneFile("scenes/drawer_open.json");
+//   ApplySceneOverride(scene, "image_scale=0.25");   // optional, as `--set scene.image_scale=0.25`
+//   SynthesizeScene(scene, "SEQ", 2, "scenes/drawer_open.json");
+// SEQ/ is a TUM RGB-D sequence plus SEQ/groundtruth/ (parts.json, labels/, depth/, camera.json,
+// interactions.json, scene.json = the effective scene), written atomically.
+#include <string>
+#include <vector>
+
+#include "core/options.h"
+#include "synth/scene.h"
+
+namespace cmx::synth {
+
+/// Options of the generator itself (stage "synth"); the scene is a separate file.
+struct SynthOptions {
+  int threads = 2;              ///< OpenMP threads for rendering
+  bool groundtruth = true;      ///< write SEQ/groundtruth/
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("threads", threads, "OpenMP threads for rendering (>= 1)");
+    f("groundtruth", groundtruth, "write SEQ/groundtruth/ (labels, exact depth, poses, interactions)");
+  }
+  void Check() const;
+};
+
+/// Reads a scene file as JSON; a key that appears twice in one object (e.g. two "seed"s) is an
+/// error naming the file. Validation happens in BuildScene / SynthesizeScene.
+Json LoadSceneFile(const std::string& path);
+
+/// Applies one override "path.to.field=value" (as given after `--set scene.`): the value is
+/// parsed like the existing field (number, bool, string, [x,y,z] or "x,y,z" lists) or as JSON.
+/// Array elements are addressed by index ("clutter.0.position=0.1,0.2,0").
+void ApplySceneOverride(Json& scene, const std::string& assignment);
+
+struct SynthSummary {
+  int frames = 0;
+  double seconds = 0;         ///< wall time of the whole synthesis
+  double render_seconds = 0;  ///< of which ray casting + noise
+  double max_step_m = 0;      ///< largest per-frame vertex displacement
+  double start_clearance_m = 0;
+  std::vector<std::pair<int, int>> contacts;  ///< [onset, offset] per interaction
+};
+
+/// Builds, renders and writes the scene into out_dir (replaced atomically). Throws naming
+/// `source` on an invalid scene.
+SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads,
+                             const std::string& source = "scene", const SynthOptions& options = {});
+
+}  // namespace cmx::synth

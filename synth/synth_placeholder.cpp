@@ -1,1 +1,0 @@
-// Replaced by the generator sources (issue 3).
