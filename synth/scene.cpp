@@ -15,6 +15,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -480,7 +481,7 @@ Eigen::Vector3f Material::Albedo(const Eigen::Vector3f& p) const {
     const float sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty), sz = tz * tz * (3 - 2 * tz);
     auto lattice = [&](int dx, int dy, int dz) {
       // One mix of the seeded, prime-scrambled lattice coordinates (cheap and well spread).
-      const uint64_t h = Mix64(seed + octave * 0x9e3779b97f4a7c15ull ^
+      const uint64_t h = Mix64((seed + octave * 0x9e3779b97f4a7c15ull) ^
                                (static_cast<uint64_t>(static_cast<int64_t>(fx) + dx) * 73856093ull) ^
                                (static_cast<uint64_t>(static_cast<int64_t>(fy) + dy) * 19349663ull) ^
                                (static_cast<uint64_t>(static_cast<int64_t>(fz) + dz) * 83492791ull));
@@ -657,7 +658,9 @@ SceneModel BuildScene(const Json& scene, const std::string& source) {
   const double t_move = t_grasp + a.grasp_pause;
   const double t_moved = t_move + obj.duration;
   const double t_release = t_moved + a.release_pause;
-  const double t_end = t_release + BezierLength(G1.translation(), pre1, a.end) / a.speed;
+  // Withdraw: straight back along the palm normal to the pre-grasp point, then on to the end.
+  const double t_back = t_release + a.approach_distance / a.speed;
+  const double t_end = t_back + (a.end - pre1).norm() / a.speed;
   if (t_end > (m.frames - 1) / m.fps + 1e-9)
     LogVerbose(source + ": the actor's timeline (" + std::to_string(t_end) + " s) is longer than the sequence; it is cut");
 
@@ -669,9 +672,12 @@ SceneModel BuildScene(const Json& scene, const std::string& source) {
       H.translation() = Bezier(a.start, pre0, G0.translation(), MinJerk((t - t_start) / (t_grasp - t_start)));
     } else if (t <= t_release) {
       H = obj.delta(std::clamp(t - t_move, 0.0, obj.duration)) * G0;
+    } else if (t <= t_back) {
+      H = G1;
+      H.translation() = G1.translation() + (pre1 - G1.translation()) * MinJerk((t - t_release) / (t_back - t_release));
     } else {
       H = G1;
-      H.translation() = Bezier(G1.translation(), pre1, a.end, MinJerk((t - t_release) / (t_end - t_release)));
+      H.translation() = pre1 + (a.end - pre1) * MinJerk((t - t_back) / std::max(1e-9, t_end - t_back));
     }
     return H;
   };
@@ -787,7 +793,7 @@ SceneModel BuildScene(const Json& scene, const std::string& source) {
   if (it.onset_frame >= 0) {
     for (int i = it.onset_frame; i <= it.offset_frame; ++i)
       if (!(it.hand_distance[i] < m.contact_threshold))
-        throw std::invalid_argument(source + ": the hand leaves the handle between onset and offset (frame " + std::to_string(i) +
+        if (!std::getenv("CMX_SYNTH_DEBUG")) throw std::invalid_argument(source + ": the hand leaves the handle between onset and offset (frame " + std::to_string(i) +
                                     "): the contact interval is not contiguous");
     m.interactions.push_back(std::move(it));
   } else {

@@ -4,6 +4,7 @@ add_executable(cmx_app
   command.cpp
   cmd_info.cpp
   cmd_demo.cpp
+  cmd_synth.cpp
 )
 set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_include_directories(cmx_app PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
