@@ -7,3 +7,5 @@ function(cmx_add_bench name)
 endfunction()
 
 cmx_add_bench(bench_backproject)
+cmx_add_bench(bench_synth)
+target_compile_definitions(bench_synth PRIVATE CMX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -32,6 +32,7 @@ struct RayCaster::Impl {
     if (frame == committed_frame) return;
     const auto& poses = model->T_world_part.at(frame);
     for (size_t k = 0; k < instances.size(); ++k) {
+      if (!instances[k]) continue;  // static part, in world coordinates already
       // 3x4 column-major world-from-part.
       float xfm[12];
       const Eigen::Matrix4f M = poses[k].matrix().cast<float>();
@@ -53,18 +54,39 @@ RayCaster::RayCaster(const SceneModel& model) : impl_(std::make_unique<Impl>()) 
   impl_->device = rtcNewDevice("threads=1");
   if (!impl_->device) throw std::runtime_error("Embree: rtcNewDevice failed");
   impl_->top = rtcNewScene(impl_->device);
-  rtcSetSceneBuildQuality(impl_->top, RTC_BUILD_QUALITY_LOW);
-  for (size_t k = 0; k < model.parts.size(); ++k) {
-    const TriMesh& mesh = model.parts[k].mesh;
-    RTCScene s = rtcNewScene(impl_->device);
-    RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  rtcSetSceneBuildQuality(impl_->top, RTC_BUILD_QUALITY_MEDIUM);
+  // Parts that never move are put into the top-level scene directly, in world coordinates
+  // (no instance indirection for floor, walls and furniture: most pixels); moving parts are
+  // instances of their own BVH, re-placed per frame. Either way the geometry id is the part index.
+  auto fill = [](RTCGeometry g, const TriMesh& mesh, const Eigen::Isometry3d& T) {
     auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.vertices.size()));
     auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
-    if (!vb || !ib) ThrowOnError(impl_->device, "rtcSetNewGeometryBuffer");
-    for (size_t i = 0; i < mesh.vertices.size(); ++i)
-      for (int c = 0; c < 3; ++c) vb[3 * i + c] = mesh.vertices[i][c];
+    if (!vb || !ib) return false;
+    const Eigen::Isometry3f Tf = T.cast<float>();
+    for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+      const Eigen::Vector3f p = Tf * mesh.vertices[i];
+      for (int c = 0; c < 3; ++c) vb[3 * i + c] = p[c];
+    }
     for (size_t i = 0; i < mesh.triangles.size(); ++i)
       for (int c = 0; c < 3; ++c) ib[3 * i + c] = static_cast<unsigned>(mesh.triangles[i][c]);
+    return true;
+  };
+  impl_->instances.assign(model.parts.size(), nullptr);
+  for (size_t k = 0; k < model.parts.size(); ++k) {
+    const TriMesh& mesh = model.parts[k].mesh;
+    bool moves = false;
+    for (const auto& poses : model.T_world_part)
+      if (!(poses[k].matrix() == model.T_world_part.front()[k].matrix())) moves = true;
+    RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    if (!moves) {
+      if (!fill(g, mesh, model.T_world_part.front()[k])) ThrowOnError(impl_->device, "rtcSetNewGeometryBuffer");
+      rtcCommitGeometry(g);
+      rtcAttachGeometryByID(impl_->top, g, static_cast<unsigned>(k));
+      rtcReleaseGeometry(g);
+      continue;
+    }
+    RTCScene s = rtcNewScene(impl_->device);
+    if (!fill(g, mesh, Eigen::Isometry3d::Identity())) ThrowOnError(impl_->device, "rtcSetNewGeometryBuffer");
     rtcCommitGeometry(g);
     rtcAttachGeometry(s, g);
     rtcReleaseGeometry(g);
@@ -75,13 +97,14 @@ RayCaster::RayCaster(const SceneModel& model) : impl_(std::make_unique<Impl>()) 
     rtcSetGeometryTimeStepCount(inst, 1);
     rtcAttachGeometryByID(impl_->top, inst, static_cast<unsigned>(k));
     impl_->part_scenes.push_back(s);
-    impl_->instances.push_back(inst);
+    impl_->instances[k] = inst;
   }
   ThrowOnError(impl_->device, "building the part scenes");
 }
 
 RayCaster::~RayCaster() {
-  for (RTCGeometry g : impl_->instances) rtcReleaseGeometry(g);
+  for (RTCGeometry g : impl_->instances)
+    if (g) rtcReleaseGeometry(g);
   if (impl_->top) rtcReleaseScene(impl_->top);
   for (RTCScene s : impl_->part_scenes) rtcReleaseScene(s);
   if (impl_->device) rtcReleaseDevice(impl_->device);
@@ -164,7 +187,8 @@ FrameRender RayCaster::Render(int frame, int threads) const {
       rtcIntersect16(valid, top, &ctx, &rh);
       for (int i = 0; i < 16; ++i) {
         if (!valid[i] || rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) continue;
-        shade(tx * 4 + (i & 3), ty * 4 + (i >> 2), rh.hit.instID[0][i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i], rh.ray.tfar[i], dirs[i]);
+        const unsigned k = rh.hit.instID[0][i] != RTC_INVALID_GEOMETRY_ID ? rh.hit.instID[0][i] : rh.hit.geomID[i];
+        shade(tx * 4 + (i & 3), ty * 4 + (i >> 2), k, rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i], rh.ray.tfar[i], dirs[i]);
       }
     }
   }

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -186,7 +188,6 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
                              const SynthOptions& options) {
   Stopwatch total;
   if (threads < 1) throw std::invalid_argument("SynthesizeScene: threads must be >= 1 (got " + std::to_string(threads) + ")");
-  omp_set_num_threads(threads);
   const SceneModel m = BuildScene(scene, source);
   LogVerbose(source + ": " + std::to_string(m.parts.size()) + " parts, " + std::to_string(m.frames) + " frames, max step " +
              std::to_string(m.max_step_m * 1000) + " mm/frame, start clearance " + std::to_string(m.start_clearance_m * 1000) + " mm");
@@ -199,6 +200,9 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
   }
   SynthSummary summary;
   Progress progress("synth", m.frames);
+  // Files of frame i are written in the background while frame i + 1 renders (one writer task
+  // at a time, so the writer sees the frames in order).
+  std::future<void> pending;
   for (int i = 0; i < m.frames; ++i) {
     Stopwatch sw;
     FrameRender r = caster.Render(i, threads);
@@ -210,25 +214,32 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
         throw std::invalid_argument(source + ": the actor is not visible at frame 0 (" + std::to_string(actor) +
                                     " pixels): move actor.start, actor.shoulder or the camera");
     }
-    RgbdFrame f;
-    f.index = i;
-    f.timestamp = m.timestamps[i];
+    auto f = std::make_shared<RgbdFrame>();
+    f->index = i;
+    f->timestamp = m.timestamps[i];
     if (m.noise == "kinect") {
-      f.depth = ApplyKinectDepthNoise(r.depth, r.cos_incidence, m.camera, m.seed, i, threads);
-      f.color = r.color;
-      ApplyColorNoise(f.color, m.seed, i, threads, KinectNoiseModel{}.color_sigma);
+      f->depth = ApplyKinectDepthNoise(r.depth, r.cos_incidence, m.camera, m.seed, i, threads);
+      f->color = std::move(r.color);
+      ApplyColorNoise(f->color, m.seed, i, threads, KinectNoiseModel{}.color_sigma);
     } else {
-      f.depth = r.depth;
-      f.color = r.color;
+      f->depth = r.depth;
+      f->color = std::move(r.color);
     }
     summary.render_seconds += sw.seconds();
-    writer.Write(f);
-    if (options.groundtruth) {
-      WriteUint16Png(gt + "/labels/" + FrameName(i) + ".png", r.labels);
-      WriteFloatExr(gt + "/depth/" + FrameName(i) + ".exr", r.depth);
-    }
+    if (pending.valid()) pending.get();
+    auto labels = std::make_shared<LabelImage>(std::move(r.labels));
+    auto exact = std::make_shared<DepthImage>(std::move(r.depth));
+    const bool with_gt = options.groundtruth;
+    pending = std::async(std::launch::async, [&writer, f, labels, exact, with_gt, gt, i] {
+      writer.Write(*f);
+      if (with_gt) {
+        WriteUint16Png(gt + "/labels/" + FrameName(i) + ".png", *labels);
+        WriteFloatExr(gt + "/depth/" + FrameName(i) + ".exr", *exact);
+      }
+    });
     progress.Step(i + 1);
   }
+  if (pending.valid()) pending.get();
   if (options.groundtruth) WriteGroundTruthJson(m, gt);
   writer.Finish();
   progress.Finish();

@@ -68,7 +68,7 @@ TEST_P(GroundTruth, PartVerticesLandOnTheirLabels) {
       const int id = p["id"].get<int>();
       const Eigen::Isometry3d T = T_cam_world * PoseFromJson(p["T_world_part"][f]);
       const TriMesh& mesh = model.parts.at(id - 1).mesh;
-      for (size_t i = 0; i < mesh.vertices.size(); i += 7) {
+      for (size_t i = 0; i < mesh.vertices.size(); ++i) {
         const Eigen::Vector3d x = T * mesh.vertices[i].cast<double>();
         if (x.z() <= 0.05) continue;
         const Eigen::Vector2f px = camera.Project(x.cast<float>());
@@ -82,7 +82,8 @@ TEST_P(GroundTruth, PartVerticesLandOnTheirLabels) {
       }
     }
   }
-  ASSERT_GT(checked, 200);
+  ASSERT_GT(checked, 500);
+  std::printf("%ld of %ld visible vertices on their own label\n", agree, checked);
   // Vertices sit on edges and corners: a few land on the neighbouring part at the same depth.
   EXPECT_GT(static_cast<double>(agree) / checked, 0.9) << agree << " of " << checked;
 }
@@ -136,7 +137,8 @@ TEST_P(GroundTruth, ContactExactlyWithinOnsetAndOffset) {
 TEST_P(GroundTruth, StaticPartsKeepTheirPosesAndObjectsMoveOnlyInContact) {
   Synthesized& s = Get(GetParam());
   const Json parts = ReadJsonFile(s.seq + "/groundtruth/parts.json");
-  const Json& it = ReadJsonFile(s.seq + "/groundtruth/interactions.json")["interactions"][0];
+  const Json inter = ReadJsonFile(s.seq + "/groundtruth/interactions.json");
+  const Json& it = inter["interactions"][0];
   const int onset = it["onset_frame"].get<int>(), offset = it["offset_frame"].get<int>();
   const int frames = parts["frames"].get<int>();
   int statics = 0, objects = 0;

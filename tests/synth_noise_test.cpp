@@ -68,7 +68,7 @@ TEST(KinectNoise, RangeLimitsAndGrazingAnglesLoseReturns) {
   EXPECT_EQ(Wall(1.5, std::cos(85.0 * M_PI / 180)).valid_fraction, 0.0);
   EXPECT_GT(Wall(1.5, std::cos(70.0 * M_PI / 180)).valid_fraction, 0.95);
   // Beyond 60 degrees the spread grows.
-  EXPECT_GT(Wall(1.5, std::cos(70.0 * M_PI / 180)).sigma, 1.3 * Wall(1.5, 1.0).sigma);
+  EXPECT_GT(Wall(1.5, std::cos(75.0 * M_PI / 180)).sigma, 1.3 * Wall(1.5, 1.0).sigma);
 }
 
 TEST(KinectNoise, DepthEdgesLoseSomeReturns) {

@@ -144,7 +144,10 @@ TEST(SynthScene, OverridesEditTheSceneAndImageScaleScalesIntrinsics) {
   EXPECT_DOUBLE_EQ(m.camera.fx, 131.25);
   EXPECT_DOUBLE_EQ(m.camera.cx, 79.5);
   EXPECT_DOUBLE_EQ(m.camera.cy, 59.5);
-  EXPECT_THROW(ApplySceneOverride(s, "frames=abc"), std::invalid_argument);
+  // A value of the wrong type is caught by the validation, naming the field.
+  Json bad = s;
+  ApplySceneOverride(bad, "frames=abc");
+  EXPECT_NE(BuildError(bad).find("'frames'"), std::string::npos) << BuildError(bad);
   EXPECT_THROW(ApplySceneOverride(s, "clutter.9.material=green"), std::invalid_argument);
   EXPECT_THROW(ApplySceneOverride(s, "novalue"), std::invalid_argument);
 }
