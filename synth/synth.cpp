@@ -1,5 +1,6 @@
 #include "synth/synth.h"
 
+#include <OpenImageIO/imageio.h>
 #include <omp.h>
 
 #include <cstdio>
@@ -104,6 +105,24 @@ void ApplySceneOverride(Json& scene, const std::string& assignment) {
 }
 
 namespace {
+
+// Exact depth as float EXR. Written here rather than with core's WriteFloatExr because
+// OpenImageIO stamps EXR files with the current DateTime unless one is given: a fixed stamp keeps
+// two runs byte-identical.
+void WriteDeterministicExr(const std::string& path, const DepthImage& image) {
+  const std::string tmp = path + ".tmp.exr";
+  auto out = OIIO::ImageOutput::create(path);
+  if (!out) throw std::runtime_error(path + ": no EXR writer: " + OIIO::geterror());
+  OIIO::ImageSpec spec(image.width, image.height, 1, OIIO::TypeDesc::FLOAT);
+  spec.attribute("compression", "zip");
+  spec.attribute("DateTime", "2000:01:01 00:00:00");
+  if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::FLOAT, image.data.data()))
+    throw std::runtime_error(path + ": cannot write: " + out->geterror());
+  out->close();
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error(path + ": cannot move into place: " + ec.message());
+}
 
 Json Pose16(const Eigen::Isometry3d& T) {
   Json a = Json::array();
@@ -234,7 +253,7 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
       writer.Write(*f);
       if (with_gt) {
         WriteUint16Png(gt + "/labels/" + FrameName(i) + ".png", *labels);
-        WriteFloatExr(gt + "/depth/" + FrameName(i) + ".exr", *exact);
+        WriteDeterministicExr(gt + "/depth/" + FrameName(i) + ".exr", *exact);
       }
     });
     progress.Step(i + 1);

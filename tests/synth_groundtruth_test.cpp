@@ -85,7 +85,7 @@ TEST_P(GroundTruth, PartVerticesLandOnTheirLabels) {
   ASSERT_GT(checked, 500);
   std::printf("%ld of %ld visible vertices on their own label\n", agree, checked);
   // Vertices sit on edges and corners: a few land on the neighbouring part at the same depth.
-  EXPECT_GT(static_cast<double>(agree) / checked, 0.9) << agree << " of " << checked;
+  EXPECT_GT(static_cast<double>(agree) / checked, 0.93) << agree << " of " << checked;
 }
 
 TEST_P(GroundTruth, NoiseFreeDepthPngEqualsExrDepth) {
