@@ -8,7 +8,7 @@
 namespace cmx::synth {
 namespace {
 constexpr double kHalfPi = 1.5707963267948966;
-enum Stream : uint64_t { kLateralU = 1, kLateralV, kAxial, kGrazing, kEdge, kColor };
+enum Stream : uint64_t { kLateralU = 1, kAxial = 3, kGrazing, kEdge, kColor };
 }  // namespace
 
 double KinectAxialSigma(double z, double theta) {
@@ -38,8 +38,12 @@ DepthImage ApplyKinectDepthNoise(const DepthImage& depth, const DepthImage& cos_
       if (depth.at(u, v)[0] <= 0) continue;
       // Lateral noise: the return comes from a neighbouring point of the surface.
       const double sl = KinectLateralSigma(std::acos(std::clamp(static_cast<double>(c0), 0.0, 1.0)));
-      const int su = std::clamp(static_cast<int>(std::lround(u + sl * Gaussian(key(kLateralU)))), 0, W - 1);
-      const int sv = std::clamp(static_cast<int>(std::lround(v + sl * Gaussian(key(kLateralV)))), 0, H - 1);
+      // One Box-Muller pair gives both lateral offsets.
+      const uint64_t kl = key(kLateralU);
+      const double r = std::sqrt(-2.0 * std::log(1.0 - static_cast<double>(kl >> 40) * (1.0 / 16777216.0)));
+      const double phi = 6.283185307179586 * static_cast<double>((kl >> 8) & 0xffffffull) * (1.0 / 16777216.0);
+      const int su = std::clamp(static_cast<int>(std::lround(u + sl * r * std::cos(phi))), 0, W - 1);
+      const int sv = std::clamp(static_cast<int>(std::lround(v + sl * r * std::sin(phi))), 0, H - 1);
       const double z = depth.at(su, sv)[0];
       if (z <= 0 || z < model.min_range || z > model.max_range) continue;
       const double theta = std::acos(std::clamp(static_cast<double>(cos_incidence.at(su, sv)[0]), 0.0, 1.0));
@@ -72,14 +76,20 @@ DepthImage ApplyKinectDepthNoise(const DepthImage& depth, const DepthImage& cos_
 
 void ApplyColorNoise(ColorImage& color, uint64_t seed, int frame, int threads, double sigma) {
   const int W = color.width, H = color.height;
+  // Small colour noise needs no Gaussian tails: a triangular distribution (sum of two uniforms,
+  // variance 1/6 on [-1, 1]) scaled to sigma, six 10-bit uniforms from one hash per pixel.
+  const float scale = static_cast<float>(sigma * std::sqrt(6.0));
 #pragma omp parallel for schedule(static) num_threads(std::max(1, threads))
   for (int v = 0; v < H; ++v)
-    for (int u = 0; u < W; ++u)
+    for (int u = 0; u < W; ++u) {
+      const uint64_t key = HashKey(seed, static_cast<uint64_t>(frame), static_cast<uint64_t>(v) * W + u, kColor);
       for (int c = 0; c < 3; ++c) {
-        const uint64_t key = HashKey(seed, static_cast<uint64_t>(frame), (static_cast<uint64_t>(v) * W + u) * 3 + c, kColor);
-        const double x = color.at(u, v)[c] + sigma * Gaussian(key);
+        const float a = static_cast<float>((key >> (20 * c)) & 1023) * (1.f / 1024.f);
+        const float b = static_cast<float>((key >> (20 * c + 10)) & 1023) * (1.f / 1024.f);
+        const float x = color.at(u, v)[c] + scale * (a + b - 1.f + 1.f / 1024.f);
         color.at(u, v)[c] = static_cast<uint8_t>(std::clamp(std::lround(x), 0l, 255l));
       }
+    }
 }
 
 }  // namespace cmx::synth

@@ -474,18 +474,22 @@ Eigen::Vector3f Material::Albedo(const Eigen::Vector3f& p) const {
     return (k & 1) ? color2 : color;
   }
   if (kind == 's') return (static_cast<long>(std::floor(q[axis])) & 1) ? color2 : color;
-  // Value noise: hashed lattice values, trilinear with smoothstep weights, two octaves.
+  // Value noise: lattice values from a fixed 32^3 table (shifted per material seed and octave),
+  // trilinear with smoothstep weights, two octaves at a non-integer ratio (hides the period).
+  static const std::vector<float> table = [] {
+    std::vector<float> t(32 * 32 * 32);
+    for (size_t i = 0; i < t.size(); ++i) t[i] = static_cast<float>(Uniform01(Mix64(0x7ab1e5eedull + i)));
+    return t;
+  }();
   auto value_noise = [&](const Eigen::Vector3f& x, uint64_t octave) {
+    const uint64_t shift = Mix64(seed + octave);
+    const int ox = static_cast<int>(shift & 31), oy = static_cast<int>((shift >> 8) & 31), oz = static_cast<int>((shift >> 16) & 31);
     const float fx = std::floor(x.x()), fy = std::floor(x.y()), fz = std::floor(x.z());
     const float tx = x.x() - fx, ty = x.y() - fy, tz = x.z() - fz;
     const float sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty), sz = tz * tz * (3 - 2 * tz);
+    const int ix = static_cast<int>(fx) + ox, iy = static_cast<int>(fy) + oy, iz = static_cast<int>(fz) + oz;
     auto lattice = [&](int dx, int dy, int dz) {
-      // One mix of the seeded, prime-scrambled lattice coordinates (cheap and well spread).
-      const uint64_t h = Mix64((seed + octave * 0x9e3779b97f4a7c15ull) ^
-                               (static_cast<uint64_t>(static_cast<int64_t>(fx) + dx) * 73856093ull) ^
-                               (static_cast<uint64_t>(static_cast<int64_t>(fy) + dy) * 19349663ull) ^
-                               (static_cast<uint64_t>(static_cast<int64_t>(fz) + dz) * 83492791ull));
-      return static_cast<float>(Uniform01(h));
+      return table[((ix + dx) & 31) + 32 * ((iy + dy) & 31) + 1024 * ((iz + dz) & 31)];
     };
     float v = 0;
     for (int c = 0; c < 8; ++c) {
