@@ -47,6 +47,7 @@ endif()
 add_subdirectory(src)
 add_subdirectory(synth)
 add_subdirectory(eval)
+add_subdirectory(src/render)
 add_subdirectory(src/app)
 
 if(CMX_BUILD_TESTS)

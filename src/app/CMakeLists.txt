@@ -4,8 +4,9 @@ add_executable(cmx_app
   command.cpp
   cmd_info.cpp
   cmd_demo.cpp
+  cmd_render.cpp
 )
 set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_include_directories(cmx_app PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
-target_link_libraries(cmx_app PRIVATE cmxlib cmx_synth cmx_eval CLI11::CLI11)
+target_link_libraries(cmx_app PRIVATE cmxlib cmx_synth cmx_eval cmx_render CLI11::CLI11)
 cmx_warnings(cmx_app)

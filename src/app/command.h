@@ -23,5 +23,6 @@ void ResolveOptions(OptionSet& options, const ConfigArgs& args);
 // One registration function per subcommand (src/app/cmd_<name>.cpp).
 void AddInfoCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);
 
 }  // namespace cmx::app

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   // The subcommand table: only what exists is listed.
   cmx::app::AddInfoCommand(app);
   cmx::app::AddDemoCommand(app);
+  cmx::app::AddRenderCommand(app);
 
   // CLI11 reads an unknown word as a stray positional; name it instead.
   for (int i = 1; i < argc; ++i) {
