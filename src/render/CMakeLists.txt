@@ -5,6 +5,7 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 add_library(cmx_render STATIC
   renderer.cpp
   figures.cpp
+  synthetic_run.cpp
 )
 target_include_directories(cmx_render PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(cmx_render PUBLIC cmxlib PRIVATE PkgConfig::OSMESA OpenMP::OpenMP_CXX)

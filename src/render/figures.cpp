@@ -159,7 +159,7 @@ RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const
   const Json& sj = Need(run.result, "sequence", result_path);
   run.first_frame = sj.contains("first_frame") ? NeedInt(sj, "first_frame", result_path, "sequence") : 0;
   const int frames = NeedInt(sj, "frames", result_path, "sequence");
-  if (frames != seq.size() && frames != F) {
+  if (frames != seq.size() && !(frames == F && run.first_frame >= 0 && run.first_frame + F <= seq.size())) {
     std::ostringstream s;
     s << seq_dir << ": has " << seq.size() << " frames but " << result_path << " says sequence.frames = " << frames
       << " (another sequence?)";
@@ -770,8 +770,7 @@ RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir
     if (options.video) {
       const std::string ffmpeg = FindOnPath("ffmpeg");
       if (ffmpeg.empty()) {
-        result.notes.push_back("ffmpeg is not on PATH: overlay.mp4 skipped (the PNG sequence is in overlay/)");
-        LogInfo("render: ffmpeg is not on PATH, overlay.mp4 skipped (install the Debian package ffmpeg for it)");
+        result.notes.push_back("ffmpeg is not on PATH: overlay.mp4 skipped (the PNG sequence is in overlay/; the Debian package ffmpeg adds it)");
       } else {
         const double span = run.row_times.back() - run.row_times.front();
         const double fps = run.traj.frames > 1 && span > 0 ? (run.traj.frames - 1) / span / options.overlay_stride : 30.0;
