@@ -7,3 +7,5 @@ function(cmx_add_bench name)
 endfunction()
 
 cmx_add_bench(bench_backproject)
+cmx_add_bench(bench_render)
+target_link_libraries(bench_render PRIVATE cmx_render)

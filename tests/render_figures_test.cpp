@@ -38,6 +38,9 @@ RenderOptions SensorViewOptions(const SyntheticRun& t) {
   o.look_at = {0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1};
   o.fov_deg = 2.0 * std::atan(0.5 * t.camera.width / t.camera.fx) * 180.0 / M_PI;
   o.overlay_alpha = 1.0;
+  o.depth_shading = 0;
+  o.point_size = 3;
+  o.overlay_point_size = 3;
   return o;
 }
 

@@ -29,9 +29,12 @@ void RenderOptions::Check() const {
   CheckRange("render.width", width, 16, 4096);
   CheckRange("render.height", height, 16, 4096);
   CheckRange("render.gutter", gutter, 0, 256);
-  CheckRange("render.point_size", point_size, 0.5, 32.0);
+  if (point_size != 0) CheckRange("render.point_size", point_size, 0.5, 32.0);
+  CheckNonNegative("render.segmentation_view", segmentation_view);
+  CheckNonNegative("render.pose_view", pose_view);
   CheckRange("render.line_width", line_width, 0.5, 16.0);
   CheckRange("render.fov_deg", fov_deg, 0.0, 170.0);
+  CheckRange("render.depth_shading", depth_shading, 0.0, 1.0);
   if (views.size() % 2 != 0) throw std::invalid_argument("render.views must hold yaw,pitch pairs (got " + std::to_string(views.size()) + " numbers)");
   for (size_t i = 1; i < views.size(); i += 2) CheckRange("render.views (pitch)", views[i], -85.0, 85.0);
   if (look_at.size() % 6 != 0) throw std::invalid_argument("render.look_at must hold 6 numbers per view (got " + std::to_string(look_at.size()) + ")");
@@ -47,7 +50,7 @@ void RenderOptions::Check() const {
   CheckNonNegative("render.accumulation_frames", accumulation_frames);
   CheckNonNegative("render.axis_length", axis_length);
   CheckRange("render.overlay_stride", overlay_stride, 1, 1000000);
-  CheckRange("render.overlay_point_size", overlay_point_size, 1, 32);
+  CheckRange("render.overlay_point_size", overlay_point_size, 0, 32);
   CheckRange("render.overlay_alpha", overlay_alpha, 0.0, 1.0);
 }
 
@@ -311,6 +314,31 @@ std::vector<ViewCamera> MakeViews(const RenderOptions& o, const Framing& fr, con
   return views;
 }
 
+// Sampling density of the model: a frame-0 model of N points covering the sensor image has
+// about one point per W H / N pixels, i.e. a spacing of sqrt(W H / N) pixels, which is
+// (spacing / fx) z metres at depth z.
+struct Density {
+  double pixel_spacing = 1;  // in the sensor image [px]
+  double metric_spacing = 0.005;  // at the model's median depth [m]
+};
+
+Density ModelDensity(const PointCloud& model, const Camera& cam) {
+  Density d;
+  d.pixel_spacing = std::clamp(std::sqrt(double(cam.width) * cam.height / std::max<size_t>(1, model.size())), 1.0, 16.0);
+  std::vector<float> z(model.size());
+  for (size_t i = 0; i < model.size(); ++i) z[i] = model.points[i].z();
+  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+  d.metric_spacing = d.pixel_spacing * std::max(1e-3f, z[z.size() / 2]) / cam.fx;
+  return d;
+}
+
+// Point size that closes the gaps between neighbours seen from the view (at the model centre).
+float AutoPointSize(const Density& d, const Framing& fr, const ViewCamera& v) {
+  const double depth = std::max(1e-3, (v.T_view_world * fr.center).z());
+  const double px = std::max(v.fx, v.fy) * d.metric_spacing / depth;
+  return static_cast<float>(std::clamp(std::ceil(1.15 * px), 1.0, 16.0));
+}
+
 // ---------------------------------------------------------------------------------------------
 // 2D helpers
 
@@ -390,8 +418,8 @@ void DrawContactMarker(ColorImage& img, double u, double v) {
 // ---------------------------------------------------------------------------------------------
 // Scene pieces
 
-DrawLayer ContactMarker3d(const Eigen::Vector3f& p, const RenderOptions& o) {
-  return DrawLayer::Points({p}, {kContactColor}, static_cast<float>(std::min(32.0, 4 * o.point_size + 3)), false);
+DrawLayer ContactMarker3d(const Eigen::Vector3f& p, float point_size) {
+  return DrawLayer::Points({p}, {kContactColor}, std::min(32.0f, 3 * point_size + 5), false);
 }
 
 struct LocalFrame {
@@ -453,9 +481,38 @@ struct Context {
   const RgbdSequenceReader& seq;
   const RenderOptions& o;
   const std::vector<ViewCamera>& views;
+  const Framing& framing;
   OffscreenRenderer& renderer;
   std::vector<Rgb8> model_colors;
+  std::vector<float> point_size;  // per view [px]
+  int overlay_splat = 3;          // [px]
+  int segmentation_view = 0, pose_view = 0;
 };
+
+// Renders with a depth cue: points further from the view are darker (by up to
+// render.depth_shading over the model's depth range), so flat-colored surfaces stay readable.
+// Per vertex and deterministic; layers drawn on top (depth_test off) keep their exact color.
+ColorImage RenderView(const Context& cx, const RenderScene& scene, int view) {
+  const ViewCamera& v = cx.views.at(view);
+  const double strength = cx.o.depth_shading;
+  if (strength <= 0) return cx.renderer.Render(scene, v).color;
+  const double dc = (v.T_view_world * cx.framing.center).z(), r = cx.framing.radius;
+  const Eigen::Matrix<float, 1, 3> row = v.T_view_world.linear().row(2).cast<float>();
+  const float t = static_cast<float>(v.T_view_world.translation().z());
+  RenderScene shaded = scene;
+  for (DrawLayer& l : shaded.layers) {
+    if (l.kind != DrawLayer::Kind::kPoints || !l.depth_test) continue;
+    std::vector<Rgb8> c(l.vertices.size());
+    for (size_t i = 0; i < l.vertices.size(); ++i) {
+      const double z = row.dot(l.vertices[i]) + t;
+      const double f = 1.0 - strength * std::clamp((z - (dc - r)) / (2 * r), 0.0, 1.0);
+      const Rgb8& own = l.colors.size() == 1 ? l.colors[0] : l.colors[i];
+      for (int k = 0; k < 3; ++k) c[i][k] = static_cast<uint8_t>(std::lround(own[k] * f));
+    }
+    l.colors = std::move(c);
+  }
+  return cx.renderer.Render(shaded, v).color;
+}
 
 ColorImage ColorPanel(const Context& cx, int frame) {
   return FitInto(ReadColorPng(cx.seq.rgb_path(frame)), cx.o.width, cx.o.height, kPanelBackground);
@@ -487,7 +544,7 @@ ColorImage TrackingFigure(const Context& cx, const std::vector<int>& frames) {
       col[i] = run.labels[i] == 1 ? kActorColor : kBackgroundColor;
       if (contact && (pts[i] - *contact).squaredNorm() <= r2) col[i] = kContactAreaColor;
     }
-    scene.layers.push_back(DrawLayer::Points(pts, std::move(col), static_cast<float>(cx.o.point_size)));
+    scene.layers.push_back(DrawLayer::Points(pts, std::move(col), 1.0f));
     // Warp displacements from this frame to the next.
     if (r + 1 < run.traj.frames) {
       std::vector<Eigen::Vector3f> lines;
@@ -500,7 +557,10 @@ ColorImage TrackingFigure(const Context& cx, const std::vector<int>& frames) {
       scene.layers.push_back(DrawLayer::Lines(std::move(lines), {kDisplacementColor}, static_cast<float>(cx.o.line_width), false));
     }
     panels.push_back(ColorPanel(cx, f));
-    for (size_t v = 0; v < std::min<size_t>(2, cx.views.size()); ++v) panels.push_back(cx.renderer.Render(scene, cx.views[v]).color);
+    for (size_t v = 0; v < std::min<size_t>(2, cx.views.size()); ++v) {
+      scene.layers[0].size = cx.point_size[v];
+      panels.push_back(RenderView(cx, scene, v));
+    }
   }
   return Compose(panels, 1 + static_cast<int>(std::min<size_t>(2, cx.views.size())), cx.o.width, cx.o.height, cx.o.gutter);
 }
@@ -540,8 +600,8 @@ ColorImage SegmentationFigure(const Context& cx, const Interaction& it) {
     }
     RenderScene scene;
     scene.background = kPanelBackground;
-    scene.layers.push_back(DrawLayer::Points(pts, std::move(col), static_cast<float>(cx.o.point_size)));
-    panels.push_back(cx.renderer.Render(scene, cx.views[0]).color);
+    scene.layers.push_back(DrawLayer::Points(pts, std::move(col), cx.point_size[cx.segmentation_view]));
+    panels.push_back(RenderView(cx, scene, cx.segmentation_view));
   }
   return Compose(panels, 3, cx.o.width, cx.o.height, cx.o.gutter);
 }
@@ -589,6 +649,7 @@ ColorImage PoseFigure(const Context& cx, const Interaction& it, std::vector<std:
     if (!object.empty()) origin /= static_cast<double>(object.size());
   }
   const LocalFrame frame = PrincipalFrame(object, origin, cx.o.axis_length);
+  const float ps = cx.point_size[cx.pose_view];
   auto motion_at = [&](int f) {
     const auto m = it.motion.find(f);
     return m == it.motion.end() ? Eigen::Isometry3d::Identity() : m->second;
@@ -596,7 +657,7 @@ ColorImage PoseFigure(const Context& cx, const Interaction& it, std::vector<std:
   auto base = [&]() {
     RenderScene s;
     s.background = kPanelBackground;
-    s.layers.push_back(DrawLayer::Points(context, context_colors, static_cast<float>(cx.o.point_size)));
+    s.layers.push_back(DrawLayer::Points(context, context_colors, ps));
     return s;
   };
   auto moved = [&](const Eigen::Isometry3d& T) {
@@ -609,14 +670,14 @@ ColorImage PoseFigure(const Context& cx, const Interaction& it, std::vector<std:
   panels.push_back(Accumulation(cx, it));
   {  // before
     RenderScene s = base();
-    s.layers.push_back(DrawLayer::Points(object, {kSegmentColor}, static_cast<float>(cx.o.point_size)));
+    s.layers.push_back(DrawLayer::Points(object, {kSegmentColor}, ps));
     AddFrame(s, frame, Eigen::Isometry3d::Identity(), cx.o);
-    s.layers.push_back(ContactMarker3d(origin.cast<float>(), cx.o));
-    panels.push_back(cx.renderer.Render(s, cx.views[0]).color);
+    s.layers.push_back(ContactMarker3d(origin.cast<float>(), ps));
+    panels.push_back(RenderView(cx, s, cx.pose_view));
   }
   {  // trajectory: frames at evenly spaced poses, their origins joined
     RenderScene s = base();
-    s.layers.push_back(DrawLayer::Points(object, {Dim(kSegmentColor)}, static_cast<float>(cx.o.point_size)));
+    s.layers.push_back(DrawLayer::Points(object, {Dim(kSegmentColor)}, ps));
     std::vector<int> with_pose;
     for (const auto& m : it.motion) with_pose.push_back(m.first);
     if (with_pose.empty()) with_pose.push_back(it.onset);
@@ -631,22 +692,22 @@ ColorImage PoseFigure(const Context& cx, const Interaction& it, std::vector<std:
       const size_t at = k > 1 ? static_cast<size_t>(std::lround(double(j) * (with_pose.size() - 1) / (k - 1))) : 0;
       AddFrame(s, frame, motion_at(with_pose[at]), cx.o);
     }
-    panels.push_back(cx.renderer.Render(s, cx.views[0]).color);
+    panels.push_back(RenderView(cx, s, cx.pose_view));
   }
   {  // after
     const Eigen::Isometry3d T = it.motion.empty() ? Eigen::Isometry3d::Identity() : it.motion.rbegin()->second;
     RenderScene s = base();
-    s.layers.push_back(DrawLayer::Points(moved(T), {kSegmentColor}, static_cast<float>(cx.o.point_size)));
+    s.layers.push_back(DrawLayer::Points(moved(T), {kSegmentColor}, ps));
     AddFrame(s, frame, T, cx.o);
-    s.layers.push_back(ContactMarker3d((T * origin).cast<float>(), cx.o));
-    panels.push_back(cx.renderer.Render(s, cx.views[0]).color);
+    s.layers.push_back(ContactMarker3d((T * origin).cast<float>(), ps));
+    panels.push_back(RenderView(cx, s, cx.pose_view));
   }
   return Compose(panels, 4, cx.o.width, cx.o.height, cx.o.gutter);
 }
 
 // The color frame with the model's labels projected (z-buffered square splats) and the contact
 // point marked. CPU, so frames can be made in parallel (a GL context is per thread).
-ColorImage OverlayFrame(const RunData& run, const RgbdSequenceReader& seq, const RenderOptions& o, int frame) {
+ColorImage OverlayFrame(const RunData& run, const RgbdSequenceReader& seq, const RenderOptions& o, int splat, int frame) {
   ColorImage img = ReadColorPng(seq.rgb_path(frame));
   const Camera& cam = seq.camera();
   if (img.width != cam.width || img.height != cam.height)
@@ -655,7 +716,7 @@ ColorImage OverlayFrame(const RunData& run, const RgbdSequenceReader& seq, const
   const int r = run.row(frame), W = img.width, H = img.height;
   std::vector<float> zbuf(static_cast<size_t>(W) * H, std::numeric_limits<float>::infinity());
   std::vector<int> owner(static_cast<size_t>(W) * H, -1);
-  const int half = o.overlay_point_size / 2, lo = -half, hi = o.overlay_point_size - 1 - half;
+  const int half = splat / 2, lo = -half, hi = splat - 1 - half;
   for (int i = 0; i < run.traj.points; ++i) {
     if (run.labels[i] == 0) continue;  // background stays the color image
     const Eigen::Vector3f& p = run.traj.at(r, i);
@@ -716,9 +777,16 @@ RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir
   const Framing framing = FrameModel(run.model);
   const std::vector<ViewCamera> views = MakeViews(options, framing, seq.camera());
   OffscreenRenderer renderer;
-  Context cx{run, seq, options, views, renderer, {}};
+  Context cx{run, seq, options, views, framing, renderer, {}, {}, 3, 0, 0};
   cx.model_colors.reserve(run.model.size());
   for (const auto& c : run.model.colors) cx.model_colors.push_back(ToRgb8(c));
+  const Density density = ModelDensity(run.model, seq.camera());
+  for (const ViewCamera& v : views)
+    cx.point_size.push_back(options.point_size > 0 ? static_cast<float>(options.point_size) : AutoPointSize(density, framing, v));
+  cx.overlay_splat = options.overlay_point_size > 0 ? options.overlay_point_size
+                                                    : std::clamp(static_cast<int>(std::ceil(1.15 * density.pixel_spacing)), 1, 16);
+  cx.segmentation_view = std::min<int>(options.segmentation_view, static_cast<int>(views.size()) - 1);
+  cx.pose_view = std::min<int>(options.pose_view, static_cast<int>(views.size()) - 1);
 
   StagedOutputDir out(out_dir);
   auto write = [&](const std::string& name, const ColorImage& img) {
@@ -755,7 +823,7 @@ RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir
       try {
         char name[32];
         std::snprintf(name, sizeof(name), "overlay/%06d.png", frames[j]);
-        WriteColorPng(out.file(name), OverlayFrame(run, seq, options, frames[j]));
+        WriteColorPng(out.file(name), OverlayFrame(run, seq, options, cx.overlay_splat, frames[j]));
       } catch (const std::exception& e) {
         errors[j] = e.what();
       }

@@ -23,7 +23,7 @@
 
 namespace cmx {
 
-/// Fixed label colors of the figures (flat, so tests can look for them).
+/// Label colors of the figures (exact with render.depth_shading = 0, so tests can look for them).
 inline constexpr Rgb8 kActorColor{40, 220, 40};        ///< actor points
 inline constexpr Rgb8 kBackgroundColor{215, 40, 40};   ///< background points (tracking figure)
 inline constexpr Rgb8 kContactAreaColor{40, 90, 255};  ///< contact area (tracking figure)
@@ -37,12 +37,15 @@ struct RenderOptions {
   int width = 480;                 ///< panel width [px] (every figure is a grid of panels)
   int height = 360;                ///< panel height [px]
   int gutter = 4;                  ///< space between panels [px]
-  double point_size = 2.0;         ///< rendered point size [px]
+  double point_size = 0.0;         ///< rendered point size [px]; 0 = from the model's density (no holes)
   double line_width = 1.0;         ///< displacement / axis line width [px]
+  double depth_shading = 0.45;     ///< darken points with their depth in the view, 0 = flat label colors
   double fov_deg = 0.0;            ///< horizontal field of view of the views [deg]; 0 = the sensor's
   std::vector<double> views{0, 0, 40, 30};  ///< automatic views as (yaw, pitch) pairs around the model centre [deg]
   std::vector<double> look_at;     ///< explicit views: 6 numbers per view (eye xyz, target xyz, camera frame [m]); overrides views
   double margin = 1.08;            ///< automatic framing: extra room around the model bounds (>= 1)
+  int segmentation_view = 0;       ///< view of the segmentation figure (index; clamped to the views given)
+  int pose_view = 1;               ///< view of the pose figure (index; clamped to the views given)
   std::vector<int> frames;         ///< tracking figure frames (sequence indices); empty = before/during/after each interaction
   int gap = 5;                     ///< "before" / "after" frames: this many frames outside the interaction [frames]
   double contact_radius = 0.03;    ///< contact area: model points this close to the contact point [m]
@@ -55,7 +58,7 @@ struct RenderOptions {
   std::string cluster_file = "object_{K}_cluster.npy";  ///< optional initial motion cluster, uint8 mask [points]; {K} = interaction
   bool overlay = true;             ///< write the per-frame overlay sequence
   int overlay_stride = 1;          ///< overlay every n-th tracked frame
-  int overlay_point_size = 3;      ///< projected label splat size [px]
+  int overlay_point_size = 0;      ///< projected label splat size [px]; 0 = from the model's density
   double overlay_alpha = 0.5;      ///< label color opacity in the overlay
   bool video = true;               ///< encode overlay.mp4 when ffmpeg is on PATH
 
@@ -64,12 +67,15 @@ struct RenderOptions {
     f("width", width, "panel width [px]");
     f("height", height, "panel height [px]");
     f("gutter", gutter, "space between panels [px]");
-    f("point_size", point_size, "rendered point size [px]");
+    f("point_size", point_size, "rendered point size [px], 0 = from the model's density");
     f("line_width", line_width, "displacement and axis line width [px]");
+    f("depth_shading", depth_shading, "darken points by their depth in the view (0 = flat colors, 1 = black at the back)");
     f("fov_deg", fov_deg, "horizontal field of view of the views [deg], 0 = the sensor's");
     f("views", views, "automatic views: yaw,pitch pairs around the model centre [deg]");
     f("look_at", look_at, "explicit views: eye x,y,z,target x,y,z per view (camera frame) [m]; overrides views");
     f("margin", margin, "automatic framing margin around the model bounds (>= 1)");
+    f("segmentation_view", segmentation_view, "view index of the segmentation figure (clamped to the views given)");
+    f("pose_view", pose_view, "view index of the pose figure (clamped to the views given)");
     f("frames", frames, "tracking figure frames (sequence indices); empty = before/during/after each interaction");
     f("gap", gap, "before/after frames lie this far outside the interaction [frames]");
     f("contact_radius", contact_radius, "contact area radius around the contact point [m]");
@@ -82,7 +88,7 @@ struct RenderOptions {
     f("cluster_file", cluster_file, "optional initial cluster mask in RUN/ ({K} = interaction number)");
     f("overlay", overlay, "write the per-frame overlay PNG sequence");
     f("overlay_stride", overlay_stride, "overlay every n-th tracked frame");
-    f("overlay_point_size", overlay_point_size, "overlay label splat size [px]");
+    f("overlay_point_size", overlay_point_size, "overlay label splat size [px], 0 = from the model's density");
     f("overlay_alpha", overlay_alpha, "overlay label opacity");
     f("video", video, "encode overlay.mp4 when ffmpeg is on PATH");
   }
