@@ -162,6 +162,68 @@ TEST(RenderFigures, ContactMarkerIsDrawnAtTheProjectedContactPoint) {
   }
 }
 
+// Centroid of the pixels of one exact color (count in n).
+Eigen::Vector2d Centroid(const ColorImage& img, Rgb8 c, int* n) {
+  double su = 0, sv = 0;
+  *n = 0;
+  for (int v = 0; v < img.height; ++v)
+    for (int u = 0; u < img.width; ++u)
+      if (Is(img.at(u, v), c)) su += u, sv += v, ++*n;
+  return *n ? Eigen::Vector2d(su / *n, sv / *n) : Eigen::Vector2d(-1, -1);
+}
+
+TEST(RenderFigures, PoseFigureMarksTheContactPointBeforeAndAfterTheMotion) {
+  Fixture fx;
+  RenderOptions o = SensorViewOptions(fx.truth);
+  // The pose figure uses view 1: from the side, so the drawer's motion towards the sensor shows.
+  const Eigen::Vector3d eye(1.2, -0.3, 1.0), target(-0.15, 0.05, 1.7);
+  o.look_at = {0, 0, 0, 0, 0, 1, eye.x(), eye.y(), eye.z(), target.x(), target.y(), target.z()};
+  o.pose_view = 1;
+  const ViewCamera side = ViewCamera::LookAt(eye, target, Eigen::Vector3d(0, -1, 0), o.width, o.height, o.fov_deg);
+  const std::string out = fx.tmp / "fig";
+  RenderRun(fx.run, fx.seq, out, o);
+  const ColorImage pose = ReadColorPng(out + "/pose_1.png");
+  // Panel 1: at the onset; panel 3: moved by the last pose, i.e. to the last contact point.
+  std::vector<Eigen::Vector2d> found;
+  for (const auto& [col, frame] : {std::pair<int, int>{1, fx.truth.onset}, {3, fx.truth.offset}}) {
+    int n = 0;
+    const Eigen::Vector2d c = Centroid(Panel(pose, col, 0, o), kContactColor, &n);
+    const Eigen::Vector2d expected = side.Project(fx.truth.contact_point[frame].cast<double>());
+    ASSERT_GT(n, 9) << "panel " << col;
+    EXPECT_NEAR(c.x(), expected.x(), 1.0) << "panel " << col;
+    EXPECT_NEAR(c.y(), expected.y(), 1.0) << "panel " << col;
+    found.push_back(c);
+  }
+  // The drawer came 0.2 m closer: seen from the side, the marker moved by many pixels.
+  EXPECT_GT((found[1] - found[0]).norm(), 10.0);
+}
+
+TEST(RenderFigures, ChosenFramesMakeOneTrackingFigure) {
+  Fixture fx;
+  RenderOptions o;
+  o.width = 100;
+  o.height = 80;
+  o.gutter = 2;
+  o.overlay = false;
+  o.frames = {0, 3, 7, 29};
+  const std::string out = fx.tmp / "fig";
+  RenderRun(fx.run, fx.seq, out, o);
+  const ColorImage t = ReadColorPng(out + "/tracking.png");
+  EXPECT_EQ(t.width, 3 * 100 + 2 * 2);
+  EXPECT_EQ(t.height, 4 * 80 + 3 * 2);
+  EXPECT_FALSE(PathExists(out + "/tracking_1.png"));
+  EXPECT_FALSE(PathExists(out + "/overlay"));
+}
+
+TEST(RenderFigures, OutputFolderMustNotReplaceTheInputs) {
+  Fixture fx;
+  RenderOptions o;
+  o.overlay = false;
+  EXPECT_THROW(RenderRun(fx.run, fx.seq, fx.run, o), std::invalid_argument);
+  EXPECT_THROW(RenderRun(fx.run, fx.seq, fx.tmp.path(), o), std::invalid_argument);
+  EXPECT_TRUE(PathExists(fx.run + "/trajectories.npy"));
+}
+
 TEST(RenderFigures, TwoRendersOfTheSameInputAreIdentical) {
   Fixture fx;
   RenderOptions o;

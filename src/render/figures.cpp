@@ -769,6 +769,18 @@ std::string ShellQuote(const std::string& s) {
 RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir, const std::string& out_dir,
                           const RenderOptions& options, const SequenceOpenOptions& sequence_options) {
   options.Check();
+  // The output folder is replaced as a whole: it must not hold (or be) the inputs.
+  {
+    namespace fs = std::filesystem;
+    const fs::path out = fs::weakly_canonical(fs::absolute(out_dir));
+    for (const std::string& in : {run_dir, seq_dir}) {
+      const fs::path p = fs::weakly_canonical(fs::absolute(in));
+      const auto [o_end, p_it] = std::mismatch(out.begin(), out.end(), p.begin(), p.end());
+      if (o_end == out.end())
+        throw std::invalid_argument("output folder " + out_dir + " would replace the input " + in + " (it is written anew); choose another --out");
+      (void)p_it;
+    }
+  }
   const Stopwatch watch;
   RenderRunResult result;
   const RgbdSequenceReader seq(seq_dir, sequence_options);
