@@ -11,6 +11,7 @@
 
 #include "core/fs.h"
 #include "core/image_io.h"
+#include "core/trajectory_io.h"
 #include "render/figures.h"
 #include "render/synthetic_run.h"
 #include "support/temp_dir.h"
@@ -276,6 +277,18 @@ TEST(RenderFigures, BadInputIsAClearError) {
     EXPECT_NE(e.find("another sequence"), std::string::npos) << e;
     EXPECT_NE(e.find("frame 3"), std::string::npos) << e;
     std::filesystem::rename(result + ".keep", result);
+  }
+  // A contact entry at a time the run did not track.
+  {
+    const std::string contact = fx.run + "/contact_1.txt";
+    std::filesystem::copy_file(contact, contact + ".keep");
+    std::vector<StampedPose> c = ReadTumTrajectory(contact);
+    c.back().timestamp = 5000.0;
+    WriteTumTrajectory(contact, c);
+    e = ErrorOf([&] { RenderRun(fx.run, fx.seq, out, o); });
+    EXPECT_NE(e.find("contact_1.txt"), std::string::npos) << e;
+    EXPECT_NE(e.find("no tracked frame"), std::string::npos) << e;
+    std::filesystem::rename(contact + ".keep", contact);
   }
   // Missing files, one at a time.
   for (const char* name : {"trajectories.npy", "labels.npy", "model.ply", "contact_1.txt", "object_1_poses.txt", "result.json"}) {

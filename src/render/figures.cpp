@@ -99,8 +99,17 @@ std::string NeedFile(const std::string& dir, const std::string& name) {
   return path;
 }
 
-// Row of the tracked frame whose time matches t (TUM files are matched by timestamp).
+// Row of the tracked frame whose time matches t (TUM files are matched by timestamp). Within
+// 0.45 frame periods the nearest frame is unambiguous, and an RGB timestamp (TUM associations
+// pair it with a depth image up to ~20 ms apart) still finds its frame.
 int RowOfTime(const std::vector<double>& row_times, double t, const std::string& file, size_t line) {
+  double tolerance = 1e-3;
+  if (row_times.size() > 1) {
+    std::vector<double> gaps(row_times.size() - 1);
+    for (size_t i = 0; i + 1 < row_times.size(); ++i) gaps[i] = row_times[i + 1] - row_times[i];
+    std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
+    tolerance = std::max(tolerance, 0.45 * gaps[gaps.size() / 2]);
+  }
   const auto it = std::lower_bound(row_times.begin(), row_times.end(), t);
   int best = -1;
   double best_dt = 1e300;
@@ -109,7 +118,7 @@ int RowOfTime(const std::vector<double>& row_times, double t, const std::string&
     const double dt = std::abs(*c - t);
     if (dt < best_dt) best_dt = dt, best = static_cast<int>(c - row_times.begin());
   }
-  if (best < 0 || best_dt > 1e-3) {
+  if (best < 0 || best_dt > tolerance) {
     std::ostringstream s;
     s << file << ": entry " << line + 1 << " has timestamp " << std::fixed << t << ", which is no tracked frame of the run";
     throw std::runtime_error(s.str());
