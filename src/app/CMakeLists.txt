@@ -4,6 +4,8 @@ add_executable(cmx_app
   command.cpp
   cmd_info.cpp
   cmd_demo.cpp
+  cmd_eval.cpp
+  cmd_report.cpp
   cmd_render.cpp
 )
 set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
