@@ -276,6 +276,14 @@ TEST(RenderFigures, BadInputIsAClearError) {
     e = ErrorOf([&] { RenderRun(fx.run, fx.seq, out, o); });
     EXPECT_NE(e.find("another sequence"), std::string::npos) << e;
     EXPECT_NE(e.find("frame 3"), std::string::npos) << e;
+    std::filesystem::remove(result);
+    // The pipeline's full-sequence length, when given, must match too.
+    j = ReadJsonFile(result + ".keep");
+    j["sequence"]["sequence_frames"] = 99;
+    WriteJsonFile(result, j);
+    e = ErrorOf([&] { RenderRun(fx.run, fx.seq, out, o); });
+    EXPECT_NE(e.find("another sequence"), std::string::npos) << e;
+    std::filesystem::remove(result);
     std::filesystem::rename(result + ".keep", result);
   }
   // A contact entry at a time the run did not track.

@@ -62,7 +62,9 @@ namespace {
 struct Interaction {
   int number = 0;  // K (from 1)
   int onset = 0, offset = 0;  // sequence frames, inclusive
+  int label = 0;  // the object's label in labels.npy (K + 1 unless result.json says)
   std::map<int, Eigen::Vector3f> contact;     // sequence frame -> contact point (camera frame)
+  std::map<int, Eigen::Matrix3d> contact_axes;  // sequence frame -> local frame orientation (identity = unknown)
   std::map<int, Eigen::Isometry3d> motion;    // sequence frame -> T (p_t = T p_onset)
   std::vector<uint8_t> cluster;               // initial motion cluster mask; empty = not stored
 };
@@ -171,6 +173,12 @@ RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const
   const Json& sj = Need(run.result, "sequence", result_path);
   run.first_frame = sj.contains("first_frame") ? NeedInt(sj, "first_frame", result_path, "sequence") : 0;
   const int frames = NeedInt(sj, "frames", result_path, "sequence");
+  if (sj.contains("sequence_frames") && NeedInt(sj, "sequence_frames", result_path, "sequence") != seq.size()) {
+    std::ostringstream s;
+    s << seq_dir << ": has " << seq.size() << " frames but " << result_path << " says sequence.sequence_frames = "
+      << sj["sequence_frames"] << " (another sequence?)";
+    throw std::runtime_error(s.str());
+  }
   if (frames != seq.size() && !(frames == F && run.first_frame >= 0 && run.first_frame + F <= seq.size())) {
     std::ostringstream s;
     s << seq_dir << ": has " << seq.size() << " frames but " << result_path << " says sequence.frames = " << frames
@@ -212,9 +220,12 @@ RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const
   for (size_t k = 0; k < ij.size(); ++k) {
     Interaction it;
     it.number = static_cast<int>(k) + 1;
+    it.label = it.number + 1;
     const std::string where = "interactions[" + std::to_string(k) + "]";
     it.onset = NeedInt(ij[k], "onset_frame", result_path, where);
     it.offset = NeedInt(ij[k], "offset_frame", result_path, where);
+    if (ij[k].contains("label")) it.label = NeedInt(ij[k], "label", result_path, where);
+    if (it.label < 2 || it.label > 255) throw std::runtime_error(result_path + ": " + where + ".label must be in [2, 255]");
     if (it.onset > it.offset || it.onset < run.first_frame || it.offset > run.last_frame()) {
       std::ostringstream s;
       s << result_path << ": " << where << " frames " << it.onset << ".." << it.offset << " are out of range of the tracked frames "
@@ -226,8 +237,11 @@ RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const
     };
     const std::string contact_path = NeedFile(run_dir, file_of("contact_file", "contact_" + std::to_string(it.number) + ".txt"));
     const std::vector<StampedPose> contact = ReadTumTrajectory(contact_path);
-    for (size_t i = 0; i < contact.size(); ++i)
-      it.contact[run.first_frame + RowOfTime(run.row_times, contact[i].timestamp, contact_path, i)] = contact[i].pose.translation().cast<float>();
+    for (size_t i = 0; i < contact.size(); ++i) {
+      const int f = run.first_frame + RowOfTime(run.row_times, contact[i].timestamp, contact_path, i);
+      it.contact[f] = contact[i].pose.translation().cast<float>();
+      it.contact_axes[f] = contact[i].pose.linear();
+    }
     const std::string poses_path = NeedFile(run_dir, file_of("poses_file", "object_" + std::to_string(it.number) + "_poses.txt"));
     const std::vector<StampedPose> poses = ReadTumTrajectory(poses_path);
     for (size_t i = 0; i < poses.size(); ++i)
@@ -591,7 +605,7 @@ std::vector<uint8_t> ContactArea(const Context& cx, const Interaction& it) {
 ColorImage SegmentationFigure(const Context& cx, const Interaction& it) {
   const RunData& run = cx.run;
   const int n = run.traj.points;
-  const uint8_t object_label = static_cast<uint8_t>(std::min(255, it.number + 1));
+  const uint8_t object_label = static_cast<uint8_t>(it.label);
   const std::vector<uint8_t> area = ContactArea(cx, it);
   std::vector<Eigen::Vector3f> pts;
   std::vector<int> idx;
@@ -640,7 +654,7 @@ ColorImage PoseFigure(const Context& cx, const Interaction& it, std::vector<std:
   const RunData& run = cx.run;
   const int n = run.traj.points;
   const int r0 = run.row(it.onset);
-  const uint8_t object_label = static_cast<uint8_t>(std::min(255, it.number + 1));
+  const uint8_t object_label = static_cast<uint8_t>(it.label);
   std::vector<Eigen::Vector3f> object, context;
   std::vector<Rgb8> context_colors;
   for (int i = 0; i < n; ++i) {
@@ -657,7 +671,12 @@ ColorImage PoseFigure(const Context& cx, const Interaction& it, std::vector<std:
     for (const auto& p : object) origin += p.cast<double>();
     if (!object.empty()) origin /= static_cast<double>(object.size());
   }
-  const LocalFrame frame = PrincipalFrame(object, origin, cx.o.axis_length);
+  LocalFrame frame = PrincipalFrame(object, origin, cx.o.axis_length);
+  // The run's own local frame (contact_K.txt orientation at the onset) when it has one.
+  if (!it.contact_axes.empty()) {
+    const Eigen::Matrix3d R = it.contact_axes.count(it.onset) ? it.contact_axes.at(it.onset) : it.contact_axes.begin()->second;
+    if (!R.isIdentity(1e-9)) frame.axes = R;
+  }
   const float ps = cx.point_size[cx.pose_view];
   auto motion_at = [&](int f) {
     const auto m = it.motion.find(f);
