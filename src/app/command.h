@@ -27,5 +27,6 @@ void AddRunCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddSynthCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);
 
 }  // namespace cmx::app
