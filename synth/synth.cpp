@@ -270,4 +270,11 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
   return summary;
 }
 
+SynthSummary SynthesizeSceneFile(const std::string& path, const std::string& out_dir, int threads,
+                                 const std::vector<std::string>& overrides, const SynthOptions& options) {
+  Json scene = LoadSceneFile(path);
+  for (const std::string& o : overrides) ApplySceneOverride(scene, o);
+  return SynthesizeScene(scene, out_dir, threads, path, options);
+}
+
 }  // namespace cmx::synth

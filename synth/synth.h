@@ -49,4 +49,9 @@ struct SynthSummary {
 SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads,
                              const std::string& source = "scene", const SynthOptions& options = {});
 
+/// LoadSceneFile(path), then ApplySceneOverride for each override ("frames=40", ...), then
+/// SynthesizeScene. The convenience entry point for tests, `cmx demo` and the pipeline tests.
+SynthSummary SynthesizeSceneFile(const std::string& path, const std::string& out_dir, int threads,
+                                 const std::vector<std::string>& overrides = {}, const SynthOptions& options = {});
+
 }  // namespace cmx::synth
