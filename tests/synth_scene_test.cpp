@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
 
 #include "support/temp_dir.h"
 #include "synth/synth.h"
@@ -24,9 +25,17 @@ std::string BuildError(const Json& scene) {
 
 Json Drawer() { return LoadSceneFile(ScenePath("drawer_open")); }
 
+// The standard scenes' models, built once for this file.
+const SceneModel& Standard(const std::string& name) {
+  static std::map<std::string, SceneModel> cache;
+  auto it = cache.find(name);
+  if (it == cache.end()) it = cache.emplace(name, BuildScene(LoadSceneFile(ScenePath(name)), name)).first;
+  return it->second;
+}
+
 TEST(SynthScene, StandardScenesAreWithinTheMotionBudget) {
   for (const std::string name : {"drawer_open", "door_open", "pitcher_flip"}) {
-    const SceneModel m = BuildScene(LoadSceneFile(ScenePath(name)), name);
+    const SceneModel& m = Standard(name);
     EXPECT_EQ(m.camera.width, 640) << name;
     EXPECT_EQ(m.camera.height, 480) << name;
     EXPECT_EQ(m.camera.fx, 525) << name;
@@ -50,15 +59,15 @@ TEST(SynthScene, StandardScenesAreWithinTheMotionBudget) {
 }
 
 TEST(SynthScene, JointRangesOfTheStandardScenes) {
-  const SceneModel d = BuildScene(LoadSceneFile(ScenePath("drawer_open")), "d");
+  const SceneModel& d = Standard("drawer_open");
   EXPECT_EQ(d.interactions[0].joint.type, "prismatic");
   EXPECT_GE(d.interactions[0].joint.hi, 0.2);
   EXPECT_LE(d.interactions[0].joint.hi, 0.35);
-  const SceneModel door = BuildScene(LoadSceneFile(ScenePath("door_open")), "door");
+  const SceneModel& door = Standard("door_open");
   EXPECT_EQ(door.interactions[0].joint.type, "revolute");
   EXPECT_GE(door.interactions[0].joint.hi, 30 * M_PI / 180);
   EXPECT_LE(door.interactions[0].joint.hi, 60 * M_PI / 180);
-  const SceneModel p = BuildScene(LoadSceneFile(ScenePath("pitcher_flip")), "p");
+  const SceneModel& p = Standard("pitcher_flip");
   EXPECT_EQ(p.interactions[0].joint.type, "free");
   EXPECT_GE(p.interactions[0].joint.hi, 90 * M_PI / 180);
   EXPECT_LE(p.interactions[0].joint.hi, M_PI + 1e-9);
