@@ -15,7 +15,6 @@
 #include <omp.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -797,7 +796,7 @@ SceneModel BuildScene(const Json& scene, const std::string& source) {
   if (it.onset_frame >= 0) {
     for (int i = it.onset_frame; i <= it.offset_frame; ++i)
       if (!(it.hand_distance[i] < m.contact_threshold))
-        if (!std::getenv("CMX_SYNTH_DEBUG")) throw std::invalid_argument(source + ": the hand leaves the handle between onset and offset (frame " + std::to_string(i) +
+        throw std::invalid_argument(source + ": the hand leaves the handle between onset and offset (frame " + std::to_string(i) +
                                     "): the contact interval is not contiguous");
     m.interactions.push_back(std::move(it));
   } else {
