@@ -13,6 +13,10 @@ set(CMX_CORE_SOURCES
   core/fs.cpp
 )
 set(CMX_REGISTRATION_SOURCES
+  registration/kdtree.cpp
+  registration/nonrigid_icp.cpp
+  registration/rigid_icp.cpp
+  registration/tracker.cpp
 )
 set(CMX_SEGMENTATION_SOURCES
 )

@@ -1,0 +1,181 @@
+#pragma once
+// Non-rigid ICP of the paper (§3.2): a warp field of one 6DOF rigid transform per model point,
+//   E(T) = sum_corr (n_y^T (T_i(x_i) - y))^2 + w_point sum_corr |T_i(x_i) - y|^2
+//        + w_stiff sum_i sum_{j in N(i)} w_ij psi_delta(T_i - T_j),
+// w_ij = exp(-|x_i - x_j|^2 / (2 sigma_reg^2)) on a fixed kNN graph of the frame-0 model,
+// psi_delta = sum of the Huber losses of the 6 parameter differences. Minimized by Gauss-Newton
+// (Huber by IRLS), normal equations by block-Jacobi preconditioned conjugate gradient.
+// See docs/nonrigid.md for the parameter choices and measurements.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/point_cloud.h"
+
+namespace cmx {
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+struct NonRigidIcpOptions {
+  // The paper's energy.
+  double point_to_point_weight = 0.1;  ///< w_point: weight of the point-to-point term
+  double stiffness_weight = 200.0;     ///< w_stiff: weight of the stiffness term
+  double huber_delta = 1e-4;           ///< delta of the Huber loss on parameter differences [rad | m]
+  // Stiffness graph: fixed, built once on the frame-0 model.
+  int neighbours = 8;              ///< k of the kNN graph on the model
+  double sigma_reg = 0.02;         ///< radial extent of the stiffness weights w_ij [m]
+  double neighbour_radius = 0.06;  ///< graph edges longer than this are dropped [m]
+  /// Where the 3 Euler angles rotate about: "centroid" (of the model state being registered)
+  /// or "origin" (the camera centre). Either way a rigid motion has identical parameters at
+  /// every point, so the stiffness term is zero on it.
+  std::string pivot = "centroid";
+  // Correspondences: each warped model point -> nearest frame point, then rejection.
+  double max_distance = 0.03;         ///< reject pairs farther apart than this [m]
+  double max_normal_angle_deg = 60;   ///< reject pairs whose normals differ by more [deg]
+  double max_color_difference = 0.5;  ///< reject pairs whose RGB (in [0,1]) differ by more (Euclidean); >= 1.8 = off
+  // Solver.
+  int max_icp_iterations = 10;       ///< correspondence updates per frame
+  int gauss_newton_iterations = 1;   ///< Gauss-Newton steps per correspondence update
+  int max_cg_iterations = 20;        ///< conjugate-gradient iterations per Gauss-Newton step
+  double cg_tolerance = 1e-3;        ///< CG stops at this residual relative to the right-hand side
+  double convergence_threshold = 1e-4;  ///< stop when no point moves more than this in a step [m]
+  double damping = 1e-6;             ///< added to the diagonal of the normal equations (keeps them definite)
+  /// Two-level preconditioner: block-Jacobi plus an exact solve on aggregates of about this many
+  /// graph-connected points (one shared 6D increment each); 0 = block-Jacobi only.
+  int coarse_cluster_size = 64;
+  bool warm_start = true;            ///< tracking: start each frame from the previous frame's motion
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("point_to_point_weight", point_to_point_weight, "w_point, point-to-point weight (paper 0.1)");
+    f("stiffness_weight", stiffness_weight, "w_stiff, stiffness weight (paper 200)");
+    f("huber_delta", huber_delta, "Huber delta of the stiffness term [rad | m] (paper 1e-4)");
+    f("neighbours", neighbours, "k of the fixed kNN stiffness graph on the frame-0 model");
+    f("sigma_reg", sigma_reg, "stiffness weight radius sigma_reg [m]");
+    f("neighbour_radius", neighbour_radius, "drop graph edges longer than this [m]");
+    f("pivot", pivot, "rotation pivot of the per-point transforms: centroid | origin");
+    f("max_distance", max_distance, "correspondence rejection distance [m]");
+    f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
+    f("max_color_difference", max_color_difference, "correspondence rejection RGB distance (colors in [0,1]; >= 1.8 off)");
+    f("max_icp_iterations", max_icp_iterations, "correspondence updates per frame");
+    f("gauss_newton_iterations", gauss_newton_iterations, "Gauss-Newton steps per correspondence update");
+    f("max_cg_iterations", max_cg_iterations, "conjugate-gradient iterations per Gauss-Newton step");
+    f("cg_tolerance", cg_tolerance, "CG relative residual at which it stops");
+    f("convergence_threshold", convergence_threshold, "stop when no point moves more than this in a step [m]");
+    f("damping", damping, "diagonal added to the normal equations");
+    f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");
+    f("warm_start", warm_start, "start each frame from the previous frame's motion");
+  }
+  void Check() const;
+};
+
+/// The fixed neighbourhood graph of the stiffness term, as undirected edges: the paper's double
+/// sum over i and j in N(i) counts a pair twice when each is among the other's neighbours, so
+/// an edge's weight is (1 or 2) * w_ij.
+struct StiffnessGraph {
+  int points = 0;
+  std::vector<int> edge_i, edge_j;  ///< endpoints, edge_i < edge_j
+  std::vector<double> weight;       ///< multiplicity * w_ij
+  std::vector<int> offsets;         ///< CSR per point: adjacency of point p is [offsets[p], offsets[p+1])
+  std::vector<int> adjacent;        ///< neighbouring point
+  std::vector<int> adjacent_edge;   ///< edge index
+  size_t edges() const { return edge_i.size(); }
+};
+
+/// kNN graph (k = options.neighbours, edges up to options.neighbour_radius) on the points.
+StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options);
+
+/// Rotation of the Euler angles (alpha, beta, gamma): R = Rz(gamma) Ry(beta) Rx(alpha).
+Eigen::Matrix3d EulerToRotation(double alpha, double beta, double gamma);
+
+/// The per-point parameters (alpha, beta, gamma, t) about `pivot` as a transform of the camera
+/// frame: p' = R (p - pivot) + pivot + t.
+Eigen::Isometry3d WarpParamsToIsometry(const Vector6d& params, const Eigen::Vector3d& pivot);
+/// Inverse of WarpParamsToIsometry (angles from the rotation; unique for |beta| < 90 deg).
+Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d& pivot);
+
+/// One Gauss-Newton step, for the callback and the result.
+struct NonRigidIteration {
+  int icp_iteration = 0;          ///< correspondence update this step belongs to (0-based)
+  int gauss_newton_iteration = 0; ///< step index (0-based, over the whole call)
+  double energy = 0;              ///< E before the step (with this step's correspondences)
+  int correspondences = 0;
+  int cg_iterations = 0;
+  double cg_relative_residual = 0;  ///< |H dx + g| / |g| at CG exit
+  double max_step = 0;              ///< largest point displacement of the step [m]
+};
+
+using NonRigidCallback = std::function<void(const NonRigidIteration&)>;
+
+struct NonRigidIcpResult {
+  Eigen::Vector3d pivot = Eigen::Vector3d::Zero();  ///< rotation pivot of `parameters`
+  std::vector<Vector6d> parameters;                 ///< per point (alpha, beta, gamma, tx, ty, tz) about pivot
+  std::vector<Eigen::Isometry3f> transforms;        ///< the same as transforms: warped = T_i * state point
+  std::vector<Eigen::Vector3f> warped_points;       ///< camera frame [m]
+  std::vector<Eigen::Vector3f> warped_normals;
+  std::vector<int> correspondence;  ///< frame point of each model point in the last step, -1 = none
+  int icp_iterations = 0;
+  int gauss_newton_iterations = 0;
+  int cg_iterations = 0;                 ///< total over all steps
+  double cg_relative_residual = 0;       ///< at exit of the last step's CG
+  bool converged = false;                ///< stopped by convergence_threshold, not the iteration cap
+  int correspondences = 0;               ///< pairs used in the last step
+  std::vector<double> energy;            ///< before each step, then after the last one
+  std::vector<NonRigidIteration> iterations;
+  // Wall time per phase [s].
+  double seconds_index = 0;            ///< kd-tree on the frame
+  double seconds_correspondences = 0;  ///< nearest neighbours + rejection
+  double seconds_assembly = 0;         ///< Jacobians, normal equations, preconditioner, energy
+  double seconds_cg = 0;               ///< conjugate gradient
+  double seconds_total = 0;
+};
+
+/// Non-rigid ICP with its buffers: construct once for a model (builds the stiffness graph),
+/// then register the model's successive states to frames without reallocating.
+class NonRigidIcp {
+ public:
+  /// `model`: the frame-0 model (positions define the graph and its weights).
+  NonRigidIcp(const PointCloud& model, const NonRigidIcpOptions& options);
+  ~NonRigidIcp();
+  NonRigidIcp(const NonRigidIcp&) = delete;
+  NonRigidIcp& operator=(const NonRigidIcp&) = delete;
+
+  const NonRigidIcpOptions& options() const;
+  const StiffnessGraph& graph() const;
+
+  /// Warps `state` (the model in its previous state: same points, same order; colors are
+  /// compared with the frame's) to `frame`. `initial`: per-point parameters to start from about
+  /// the pivot this call uses (PivotOf(state)); empty = identity. Throws std::invalid_argument on
+  /// degenerate input (empty, too few points, collinear, non-finite, size mismatch).
+  NonRigidIcpResult Register(const PointCloud& state, const PointCloud& frame,
+                             const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
+
+  /// Gauss-Newton on fixed correspondences (frame index per state point, -1 = none): the same
+  /// energy without correspondence updates; runs max_icp_iterations * gauss_newton_iterations steps.
+  NonRigidIcpResult Solve(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
+                          const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
+
+  /// E(parameters) for fixed correspondences, with the given pivot.
+  double Energy(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
+                const std::vector<Vector6d>& parameters, const Eigen::Vector3d& pivot) const;
+
+  /// The pivot Register/Solve use for this state (its centroid, or the origin).
+  Eigen::Vector3d PivotOf(const PointCloud& state) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Convenience: graph on `model`, one registration of the model to the frame.
+NonRigidIcpResult RegisterNonRigid(const PointCloud& model, const PointCloud& frame,
+                                   const NonRigidIcpOptions& options = {}, const NonRigidCallback& callback = {});
+
+/// Throws std::invalid_argument naming `what` when a cloud cannot be registered: empty, fewer
+/// than 3 points, non-finite values, zero normals, or all points on one line.
+void CheckRegistrationCloud(const PointCloud& cloud, const char* what);
+
+}  // namespace cmx

@@ -1,0 +1,97 @@
+#include "registration/rigid_icp.h"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+#include "core/check.h"
+#include "registration/kdtree.h"
+#include "registration/nonrigid_icp.h"
+
+namespace cmx {
+
+void RigidIcpOptions::Check() const {
+  CheckRange("rigid_icp.max_iterations", max_iterations, 1, 10000);
+  CheckPositive("rigid_icp.max_distance", max_distance);
+  CheckRange("rigid_icp.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
+  CheckNonNegative("rigid_icp.convergence_translation", convergence_translation);
+  CheckNonNegative("rigid_icp.convergence_rotation_deg", convergence_rotation_deg);
+}
+
+RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
+                                const Eigen::Isometry3d& initial) {
+  options.Check();
+  CheckRegistrationCloud(source, "rigid ICP source");
+  CheckRegistrationCloud(target, "rigid ICP target");
+  const int n = static_cast<int>(source.size());
+  PointKdTree tree(target.points);
+  // Linearize about the source centroid (small lever arms keep the 6x6 system well scaled).
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : source.points) c += p.cast<double>();
+  c /= n;
+  const float max_d2 = static_cast<float>(options.max_distance * options.max_distance);
+  const double min_cos = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
+  RigidIcpResult res;
+  res.T_target_source = initial;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    const Eigen::Isometry3d T = res.T_target_source;
+    const Eigen::Matrix3d R = T.linear();
+    // Sums per fixed chunk, added in chunk order: the same result on any thread count.
+    Matrix6d H = Matrix6d::Zero();
+    Vector6d b = Vector6d::Zero();
+    double sq = 0;
+    int count = 0;
+    const int chunk = 1024, chunks = (n + chunk - 1) / chunk;
+    std::vector<Matrix6d> Hc(chunks, Matrix6d::Zero());
+    std::vector<Vector6d> bc(chunks, Vector6d::Zero());
+    std::vector<double> sqc(chunks, 0.0);
+    std::vector<int> cc(chunks, 0);
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < chunks; ++ch) {
+      for (int i = ch * chunk; i < std::min(n, (ch + 1) * chunk); ++i) {
+        const Eigen::Vector3d p = T * source.points[i].cast<double>();
+        const int j = tree.Nearest(p.cast<float>(), max_d2);
+        if (j < 0) continue;
+        const Eigen::Vector3d m = target.normals[j].cast<double>();
+        if ((R * source.normals[i].cast<double>()).dot(m) < min_cos) continue;
+        // r = m^T (p - y); update p' = p + w x (p - c) + v: dr/dw = (p - c) x m, dr/dv = m.
+        const double r = m.dot(p - target.points[j].cast<double>());
+        Vector6d J;
+        J.head<3>() = (p - c).cross(m);
+        J.tail<3>() = m;
+        Hc[ch] += J * J.transpose();
+        bc[ch] += J * r;
+        sqc[ch] += r * r;
+        ++cc[ch];
+      }
+    }
+    for (int ch = 0; ch < chunks; ++ch) {
+      H += Hc[ch];
+      b += bc[ch];
+      sq += sqc[ch];
+      count += cc[ch];
+    }
+    res.iterations = it + 1;
+    res.correspondences = count;
+    res.rmse = count > 0 ? std::sqrt(sq / count) : 0.0;
+    if (count < 6) break;
+    // Directions no plane constrains (sliding along a wall) get no update rather than noise.
+    H.diagonal().array() += 1e-6 * H.trace() / 6.0 + 1e-12;
+    const Vector6d dx = -H.ldlt().solve(b);
+    const Eigen::Vector3d w = dx.head<3>();
+    const double angle = w.norm();
+    Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
+    if (angle > 0) D.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+    D.translation() = c + dx.tail<3>() - D.linear() * c;
+    res.T_target_source = D * T;
+    if (dx.tail<3>().norm() < options.convergence_translation &&
+        angle * 180.0 / M_PI < options.convergence_rotation_deg) {
+      res.converged = true;
+      break;
+    }
+  }
+  return res;
+}
+
+}  // namespace cmx

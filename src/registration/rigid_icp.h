@@ -1,0 +1,42 @@
+#pragma once
+// Plain rigid point-to-plane ICP (the baseline the warp field must beat on articulated motion).
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "core/point_cloud.h"
+
+namespace cmx {
+
+struct RigidIcpOptions {
+  int max_iterations = 30;             ///< correspondence updates
+  double max_distance = 0.03;          ///< reject pairs farther apart [m]
+  double max_normal_angle_deg = 60;    ///< reject pairs whose normals differ by more [deg]
+  double convergence_translation = 1e-5;  ///< stop when the update moves less than this [m] ...
+  double convergence_rotation_deg = 1e-3; ///< ... and rotates less than this [deg]
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("max_iterations", max_iterations, "ICP iterations (correspondence updates)");
+    f("max_distance", max_distance, "correspondence rejection distance [m]");
+    f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
+    f("convergence_translation", convergence_translation, "stop below this update translation [m]");
+    f("convergence_rotation_deg", convergence_rotation_deg, "stop below this update rotation [deg]");
+  }
+  void Check() const;
+};
+
+struct RigidIcpResult {
+  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();  ///< maps source points onto the target
+  int iterations = 0;
+  bool converged = false;
+  int correspondences = 0;  ///< in the last iteration
+  double rmse = 0;          ///< point-to-plane RMS of the last iteration's pairs [m]
+};
+
+/// Point-to-plane ICP of `source` to `target` (target normals), from `initial`. Throws
+/// std::invalid_argument on degenerate clouds (see CheckRegistrationCloud).
+RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options = {},
+                                const Eigen::Isometry3d& initial = Eigen::Isometry3d::Identity());
+
+}  // namespace cmx

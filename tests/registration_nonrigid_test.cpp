@@ -1,0 +1,279 @@
+// Non-rigid ICP (paper §3.2) on small analytic scenes built here.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
+#include "core/options.h"
+#include "registration/nonrigid_icp.h"
+#include "registration/rigid_icp.h"
+#include "tests/registration_test_scene.h"
+
+namespace cmx {
+namespace {
+
+using testscene::Median;
+using testscene::Percentile;
+
+// CMX_TEST_VERBOSE=1 prints every Gauss-Newton step.
+NonRigidCallback Trace() {
+  if (!std::getenv("CMX_TEST_VERBOSE")) return {};
+  return [](const NonRigidIteration& it) {
+    std::printf("  icp %2d gn %2d E %.6e pairs %5d cg %4d rel %.2e step %.3e\n", it.icp_iteration,
+                it.gauss_newton_iteration, it.energy, it.correspondences, it.cg_iterations, it.cg_relative_residual,
+                it.max_step);
+  };
+}
+
+// CMX_TEST_SET="key=value,key=value" overrides nonrigid options (for experiments).
+NonRigidIcpOptions Env(NonRigidIcpOptions o = {}) {
+  const char* e = std::getenv("CMX_TEST_SET");
+  if (!e) return o;
+  OptionSet set;
+  set.Add("nonrigid", &o);
+  std::string all(e);
+  size_t start = 0;
+  while (start < all.size()) {
+    size_t end = all.find(',', start);
+    if (end == std::string::npos) end = all.size();
+    set.Set("nonrigid." + all.substr(start, end - start));
+    start = end + 1;
+  }
+  return o;
+}
+
+double RotationErrorDeg(const Eigen::Matrix3f& a, const Eigen::Matrix3d& b) {
+  const Eigen::AngleAxisd aa(a.cast<double>().transpose() * b);
+  return std::abs(aa.angle()) * 180.0 / M_PI;
+}
+
+TEST(NonRigidIcp, RigidMotionRecoveredByEveryPoint) {
+  const Camera cam = testscene::SmallCamera();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()).toRotationMatrix();
+  // 2 degrees about the middle of the scene, plus 2 cm: points move up to about 4 cm.
+  const Eigen::Vector3d centre(0, 0, 2.0);
+  T.translation() = centre - T.linear() * centre + Eigen::Vector3d(0.012, -0.008, 0.015);
+  const auto model = testscene::Render(testscene::CornerScene(), cam, 4);
+  const auto frame = testscene::Render(testscene::CornerScene(T), cam, 1);
+  ASSERT_GT(model.cloud.size(), 3000u);
+  NonRigidIcpOptions o;
+  o.max_distance = 0.08;
+  const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), Trace());
+  double worst_pos = 0, worst_rot = 0, worst_off = 0;
+  for (size_t i = 0; i < model.cloud.size(); ++i) {
+    const Eigen::Vector3d x = model.cloud.points[i].cast<double>();
+    worst_pos = std::max(worst_pos, (r.warped_points[i].cast<double>() - T * x).norm());
+    worst_rot = std::max(worst_rot, RotationErrorDeg(r.transforms[i].linear(), T.linear()));
+    // The transform itself, not just its point: it must also carry a point 5 cm away.
+    const Eigen::Vector3d off = x + Eigen::Vector3d(0.05, 0, 0);
+    worst_off = std::max(worst_off, (r.transforms[i].cast<double>() * off - T * off).norm());
+  }
+  if (std::getenv("CMX_TEST_VERBOSE")) {
+    NonRigidIcp icp(model.cloud, Env(o));
+    const auto& g = icp.graph();
+    int shown = 0;
+    for (size_t i = 0; i < model.cloud.size() && shown < 8; ++i) {
+      const double err = (r.warped_points[i].cast<double>() - T * model.cloud.points[i].cast<double>()).norm();
+      if (err < 5e-3) continue;
+      ++shown;
+      std::printf("point %zu id %d px (%d,%d) err %.1f mm corr %d deg %d params %.4f %.4f %.4f %.4f %.4f %.4f\n", i, model.ids[i],
+                  model.cloud.pixels[i].x(), model.cloud.pixels[i].y(), 1e3 * err, r.correspondence[i],
+                  g.offsets[i + 1] - g.offsets[i], r.parameters[i][0], r.parameters[i][1], r.parameters[i][2], r.parameters[i][3], r.parameters[i][4], r.parameters[i][5]);
+    }
+    std::printf("edges %zu\n", g.edges());
+  }
+  std::printf("rigid motion: worst point %.4f mm, worst rotation %.4f deg, worst 5 cm off %.4f mm; %d GN\n",
+              1e3 * worst_pos, worst_rot, 1e3 * worst_off, r.gauss_newton_iterations);
+  EXPECT_LT(worst_pos, 0.5e-3);
+  EXPECT_LT(worst_rot, 0.1);
+  EXPECT_LT(worst_off, 0.5e-3 + 0.05 * 0.1 * M_PI / 180.0);
+  EXPECT_GT(r.correspondences, static_cast<int>(model.cloud.size() * 0.9));
+}
+
+struct DoorErrors {
+  double door_median_mm, door_p90_mm, wall_median_mm, wall_max_mm;
+};
+
+DoorErrors DoorErrorsOf(const testscene::Rendered& model, const std::vector<Eigen::Vector3f>& warped, double angle) {
+  std::vector<double> door, wall;
+  const Eigen::Isometry3d T = testscene::DoorMotion(angle);
+  for (size_t i = 0; i < model.cloud.size(); ++i) {
+    const Eigen::Vector3d p = model.cloud.points[i].cast<double>();
+    if (model.ids[i] == testscene::kDoor) door.push_back(1e3 * (warped[i].cast<double>() - T * p).norm());
+    if (model.ids[i] == testscene::kWall) wall.push_back(1e3 * (warped[i].cast<double>() - p).norm());
+  }
+  return {Median(door), Percentile(door, 0.9), Median(wall), Percentile(wall, 1.0)};
+}
+
+TEST(NonRigidIcp, DoorOpeningTenDegreesKeepsTheHingeDiscontinuity) {
+  const Camera cam = testscene::SmallCamera();
+  const double angle = 10.0 * M_PI / 180.0;
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
+  const auto frame = testscene::Render(testscene::DoorScene(angle), cam, 1);
+  ASSERT_GT(model.cloud.size(), 4000u);
+  NonRigidIcpOptions o;
+  // One frame with the whole 10 degree swing: the far edge moves 10 cm.
+  o.max_distance = 0.12;
+  o.max_icp_iterations = 30;
+  const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), Trace());
+  const DoorErrors e = DoorErrorsOf(model, r.warped_points, angle);
+  RecordProperty("door_median_mm", std::to_string(e.door_median_mm));
+  std::printf("non-rigid: door median %.3f mm, p90 %.3f mm; wall median %.3f mm, max %.3f mm; %d GN, %d CG\n",
+              e.door_median_mm, e.door_p90_mm, e.wall_median_mm, e.wall_max_mm, r.gauss_newton_iterations,
+              r.cg_iterations);
+  EXPECT_LT(e.door_median_mm, 2.0);
+  EXPECT_LT(e.wall_median_mm, 1.0);
+
+  RigidIcpOptions ro;
+  ro.max_distance = o.max_distance;
+  const RigidIcpResult rr = RegisterRigidIcp(model.cloud, frame.cloud, ro);
+  std::vector<Eigen::Vector3f> rigid(model.cloud.size());
+  for (size_t i = 0; i < rigid.size(); ++i) rigid[i] = (rr.T_target_source * model.cloud.points[i].cast<double>()).cast<float>();
+  const DoorErrors er = DoorErrorsOf(model, rigid, angle);
+  std::printf("rigid: door median %.3f mm; wall median %.3f mm\n", er.door_median_mm, er.wall_median_mm);
+  EXPECT_GT(er.door_median_mm, 5.0 * e.door_median_mm);
+  EXPECT_GT(er.door_median_mm, 10.0);
+}
+
+TEST(NonRigidIcp, ConvergedInputStaysPut) {
+  const Camera cam = testscene::SmallCamera();
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
+  const auto frame = testscene::Render(testscene::DoorScene(0.0), cam, 1);
+  const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud);
+  double worst = 0;
+  for (size_t i = 0; i < model.cloud.size(); ++i) worst = std::max(worst, (r.warped_points[i] - model.cloud.points[i]).cast<double>().norm());
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LE(r.gauss_newton_iterations, 2);
+  ASSERT_GE(r.energy.size(), 2u);
+  EXPECT_LE(r.energy.back(), r.energy.front() * (1 + 1e-9) + 1e-12);
+}
+
+TEST(NonRigidIcp, PointsWithoutCorrespondencesFollowTheirNeighbours) {
+  const Camera cam = testscene::SmallCamera();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.01, 0.005, -0.01);
+  const auto model = testscene::Render(testscene::CornerScene(), cam, 4);
+  auto frame = testscene::Render(testscene::CornerScene(T), cam, 1);
+  // Cut a 20 cm hole into the moved back wall: the model points there see nothing.
+  PointCloud holed;
+  for (size_t i = 0; i < frame.cloud.size(); ++i) {
+    const Eigen::Vector3d p0 = T.inverse() * frame.cloud.points[i].cast<double>();
+    if (frame.ids[i] == 2 && std::abs(p0.x() + 0.2) < 0.1 && std::abs(p0.y() + 0.3) < 0.1) continue;
+    holed.push_back_from(frame.cloud, i);
+  }
+  const NonRigidIcpResult r = RegisterNonRigid(model.cloud, holed, Env(), Trace());
+  std::vector<double> orphan;
+  for (size_t i = 0; i < model.cloud.size(); ++i) {
+    if (r.correspondence[i] >= 0) continue;
+    orphan.push_back(1e3 * (r.warped_points[i].cast<double>() - T * model.cloud.points[i].cast<double>()).norm());
+  }
+  std::printf("%zu points without correspondence: median %.3f mm, max %.3f mm\n", orphan.size(), Median(orphan),
+              Percentile(orphan, 1.0));
+  ASSERT_GT(orphan.size(), 20u);
+  EXPECT_LT(Median(orphan), 0.5);
+  EXPECT_LT(Percentile(orphan, 1.0), 1.0);
+}
+
+TEST(NonRigidIcp, SameResultOnAnyThreadCount) {
+  const Camera cam = testscene::SmallCamera();
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
+  const auto frame = testscene::Render(testscene::DoorScene(3.0 * M_PI / 180.0), cam, 1);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const NonRigidIcpResult a = RegisterNonRigid(model.cloud, frame.cloud);
+  omp_set_num_threads(2);
+  const NonRigidIcpResult b = RegisterNonRigid(model.cloud, frame.cloud);
+  omp_set_num_threads(saved);
+  ASSERT_EQ(a.gauss_newton_iterations, b.gauss_newton_iterations);
+  ASSERT_EQ(a.cg_iterations, b.cg_iterations);
+  for (size_t i = 0; i < a.warped_points.size(); ++i) ASSERT_EQ(a.warped_points[i], b.warped_points[i]) << i;
+  EXPECT_EQ(a.energy, b.energy);
+}
+
+TEST(NonRigidIcp, ReportsDiagnosticsAndCallsBack) {
+  const Camera cam = testscene::SmallCamera();
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
+  const auto frame = testscene::Render(testscene::DoorScene(2.0 * M_PI / 180.0), cam, 1);
+  int calls = 0;
+  const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud, {}, [&](const NonRigidIteration& it) {
+    EXPECT_EQ(it.gauss_newton_iteration, calls);
+    EXPECT_GT(it.correspondences, 0);
+    EXPECT_GT(it.cg_iterations, 0);
+    EXPECT_TRUE(std::isfinite(it.energy));
+    ++calls;
+  });
+  EXPECT_EQ(calls, r.gauss_newton_iterations);
+  EXPECT_EQ(r.energy.size(), static_cast<size_t>(calls) + 1);
+  EXPECT_LT(r.energy.back(), r.energy.front());
+  EXPECT_GT(r.seconds_total, 0);
+  EXPECT_EQ(r.warped_points.size(), model.cloud.size());
+  EXPECT_EQ(r.transforms.size(), model.cloud.size());
+}
+
+PointCloud Cloud(const std::vector<Eigen::Vector3f>& pts) {
+  PointCloud c;
+  for (const auto& p : pts) {
+    c.points.push_back(p);
+    c.normals.push_back(Eigen::Vector3f(0, 0, -1));
+    c.colors.push_back(Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+    c.pixels.emplace_back(0, 0);
+  }
+  return c;
+}
+
+template <class F>
+void ExpectInvalid(F&& f, const std::string& fragment) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception; expected one mentioning \"" << fragment << "\"";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+TEST(NonRigidIcp, DegenerateInputGetsAClearError) {
+  const Camera cam = testscene::SmallCamera();
+  const PointCloud good = testscene::Render(testscene::DoorScene(0.0), cam, 8).cloud;
+  const PointCloud empty;
+  ExpectInvalid([&] { RegisterNonRigid(empty, good); }, "empty");
+  ExpectInvalid([&] { RegisterNonRigid(good, empty); }, "frame is empty");
+  ExpectInvalid([&] { RegisterNonRigid(Cloud({{0, 0, 1}}), good); }, "1 point");
+  std::vector<Eigen::Vector3f> line;
+  for (int i = 0; i < 50; ++i) line.emplace_back(0.01f * i, 0.02f * i, 1.0f);
+  ExpectInvalid([&] { RegisterNonRigid(Cloud(line), good); }, "collinear");
+  ExpectInvalid([&] { RegisterNonRigid(good, Cloud(line)); }, "collinear");
+  PointCloud nan = good;
+  nan.points[7].x() = std::numeric_limits<float>::quiet_NaN();
+  ExpectInvalid([&] { RegisterNonRigid(nan, good); }, "not finite");
+  ExpectInvalid([&] { RegisterNonRigid(good, nan); }, "not finite");
+  PointCloud no_normals = good;
+  no_normals.normals.clear();
+  ExpectInvalid([&] { RegisterNonRigid(no_normals, good); }, "normals");
+  NonRigidIcp icp(good, {});
+  const PointCloud other = testscene::Render(testscene::DoorScene(0.0), cam, 4).cloud;
+  ExpectInvalid([&] { icp.Register(other, good); }, "model has");
+  NonRigidIcpOptions bad;
+  bad.huber_delta = 0;
+  ExpectInvalid([&] { RegisterNonRigid(good, good, bad); }, "nonrigid.huber_delta");
+  bad = {};
+  bad.pivot = "middle";
+  ExpectInvalid([&] { RegisterNonRigid(good, good, bad); }, "nonrigid.pivot");
+}
+
+TEST(NonRigidIcp, WarpParametersRoundTrip) {
+  Vector6d p;
+  p << 0.1, -0.2, 0.3, 0.01, 0.02, -0.03;
+  const Eigen::Vector3d c(0.2, -0.1, 2.0);
+  const Eigen::Isometry3d T = WarpParamsToIsometry(p, c);
+  EXPECT_LT((IsometryToWarpParams(T, c) - p).norm(), 1e-12);
+  const Eigen::Vector3d x(0.5, 0.4, 1.7);
+  EXPECT_LT((T * x - (EulerToRotation(p[0], p[1], p[2]) * (x - c) + c + p.tail<3>())).norm(), 1e-12);
+}
+
+}  // namespace
+}  // namespace cmx

@@ -1,0 +1,135 @@
+#pragma once
+// Small analytic scenes for the registration tests and benchmark: textureless rectangles
+// ray-cast exactly into a pinhole camera (no synth library, no files).
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/point_cloud.h"
+
+namespace cmx::testscene {
+
+/// The points corner + a * edge_u + b * edge_v, a, b in [0, 1] (edges orthogonal).
+struct Rect {
+  Eigen::Vector3d corner, edge_u, edge_v;
+  Eigen::Vector3f color{0.5f, 0.5f, 0.5f};
+  int id = 0;
+};
+
+inline Rect Transformed(const Rect& r, const Eigen::Isometry3d& T) {
+  Rect o = r;
+  o.corner = T * r.corner;
+  o.edge_u = T.linear() * r.edge_u;
+  o.edge_v = T.linear() * r.edge_v;
+  return o;
+}
+
+struct Rendered {
+  PointCloud cloud;
+  std::vector<int> ids;  ///< rect id per point
+};
+
+/// Ray-casts every stride-th pixel; the nearest rectangle hit gives the point, its normal
+/// (facing the camera) and color.
+inline Rendered Render(const std::vector<Rect>& rects, const Camera& cam, int stride = 1) {
+  Rendered out;
+  for (int v = 0; v < cam.height; v += stride) {
+    for (int u = 0; u < cam.width; u += stride) {
+      const Eigen::Vector3d d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+      double best = 1e30;
+      int hit = -1;
+      Eigen::Vector3d nb;
+      for (size_t k = 0; k < rects.size(); ++k) {
+        const Rect& r = rects[k];
+        Eigen::Vector3d n = r.edge_u.cross(r.edge_v).normalized();
+        const double nd = n.dot(d);
+        if (std::abs(nd) < 1e-9) continue;
+        const double t = n.dot(r.corner) / nd;
+        if (t <= 0 || t >= best) continue;
+        const Eigen::Vector3d p = t * d - r.corner;
+        const double a = p.dot(r.edge_u) / r.edge_u.squaredNorm(), b = p.dot(r.edge_v) / r.edge_v.squaredNorm();
+        if (a < 0 || a > 1 || b < 0 || b > 1) continue;
+        best = t;
+        hit = static_cast<int>(k);
+        nb = nd > 0 ? -n : n;
+      }
+      if (hit < 0) continue;
+      out.cloud.points.push_back((best * d).cast<float>());
+      out.cloud.normals.push_back(nb.cast<float>());
+      out.cloud.colors.push_back(rects[hit].color);
+      out.cloud.pixels.emplace_back(u, v);
+      out.ids.push_back(rects[hit].id);
+    }
+  }
+  return out;
+}
+
+/// A 320x240 camera with the field of view of a Kinect (fx = 262.5).
+inline Camera SmallCamera() {
+  Camera c;
+  c.width = 320;
+  c.height = 240;
+  c.fx = c.fy = 262.5;
+  c.cx = 159.5;
+  c.cy = 119.5;
+  return c;
+}
+
+// Door scene (camera frame: x right, y down, z forward): a wall (id 1) left of a 0.6 m door
+// panel (id 2) 2 m away, a 5 mm gap between them, a floor (id 4) below and a background wall
+// (id 3) 0.8 m behind. The door turns about its hinge, the vertical line x = 0.005, z = 2.
+constexpr int kWall = 1, kDoor = 2, kBackground = 3, kFloor = 4;
+inline Eigen::Vector3d DoorHinge() { return {0.005, 0.0, 2.0}; }
+
+/// Rigid motion of the door panel opened by `angle` [rad] (its far edge comes towards the camera).
+inline Eigen::Isometry3d DoorMotion(double angle) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  T.translation() = DoorHinge() - T.linear() * DoorHinge();
+  return T;
+}
+
+inline std::vector<Rect> DoorScene(double angle) {
+  std::vector<Rect> rects;
+  Rect wall{{-1.2, -0.7, 2.0}, {1.2, 0, 0}, {0, 1.4, 0}, {0.30f, 0.55f, 0.80f}, kWall};
+  Rect door{{0.005, -0.7, 2.0}, {0.6, 0, 0}, {0, 1.4, 0}, {0.80f, 0.35f, 0.20f}, kDoor};
+  Rect back{{-2.0, -1.5, 2.8}, {4.0, 0, 0}, {0, 2.2, 0}, {0.60f, 0.60f, 0.55f}, kBackground};
+  Rect floor{{-2.0, 0.7, 1.0}, {4.0, 0, 0}, {0, 0, 1.8}, {0.45f, 0.40f, 0.35f}, kFloor};
+  rects.push_back(wall);
+  rects.push_back(Transformed(door, DoorMotion(angle)));
+  rects.push_back(back);
+  rects.push_back(floor);
+  return rects;
+}
+
+/// Room corner (floor, back wall, side wall, a box on the floor): constrains all 6 DOF of a
+/// rigid motion with point-to-plane terms.
+inline std::vector<Rect> CornerScene(const Eigen::Isometry3d& T = Eigen::Isometry3d::Identity()) {
+  std::vector<Rect> rects = {
+      {{-1.0, 0.5, 1.2}, {2.0, 0, 0}, {0, 0, 1.4}, {0.5f, 0.4f, 0.3f}, 1},          // floor (y = 0.5)
+      {{-1.0, -0.8, 2.6}, {2.0, 0, 0}, {0, 1.3, 0}, {0.7f, 0.7f, 0.6f}, 2},         // back wall
+      {{-0.7, -0.8, 1.2}, {0, 0, 1.4}, {0, 1.3, 0}, {0.3f, 0.6f, 0.3f}, 3},         // side wall (x = -0.7)
+      {{0.1, 0.2, 1.8}, {0.3, 0, 0}, {0, 0.3, 0}, {0.8f, 0.2f, 0.2f}, 4},           // box front
+      {{0.1, 0.2, 1.8}, {0, 0, 0.3}, {0, 0.3, 0}, {0.8f, 0.3f, 0.2f}, 5},           // box side
+      {{0.1, 0.2, 1.8}, {0.3, 0, 0}, {0, 0, 0.3}, {0.8f, 0.2f, 0.3f}, 6},           // box top
+  };
+  for (Rect& r : rects) r = Transformed(r, T);
+  return rects;
+}
+
+inline double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+inline double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+}  // namespace cmx::testscene
