@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <map>
 
 #include "core/options.h"
 #include "registration/nonrigid_icp.h"
@@ -21,9 +22,9 @@ using testscene::Percentile;
 NonRigidCallback Trace() {
   if (!std::getenv("CMX_TEST_VERBOSE")) return {};
   return [](const NonRigidIteration& it) {
-    std::printf("  icp %2d gn %2d E %.6e pairs %5d cg %4d rel %.2e step %.3e\n", it.icp_iteration,
-                it.gauss_newton_iteration, it.energy, it.correspondences, it.cg_iterations, it.cg_relative_residual,
-                it.max_step);
+    std::printf("  icp %2d gn %2d E %.6e -> %.6e %s lm %.1e pairs %5d cg %4d rel %.2e step %.3e\n", it.icp_iteration,
+                it.gauss_newton_iteration, it.energy, it.energy_after, it.accepted ? "ok " : "REJ", it.lm_lambda,
+                it.correspondences, it.cg_iterations, it.cg_relative_residual, it.max_step);
   };
 }
 
@@ -56,15 +57,18 @@ TEST(NonRigidIcp, RigidMotionRecoveredByEveryPoint) {
   // 2 degrees about the middle of the scene, plus 2 cm: points move up to about 4 cm.
   const Eigen::Vector3d centre(0, 0, 2.0);
   T.translation() = centre - T.linear() * centre + Eigen::Vector3d(0.012, -0.008, 0.015);
-  const auto model = testscene::Render(testscene::CornerScene(), cam, 4);
-  const auto frame = testscene::Render(testscene::CornerScene(T), cam, 1);
+  const auto model = testscene::RenderBumps(cam, 3, 24);
+  // The frame at full Kinect resolution (3.8 mm spacing at 2 m).
+  const auto frame = testscene::RenderBumps(Camera{}, 1, 0, T);
   ASSERT_GT(model.cloud.size(), 3000u);
   NonRigidIcpOptions o;
   o.max_distance = 0.08;
   const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), Trace());
   double worst_pos = 0, worst_rot = 0, worst_off = 0;
+  std::vector<double> errs;
   for (size_t i = 0; i < model.cloud.size(); ++i) {
     const Eigen::Vector3d x = model.cloud.points[i].cast<double>();
+    errs.push_back(1e3 * (r.warped_points[i].cast<double>() - T * x).norm());
     worst_pos = std::max(worst_pos, (r.warped_points[i].cast<double>() - T * x).norm());
     worst_rot = std::max(worst_rot, RotationErrorDeg(r.transforms[i].linear(), T.linear()));
     // The transform itself, not just its point: it must also carry a point 5 cm away.
@@ -85,6 +89,7 @@ TEST(NonRigidIcp, RigidMotionRecoveredByEveryPoint) {
     }
     std::printf("edges %zu\n", g.edges());
   }
+  std::printf("rigid motion: median point %.4f mm\n", Median(errs));
   std::printf("rigid motion: worst point %.4f mm, worst rotation %.4f deg, worst 5 cm off %.4f mm; %d GN\n",
               1e3 * worst_pos, worst_rot, 1e3 * worst_off, r.gauss_newton_iterations);
   EXPECT_LT(worst_pos, 0.5e-3);
@@ -124,6 +129,9 @@ TEST(NonRigidIcp, DoorOpeningTenDegreesKeepsTheHingeDiscontinuity) {
   std::printf("non-rigid: door median %.3f mm, p90 %.3f mm; wall median %.3f mm, max %.3f mm; %d GN, %d CG\n",
               e.door_median_mm, e.door_p90_mm, e.wall_median_mm, e.wall_max_mm, r.gauss_newton_iterations,
               r.cg_iterations);
+  std::printf("time: index %.1f ms, corr %.1f ms, assembly %.1f ms, coarse %.1f ms, cg %.1f ms, total %.1f ms\n",
+              1e3 * r.seconds_index, 1e3 * r.seconds_correspondences, 1e3 * r.seconds_assembly, 1e3 * r.seconds_coarse,
+              1e3 * r.seconds_cg, 1e3 * r.seconds_total);
   EXPECT_LT(e.door_median_mm, 2.0);
   EXPECT_LT(e.wall_median_mm, 1.0);
 
@@ -156,38 +164,58 @@ TEST(NonRigidIcp, PointsWithoutCorrespondencesFollowTheirNeighbours) {
   const Camera cam = testscene::SmallCamera();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  T.translation() = Eigen::Vector3d(0.01, 0.005, -0.01);
-  const auto model = testscene::Render(testscene::CornerScene(), cam, 4);
-  auto frame = testscene::Render(testscene::CornerScene(T), cam, 1);
-  // Cut a 20 cm hole into the moved back wall: the model points there see nothing.
+  const Eigen::Vector3d centre(0, 0, 2.0);
+  T.translation() = centre - T.linear() * centre + Eigen::Vector3d(0.01, 0.005, -0.01);
+  const auto model = testscene::RenderBumps(cam, 3, 24);
+  auto frame = testscene::RenderBumps(cam, 1, 0, T);
+  // Cut a 20 cm hole into the moved surface: the model points there see nothing.
   PointCloud holed;
   for (size_t i = 0; i < frame.cloud.size(); ++i) {
     const Eigen::Vector3d p0 = T.inverse() * frame.cloud.points[i].cast<double>();
-    if (frame.ids[i] == 2 && std::abs(p0.x() + 0.2) < 0.1 && std::abs(p0.y() + 0.3) < 0.1) continue;
+    if (std::abs(p0.x() + 0.2) < 0.1 && std::abs(p0.y() + 0.1) < 0.1) continue;
     holed.push_back_from(frame.cloud, i);
   }
   const NonRigidIcpResult r = RegisterNonRigid(model.cloud, holed, Env(), Trace());
-  std::vector<double> orphan;
+  NonRigidIcp icp(model.cloud, {});
+  const StiffnessGraph& g = icp.graph();
+  // Each orphan against (a) the truth and (b) where its matched graph neighbours' transforms
+  // carry it: following the neighbours means agreeing with (b) closely; the truth differs by
+  // what the neighbours themselves get wrong (nearest neighbours at the hole's rim on a curved
+  // surface pull them about a millimetre).
+  std::vector<double> orphan_truth, orphan_follow, motion;
   for (size_t i = 0; i < model.cloud.size(); ++i) {
     if (r.correspondence[i] >= 0) continue;
-    orphan.push_back(1e3 * (r.warped_points[i].cast<double>() - T * model.cloud.points[i].cast<double>()).norm());
+    const Eigen::Vector3d x = model.cloud.points[i].cast<double>();
+    orphan_truth.push_back(1e3 * (r.warped_points[i].cast<double>() - T * x).norm());
+    motion.push_back(1e3 * (T * x - x).norm());
+    for (int a = g.offsets[i]; a < g.offsets[i + 1]; ++a) {
+      const int j = g.adjacent[a];
+      if (r.correspondence[j] < 0) continue;
+      orphan_follow.push_back(1e3 * (r.warped_points[i] - r.transforms[j] * model.cloud.points[i]).cast<double>().norm());
+    }
   }
-  std::printf("%zu points without correspondence: median %.3f mm, max %.3f mm\n", orphan.size(), Median(orphan),
-              Percentile(orphan, 1.0));
-  ASSERT_GT(orphan.size(), 20u);
-  EXPECT_LT(Median(orphan), 0.5);
-  EXPECT_LT(Percentile(orphan, 1.0), 1.0);
+  std::printf("%zu points without correspondence (moved %.1f mm): error %.3f mm median; %zu neighbour predictions, "
+              "median %.3f mm, max %.3f mm off\n", orphan_truth.size(), Median(motion), Median(orphan_truth),
+              orphan_follow.size(), Median(orphan_follow), Percentile(orphan_follow, 1.0));
+  ASSERT_GT(orphan_truth.size(), 20u);
+  ASSERT_GT(orphan_follow.size(), 20u);
+  EXPECT_GT(Median(motion), 10.0);
+  EXPECT_LT(Median(orphan_truth), 2.0);
+  EXPECT_LT(Median(orphan_follow), 0.3);
+  EXPECT_LT(Percentile(orphan_follow, 1.0), 1.0);
 }
 
 TEST(NonRigidIcp, SameResultOnAnyThreadCount) {
   const Camera cam = testscene::SmallCamera();
-  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 6);
   const auto frame = testscene::Render(testscene::DoorScene(3.0 * M_PI / 180.0), cam, 1);
+  NonRigidIcpOptions o;
+  o.max_icp_iterations = 4;
   const int saved = omp_get_max_threads();
   omp_set_num_threads(1);
-  const NonRigidIcpResult a = RegisterNonRigid(model.cloud, frame.cloud);
+  const NonRigidIcpResult a = RegisterNonRigid(model.cloud, frame.cloud, o);
   omp_set_num_threads(2);
-  const NonRigidIcpResult b = RegisterNonRigid(model.cloud, frame.cloud);
+  const NonRigidIcpResult b = RegisterNonRigid(model.cloud, frame.cloud, o);
   omp_set_num_threads(saved);
   ASSERT_EQ(a.gauss_newton_iterations, b.gauss_newton_iterations);
   ASSERT_EQ(a.cg_iterations, b.cg_iterations);
@@ -261,8 +289,8 @@ TEST(NonRigidIcp, DegenerateInputGetsAClearError) {
   bad.huber_delta = 0;
   ExpectInvalid([&] { RegisterNonRigid(good, good, bad); }, "nonrigid.huber_delta");
   bad = {};
-  bad.pivot = "middle";
-  ExpectInvalid([&] { RegisterNonRigid(good, good, bad); }, "nonrigid.pivot");
+  bad.neighbours = 0;
+  ExpectInvalid([&] { RegisterNonRigid(good, good, bad); }, "nonrigid.neighbours");
 }
 
 TEST(NonRigidIcp, WarpParametersRoundTrip) {

@@ -31,12 +31,12 @@ struct Rendered {
   std::vector<int> ids;  ///< rect id per point
 };
 
-/// Ray-casts every stride-th pixel; the nearest rectangle hit gives the point, its normal
-/// (facing the camera) and color.
-inline Rendered Render(const std::vector<Rect>& rects, const Camera& cam, int stride = 1) {
+/// Ray-casts every stride-th pixel (skipping `margin` pixels at the image border); the nearest
+/// rectangle hit gives the point, its normal (facing the camera) and color.
+inline Rendered Render(const std::vector<Rect>& rects, const Camera& cam, int stride = 1, int margin = 0) {
   Rendered out;
-  for (int v = 0; v < cam.height; v += stride) {
-    for (int u = 0; u < cam.width; u += stride) {
+  for (int v = margin; v < cam.height - margin; v += stride) {
+    for (int u = margin; u < cam.width - margin; u += stride) {
       const Eigen::Vector3d d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
       double best = 1e30;
       int hit = -1;
@@ -117,6 +117,51 @@ inline std::vector<Rect> CornerScene(const Eigen::Isometry3d& T = Eigen::Isometr
   };
   for (Rect& r : rects) r = Transformed(r, T);
   return rects;
+}
+
+/// A bumpy wall z = 2 + A sin(2 pi x / L) sin(2 pi y / L) (A = 3 cm, L = 30 cm) filling the view,
+/// moved by T: geometric texture everywhere, so every neighbourhood constrains all six
+/// degrees of freedom. Ray-cast by Newton iterations on the ray depth.
+inline Rendered RenderBumps(const Camera& cam, int stride, int margin, const Eigen::Isometry3d& T = Eigen::Isometry3d::Identity()) {
+  const double A = 0.03, k = 2 * M_PI / 0.3;
+  const Eigen::Isometry3d Tinv = T.inverse();
+  auto f = [&](const Eigen::Vector3d& p) {  // implicit surface in the surface frame
+    return p.z() - 2.0 - A * std::sin(k * p.x()) * std::sin(k * p.y());
+  };
+  auto grad = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(-A * k * std::cos(k * p.x()) * std::sin(k * p.y()),
+                           -A * k * std::sin(k * p.x()) * std::cos(k * p.y()), 1.0);
+  };
+  Rendered out;
+  for (int v = margin; v < cam.height - margin; v += stride) {
+    for (int u = margin; u < cam.width - margin; u += stride) {
+      const Eigen::Vector3d d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+      double t = 2.0;
+      bool ok = false;
+      for (int it = 0; it < 50; ++it) {
+        const Eigen::Vector3d p = Tinv * (t * d);
+        const double fv = f(p);
+        const double df = grad(p).dot(Tinv.linear() * d);
+        if (std::abs(df) < 1e-9) break;
+        const double step = fv / df;
+        t -= std::clamp(step, -0.05, 0.05);
+        if (std::abs(step) < 1e-12) {
+          ok = true;
+          break;
+        }
+      }
+      if (!ok) continue;
+      const Eigen::Vector3d ps = Tinv * (t * d);
+      Eigen::Vector3d nrm = (T.linear() * grad(ps)).normalized();
+      if (nrm.dot(d) > 0) nrm = -nrm;
+      out.cloud.points.push_back((t * d).cast<float>());
+      out.cloud.normals.push_back(nrm.cast<float>());
+      out.cloud.colors.push_back(Eigen::Vector3f(0.6f, 0.5f, 0.4f));
+      out.cloud.pixels.emplace_back(u, v);
+      out.ids.push_back(1);
+    }
+  }
+  return out;
 }
 
 inline double Median(std::vector<double> v) {

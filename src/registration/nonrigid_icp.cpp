@@ -24,7 +24,6 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.neighbours", neighbours, 1, 64);
   CheckPositive("nonrigid.sigma_reg", sigma_reg);
   CheckPositive("nonrigid.neighbour_radius", neighbour_radius);
-  CheckOneOf("nonrigid.pivot", pivot, {"centroid", "origin"});
   CheckPositive("nonrigid.max_distance", max_distance);
   CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("nonrigid.max_color_difference", max_color_difference);
@@ -34,6 +33,7 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.cg_tolerance", cg_tolerance, 1e-12, 1.0);
   CheckNonNegative("nonrigid.convergence_threshold", convergence_threshold);
   CheckNonNegative("nonrigid.damping", damping);
+  CheckRange("nonrigid.lm_lambda", lm_lambda, 0.0, 1e6);
   CheckRange("nonrigid.coarse_cluster_size", coarse_cluster_size, 0, 1000000);
 }
 
@@ -95,15 +95,15 @@ Eigen::Matrix3d EulerToRotation(double alpha, double beta, double gamma) {
       .toRotationMatrix();
 }
 
-Eigen::Isometry3d WarpParamsToIsometry(const Vector6d& params, const Eigen::Vector3d& pivot) {
+Eigen::Isometry3d WarpParamsToIsometry(const Vector6d& params, const Eigen::Vector3d& x) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   const Matrix3d R = EulerToRotation(params[0], params[1], params[2]);
   T.linear() = R;
-  T.translation() = pivot + params.tail<3>() - R * pivot;
+  T.translation() = x + params.tail<3>() - R * x;
   return T;
 }
 
-Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d& pivot) {
+Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d& x) {
   const Matrix3d R = T.linear();
   // R = Rz(g) Ry(b) Rx(a): R(2,0) = -sin b, R(2,1) = cos b sin a, R(2,2) = cos b cos a,
   // R(1,0) = sin g cos b, R(0,0) = cos g cos b.
@@ -111,7 +111,7 @@ Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d&
   p[1] = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
   p[0] = std::atan2(R(2, 1), R(2, 2));
   p[2] = std::atan2(R(1, 0), R(0, 0));
-  p.tail<3>() = T.translation() - pivot + R * pivot;
+  p.tail<3>() = T.translation() - x + R * x;
   return p;
 }
 
@@ -222,30 +222,39 @@ struct NonRigidIcp::Impl {
   NonRigidIcpOptions opt;
   StiffnessGraph graph;
   int n = 0;
+  int E = 0;
 
   // Buffers, sized once in the constructor (no allocation per iteration or per frame).
-  std::vector<Vector6d> theta;      // current parameters
-  std::vector<Matrix6d> Hd;         // data block (+ damping) of the normal equations
-  std::vector<Matrix6d> Pinv;       // block-Jacobi preconditioner: inverse of the full diagonal block
-  std::vector<Matrix3d> Jrot;       // d T_i(x_i) / d angles (the offsets' block is the identity)
-  std::vector<Vector6d> s;          // per edge: IRLS stiffness weight of each component
+  std::vector<Vector6d> theta;    // current parameters (angles, displacement) about the state points
+  std::vector<EulerRotation> rot;  // R and its derivatives at theta, per point
+  std::vector<Matrix3d> M;        // data block m m^T + w_point I (zero without a pair)
+  std::vector<Matrix6d> Pinv;     // block-Jacobi preconditioner: inverse of the diagonal block
+  std::vector<Vector6d> Lambda;   // per point: diagonal damping (damping + LM lambda)
+  std::vector<Vector6d> theta_saved;
+  std::vector<Matrix3d> Rbuf;     // rotations for energy evaluation
+  double lm = 0;                  // current Levenberg-Marquardt factor
+  std::vector<Vector6d> s;        // per edge: IRLS stiffness weight of each component
+  std::vector<Vector6d> sd;       // per edge: s (.) residual
+  std::vector<Vector3d> h;        // per edge: (x_j - x_i) / 2 in the current state
   Eigen::VectorXd g, x, r, z, p, q;  // 6n each
   std::vector<double> partial_a, partial_b;
   std::vector<int> corr;
   std::vector<Vector3f> warped, warped_n;
 
-  // Coarse level of the preconditioner: aggregates of graph-connected points sharing one 6D
-  // increment (prolongation P: x_i = u_agg(i)); A_c = P^T H P is solved exactly (sparse
-  // Cholesky, pattern analysed once). The low-frequency modes of the stiff graph Laplacian,
+  // Coarse level of the preconditioner: aggregates of graph-connected points, each moved by
+  // one rigid increment (prolongation P_i u = (u_rot, u_t + u_rot x (x_i - c_a))), which the
+  // stiffness term does not penalize inside an aggregate. A_c = P^T H P is solved exactly
+  // (sparse Cholesky, pattern analysed once). The low-frequency modes of the stiff graph,
   // which block-Jacobi CG needs hundreds of iterations for, live in this space.
   int na = 0;
   std::vector<int> agg, agg_offsets, agg_members;
   std::vector<int> cpair_a, cpair_b, cpair_offsets, cpair_edges;
   std::vector<int> agg_pair_offsets, agg_pairs;
+  std::vector<Vector3d> agg_centre;
   Eigen::SparseMatrix<double> Ac;  // lower triangle
   std::vector<int> diag_index;     // 21 per aggregate (r >= c)
-  std::vector<int> off_index;      // 6 per coarse pair
-  std::vector<Vector6d> Sab;
+  std::vector<int> off_index;      // 36 per coarse pair: block (b, a), b > a
+  std::vector<Matrix6d> pair_aa, pair_bb, pair_ba;
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt;
   Eigen::VectorXd rc, uc;
   bool coarse_ok = false;
@@ -255,14 +264,20 @@ struct NonRigidIcp::Impl {
     CheckRegistrationCloud(model, "non-rigid ICP model");
     n = static_cast<int>(model.size());
     graph = BuildStiffnessGraph(model.points, opt);
+    E = static_cast<int>(graph.edges());
     theta.assign(n, Vector6d::Zero());
-    Hd.resize(n);
+    rot.resize(n);
+    M.resize(n);
     Pinv.resize(n);
-    Jrot.resize(n);
-    s.resize(graph.edges());
+    Lambda.resize(n);
+    theta_saved.resize(n);
+    Rbuf.resize(n);
+    s.resize(E);
+    sd.resize(E);
+    h.resize(E);
     for (Eigen::VectorXd* v : {&g, &x, &r, &z, &p, &q}) v->setZero(6 * static_cast<Eigen::Index>(n));
-    partial_a.resize(Chunks(n));
-    partial_b.resize(Chunks(n));
+    partial_a.resize(std::max(Chunks(n), Chunks(E)));
+    partial_b.resize(partial_a.size());
     corr.assign(n, -1);
     warped.resize(n);
     warped_n.resize(n);
@@ -327,10 +342,10 @@ struct NonRigidIcp::Impl {
     }
     // Coarse pairs: aggregates joined by at least one fine edge, with their fine edges.
     std::vector<std::pair<long long, int>> keyed;
-    for (size_t e = 0; e < graph.edges(); ++e) {
+    for (int e = 0; e < E; ++e) {
       const int a = agg[graph.edge_i[e]], b = agg[graph.edge_j[e]];
       if (a == b) continue;
-      keyed.emplace_back(static_cast<long long>(std::min(a, b)) * na + std::max(a, b), static_cast<int>(e));
+      keyed.emplace_back(static_cast<long long>(std::min(a, b)) * na + std::max(a, b), e);
     }
     std::sort(keyed.begin(), keyed.end());
     cpair_a.clear();
@@ -348,27 +363,28 @@ struct NonRigidIcp::Impl {
     if (!keyed.empty()) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
     const int np = static_cast<int>(cpair_a.size());
     agg_pair_offsets.assign(na + 1, 0);
-    for (int q = 0; q < np; ++q) {
-      ++agg_pair_offsets[cpair_a[q] + 1];
-      ++agg_pair_offsets[cpair_b[q] + 1];
+    for (int k = 0; k < np; ++k) {
+      ++agg_pair_offsets[cpair_a[k] + 1];
+      ++agg_pair_offsets[cpair_b[k] + 1];
     }
     for (int a = 0; a < na; ++a) agg_pair_offsets[a + 1] += agg_pair_offsets[a];
     agg_pairs.resize(agg_pair_offsets[na]);
     {
       std::vector<int> fill(agg_pair_offsets.begin(), agg_pair_offsets.end() - 1);
-      for (int q = 0; q < np; ++q) {
-        agg_pairs[fill[cpair_a[q]]++] = q;
-        agg_pairs[fill[cpair_b[q]]++] = q;
+      for (int k = 0; k < np; ++k) {
+        agg_pairs[fill[cpair_a[k]]++] = k;
+        agg_pairs[fill[cpair_b[k]]++] = k;
       }
     }
-    // Sparsity pattern (lower triangle): dense 6x6 diagonal blocks, diagonal off-diagonal blocks.
+    // Sparsity pattern (lower triangle): dense 6x6 blocks on the diagonal and per coarse pair.
     std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(static_cast<size_t>(na) * 21 + static_cast<size_t>(np) * 6);
+    trip.reserve(static_cast<size_t>(na) * 21 + static_cast<size_t>(np) * 36);
     for (int a = 0; a < na; ++a)
-      for (int r = 0; r < 6; ++r)
-        for (int c = 0; c <= r; ++c) trip.emplace_back(6 * a + r, 6 * a + c, 1.0);
-    for (int q = 0; q < np; ++q)
-      for (int k = 0; k < 6; ++k) trip.emplace_back(6 * cpair_b[q] + k, 6 * cpair_a[q] + k, 0.0);
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c <= rr; ++c) trip.emplace_back(6 * a + rr, 6 * a + c, 1.0);
+    for (int k = 0; k < np; ++k)
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c < 6; ++c) trip.emplace_back(6 * cpair_b[k] + rr, 6 * cpair_a[k] + c, 0.0);
     Ac.resize(6 * na, 6 * na);
     Ac.setFromTriplets(trip.begin(), trip.end());
     Ac.makeCompressed();
@@ -381,75 +397,20 @@ struct NonRigidIcp::Impl {
     diag_index.resize(static_cast<size_t>(na) * 21);
     for (int a = 0; a < na; ++a) {
       int k = 0;
-      for (int r = 0; r < 6; ++r)
-        for (int c = 0; c <= r; ++c) diag_index[21 * a + k++] = index_of(6 * a + r, 6 * a + c);
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c <= rr; ++c) diag_index[21 * a + k++] = index_of(6 * a + rr, 6 * a + c);
     }
-    off_index.resize(static_cast<size_t>(np) * 6);
-    for (int q = 0; q < np; ++q)
-      for (int k = 0; k < 6; ++k) off_index[6 * q + k] = index_of(6 * cpair_b[q] + k, 6 * cpair_a[q] + k);
-    Sab.assign(np, Vector6d::Zero());
+    off_index.resize(static_cast<size_t>(np) * 36);
+    for (int k = 0; k < np; ++k)
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c < 6; ++c) off_index[36 * k + 6 * rr + c] = index_of(6 * cpair_b[k] + rr, 6 * cpair_a[k] + c);
+    pair_aa.resize(np);
+    pair_bb.resize(np);
+    pair_ba.resize(np);
+    agg_centre.resize(na);
     llt.analyzePattern(Ac);
     rc.setZero(6 * na);
     uc.setZero(6 * na);
-  }
-
-  // Fills A_c = P^T H P from the current blocks and factorizes it.
-  void FactorCoarse() {
-    coarse_ok = false;
-    if (na == 0) return;
-    double* val = Ac.valuePtr();
-    const int np = static_cast<int>(cpair_a.size());
-#pragma omp parallel for schedule(static)
-    for (int q = 0; q < np; ++q) {
-      Vector6d sum = Vector6d::Zero();
-      for (int k = cpair_offsets[q]; k < cpair_offsets[q + 1]; ++k) sum += s[cpair_edges[k]];
-      Sab[q] = sum;
-      for (int k = 0; k < 6; ++k) val[off_index[6 * q + k]] = -sum[k];
-    }
-#pragma omp parallel for schedule(static)
-    for (int a = 0; a < na; ++a) {
-      Matrix6d D = Matrix6d::Zero();
-      for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) D += Hd[agg_members[k]];
-      for (int k = agg_pair_offsets[a]; k < agg_pair_offsets[a + 1]; ++k) D.diagonal() += Sab[agg_pairs[k]];
-      int m = 0;
-      for (int r = 0; r < 6; ++r)
-        for (int c = 0; c <= r; ++c) val[diag_index[21 * a + m++]] = D(r, c);
-    }
-    llt.factorize(Ac);
-    coarse_ok = llt.info() == Eigen::Success;
-  }
-
-  // z = M^-1 r for the chunk range; returns sum r . z per chunk into partial_b.
-  void Precondition() {
-    const int chunks = Chunks(n);
-    if (coarse_ok) {
-#pragma omp parallel for schedule(static)
-      for (int a = 0; a < na; ++a) {
-        Vector6d sum = Vector6d::Zero();
-        for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) sum += r.segment<6>(6 * agg_members[k]);
-        rc.segment<6>(6 * a) = sum;
-      }
-      uc = llt.solve(rc);
-    }
-#pragma omp parallel for schedule(static)
-    for (int ch = 0; ch < chunks; ++ch) {
-      double sz = 0;
-      const int end = std::min(n, (ch + 1) * kChunk);
-      for (int i = ch * kChunk; i < end; ++i) {
-        Vector6d zi = Pinv[i] * r.segment<6>(6 * i);
-        if (coarse_ok) zi += uc.segment<6>(6 * agg[i]);
-        z.segment<6>(6 * i) = zi;
-        sz += r.segment<6>(6 * i).dot(zi);
-      }
-      partial_b[ch] = sz;
-    }
-  }
-
-  Vector3d Pivot(const PointCloud& state) const {
-    if (opt.pivot == "origin") return Vector3d::Zero();
-    Vector3d c = Vector3d::Zero();
-    for (const auto& pt : state.points) c += pt.cast<double>();
-    return c / static_cast<double>(state.size());
   }
 
   void CheckInput(const PointCloud& state, const PointCloud& frame) const {
@@ -476,11 +437,25 @@ struct NonRigidIcp::Impl {
     }
   }
 
-  void ComputeWarp(const PointCloud& state, const Vector3d& c) {
+  // Per-state geometry: half edge vectors and aggregate centres.
+  void PrepareState(const PointCloud& state) {
+#pragma omp parallel for schedule(static)
+    for (int e = 0; e < E; ++e) {
+      h[e] = 0.5 * (state.points[graph.edge_j[e]] - state.points[graph.edge_i[e]]).cast<double>();
+    }
+#pragma omp parallel for schedule(static)
+    for (int a = 0; a < na; ++a) {
+      Vector3d c = Vector3d::Zero();
+      for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) c += state.points[agg_members[k]].cast<double>();
+      agg_centre[a] = c / static_cast<double>(agg_offsets[a + 1] - agg_offsets[a]);
+    }
+  }
+
+  void ComputeWarp(const PointCloud& state) {
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; ++i) {
       const Matrix3d R = EulerToRotation(theta[i][0], theta[i][1], theta[i][2]);
-      warped[i] = (R * (state.points[i].cast<double>() - c) + c + theta[i].tail<3>()).cast<float>();
+      warped[i] = (state.points[i].cast<double>() + theta[i].tail<3>()).cast<float>();
       warped_n[i] = (R * state.normals[i].cast<double>()).cast<float>();
     }
   }
@@ -500,128 +475,262 @@ struct NonRigidIcp::Impl {
     return static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
   }
 
-  // Linearizes E at theta: fills Hd, g, Pinv, Jrot, s and returns E(theta).
+  // Stiffness residual of edge e at theta: (angles_i - angles_j, d_i - d_j + (R_i + R_j - 2I) h).
+  Vector6d EdgeResidual(int e, const std::vector<Vector6d>& th, const Matrix3d& Ri, const Matrix3d& Rj) const {
+    const int i = graph.edge_i[e], j = graph.edge_j[e];
+    Vector6d d;
+    d.head<3>() = th[i].head<3>() - th[j].head<3>();
+    d.tail<3>() = th[i].tail<3>() - th[j].tail<3>() + (Ri + Rj - 2.0 * Matrix3d::Identity()) * h[e];
+    return d;
+  }
+
+  // Linearizes E at theta: fills M, g, Pinv, s, sd and returns E(theta).
   //
-  // Data residual of point i with frame point y, normal m: r = T_i(x_i) - y, with
-  // T_i(x) = R(a,b,g)(x - c) + c + t. Jacobian A = [dR/da q, dR/db q, dR/dg q, I] (q = x_i - c).
-  // With M = m m^T + w_point I the data energy is r^T M r, so GN gives the block A^T M A and the
-  // gradient half A^T M r.
-  // Stiffness on edge e = (i, j) with weight W_e: w_stiff W_e sum_c L(d_c), d = theta_i - theta_j.
-  // IRLS replaces L(d_c) by w_c d_c^2 / 2 (same gradient), so the normal equations (halved, like
-  // the data part) get s_c = w_stiff W_e w_c / 2 on the diagonal blocks of i and j, -s_c off the
-  // diagonal, and s_c d_c in the gradient of i (and -s_c d_c in j's).
-  double Assemble(const PointCloud& state, const PointCloud& frame, const Vector3d& c) {
+  // Data pair (i, y, normal m): r = x_i + d_i - y, energy r^T (m m^T + w_point I) r; only d_i
+  // enters, so the block is M_i on the displacement part and the gradient half is M_i r.
+  // Edge e = (i, j), residual D (above), energy w_stiff W_e sum_c L(D_c). IRLS replaces L(D_c) by
+  // w_c D_c^2 / 2 (same gradient), giving per component s_c = w_stiff W_e w_c / 2 in the halved
+  // normal equations. Jacobians: dD/dtheta_i = [[I, 0], [G_i, I]], dD/dtheta_j = [[-I, 0], [G_j, -I]]
+  // with G_k = [dR_k/dalpha h, dR_k/dbeta h, dR_k/dgamma h]. The gradient uses these exactly; the
+  // Gauss-Newton matrix uses G_k at zero angles, G0 v = v x h (per-frame angles are small, and
+  // the matrix stays SPD and cheap to apply: only s and h per edge).
+  double Assemble(const PointCloud& state, const PointCloud& frame) {
     const double wpt = opt.point_to_point_weight;
-    const double lambda = opt.damping;
     const int chunks = Chunks(n);
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
       for (int i = ch * kChunk; i < end; ++i) {
-        Matrix6d& H = Hd[i];
+        rot[i] = EulerWithDerivatives(theta[i][0], theta[i][1], theta[i][2]);
         auto gi = g.segment<6>(6 * i);
+        gi.setZero();
         const int j = corr[i];
-        const EulerRotation er = EulerWithDerivatives(theta[i][0], theta[i][1], theta[i][2]);
-        const Vector3d qv = state.points[i].cast<double>() - c;
-        Matrix3d& Jr = Jrot[i];
-        Jr.col(0) = er.dA * qv;
-        Jr.col(1) = er.dB * qv;
-        Jr.col(2) = er.dG * qv;
         if (j < 0) {
-          H.setZero();
-          gi.setZero();
-        } else {
-          const Vector3d pw = er.R * qv + c + theta[i].tail<3>();
-          const Vector3d y = frame.points[j].cast<double>();
-          const Vector3d m = frame.normals[j].cast<double>();
-          const Vector3d res = pw - y;
-          Matrix3d M = m * m.transpose();
-          M.diagonal().array() += wpt;
-          // B = M A = [M Jr | M]; H = A^T B.
-          const Matrix3d MJ = M * Jr;
-          H.topLeftCorner<3, 3>() = Jr.transpose() * MJ;
-          H.topRightCorner<3, 3>() = MJ.transpose();
-          H.bottomLeftCorner<3, 3>() = MJ;
-          H.bottomRightCorner<3, 3>() = M;
-          const Vector3d Mr = M * res;
-          gi.head<3>() = Jr.transpose() * Mr;
-          gi.tail<3>() = Mr;
-          const double rn = m.dot(res);
-          e_sum += rn * rn + wpt * res.squaredNorm();
+          M[i].setZero();
+          continue;
         }
-        H.diagonal().array() += lambda;
+        const Vector3d res = state.points[i].cast<double>() + theta[i].tail<3>() - frame.points[j].cast<double>();
+        const Vector3d m = frame.normals[j].cast<double>();
+        Matrix3d Mi = m * m.transpose();
+        Mi.diagonal().array() += wpt;
+        M[i] = Mi;
+        gi.tail<3>() = Mi * res;
+        const double rn = m.dot(res);
+        e_sum += rn * rn + wpt * res.squaredNorm();
       }
       partial_a[ch] = e_sum;
     }
     double energy = 0;
     for (int ch = 0; ch < chunks; ++ch) energy += partial_a[ch];
 
-    // Stiffness weights per edge (and the edge energies, summed per chunk of edges).
-    const int E = static_cast<int>(graph.edges());
     const int echunks = Chunks(E);
-    if (static_cast<int>(partial_b.size()) < echunks) partial_b.resize(echunks);
     const double delta = opt.huber_delta, ws = opt.stiffness_weight;
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < echunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(E, (ch + 1) * kChunk);
       for (int e = ch * kChunk; e < end; ++e) {
-        const Vector6d d = theta[graph.edge_i[e]] - theta[graph.edge_j[e]];
+        const Vector6d d = EdgeResidual(e, theta, rot[graph.edge_i[e]].R, rot[graph.edge_j[e]].R);
         const double W = ws * graph.weight[e];
         double L = 0;
         for (int k = 0; k < 6; ++k) {
           L += Huber(d[k], delta);
           s[e][k] = 0.5 * W * HuberWeight(d[k], delta);
         }
+        sd[e] = s[e].cwiseProduct(d);
         e_sum += W * L;
       }
-      partial_b[ch] = e_sum;
+      partial_a[ch] = e_sum;
     }
-    for (int ch = 0; ch < echunks; ++ch) energy += partial_b[ch];
+    for (int ch = 0; ch < echunks; ++ch) energy += partial_a[ch];
 
-    // Stiffness into each point's gradient and diagonal; block-Jacobi preconditioner.
+    // Stiffness into each point's gradient and diagonal block; block-Jacobi preconditioner.
+    const double lambda = opt.damping;
 #pragma omp parallel for schedule(static)
-    for (int i = 0; i < n; ++i) {
-      Vector6d diag = Vector6d::Zero();
+    for (int k = 0; k < n; ++k) {
+      Matrix6d H = Matrix6d::Zero();
+      H.bottomRightCorner<3, 3>() = M[k];
       Vector6d grad = Vector6d::Zero();
-      for (int a = graph.offsets[i]; a < graph.offsets[i + 1]; ++a) {
-        const Vector6d& se = s[graph.adjacent_edge[a]];
-        diag += se;
-        grad += se.cwiseProduct(theta[i] - theta[graph.adjacent[a]]);
+      const EulerRotation& er = rot[k];
+      for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
+        const int e = graph.adjacent_edge[a];
+        const double sg = graph.edge_i[e] == k ? 1.0 : -1.0;
+        const Vector3d& he = h[e];
+        const Vector6d& sde = sd[e];
+        // Exact gradient: J_k^T S D = (sg sd_rot + G_k^T sd_t, sg sd_t).
+        grad[0] += sg * sde[0] + (er.dA * he).dot(sde.tail<3>());
+        grad[1] += sg * sde[1] + (er.dB * he).dot(sde.tail<3>());
+        grad[2] += sg * sde[2] + (er.dG * he).dot(sde.tail<3>());
+        grad.tail<3>() += sg * sde.tail<3>();
+        // Gauss-Newton block J0^T S J0 = [[S_r + G0^T S_t G0, sg G0^T S_t], [sg S_t G0, S_t]].
+        Matrix3d G0;
+        G0 << 0, he.z(), -he.y(), -he.z(), 0, he.x(), he.y(), -he.x(), 0;  // G0 v = v x h
+        const Vector6d& se = s[e];
+        const Eigen::DiagonalMatrix<double, 3> St(se[3], se[4], se[5]);
+        const Matrix3d StG0 = St * G0;
+        H.topLeftCorner<3, 3>() += G0.transpose() * StG0;
+        H.topLeftCorner<3, 3>().diagonal() += se.head<3>();
+        H.bottomLeftCorner<3, 3>() += sg * StG0;
+        H.topRightCorner<3, 3>() += sg * StG0.transpose();
+        H.bottomRightCorner<3, 3>().diagonal() += se.tail<3>();
       }
-      g.segment<6>(6 * i) += grad;
-      Matrix6d B = Hd[i];
-      B.diagonal() += diag;
-      Eigen::LLT<Matrix6d> llt(B);
-      if (llt.info() == Eigen::Success) {
-        Pinv[i] = llt.solve(Matrix6d::Identity());
+      g.segment<6>(6 * k) += grad;
+      Lambda[k].setConstant(lambda + lm);
+      H.diagonal() += Lambda[k];
+      Eigen::LLT<Matrix6d> llt6(H);
+      if (llt6.info() == Eigen::Success) {
+        Pinv[k] = llt6.solve(Matrix6d::Identity());
       } else {
-        Pinv[i] = B.diagonal().cwiseMax(1e-12).cwiseInverse().asDiagonal();
+        Pinv[k] = H.diagonal().cwiseMax(1e-12).cwiseInverse().asDiagonal();
       }
     }
     return energy;
   }
 
   // q = H v over a chunk of points; returns sum v . q over the chunk.
+  // (H v)_k = Lambda_k v_k + (0, M_k v_k,t) + sum_e J0_k^T S_e (J0_i v_i + J0_j v_j).
   double ApplyChunk(const Eigen::VectorXd& v, int begin, int end) {
     double dot = 0;
-    for (int i = begin; i < end; ++i) {
-      const auto vi = v.segment<6>(6 * i);
-      Vector6d out = Hd[i] * vi;
-      for (int a = graph.offsets[i]; a < graph.offsets[i + 1]; ++a) {
-        out += s[graph.adjacent_edge[a]].cwiseProduct(vi - v.segment<6>(6 * graph.adjacent[a]));
+    for (int k = begin; k < end; ++k) {
+      const Vector6d vk = v.segment<6>(6 * k);
+      Vector6d out = Lambda[k].cwiseProduct(vk);
+      out.tail<3>() += M[k] * vk.tail<3>();
+      for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
+        const int e = graph.adjacent_edge[a];
+        const int l = graph.adjacent[a];
+        const double sg = graph.edge_i[e] == k ? 1.0 : -1.0;
+        const Vector6d vl = v.segment<6>(6 * l);
+        const Vector3d& he = h[e];
+        const Vector6d& se = s[e];
+        // Linearized edge residual change w = J0_i v_i + J0_j v_j.
+        const Vector3d wr = sg * (vk.head<3>() - vl.head<3>());
+        const Vector3d wt = (vk.head<3>() + vl.head<3>()).cross(he) + sg * (vk.tail<3>() - vl.tail<3>());
+        const Vector3d sr = se.head<3>().cwiseProduct(wr);
+        const Vector3d st = se.tail<3>().cwiseProduct(wt);
+        out.head<3>() += sg * sr + he.cross(st);
+        out.tail<3>() += sg * st;
       }
-      q.segment<6>(6 * i) = out;
-      dot += vi.dot(out);
+      q.segment<6>(6 * k) = out;
+      dot += vk.dot(out);
     }
     return dot;
   }
 
-  // Preconditioned CG on H x = -g from x = 0. Returns iterations; rel = |r| / |g| at exit.
-  int ConjugateGradient(double* rel) {
+  // Fills A_c = P^T H P from the current weights and factorizes it. P_i = [[I, 0], [B_i, I]],
+  // B_i u = u x (x_i - c_a). Edges inside an aggregate contribute nothing (a rigid increment
+  // leaves their linearized residual at zero); an edge between aggregates adds K^T S K with
+  // K_k = J0_k P_k = [[sg I, 0], [G0 + sg B_k, sg I]].
+  void FactorCoarse(const PointCloud& state) {
+    coarse_ok = false;
+    if (na == 0) return;
+    double* val = Ac.valuePtr();
+    const int np = static_cast<int>(cpair_a.size());
+    auto K_of = [&](int k, int e, double sg) {
+      const Vector3d& he = h[e];
+      Matrix3d G0;
+      G0 << 0, he.z(), -he.y(), -he.z(), 0, he.x(), he.y(), -he.x(), 0;
+      const Vector3d qv = state.points[k].cast<double>() - agg_centre[agg[k]];
+      Matrix3d B;  // B u = u x q
+      B << 0, qv.z(), -qv.y(), -qv.z(), 0, qv.x(), qv.y(), -qv.x(), 0;
+      Matrix6d K = Matrix6d::Zero();
+      K.topLeftCorner<3, 3>().diagonal().setConstant(sg);
+      K.bottomRightCorner<3, 3>().diagonal().setConstant(sg);
+      K.bottomLeftCorner<3, 3>() = G0 + sg * B;
+      return K;
+    };
+#pragma omp parallel for schedule(static)
+    for (int k = 0; k < np; ++k) {
+      Matrix6d aa = Matrix6d::Zero(), bb = Matrix6d::Zero(), ba = Matrix6d::Zero();
+      for (int m = cpair_offsets[k]; m < cpair_offsets[k + 1]; ++m) {
+        const int e = cpair_edges[m];
+        const int i = graph.edge_i[e], j = graph.edge_j[e];
+        const Matrix6d Ki = K_of(i, e, 1.0), Kj = K_of(j, e, -1.0);
+        const Eigen::DiagonalMatrix<double, 6> S(s[e]);
+        const bool i_in_a = agg[i] == cpair_a[k];
+        const Matrix6d& Ka = i_in_a ? Ki : Kj;
+        const Matrix6d& Kb = i_in_a ? Kj : Ki;
+        const Matrix6d SKa = S * Ka, SKb = S * Kb;
+        aa += Ka.transpose() * SKa;
+        bb += Kb.transpose() * SKb;
+        ba += Kb.transpose() * SKa;
+      }
+      pair_aa[k] = aa;
+      pair_bb[k] = bb;
+      pair_ba[k] = ba;
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c < 6; ++c) val[off_index[36 * k + 6 * rr + c]] = ba(rr, c);
+    }
+#pragma omp parallel for schedule(static)
+    for (int a = 0; a < na; ++a) {
+      Matrix6d D = Matrix6d::Zero();
+      for (int m = agg_offsets[a]; m < agg_offsets[a + 1]; ++m) {
+        const int i = agg_members[m];
+        const Vector3d qv = state.points[i].cast<double>() - agg_centre[a];
+        Matrix3d B;
+        B << 0, qv.z(), -qv.y(), -qv.z(), 0, qv.x(), qv.y(), -qv.x(), 0;
+        Matrix3d Mt = M[i];
+        Mt.diagonal() += Lambda[i].tail<3>();
+        // P^T diag(Lambda_rot, M + Lambda_t) P.
+        const Matrix3d MB = Mt * B;
+        D.topLeftCorner<3, 3>() += B.transpose() * MB;
+        D.topLeftCorner<3, 3>().diagonal() += Lambda[i].head<3>();
+        D.topRightCorner<3, 3>() += MB.transpose();
+        D.bottomLeftCorner<3, 3>() += MB;
+        D.bottomRightCorner<3, 3>() += Mt;
+      }
+      for (int m = agg_pair_offsets[a]; m < agg_pair_offsets[a + 1]; ++m) {
+        const int k = agg_pairs[m];
+        D += cpair_a[k] == a ? pair_aa[k] : pair_bb[k];
+      }
+      int m = 0;
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c <= rr; ++c) val[diag_index[21 * a + m++]] = D(rr, c);
+    }
+    llt.factorize(Ac);
+    coarse_ok = llt.info() == Eigen::Success;
+  }
+
+  // z = M^-1 r (block-Jacobi + coarse correction); the chunks' r . z into partial_b.
+  void Precondition(const PointCloud& state) {
     const int chunks = Chunks(n);
-    FactorCoarse();
+    if (coarse_ok) {
+#pragma omp parallel for schedule(static)
+      for (int a = 0; a < na; ++a) {
+        Vector6d sum = Vector6d::Zero();
+        for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) {
+          const int i = agg_members[k];
+          const Vector3d rt = r.segment<3>(6 * i + 3);
+          const Vector3d qv = state.points[i].cast<double>() - agg_centre[a];
+          sum.head<3>() += r.segment<3>(6 * i) + qv.cross(rt);  // B^T r_t = q x r_t
+          sum.tail<3>() += rt;
+        }
+        rc.segment<6>(6 * a) = sum;
+      }
+      uc = llt.solve(rc);
+    }
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < chunks; ++ch) {
+      double sz = 0;
+      const int end = std::min(n, (ch + 1) * kChunk);
+      for (int i = ch * kChunk; i < end; ++i) {
+        Vector6d zi = Pinv[i] * r.segment<6>(6 * i);
+        if (coarse_ok) {
+          const int a = agg[i];
+          const Vector3d ur = uc.segment<3>(6 * a);
+          zi.head<3>() += ur;
+          zi.tail<3>() += uc.segment<3>(6 * a + 3) + ur.cross(state.points[i].cast<double>() - agg_centre[a]);
+        }
+        z.segment<6>(6 * i) = zi;
+        sz += r.segment<6>(6 * i).dot(zi);
+      }
+      partial_b[ch] = sz;
+    }
+  }
+
+  // Preconditioned CG on H x = -g from x = 0. Returns iterations; rel = |r| / |g| at exit.
+  int ConjugateGradient(const PointCloud& state, double* rel) {
+    const int chunks = Chunks(n);
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double sb = 0;
@@ -640,7 +749,7 @@ struct NonRigidIcp::Impl {
       *rel = 0;
       return 0;
     }
-    Precondition();
+    Precondition(state);
     double rz = 0;
     for (int ch = 0; ch < chunks; ++ch) rz += partial_b[ch];
 #pragma omp parallel for schedule(static)
@@ -671,7 +780,7 @@ struct NonRigidIcp::Impl {
       ++it;
       rnorm = std::sqrt(rr);
       if (rnorm <= tol) break;
-      Precondition();
+      Precondition(state);
       double rz_new = 0;
       for (int ch = 0; ch < chunks; ++ch) rz_new += partial_b[ch];
       const double beta = rz_new / rz;
@@ -683,7 +792,7 @@ struct NonRigidIcp::Impl {
     return it;
   }
 
-  // theta += x; returns the largest point displacement of the step (linearized).
+  // theta += x; returns the largest displacement change of a point in the step.
   double ApplyStep() {
     const int chunks = Chunks(n);
 #pragma omp parallel for schedule(static)
@@ -693,7 +802,7 @@ struct NonRigidIcp::Impl {
       for (int i = ch * kChunk; i < end; ++i) {
         const Vector6d dx = x.segment<6>(6 * i);
         theta[i] += dx;
-        mx = std::max(mx, (Jrot[i] * dx.head<3>() + dx.tail<3>()).norm());
+        mx = std::max(mx, dx.tail<3>().norm());
       }
       partial_a[ch] = mx;
     }
@@ -708,31 +817,23 @@ struct NonRigidIcp::Impl {
     CheckInput(state, frame);
     SetInitial(initial);
     NonRigidIcpResult res;
-    const Vector3d c = Pivot(state);
-    res.pivot = c;
     std::unique_ptr<PointKdTree> tree;
     if (fixed_corr) {
-      if (static_cast<int>(fixed_corr->size()) != n) {
-        throw std::invalid_argument("non-rigid ICP: " + std::to_string(fixed_corr->size()) +
-                                    " correspondences for " + std::to_string(n) + " points");
-      }
-      for (int j : *fixed_corr) {
-        if (j < -1 || j >= static_cast<int>(frame.size())) {
-          throw std::invalid_argument("non-rigid ICP: correspondence index " + std::to_string(j) + " out of range");
-        }
-      }
+      CheckCorrespondences(*fixed_corr, frame);
       corr = *fixed_corr;
     } else {
       Stopwatch sw;
       tree = std::make_unique<PointKdTree>(frame.points);
       res.seconds_index = sw.seconds();
     }
+    PrepareState(state);
+    lm = opt.lm_lambda;
     int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
     int step = 0;
     for (int icp = 0; icp < opt.max_icp_iterations && !res.converged; ++icp) {
       if (tree) {
         Stopwatch sw;
-        ComputeWarp(state, c);
+        ComputeWarp(state);
         count = UpdateCorrespondences(state, frame, *tree);
         res.seconds_correspondences += sw.seconds();
       }
@@ -743,78 +844,108 @@ struct NonRigidIcp::Impl {
         it.icp_iteration = icp;
         it.gauss_newton_iteration = step++;
         it.correspondences = count;
+        it.lm_lambda = lm;
         Stopwatch sa;
-        it.energy = Assemble(state, frame, c);
+        it.energy = Assemble(state, frame);
         res.seconds_assembly += sa.seconds();
+        Stopwatch sk;
+        FactorCoarse(state);
+        res.seconds_coarse += sk.seconds();
         Stopwatch sc;
-        it.cg_iterations = ConjugateGradient(&it.cg_relative_residual);
+        it.cg_iterations = ConjugateGradient(state, &it.cg_relative_residual);
         res.seconds_cg += sc.seconds();
+        Stopwatch se;
+        theta_saved = theta;
         it.max_step = ApplyStep();
+        it.energy_after = EnergyOf(state, frame, corr, theta);
+        res.seconds_assembly += se.seconds();
+        if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
+          // The linear model was wrong over this step: undo it, damp harder.
+          theta = theta_saved;
+          it.accepted = false;
+          lm = std::max(lm * 5.0, 1e-6);
+        } else {
+          lm = lm / 3.0;
+        }
         res.energy.push_back(it.energy);
         res.iterations.push_back(it);
         res.cg_iterations += it.cg_iterations;
         res.cg_relative_residual = it.cg_relative_residual;
         res.gauss_newton_iterations = step;
         if (callback) callback(it);
-        if (!std::isfinite(it.max_step)) {
-          throw std::runtime_error("non-rigid ICP: the solver diverged (non-finite step)");
-        }
-        if (it.max_step < opt.convergence_threshold) {
+        if (it.accepted && it.max_step < opt.convergence_threshold) {
           res.converged = true;
           break;
         }
+        if (!it.accepted && it.max_step < opt.convergence_threshold) {
+          res.converged = true;  // even tiny steps raise E: at the minimum within rounding
+          break;
+        }
+        if (lm > 1e8) break;  // no descent found
       }
     }
     res.correspondences = count;
-    ComputeWarp(state, c);
-    res.energy.push_back(EnergyOf(state, frame, corr, theta, c));
+    ComputeWarp(state);
+    res.energy.push_back(EnergyOf(state, frame, corr, theta));
     res.parameters = theta;
     res.correspondence = corr;
     res.warped_points = warped;
     res.warped_normals = warped_n;
     res.transforms.resize(n);
-    for (int i = 0; i < n; ++i) res.transforms[i] = WarpParamsToIsometry(theta[i], c).cast<float>();
+    for (int i = 0; i < n; ++i) res.transforms[i] = WarpParamsToIsometry(theta[i], state.points[i].cast<double>()).cast<float>();
     res.seconds_total = total.seconds();
     return res;
   }
 
+  void CheckCorrespondences(const std::vector<int>& cr, const PointCloud& frame) const {
+    if (static_cast<int>(cr.size()) != n) {
+      throw std::invalid_argument("non-rigid ICP: " + std::to_string(cr.size()) + " correspondences for " +
+                                  std::to_string(n) + " points");
+    }
+    for (int j : cr) {
+      if (j < -1 || j >= static_cast<int>(frame.size())) {
+        throw std::invalid_argument("non-rigid ICP: correspondence index " + std::to_string(j) + " out of range");
+      }
+    }
+  }
+
   double EnergyOf(const PointCloud& state, const PointCloud& frame, const std::vector<int>& cr,
-                  const std::vector<Vector6d>& th, const Vector3d& c) const {
+                  const std::vector<Vector6d>& th) {
     const double wpt = opt.point_to_point_weight;
     const int chunks = Chunks(n);
-    std::vector<double> pa(chunks, 0.0);
+    std::vector<double>& pa = partial_a;
+    std::vector<Matrix3d>& R = Rbuf;
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
       for (int i = ch * kChunk; i < end; ++i) {
+        R[i] = EulerToRotation(th[i][0], th[i][1], th[i][2]);
         const int j = cr[i];
         if (j < 0) continue;
-        const Matrix3d R = EulerToRotation(th[i][0], th[i][1], th[i][2]);
-        const Vector3d res = R * (state.points[i].cast<double>() - c) + c + th[i].tail<3>() - frame.points[j].cast<double>();
+        const Vector3d res = state.points[i].cast<double>() + th[i].tail<3>() - frame.points[j].cast<double>();
         const double rn = frame.normals[j].cast<double>().dot(res);
         e_sum += rn * rn + wpt * res.squaredNorm();
       }
       pa[ch] = e_sum;
     }
     double energy = 0;
-    for (double v : pa) energy += v;
-    const int E = static_cast<int>(graph.edges());
+    for (int ch = 0; ch < chunks; ++ch) energy += pa[ch];
     const int echunks = Chunks(E);
-    std::vector<double> pb(echunks, 0.0);
+    std::vector<double>& pb = partial_b;
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < echunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(E, (ch + 1) * kChunk);
       for (int e = ch * kChunk; e < end; ++e) {
-        const Vector6d d = th[graph.edge_i[e]] - th[graph.edge_j[e]];
+        const Vector6d d = EdgeResidual(e, th, R[graph.edge_i[e]], R[graph.edge_j[e]]);
         double L = 0;
         for (int k = 0; k < 6; ++k) L += Huber(d[k], opt.huber_delta);
         e_sum += opt.stiffness_weight * graph.weight[e] * L;
       }
       pb[ch] = e_sum;
     }
-    for (double v : pb) energy += v;
+    for (int ch = 0; ch < echunks; ++ch) energy += pb[ch];
     return energy;
   }
 };
@@ -825,7 +956,7 @@ NonRigidIcp::~NonRigidIcp() = default;
 
 const NonRigidIcpOptions& NonRigidIcp::options() const { return impl_->opt; }
 const StiffnessGraph& NonRigidIcp::graph() const { return impl_->graph; }
-Eigen::Vector3d NonRigidIcp::PivotOf(const PointCloud& state) const { return impl_->Pivot(state); }
+const std::vector<int>& NonRigidIcp::aggregates() const { return impl_->agg; }
 
 NonRigidIcpResult NonRigidIcp::Register(const PointCloud& state, const PointCloud& frame,
                                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
@@ -839,17 +970,15 @@ NonRigidIcpResult NonRigidIcp::Solve(const PointCloud& state, const PointCloud& 
 }
 
 double NonRigidIcp::Energy(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
-                           const std::vector<Vector6d>& parameters, const Eigen::Vector3d& pivot) const {
+                           const std::vector<Vector6d>& parameters) const {
   impl_->CheckInput(state, frame);
-  if (static_cast<int>(correspondence.size()) != impl_->n || static_cast<int>(parameters.size()) != impl_->n) {
-    throw std::invalid_argument("non-rigid ICP energy: correspondences / parameters do not match the model size");
+  impl_->CheckCorrespondences(correspondence, frame);
+  if (static_cast<int>(parameters.size()) != impl_->n) {
+    throw std::invalid_argument("non-rigid ICP energy: " + std::to_string(parameters.size()) + " parameter vectors for " +
+                                std::to_string(impl_->n) + " points");
   }
-  for (int j : correspondence) {
-    if (j < -1 || j >= static_cast<int>(frame.size())) {
-      throw std::invalid_argument("non-rigid ICP energy: correspondence index " + std::to_string(j) + " out of range");
-    }
-  }
-  return impl_->EnergyOf(state, frame, correspondence, parameters, pivot);
+  impl_->PrepareState(state);
+  return impl_->EnergyOf(state, frame, correspondence, parameters);
 }
 
 NonRigidIcpResult RegisterNonRigid(const PointCloud& model, const PointCloud& frame, const NonRigidIcpOptions& options,

@@ -3,9 +3,20 @@
 //   E(T) = sum_corr (n_y^T (T_i(x_i) - y))^2 + w_point sum_corr |T_i(x_i) - y|^2
 //        + w_stiff sum_i sum_{j in N(i)} w_ij psi_delta(T_i - T_j),
 // w_ij = exp(-|x_i - x_j|^2 / (2 sigma_reg^2)) on a fixed kNN graph of the frame-0 model,
-// psi_delta = sum of the Huber losses of the 6 parameter differences. Minimized by Gauss-Newton
-// (Huber by IRLS), normal equations by block-Jacobi preconditioned conjugate gradient.
-// See docs/nonrigid.md for the parameter choices and measurements.
+// psi_delta = sum of the Huber losses of the 6 components of the difference.
+//
+// Parameterization (about the point itself): T_i = (alpha, beta, gamma, d) acts as
+//   T_i(p) = R(alpha, beta, gamma) (p - x_i) + x_i + d,   R = Rz(gamma) Ry(beta) Rx(alpha),
+// so d is the point's own displacement. The difference T_i - T_j compares the two 6D vectors
+// about the same point, the pair's midpoint m = (x_i + x_j) / 2:
+//   T_i - T_j = (angles_i - angles_j,  T_i(m) - T_j(m))
+//             = (angles_i - angles_j,  d_i - d_j + (R_i - I) h + (R_j - I) h),  h = (x_j - x_i) / 2.
+// It is zero for any rigid motion, independent of where the world origin is, and a hinge
+// between two rigid parts costs only the rotation difference (see docs/nonrigid.md for why the
+// world-origin form fails on textureless articulated scenes).
+//
+// Minimized by Gauss-Newton (Huber by IRLS) with the normal equations solved by conjugate
+// gradient, preconditioned by 6x6 block-Jacobi plus a coarse level of rigid aggregates.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
@@ -28,10 +39,6 @@ struct NonRigidIcpOptions {
   int neighbours = 8;              ///< k of the kNN graph on the model
   double sigma_reg = 0.02;         ///< radial extent of the stiffness weights w_ij [m]
   double neighbour_radius = 0.06;  ///< graph edges longer than this are dropped [m]
-  /// Where the 3 Euler angles rotate about: "centroid" (of the model state being registered)
-  /// or "origin" (the camera centre). Either way a rigid motion has identical parameters at
-  /// every point, so the stiffness term is zero on it.
-  std::string pivot = "centroid";
   // Correspondences: each warped model point -> nearest frame point, then rejection.
   double max_distance = 0.03;         ///< reject pairs farther apart than this [m]
   double max_normal_angle_deg = 60;   ///< reject pairs whose normals differ by more [deg]
@@ -43,6 +50,9 @@ struct NonRigidIcpOptions {
   double cg_tolerance = 1e-3;        ///< CG stops at this residual relative to the right-hand side
   double convergence_threshold = 1e-4;  ///< stop when no point moves more than this in a step [m]
   double damping = 1e-6;             ///< added to the diagonal of the normal equations (keeps them definite)
+  /// Levenberg-Marquardt: lambda * I is added to the Gauss-Newton matrix; a step that raises E
+  /// is undone and lambda multiplied by 5, an accepted one divides lambda by 3.
+  double lm_lambda = 1e-4;
   /// Two-level preconditioner: block-Jacobi plus an exact solve on aggregates of about this many
   /// graph-connected points (one shared 6D increment each); 0 = block-Jacobi only.
   int coarse_cluster_size = 64;
@@ -56,7 +66,6 @@ struct NonRigidIcpOptions {
     f("neighbours", neighbours, "k of the fixed kNN stiffness graph on the frame-0 model");
     f("sigma_reg", sigma_reg, "stiffness weight radius sigma_reg [m]");
     f("neighbour_radius", neighbour_radius, "drop graph edges longer than this [m]");
-    f("pivot", pivot, "rotation pivot of the per-point transforms: centroid | origin");
     f("max_distance", max_distance, "correspondence rejection distance [m]");
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
     f("max_color_difference", max_color_difference, "correspondence rejection RGB distance (colors in [0,1]; >= 1.8 off)");
@@ -66,6 +75,7 @@ struct NonRigidIcpOptions {
     f("cg_tolerance", cg_tolerance, "CG relative residual at which it stops");
     f("convergence_threshold", convergence_threshold, "stop when no point moves more than this in a step [m]");
     f("damping", damping, "diagonal added to the normal equations");
+    f("lm_lambda", lm_lambda, "initial Levenberg-Marquardt damping added to the diagonal (0 = plain Gauss-Newton until a step fails)");
     f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");
     f("warm_start", warm_start, "start each frame from the previous frame's motion");
   }
@@ -91,11 +101,11 @@ StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, c
 /// Rotation of the Euler angles (alpha, beta, gamma): R = Rz(gamma) Ry(beta) Rx(alpha).
 Eigen::Matrix3d EulerToRotation(double alpha, double beta, double gamma);
 
-/// The per-point parameters (alpha, beta, gamma, t) about `pivot` as a transform of the camera
-/// frame: p' = R (p - pivot) + pivot + t.
-Eigen::Isometry3d WarpParamsToIsometry(const Vector6d& params, const Eigen::Vector3d& pivot);
+/// Per-point parameters (alpha, beta, gamma, d) about the point x as a transform of the camera
+/// frame: p' = R (p - x) + x + d.
+Eigen::Isometry3d WarpParamsToIsometry(const Vector6d& params, const Eigen::Vector3d& x);
 /// Inverse of WarpParamsToIsometry (angles from the rotation; unique for |beta| < 90 deg).
-Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d& pivot);
+Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d& x);
 
 /// One Gauss-Newton step, for the callback and the result.
 struct NonRigidIteration {
@@ -106,14 +116,16 @@ struct NonRigidIteration {
   int cg_iterations = 0;
   double cg_relative_residual = 0;  ///< |H dx + g| / |g| at CG exit
   double max_step = 0;              ///< largest point displacement of the step [m]
+  double energy_after = 0;          ///< E after the step (same correspondences)
+  double lm_lambda = 0;             ///< damping used
+  bool accepted = true;             ///< false: E rose, the step was undone and lambda raised
 };
 
 using NonRigidCallback = std::function<void(const NonRigidIteration&)>;
 
 struct NonRigidIcpResult {
-  Eigen::Vector3d pivot = Eigen::Vector3d::Zero();  ///< rotation pivot of `parameters`
-  std::vector<Vector6d> parameters;                 ///< per point (alpha, beta, gamma, tx, ty, tz) about pivot
-  std::vector<Eigen::Isometry3f> transforms;        ///< the same as transforms: warped = T_i * state point
+  std::vector<Vector6d> parameters;           ///< per point (alpha, beta, gamma, dx, dy, dz) about the state point
+  std::vector<Eigen::Isometry3f> transforms;  ///< the same as transforms of the camera frame: warped = T_i * state point
   std::vector<Eigen::Vector3f> warped_points;       ///< camera frame [m]
   std::vector<Eigen::Vector3f> warped_normals;
   std::vector<int> correspondence;  ///< frame point of each model point in the last step, -1 = none
@@ -129,7 +141,8 @@ struct NonRigidIcpResult {
   double seconds_index = 0;            ///< kd-tree on the frame
   double seconds_correspondences = 0;  ///< nearest neighbours + rejection
   double seconds_assembly = 0;         ///< Jacobians, normal equations, preconditioner, energy
-  double seconds_cg = 0;               ///< conjugate gradient
+  double seconds_coarse = 0;           ///< coarse preconditioner level: assembly + sparse Cholesky
+  double seconds_cg = 0;               ///< conjugate-gradient iterations (incl. coarse solves)
   double seconds_total = 0;
 };
 
@@ -147,9 +160,9 @@ class NonRigidIcp {
   const StiffnessGraph& graph() const;
 
   /// Warps `state` (the model in its previous state: same points, same order; colors are
-  /// compared with the frame's) to `frame`. `initial`: per-point parameters to start from about
-  /// the pivot this call uses (PivotOf(state)); empty = identity. Throws std::invalid_argument on
-  /// degenerate input (empty, too few points, collinear, non-finite, size mismatch).
+  /// compared with the frame's) to `frame`. `initial`: per-point parameters (about the state's
+  /// points) to start from; empty = identity. Throws std::invalid_argument on degenerate input
+  /// (empty, too few points, collinear, non-finite, size mismatch).
   NonRigidIcpResult Register(const PointCloud& state, const PointCloud& frame,
                              const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 
@@ -158,12 +171,12 @@ class NonRigidIcp {
   NonRigidIcpResult Solve(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
                           const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 
-  /// E(parameters) for fixed correspondences, with the given pivot.
+  /// E(parameters) for fixed correspondences.
   double Energy(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
-                const std::vector<Vector6d>& parameters, const Eigen::Vector3d& pivot) const;
+                const std::vector<Vector6d>& parameters) const;
 
-  /// The pivot Register/Solve use for this state (its centroid, or the origin).
-  Eigen::Vector3d PivotOf(const PointCloud& state) const;
+  /// Aggregates of the coarse preconditioner level (aggregate id per point; empty when off).
+  const std::vector<int>& aggregates() const;
 
  private:
   struct Impl;

@@ -11,6 +11,7 @@ namespace cmx {
 
 void RigidIcpOptions::Check() const {
   CheckRange("rigid_icp.max_iterations", max_iterations, 1, 10000);
+  CheckNonNegative("rigid_icp.point_to_point_weight", point_to_point_weight);
   CheckPositive("rigid_icp.max_distance", max_distance);
   CheckRange("rigid_icp.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("rigid_icp.convergence_translation", convergence_translation);
@@ -30,6 +31,7 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
   c /= n;
   const float max_d2 = static_cast<float>(options.max_distance * options.max_distance);
   const double min_cos = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
+  const double wpt = options.point_to_point_weight;
   RigidIcpResult res;
   res.T_target_source = initial;
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
@@ -56,13 +58,23 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
         const Eigen::Vector3d m = target.normals[j].cast<double>();
         if ((R * source.normals[i].cast<double>()).dot(m) < min_cos) continue;
         // r = m^T (p - y); update p' = p + w x (p - c) + v: dr/dw = (p - c) x m, dr/dv = m.
-        const double r = m.dot(p - target.points[j].cast<double>());
+        const Eigen::Vector3d res = p - target.points[j].cast<double>();
+        const double r = m.dot(res);
         Vector6d J;
         J.head<3>() = (p - c).cross(m);
         J.tail<3>() = m;
         Hc[ch] += J * J.transpose();
         bc[ch] += J * r;
         sqc[ch] += r * r;
+        if (wpt > 0) {
+          // Point-to-point: d(p')/dw = -[p - c]x, d(p')/dv = I.
+          Eigen::Matrix<double, 3, 6> Jp;
+          const Eigen::Vector3d a = p - c;
+          Jp.leftCols<3>() << 0, a.z(), -a.y(), -a.z(), 0, a.x(), a.y(), -a.x(), 0;
+          Jp.rightCols<3>().setIdentity();
+          Hc[ch] += wpt * Jp.transpose() * Jp;
+          bc[ch] += wpt * Jp.transpose() * res;
+        }
         ++cc[ch];
       }
     }

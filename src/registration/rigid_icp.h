@@ -1,5 +1,6 @@
 #pragma once
-// Plain rigid point-to-plane ICP (the baseline the warp field must beat on articulated motion).
+// Plain rigid ICP with the non-rigid ICP's data term (point-to-plane plus w_point times
+// point-to-point): the baseline the warp field must beat on articulated motion.
 #include <Eigen/Geometry>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@ namespace cmx {
 
 struct RigidIcpOptions {
   int max_iterations = 30;             ///< correspondence updates
+  double point_to_point_weight = 0.1;  ///< w_point, as in the non-rigid data term (0 = pure point-to-plane)
   double max_distance = 0.03;          ///< reject pairs farther apart [m]
   double max_normal_angle_deg = 60;    ///< reject pairs whose normals differ by more [deg]
   double convergence_translation = 1e-5;  ///< stop when the update moves less than this [m] ...
@@ -18,6 +20,7 @@ struct RigidIcpOptions {
   template <class F>
   void ForEachField(F&& f) {
     f("max_iterations", max_iterations, "ICP iterations (correspondence updates)");
+    f("point_to_point_weight", point_to_point_weight, "point-to-point weight (0 = pure point-to-plane)");
     f("max_distance", max_distance, "correspondence rejection distance [m]");
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
     f("convergence_translation", convergence_translation, "stop below this update translation [m]");

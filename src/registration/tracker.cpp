@@ -29,24 +29,22 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
   PointCloud state = model;  // the model in its previous state (points, normals; colors stay)
   std::vector<Vector6d> initial;
   std::vector<Vector6d> last_params;
-  Eigen::Vector3d last_pivot = Eigen::Vector3d::Zero();
   for (int f = first_frame + 1; f <= last_frame; ++f) {
     FrameDiagnostics d;
     d.frame = f;
     Stopwatch sw;
     const PointCloud frame = next(f, &d.timestamp, &d.seconds_frame);
     d.frame_points = static_cast<int>(frame.size());
-    // Warm start: the previous frame's motion again (constant velocity), re-expressed about
-    // this frame's pivot: the same transform T(p) = R (p - c_old) + c_old + t has offsets
-    // t + (R - I)(c_old - c_new) about c_new.
+    // Warm start: the previous frame's motion again (constant velocity). The same transform
+    // T(p) = R (p - x_old) + x_old + d about the new state point x_new = x_old + d has
+    // displacement R d.
     initial.clear();
     if (options.warm_start && !last_params.empty()) {
-      const Eigen::Vector3d c_new = icp.PivotOf(state);
       initial.resize(n);
       for (int i = 0; i < n; ++i) {
         const Eigen::Matrix3d R = EulerToRotation(last_params[i][0], last_params[i][1], last_params[i][2]);
         initial[i] = last_params[i];
-        initial[i].tail<3>() += (R - Eigen::Matrix3d::Identity()) * (last_pivot - c_new);
+        initial[i].tail<3>() = R * last_params[i].tail<3>();
       }
     }
     NonRigidIcpResult r;
@@ -62,7 +60,6 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
       out.trajectories.at(f - first_frame, i) = r.warped_points[i];
     }
     last_params = r.parameters;
-    last_pivot = r.pivot;
     d.correspondences = r.correspondences;
     d.icp_iterations = r.icp_iterations;
     d.gauss_newton_iterations = r.gauss_newton_iterations;
@@ -75,6 +72,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
     d.seconds_index = r.seconds_index;
     d.seconds_correspondences = r.seconds_correspondences;
     d.seconds_assembly = r.seconds_assembly;
+    d.seconds_coarse = r.seconds_coarse;
     d.seconds_cg = r.seconds_cg;
     d.seconds_total = r.seconds_total;
     out.frames.push_back(d);

@@ -28,7 +28,7 @@ struct FrameDiagnostics {
   double energy_final = 0;          ///< E after the last step
   bool converged = false;
   double seconds_frame = 0;  ///< reading + back-projection of the frame
-  double seconds_index = 0, seconds_correspondences = 0, seconds_assembly = 0, seconds_cg = 0;
+  double seconds_index = 0, seconds_correspondences = 0, seconds_assembly = 0, seconds_coarse = 0, seconds_cg = 0;
   double seconds_total = 0;  ///< registration
 };
 
