@@ -1,0 +1,140 @@
+// Tracking through a sequence: the frame-0 model warped frame by frame.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "core/sequence.h"
+#include "registration/tracker.h"
+#include "tests/registration_test_scene.h"
+
+namespace cmx {
+namespace {
+
+using testscene::Median;
+using testscene::Percentile;
+
+constexpr double kStepDeg = 1.5;  // per frame: a door opened 90 degrees in 2 s at 30 fps
+constexpr int kFrames = 8;
+
+struct DoorTrack {
+  testscene::Rendered model;
+  TrackingResult result;
+};
+
+DoorTrack TrackDoor(const NonRigidIcpOptions& o) {
+  const Camera cam = testscene::SmallCamera();
+  DoorTrack t;
+  t.model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
+  auto frame = [&](int f) { return testscene::Render(testscene::DoorScene(f * kStepDeg * M_PI / 180.0), cam, 1).cloud; };
+  t.result = TrackSequence(frame, 0, kFrames, t.model.cloud, o);
+  return t;
+}
+
+void DoorErrors(const DoorTrack& t, int f, double* door_median_mm, double* wall_max_mm) {
+  std::vector<double> door, wall;
+  const Eigen::Isometry3d T = testscene::DoorMotion(f * kStepDeg * M_PI / 180.0);
+  for (size_t i = 0; i < t.model.cloud.size(); ++i) {
+    const Eigen::Vector3d p = t.model.cloud.points[i].cast<double>();
+    const Eigen::Vector3d q = t.result.trajectories.at(f, static_cast<int>(i)).cast<double>();
+    if (t.model.ids[i] == testscene::kDoor) door.push_back(1e3 * (q - T * p).norm());
+    if (t.model.ids[i] == testscene::kWall) wall.push_back(1e3 * (q - p).norm());
+  }
+  *door_median_mm = Median(door);
+  *wall_max_mm = Percentile(wall, 1.0);
+}
+
+TEST(Tracker, DoorOpeningTrackedFrameByFrame) {
+  const DoorTrack t = TrackDoor({});
+  const TrackingResult& r = t.result;
+  ASSERT_EQ(r.trajectories.frames, kFrames + 1);
+  ASSERT_EQ(r.trajectories.points, static_cast<int>(t.model.cloud.size()));
+  for (int i = 0; i < r.trajectories.points; ++i) ASSERT_EQ(r.trajectories.at(0, i), t.model.cloud.points[i]);
+  ASSERT_EQ(r.frames.size(), static_cast<size_t>(kFrames));
+  for (int f = 1; f <= kFrames; ++f) {
+    double door, wall;
+    DoorErrors(t, f, &door, &wall);
+    const FrameDiagnostics& d = r.frames[f - 1];
+    std::printf("frame %d: door median %.3f mm, wall max %.3f mm; %d ICP, %d GN, %d CG, rel %.1e, E %.3e -> %.3e, "
+                "%.1f ms\n", f, door, wall, d.icp_iterations, d.gauss_newton_iterations, d.cg_iterations,
+                d.cg_relative_residual, d.energy_initial, d.energy_final, 1e3 * d.seconds_total);
+    EXPECT_LT(door, 2.0) << "frame " << f;
+    EXPECT_LT(wall, 1.0) << "frame " << f;
+    EXPECT_EQ(d.frame, f);
+    EXPECT_GT(d.correspondences, 0);
+    EXPECT_GT(d.gauss_newton_iterations, 0);
+    EXPECT_LE(d.energy_final, d.energy_initial);
+  }
+  // The per-point transforms of the last frame carry the frame-0 points to their last positions.
+  for (int i = 0; i < r.trajectories.points; ++i) {
+    const Eigen::Vector3f p = r.T_last_first[i] * t.model.cloud.points[i];
+    ASSERT_LT((p - r.trajectories.at(kFrames, i)).norm(), 1e-4f) << i;
+  }
+}
+
+TEST(Tracker, WarmStartSavesIterations) {
+  NonRigidIcpOptions cold;
+  cold.warm_start = false;
+  const DoorTrack warm_t = TrackDoor({});
+  const DoorTrack cold_t = TrackDoor(cold);
+  int warm = 0, coldn = 0;
+  for (size_t f = 1; f < warm_t.result.frames.size(); ++f) {  // frame 1 has nothing to start from
+    warm += warm_t.result.frames[f].gauss_newton_iterations;
+    coldn += cold_t.result.frames[f].gauss_newton_iterations;
+  }
+  std::printf("Gauss-Newton steps, frames 2..%d: warm start %d, from identity %d\n", kFrames, warm, coldn);
+  EXPECT_LT(warm, coldn);
+}
+
+TEST(Tracker, ReadsAFolderSequence) {
+  // A short sequence written with the TUM writer, read back, back-projected, tracked.
+  Camera cam;
+  cam.width = 160;
+  cam.height = 120;
+  cam.fx = cam.fy = 131.25;
+  cam.cx = 79.5;
+  cam.cy = 59.5;
+  const std::string dir = (std::filesystem::temp_directory_path() / "cmx_registration_tracker_seq").string();
+  std::filesystem::remove_all(dir);
+  {
+    RgbdSequenceWriter w(dir, cam);
+    for (int f = 0; f < 3; ++f) {
+      const auto rendered = testscene::Render(testscene::DoorScene(f * M_PI / 180.0), cam, 1);
+      RgbdFrame fr;
+      fr.index = f;
+      fr.timestamp = f / 30.0;
+      fr.depth = DepthImage(cam.width, cam.height, 0.0f);
+      fr.color = ColorImage(cam.width, cam.height, 0);
+      for (size_t i = 0; i < rendered.cloud.size(); ++i) {
+        const auto& px = rendered.cloud.pixels[i];
+        *fr.depth.at(px.x(), px.y()) = rendered.cloud.points[i].z();
+        for (int c = 0; c < 3; ++c) fr.color.at(px.x(), px.y())[c] = static_cast<uint8_t>(255 * rendered.cloud.colors[i][c]);
+      }
+      w.Write(fr);
+    }
+    w.Finish();
+  }
+  const RgbdSequenceReader reader(dir);
+  ASSERT_EQ(reader.size(), 3);
+  BackProjectOptions bp;
+  const PointCloud full = BackProjectFrame(reader.ReadFrame(0), reader.camera(), bp);
+  std::vector<int> every4;
+  for (size_t i = 0; i < full.size(); i += 4) every4.push_back(static_cast<int>(i));
+  const PointCloud model = full.Select(every4);
+  int calls = 0;
+  const TrackingResult r = TrackSequence(reader, 0, 2, model, {}, bp, [&](const FrameDiagnostics& d, int done, int total) {
+    ++calls;
+    EXPECT_EQ(total, 2);
+    EXPECT_EQ(done, calls);
+    EXPECT_GT(d.frame_points, 1000);
+  });
+  EXPECT_EQ(calls, 2);
+  ASSERT_EQ(r.trajectories.frames, 3);
+  EXPECT_NEAR(r.frames[1].timestamp, 2 / 30.0, 1e-6);
+  EXPECT_THROW(TrackSequence(reader, 0, 3, model, {}, bp), std::invalid_argument);
+  EXPECT_THROW(TrackSequence(reader, 2, 1, model, {}, bp), std::invalid_argument);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace cmx
