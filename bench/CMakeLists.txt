@@ -7,3 +7,4 @@ function(cmx_add_bench name)
 endfunction()
 
 cmx_add_bench(bench_backproject)
+cmx_add_bench(bench_nonrigid)

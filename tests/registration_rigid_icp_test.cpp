@@ -16,7 +16,7 @@ TEST(RigidIcp, RecoversARigidMotion) {
   const Eigen::Vector3d centre(0, 0, 2.0);
   T.translation() = centre - T.linear() * centre + Eigen::Vector3d(-0.01, 0.015, 0.01);
   const auto model = testscene::RenderBumps(cam, 3, 24);
-  const auto frame = testscene::RenderBumps(cam, 1, 0, T);
+  const auto frame = testscene::RenderBumps(Camera{}, 1, 0, T);  // 640x480
   RigidIcpOptions o;
   o.max_distance = 0.08;
   const RigidIcpResult r = RegisterRigidIcp(model.cloud, frame.cloud, o);

@@ -236,6 +236,15 @@ struct NonRigidIcp::Impl {
   std::vector<Vector6d> s;        // per edge: IRLS stiffness weight of each component
   std::vector<Vector6d> sd;       // per edge: s (.) residual
   std::vector<Vector3d> h;        // per edge: (x_j - x_i) / 2 in the current state
+  // Per adjacency entry (CSR order), what the matrix-free product needs, contiguous so the CG
+  // streams through it: neighbour, edge sign, IRLS weights, half edge vector.
+  struct AdjEntry {
+    int l;
+    float sg;
+    float s[6];
+    float h[3];
+  };
+  std::vector<AdjEntry> adj;
   Eigen::VectorXd g, x, r, z, p, q;  // 6n each
   std::vector<double> partial_a, partial_b;
   std::vector<int> corr;
@@ -275,6 +284,7 @@ struct NonRigidIcp::Impl {
     s.resize(E);
     sd.resize(E);
     h.resize(E);
+    adj.resize(graph.adjacent.size());
     for (Eigen::VectorXd* v : {&g, &x, &r, &z, &p, &q}) v->setZero(6 * static_cast<Eigen::Index>(n));
     partial_a.resize(std::max(Chunks(n), Chunks(E)));
     partial_b.resize(partial_a.size());
@@ -574,6 +584,11 @@ struct NonRigidIcp::Impl {
         H.bottomLeftCorner<3, 3>() += sg * StG0;
         H.topRightCorner<3, 3>() += sg * StG0.transpose();
         H.bottomRightCorner<3, 3>().diagonal() += se.tail<3>();
+        AdjEntry& ae = adj[a];
+        ae.l = graph.adjacent[a];
+        ae.sg = static_cast<float>(sg);
+        for (int c = 0; c < 6; ++c) ae.s[c] = static_cast<float>(se[c]);
+        for (int c = 0; c < 3; ++c) ae.h[c] = static_cast<float>(he[c]);
       }
       g.segment<6>(6 * k) += grad;
       Lambda[k].setConstant(lambda + lm);
@@ -597,17 +612,15 @@ struct NonRigidIcp::Impl {
       Vector6d out = Lambda[k].cwiseProduct(vk);
       out.tail<3>() += M[k] * vk.tail<3>();
       for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
-        const int e = graph.adjacent_edge[a];
-        const int l = graph.adjacent[a];
-        const double sg = graph.edge_i[e] == k ? 1.0 : -1.0;
-        const Vector6d vl = v.segment<6>(6 * l);
-        const Vector3d& he = h[e];
-        const Vector6d& se = s[e];
+        const AdjEntry& ae = adj[a];
+        const double sg = ae.sg;
+        const Vector6d vl = v.segment<6>(6 * ae.l);
+        const Vector3d he(ae.h[0], ae.h[1], ae.h[2]);
         // Linearized edge residual change w = J0_i v_i + J0_j v_j.
         const Vector3d wr = sg * (vk.head<3>() - vl.head<3>());
         const Vector3d wt = (vk.head<3>() + vl.head<3>()).cross(he) + sg * (vk.tail<3>() - vl.tail<3>());
-        const Vector3d sr = se.head<3>().cwiseProduct(wr);
-        const Vector3d st = se.tail<3>().cwiseProduct(wt);
+        const Vector3d sr(ae.s[0] * wr[0], ae.s[1] * wr[1], ae.s[2] * wr[2]);
+        const Vector3d st(ae.s[3] * wt[0], ae.s[4] * wt[1], ae.s[5] * wt[2]);
         out.head<3>() += sg * sr + he.cross(st);
         out.tail<3>() += sg * st;
       }

@@ -1,0 +1,100 @@
+// One frame's non-rigid registration (issue 4 target: 20k model points, 2 threads, <= 50 ms per
+// frame at the door test's accuracy). Scene: a door opening 1.5 degrees per frame beside a static
+// wall, floor and background, ray-cast analytically into a 640x480 Kinect frame. The model is
+// the frame-0 render subsampled (stride 8 / 4 / 2: about 5k / 20k / 77k points). Each timed
+// registration is the tracker's step for frame 2: model state after frame 1, warm-started with
+// frame 1's motion.
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <cmath>
+#include <map>
+#include <memory>
+
+#include "registration/nonrigid_icp.h"
+#include "tests/registration_test_scene.h"
+
+namespace {
+
+using namespace cmx;
+constexpr double kStep = 1.5 * M_PI / 180.0;
+
+struct Setup {
+  testscene::Rendered model;
+  PointCloud frame2;
+  PointCloud state1;
+  std::vector<Vector6d> warm;
+  std::unique_ptr<NonRigidIcp> icp;
+};
+
+Setup& GetSetup(int stride) {
+  static std::map<int, std::unique_ptr<Setup>> cache;
+  auto& s = cache[stride];
+  if (s) return *s;
+  s = std::make_unique<Setup>();
+  const Camera cam;  // 640x480, fx 525
+  s->model = testscene::Render(testscene::DoorScene(0.0), cam, stride);
+  const PointCloud frame1 = testscene::Render(testscene::DoorScene(kStep), cam, 1).cloud;
+  s->frame2 = testscene::Render(testscene::DoorScene(2 * kStep), cam, 1).cloud;
+  s->icp = std::make_unique<NonRigidIcp>(s->model.cloud, NonRigidIcpOptions{});
+  const NonRigidIcpResult r1 = s->icp->Register(s->model.cloud, frame1);
+  s->state1 = s->model.cloud;
+  for (size_t i = 0; i < s->state1.size(); ++i) {
+    s->state1.points[i] = r1.warped_points[i];
+    s->state1.normals[i] = r1.warped_normals[i];
+  }
+  // Constant-velocity warm start, as the tracker does: same rotation, displacement R d.
+  s->warm = r1.parameters;
+  for (auto& p : s->warm) p.tail<3>() = EulerToRotation(p[0], p[1], p[2]) * p.tail<3>();
+  return *s;
+}
+
+void BM_NonRigidFrame(benchmark::State& state) {
+  const int stride = static_cast<int>(state.range(0));
+  omp_set_num_threads(static_cast<int>(state.range(1)));
+  Setup& s = GetSetup(stride);
+  NonRigidIcpResult r;
+  std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
+  for (auto _ : state) {
+    r = s.icp->Register(s.state1, s.frame2, s.warm);
+    t_index.push_back(r.seconds_index);
+    t_corr.push_back(r.seconds_correspondences);
+    t_asm.push_back(r.seconds_assembly);
+    t_coarse.push_back(r.seconds_coarse);
+    t_cg.push_back(r.seconds_cg);
+  }
+  // End-point error against the truth (door panel, wall), as in the door test.
+  std::vector<double> door, wall;
+  const Eigen::Isometry3d T = testscene::DoorMotion(2 * kStep);
+  for (size_t i = 0; i < s.model.cloud.size(); ++i) {
+    const Eigen::Vector3d p = s.model.cloud.points[i].cast<double>();
+    if (s.model.ids[i] == testscene::kDoor) door.push_back(1e3 * (r.warped_points[i].cast<double>() - T * p).norm());
+    if (s.model.ids[i] == testscene::kWall) wall.push_back(1e3 * (r.warped_points[i].cast<double>() - p).norm());
+  }
+  state.counters["points"] = static_cast<double>(s.model.cloud.size());
+  state.counters["frame_points"] = static_cast<double>(s.frame2.size());
+  state.counters["door_epe_median_mm"] = testscene::Median(door);
+  state.counters["wall_drift_max_mm"] = testscene::Percentile(wall, 1.0);
+  state.counters["gn"] = r.gauss_newton_iterations;
+  state.counters["cg"] = r.cg_iterations;
+  state.counters["cg_rel"] = r.cg_relative_residual;
+  state.counters["ms_index"] = 1e3 * testscene::Median(t_index);
+  state.counters["ms_corr"] = 1e3 * testscene::Median(t_corr);
+  state.counters["ms_assembly"] = 1e3 * testscene::Median(t_asm);
+  state.counters["ms_coarse"] = 1e3 * testscene::Median(t_coarse);
+  state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
+}
+BENCHMARK(BM_NonRigidFrame)
+    ->ArgNames({"stride", "threads"})
+    ->Args({8, 1})
+    ->Args({8, 2})
+    ->Args({4, 1})
+    ->Args({4, 2})
+    ->Args({2, 1})
+    ->Args({2, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
