@@ -267,6 +267,8 @@ struct NonRigidIcp::Impl {
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt;
   Eigen::VectorXd rc, uc;
   bool coarse_ok = false;
+  bool coarse_cut = false;    // aggregates were cut along the warm start's discontinuities
+  std::vector<char> cut;      // per edge
 
   explicit Impl(const PointCloud& model, const NonRigidIcpOptions& o) : opt(o) {
     opt.Check();
@@ -294,9 +296,11 @@ struct NonRigidIcp::Impl {
     BuildCoarse();
   }
 
-  void BuildCoarse() {
+  // Aggregates grow only through edges not marked in `cut` (null: none cut).
+  void BuildCoarse(const std::vector<char>* cut = nullptr) {
     const int target = opt.coarse_cluster_size;
     na = 0;
+    coarse_cut = cut != nullptr;
     if (target <= 1 || n < 2 * target) return;
     agg.assign(n, -1);
     std::vector<int> queue;
@@ -313,7 +317,7 @@ struct NonRigidIcp::Impl {
         const int i = queue[head];
         for (int a = graph.offsets[i]; a < graph.offsets[i + 1] && static_cast<int>(queue.size()) < target; ++a) {
           const int j = graph.adjacent[a];
-          if (agg[j] < 0) {
+          if (agg[j] < 0 && !(cut && (*cut)[graph.adjacent_edge[a]])) {
             agg[j] = id;
             queue.push_back(j);
           }
@@ -329,6 +333,7 @@ struct NonRigidIcp::Impl {
       const int a = agg[i];
       if (sizes[a] >= small || remap[a] != a) continue;
       for (int k = graph.offsets[i]; k < graph.offsets[i + 1]; ++k) {
+        if (cut && (*cut)[graph.adjacent_edge[k]]) continue;
         const int b = agg[graph.adjacent[k]];
         if (sizes[b] >= small) {
           remap[a] = b;
@@ -840,6 +845,25 @@ struct NonRigidIcp::Impl {
       res.seconds_index = sw.seconds();
     }
     PrepareState(state);
+    if (opt.coarse_cluster_size > 1 && !initial.empty()) {
+      // Warm start: aggregates must not straddle what already moves apart (a door against its
+      // wall), or the coarse correction drags one side with the other. Cut the graph where
+      // the starting parameters differ by more than 10 delta in any component.
+      cut.assign(E, 0);
+      const double limit = 10.0 * opt.huber_delta;
+#pragma omp parallel for schedule(static)
+      for (int i = 0; i < n; ++i) Rbuf[i] = EulerToRotation(theta[i][0], theta[i][1], theta[i][2]);
+#pragma omp parallel for schedule(static)
+      for (int e = 0; e < E; ++e) {
+        const Vector6d d = EdgeResidual(e, theta, Rbuf[graph.edge_i[e]], Rbuf[graph.edge_j[e]]);
+        cut[e] = d.cwiseAbs().maxCoeff() > limit ? 1 : 0;
+      }
+      Stopwatch sb;
+      BuildCoarse(&cut);
+      res.seconds_coarse += sb.seconds();
+    } else if (coarse_cut) {
+      BuildCoarse();
+    }
     lm = opt.lm_lambda;
     int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
     int step = 0;
