@@ -36,7 +36,7 @@ struct NonRigidIcpOptions {
   double stiffness_weight = 200.0;     ///< w_stiff: weight of the stiffness term
   double huber_delta = 1e-4;           ///< delta of the Huber loss on parameter differences [rad | m]
   // Stiffness graph: fixed, built once on the frame-0 model.
-  int neighbours = 8;              ///< k of the kNN graph on the model
+  int neighbours = 6;              ///< k of the kNN graph on the model
   double sigma_reg = 0.02;         ///< radial extent of the stiffness weights w_ij [m]
   double neighbour_radius = 0.06;  ///< graph edges longer than this are dropped [m]
   // Correspondences: each warped model point -> nearest frame point, then rejection.
