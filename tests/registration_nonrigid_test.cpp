@@ -61,8 +61,12 @@ TEST(NonRigidIcp, RigidMotionRecoveredByEveryPoint) {
   // The frame at full Kinect resolution (3.8 mm spacing at 2 m).
   const auto frame = testscene::RenderBumps(Camera{}, 1, 0, T);
   ASSERT_GT(model.cloud.size(), 3000u);
+  // One frame with up to 4 cm of motion from identity: more iterations than the tracking
+  // defaults (which expect per-frame motion and a warm start).
   NonRigidIcpOptions o;
   o.max_distance = 0.08;
+  o.max_icp_iterations = 15;
+  o.max_cg_iterations = 20;
   const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), Trace());
   double worst_pos = 0, worst_rot = 0, worst_off = 0;
   std::vector<double> errs;
@@ -123,6 +127,7 @@ TEST(NonRigidIcp, DoorOpeningTenDegreesKeepsTheHingeDiscontinuity) {
   // One frame with the whole 10 degree swing: the far edge moves 10 cm.
   o.max_distance = 0.12;
   o.max_icp_iterations = 30;
+  o.max_cg_iterations = 20;
   const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), Trace());
   const DoorErrors e = DoorErrorsOf(model, r.warped_points, angle);
   RecordProperty("door_median_mm", std::to_string(e.door_median_mm));

@@ -44,9 +44,9 @@ struct NonRigidIcpOptions {
   double max_normal_angle_deg = 60;   ///< reject pairs whose normals differ by more [deg]
   double max_color_difference = 0.5;  ///< reject pairs whose RGB (in [0,1]) differ by more (Euclidean); >= 1.8 = off
   // Solver.
-  int max_icp_iterations = 10;       ///< correspondence updates per frame
+  int max_icp_iterations = 5;        ///< correspondence updates per frame
   int gauss_newton_iterations = 1;   ///< Gauss-Newton steps per correspondence update
-  int max_cg_iterations = 20;        ///< conjugate-gradient iterations per Gauss-Newton step
+  int max_cg_iterations = 10;        ///< conjugate-gradient iterations per Gauss-Newton step
   double cg_tolerance = 1e-3;        ///< CG stops at this residual relative to the right-hand side
   double convergence_threshold = 1e-4;  ///< stop when no point moves more than this in a step [m]
   double damping = 1e-6;             ///< added to the diagonal of the normal equations (keeps them definite)
