@@ -12,3 +12,4 @@ target_compile_definitions(bench_synth PRIVATE CMX_SOURCE_DIR="${CMAKE_SOURCE_DI
 cmx_add_bench(bench_robot)
 cmx_add_bench(bench_render)
 target_link_libraries(bench_render PRIVATE cmx_render)
+cmx_add_bench(bench_nonrigid)

@@ -14,6 +14,10 @@ set(CMX_CORE_SOURCES
 )
 set(CMX_REGISTRATION_SOURCES
   registration/rigid_estimation.cpp
+  registration/kdtree.cpp
+  registration/nonrigid_icp.cpp
+  registration/rigid_icp.cpp
+  registration/tracker.cpp
 )
 set(CMX_SEGMENTATION_SOURCES
   segmentation/actor_segmentation.cpp
