@@ -50,8 +50,14 @@ void AddRunCommand(CLI::App& app) {
   sub->add_option("--threads", args->threads, "OpenMP threads (default: run.threads, 0 = all cores)");
   sub->add_option("--frames", args->frames, "frame range A:B (B exclusive; A: to the end)");
   AddConfigArgs(sub, &args->config);
-  sub->footer("Options (--set stage.key=value, --config FILE.json): see `cmx options`.\n"
-              "Writes RUN/result.json, model.ply, trajectories.npy, labels.npy, contact_K.txt, object_K_poses.txt.");
+  {
+    // The footer lists every key with its default (docs/pipeline.md explains the stages).
+    PipelineOptions defaults;
+    OptionSet set;
+    BindOptions(set, defaults);
+    sub->footer("Writes RUN/result.json, model.ply, trajectories.npy, labels.npy, contact_K.txt, object_K_poses.txt.\n\n"
+                "Options (--set stage.key=value, --config FILE.json):\n" + set.Describe());
+  }
   sub->callback([args] {
     OptionSet set;
     BindOptions(set, args->options);

@@ -1,0 +1,51 @@
+// Every pipeline stage is bound under its name; bad values are rejected naming the key.
+#include <gtest/gtest.h>
+
+#include "pipeline.h"
+
+namespace cmx {
+namespace {
+
+TEST(PipelineOptions, StagesAndKeys) {
+  PipelineOptions o;
+  OptionSet set;
+  BindOptions(set, o);
+  for (const char* s : {"input", "model", "frames", "actor", "contact", "object", "run"}) EXPECT_TRUE(set.HasStage(s)) << s;
+#if CMX_HAVE_TRACKER
+  EXPECT_TRUE(set.HasStage("nonrigid"));
+#endif
+  const Json j = set.ToJson();
+  EXPECT_EQ(j["model"]["voxel_size"], 0.01);  // the model is downsampled by default
+  EXPECT_EQ(j["object"]["min_inlier_fraction"], 1.0);  // the paper's intersection
+  set.Set("object.similarity_sigma=0.02");
+  set.Set("actor.seed_pixel=10,20");
+  set.Set("run.seed=7");
+  EXPECT_EQ(o.object.similarity_sigma, 0.02);
+  EXPECT_EQ(o.actor.seed_pixel, (std::vector<int>{10, 20}));
+  EXPECT_EQ(o.run.seed, 7ul);
+  set.Check();
+}
+
+TEST(PipelineOptions, BadValuesNameTheKey) {
+  auto expect_error = [](const std::string& assignment, const std::string& key) {
+    PipelineOptions o;
+    OptionSet set;
+    BindOptions(set, o);
+    try {
+      set.Set(assignment);
+      set.Check();
+      FAIL() << assignment << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  expect_error("contact.exit_threshold=0.001", "exit_threshold");
+  expect_error("object.min_inlier_fraction=1.5", "min_inlier_fraction");
+  expect_error("actor.rule=colour", "rule");
+  expect_error("actor.seed_pixel=1,2,3", "seed_pixel");
+  expect_error("run.end_frame=0", "end_frame");
+  expect_error("object.no_such_key=1", "no_such_key");
+}
+
+}  // namespace
+}  // namespace cmx
