@@ -28,6 +28,10 @@ PipelineOptions TestOptions() {
   PipelineOptions o;
   o.model.pixel_stride = 1;
   o.model.voxel_size = 0.01;
+  // The box arm is 6 mm thick (its visible front face is 6 mm from what its back touches):
+  // thresholds for that, not for a hand (defaults).
+  o.contact.enter_threshold = 0.015;
+  o.contact.exit_threshold = 0.02;
   return o;
 }
 

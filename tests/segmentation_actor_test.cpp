@@ -11,7 +11,7 @@ namespace {
 
 struct Scene {
   PointCloud model;
-  std::vector<int> part;  // 0 wall, 1 object, 2 actor, 3 speck
+  std::vector<int> part;  // 0 wall, 1 object, 2 actor, 3 speck, 4 finger (cut off from the actor)
   PointTrajectories traj;
 };
 
@@ -39,12 +39,13 @@ Scene MakeScene(int frames = 10) {
   AddGrid(&s, 1, {-0.05f, -0.05f, 1.3f}, 10, 10, 0.01f, blue);
   AddGrid(&s, 2, {0.1f, 0.0f, 1.1f}, 15, 6, 0.01f, skin);
   AddGrid(&s, 3, {-0.25f, 0.15f, 1.0f}, 3, 2, 0.01f, skin);
+  AddGrid(&s, 4, {0.27f, 0.0f, 1.1f}, 3, 2, 0.01f, skin);  // 3 cm beyond the actor's end
   const int n = static_cast<int>(s.model.size());
   s.traj = PointTrajectories(frames, n);
   for (int t = 0; t < frames; ++t)
     for (int i = 0; i < n; ++i) {
       Eigen::Vector3f p = s.model.points[i];
-      if (s.part[i] == 2) p.x() -= 0.015f * t;
+      if (s.part[i] == 2 || s.part[i] == 4) p.x() -= 0.015f * t;
       if (s.part[i] == 1 && t >= 5) p.z() -= 0.05f * (t - 4);
       if (s.part[i] == 3 && t >= 1) p.y() += 0.1f;
       s.traj.at(t, i) = p;
@@ -58,9 +59,9 @@ TEST(ActorSegmentation, ProximityComponentsBySize) {
   const Scene s = MakeScene();
   std::vector<int> sizes;
   const std::vector<int> comp = ProximityComponents(s.model.points, 0.015, &sizes);
-  EXPECT_EQ(sizes, (std::vector<int>{2400, 100, 90, 6}));
+  EXPECT_EQ(sizes, (std::vector<int>{2400, 100, 90, 6, 6}));
   for (size_t i = 0; i < comp.size(); ++i) {
-    const int expected[] = {0, 1, 2, 3};
+    const int expected[] = {0, 1, 2, 3, 4};
     EXPECT_EQ(comp[i], expected[s.part[i]]);
   }
   // Below the sampling distance every point is alone; far above it everything is one component.
@@ -88,11 +89,16 @@ TEST(ActorSegmentation, PicksTheComponentThatMovesFirst) {
   o.rule = "motion";
   const ActorSegmentationResult r = SegmentActor(in, o);
   EXPECT_EQ(r.rule, "motion");
-  ASSERT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 2));
-  for (size_t i = 0; i < s.part.size(); ++i) EXPECT_EQ(r.is_actor[i], s.part[i] == 2 ? 1 : 0);
+  // The actor and the finger cut off from it (moving with it, near it); not the speck, which
+  // moved too but is small and far.
+  ASSERT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 2) + CountPart(s, 4));
+  for (size_t i = 0; i < s.part.size(); ++i) EXPECT_EQ(r.is_actor[i], s.part[i] == 2 || s.part[i] == 4 ? 1 : 0);
   EXPECT_EQ(r.component_motion_onset[r.actor_component], 1);
-  // The speck moved too, but is below min_component_points.
+  EXPECT_EQ(r.merged_components, (std::vector<int>{4}));
   EXPECT_EQ(r.component_sizes[r.component[2400 + 100 + 90]], 6);
+  // Without merging: only the main component.
+  o.merge_frames = -1;
+  EXPECT_EQ(static_cast<int>(SegmentActor(in, o).actor_indices.size()), CountPart(s, 2));
 }
 
 TEST(ActorSegmentation, MotionRuleIgnoresLaterLargerMotion) {
@@ -112,7 +118,7 @@ TEST(ActorSegmentation, SkinRuleWithoutTrajectories) {
   o.proximity_threshold = 0.015;
   const ActorSegmentationResult r = SegmentActor({&s.model, nullptr, 640, 480}, o);
   EXPECT_EQ(r.rule, "skin");
-  EXPECT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 2));
+  EXPECT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 2));  // no trajectories: no merging
   EXPECT_GE(r.component_skin_fraction[r.actor_component], 0.99);
   EXPECT_LE(r.component_skin_fraction[r.component[0]], 0.01);  // the grey wall
   EXPECT_EQ(s.part[r.seed_point], 2);

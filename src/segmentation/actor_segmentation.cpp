@@ -24,6 +24,8 @@ void ActorSegmentationOptions::Check() const {
   CheckNonNegative("seed_max_pixel_distance", seed_max_pixel_distance);
   CheckPositive("motion_threshold", motion_threshold);
   CheckRange("min_skin_fraction", min_skin_fraction, 0.0, 1.0);
+  CheckRange("merge_frames", merge_frames, -1, 1000);
+  CheckNonNegative("merge_radius", merge_radius);
 }
 
 namespace {
@@ -276,8 +278,44 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
     }
   }
 
+  // Pieces of the actor cut off by a gap larger than the threshold (a finger, the far side of
+  // the arm) move with it from the start; the object moves only after a contact, which takes
+  // the actor longer than a few frames from rest. So components near the actor that start to
+  // move within merge_frames of its own motion onset join it.
   res.is_actor.assign(n, 0);
   res.actor_indices = members[res.actor_component];
+  auto median_displacement = [&](int c, int t) {
+    std::vector<float> d;
+    for (int i : members[c]) d.push_back((traj->at(t, i) - traj->at(0, i)).norm());
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    return static_cast<double>(d[d.size() / 2]);
+  };
+  if (traj && traj->frames >= 2 && options.merge_frames >= 0) {
+    int t0 = -1;
+    for (int t = 1; t < traj->frames && t0 < 0; ++t)
+      if (median_displacement(res.actor_component, t) > options.motion_threshold) t0 = t;
+    if (t0 > 0) {
+      std::vector<Eigen::Vector3f> actor_pts;
+      for (int i : members[res.actor_component]) actor_pts.push_back(model.points[i]);
+      detail::PointIndex index(actor_pts);
+      const float r2 = static_cast<float>(options.merge_radius * options.merge_radius);
+      const int t_end = std::min(traj->frames - 1, t0 + options.merge_frames);
+      for (int c = 0; c < nc; ++c) {
+        if (c == res.actor_component) continue;
+        float dmin = std::numeric_limits<float>::infinity();
+        for (int i : members[c]) dmin = std::min(dmin, index.Nearest(model.points[i]).second);
+        if (dmin > r2) continue;
+        for (int t = 1; t <= t_end; ++t)
+          if (median_displacement(c, t) > options.motion_threshold) {
+            res.component_motion_onset[c] = t;
+            res.merged_components.push_back(c);
+            res.actor_indices.insert(res.actor_indices.end(), members[c].begin(), members[c].end());
+            break;
+          }
+      }
+      std::sort(res.actor_indices.begin(), res.actor_indices.end());
+    }
+  }
   for (int i : res.actor_indices) res.is_actor[i] = 1;
   return res;
 }

@@ -12,13 +12,15 @@
 namespace cmx {
 
 struct ActorSegmentationOptions {
-  double proximity_threshold = 0.02;  ///< graph edge when two frame-0 points are closer than this [m]
+  double proximity_threshold = 0.03;  ///< graph edge when two frame-0 points are closer than this [m] (the actor must start farther from everything)
   int min_component_points = 50;      ///< components smaller than this are never the actor
   std::string rule = "auto";          ///< "auto" (motion, else skin) | "motion" | "skin"; a seed pixel overrides
   std::vector<int> seed_pixel;        ///< manual seed "u,v" in frame-0 pixels (empty = automatic)
   double seed_max_pixel_distance = 8; ///< the seed's model point must lie this close to the seed pixel [px]
   double motion_threshold = 0.01;     ///< motion rule: a component moves once its median displacement exceeds [m]
   double min_skin_fraction = 0.3;     ///< skin rule: least fraction of skin-coloured points in the actor's component
+  int merge_frames = 3;               ///< components starting to move within this many frames of the actor join it [frames]
+  double merge_radius = 0.15;         ///< ... if they lie this close to the actor's component at frame 0 [m]
 
   template <class F>
   void ForEachField(F&& f) {
@@ -29,6 +31,8 @@ struct ActorSegmentationOptions {
     f("seed_max_pixel_distance", seed_max_pixel_distance, "seed pixel to nearest model point [px]");
     f("motion_threshold", motion_threshold, "motion rule: median displacement that counts as moving [m]");
     f("min_skin_fraction", min_skin_fraction, "skin rule: least skin-coloured fraction of the actor component");
+    f("merge_frames", merge_frames, "components moving within this many frames of the actor join it (-1 = never)");
+    f("merge_radius", merge_radius, "... when this close to the actor at frame 0 [m]");
   }
   void Check() const;
 };
@@ -42,9 +46,10 @@ struct ActorSegmentationInput {
 struct ActorSegmentationResult {
   std::vector<int> component;           ///< per model point: its component id (0 = largest)
   std::vector<int> component_sizes;     ///< points per component, descending
-  int actor_component = -1;
+  int actor_component = -1;           ///< the chosen component
+  std::vector<int> merged_components;  ///< further components moving with it (fingers cut off by a gap), ascending
   std::vector<uint8_t> is_actor;        ///< per model point: 1 actor, 0 background
-  std::vector<int> actor_indices;       ///< model indices of the actor, ascending
+  std::vector<int> actor_indices;       ///< model indices of the actor (chosen + merged components), ascending
   std::string rule;                     ///< how the actor was chosen: "seed_pixel" | "motion" | "skin"
   int seed_point = -1;                  ///< model index of the seed (seed pixel / strongest skin response), -1 if none
   std::vector<int> component_motion_onset;     ///< per component: first frame it moves (-1 = not before the actor / never)
