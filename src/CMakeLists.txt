@@ -26,6 +26,11 @@ set(CMX_MOTION_SOURCES
   motion/object_motion.cpp
 )
 set(CMX_ROBOT_SOURCES
+  robot/articulation.cpp
+  robot/articulation_metrics.cpp
+  robot/cylinder_refine.cpp
+  robot/handle_detection.cpp
+  robot/robot.cpp
 )
 set(CMX_PIPELINE_SOURCES
   pipeline.cpp

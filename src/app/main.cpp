@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   cmx::app::AddRunCommand(app);
   cmx::app::AddEvalCommand(app);
   cmx::app::AddReportCommand(app);
+  cmx::app::AddSynthCommand(app);
+  cmx::app::AddRenderCommand(app);
 
   // CLI11 reads an unknown word as a stray positional; name it instead.
   for (int i = 1; i < argc; ++i) {
