@@ -176,8 +176,8 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     res.segment = res.cluster;
   }
 
-  // 5. Optional refit on the segment: least squares over its inliers of that frame (all of it
-  //    under the strict intersection), more points than the cluster, so less noise.
+  // 5. Optional refit on the segment: least squares over its points that fit the frame's motion,
+  //    more points than the cluster, so less noise.
   if (options.refit_poses && res.segment.size() >= 3) {
     std::vector<int> seg_pos;  // positions of segment points in `background`
     {
@@ -189,12 +189,20 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     }
 #pragma omp parallel for schedule(dynamic, 1)
     for (int f = 1; f < frames; ++f) {
+      // Segment points that fit this frame's RANSAC motion within the RANSAC threshold: the
+      // segment may hold a few points that never moved far enough to be rejected (next to a
+      // hinge), which would bias least squares (measured: door, exact trajectories, 0.4 mm
+      // instead of 0 with all segment points).
+      const Eigen::Isometry3f T = res.motion[f].cast<float>();
+      const float rt2 = static_cast<float>(options.ransac_threshold * options.ransac_threshold);
       std::vector<Eigen::Vector3f> a, b;
-      for (int k : seg_pos)
-        if (inlier[f - 1][k]) {
-          a.push_back(traj.at(on, background[k]));
-          b.push_back(traj.at(on + f, background[k]));
+      for (int k : seg_pos) {
+        const Eigen::Vector3f p0 = traj.at(on, background[k]), pt = traj.at(on + f, background[k]);
+        if (inlier[f - 1][k] && (T * p0 - pt).squaredNorm() < rt2) {
+          a.push_back(p0);
+          b.push_back(pt);
         }
+      }
       if (a.size() >= 3) res.motion[f] = EstimateRigidUmeyama(a, b);
     }
   }
