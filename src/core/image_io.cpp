@@ -45,6 +45,8 @@ void WritePixels(const std::string& path, int width, int height, int channels, T
   ImageSpec spec(width, height, channels, type);
   if (ext == ".png") spec.attribute("png:compressionLevel", 3);
   if (ext == ".exr") spec.attribute("compression", "zip");
+  // A fixed stamp: the same image must give the same bytes (OpenImageIO would write the time).
+  spec.attribute("DateTime", "2000:01:01 00:00:00");
   if (!out->open(tmp, spec)) Fail(path, "cannot open for writing: " + out->geterror());
   if (!out->write_image(type, data)) Fail(path, "write failed: " + out->geterror());
   out->close();
