@@ -6,6 +6,8 @@ add_executable(cmx_app
   cmd_demo.cpp
   cmd_eval.cpp
   cmd_report.cpp
+  cmd_sweep.cpp
+  cmd_bench.cpp
 )
 set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_include_directories(cmx_app PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})

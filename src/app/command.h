@@ -25,5 +25,7 @@ void AddInfoCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
+void AddSweepCommand(CLI::App& app);
+void AddBenchCommand(CLI::App& app);
 
 }  // namespace cmx::app

@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
   cmx::app::AddDemoCommand(app);
   cmx::app::AddEvalCommand(app);
   cmx::app::AddReportCommand(app);
+  cmx::app::AddSweepCommand(app);
+  cmx::app::AddBenchCommand(app);
 
   // CLI11 reads an unknown word as a stray positional; name it instead.
   for (int i = 1; i < argc; ++i) {
