@@ -363,8 +363,9 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
 
     // Segmentation IoU over model points.
     std::vector<int> pred_seg;
+    const int label = di.contains("label") && di["label"].is_number_integer() ? di["label"].get<int>() : d + 2;  // k + 1, k from 1
     for (int i = 0; i < P; ++i)
-      if (labels[static_cast<size_t>(i)] == static_cast<uint8_t>(d + 2)) pred_seg.push_back(i);
+      if (labels[static_cast<size_t>(i)] == label) pred_seg.push_back(i);
     m["segmentation_iou"] = IndexSetIoU(pred_seg, true_seg);
     m["predicted_segment_size"] = static_cast<int>(pred_seg.size());
 
@@ -434,6 +435,15 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   Json fr = Json::array(), e_all = Json::array(), e_act = Json::array(), e_obj = Json::array(), e_bg = Json::array();
   Json cd_est = Json::array(), cd_true = Json::array();
   std::vector<Eigen::Vector3f> a_est, b_est, a_true, b_true;
+  // The run's own per-frame actor-to-background distance (result.json contact.min_distance [m])
+  // when it wrote one: that is what its contact detection thresholded. Else from the trajectories.
+  std::vector<double> run_distance;
+  {
+    const Json& md = result.contains("contact") && result["contact"].is_object() && result["contact"].contains("min_distance")
+                         ? result["contact"]["min_distance"] : Json();
+    if (md.is_array() && static_cast<int>(md.size()) == F)
+      for (const Json& x : md) run_distance.push_back(x.is_number() ? x.get<double>() : NAN);
+  }
   for (int t = 0; t < F; ++t) {
     const int f = f0 + t;
     const std::vector<Eigen::Isometry3d> mot = part_motions(f);
@@ -461,7 +471,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     e_obj.push_back(mean(kObject));
     e_bg.push_back(mean(kBackground));
     if (options.contact_distance_series) {
-      cd_est.push_back(Num(1000.0 * MinDistance(a_est, b_est)));
+      cd_est.push_back(run_distance.empty() ? Num(1000.0 * MinDistance(a_est, b_est)) : Num(1000.0 * run_distance[static_cast<size_t>(t)]));
       cd_true.push_back(Num(1000.0 * MinDistance(a_true, b_true)));
     }
   }
@@ -514,6 +524,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   frames_json["tracking_epe_mm"] = {{"all", e_all}, {"actor", e_act}, {"background", e_bg}, {"object", e_obj}};
   frames_json["contact_threshold_mm"] = 1000.0 * gt.contact_threshold;
   frames_json["contact_distance_mm"] = {{"estimated", cd_est}, {"true", cd_true}};
+  frames_json["contact_distance_source"] = run_distance.empty() ? "trajectories" : "result.json contact.min_distance";
   Json tiv = Json::array(), div = Json::array();
   for (const auto& iv : true_iv) tiv.push_back({iv.first, iv.last});
   for (const auto& iv : det_iv) div.push_back({iv.first, iv.last});

@@ -361,6 +361,21 @@ TEST_F(EvalEvaluate, WritesMetricsFiles) {
   EXPECT_NE(FormatMetricsTable(m).find("segmentation IoU"), std::string::npos);
 }
 
+TEST_F(EvalEvaluate, UsesTheRunsOwnContactDistanceAndLabel) {
+  const std::string run = root_ + "/run_own";
+  WriteRun(run);
+  Json r = ReadJsonFile(run + "/result.json");
+  Json md = Json::array();
+  for (int t = 0; t < kFrames; ++t) md.push_back(0.001 * t);
+  r["contact"] = {{"min_distance", md}};
+  r["interactions"][0]["label"] = 5;  // no point has label 5: the predicted segment is empty
+  WriteJsonFile(run + "/result.json", r);
+  const EvaluationResult e = EvaluateRunDetailed(root_ + "/seq", run);
+  EXPECT_NEAR(e.frames["contact_distance_mm"]["estimated"][7].get<double>(), 7.0, 1e-9);
+  EXPECT_EQ(e.frames["contact_distance_source"], "result.json contact.min_distance");
+  EXPECT_NEAR(e.metrics["interactions"][0]["segmentation_iou"].get<double>(), 0.0, 1e-12);
+}
+
 void ExpectThrowWith(const std::function<void()>& f, const std::string& needle) {
   try {
     f();
