@@ -290,8 +290,10 @@ void WriteRunPlots(const Row& r, const std::string& dir, std::vector<std::string
 
 }  // namespace
 
-ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptions& options) {
-  options.Check();
+namespace {
+
+// Every metrics.json under the folders as a table row; a clear error when there is none.
+std::vector<Row> LoadRows(const std::vector<std::string>& dirs) {
   if (dirs.empty()) throw std::runtime_error("report: no folders given");
   const std::vector<std::string> metric_files = FindMetricsFiles(dirs);
   if (metric_files.empty()) {
@@ -299,7 +301,6 @@ ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptio
     for (const auto& d : dirs) list += (list.empty() ? "" : ", ") + d;
     throw std::runtime_error("no metrics.json under " + list + ": run `cmx eval SEQ/ RUN/` first");
   }
-
   const auto& cols = Columns();
   std::vector<Row> rows;
   std::set<std::string> slugs;
@@ -328,6 +329,15 @@ ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptio
     r.slug = slug;
     rows.push_back(std::move(r));
   }
+  return rows;
+}
+
+}  // namespace
+
+ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptions& options) {
+  options.Check();
+  const auto& cols = Columns();
+  std::vector<Row> rows = LoadRows(dirs);
 
   // Sweep axes: parameters whose value differs between runs.
   std::set<std::string> all_keys;
@@ -569,6 +579,72 @@ ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptio
   out.table = table;
   out.markdown = md.str();
   return out;
+}
+
+Json CheckRegression(const std::vector<std::string>& dirs, const Json& thresholds, const std::string& source) {
+  if (!thresholds.is_object() || !thresholds.contains("checks") || !thresholds["checks"].is_array())
+    throw std::runtime_error(source + ": expected {\"checks\": [{\"scene\", \"noise\", \"metric\", \"min\" | \"max\"}, ...]}");
+  const std::vector<Row> rows = LoadRows(dirs);
+  const auto& cols = Columns();
+  Json out = Json::object();
+  Json results = Json::array();
+  int failed = 0;
+  for (size_t k = 0; k < thresholds["checks"].size(); ++k) {
+    const Json& c = thresholds["checks"][k];
+    const std::string where = source + ": checks[" + std::to_string(k) + "]";
+    const std::string metric = c.value("metric", std::string());
+    size_t col = 0;
+    while (col < cols.size() && cols[col].name != metric) ++col;
+    if (col == cols.size()) throw std::runtime_error(where + ": unknown metric \"" + metric + "\" (use a column of cmx report)");
+    const bool has_min = c.contains("min"), has_max = c.contains("max");
+    if (has_min == has_max) throw std::runtime_error(where + ": give exactly one of \"min\" or \"max\"");
+    const double limit = (has_min ? c["min"] : c["max"]).get<double>();
+    const std::string scene = c.value("scene", std::string("*")), noise = c.value("noise", std::string("*"));
+    int matched = 0;
+    for (const Row& r : rows) {
+      if ((scene != "*" && r.scene != scene) || (noise != "*" && r.noise != noise)) continue;
+      ++matched;
+      const double v = r.values[col];
+      // No value (e.g. no detection, so no pose error) fails a check: it cannot show it holds.
+      const bool ok = std::isfinite(v) && (has_min ? v >= limit : v <= limit);
+      Json e = {{"metric", metric}, {"scene", r.scene}, {"noise", r.noise}, {"seed", r.seed}, {"run", r.run},
+                {"value", std::isfinite(v) ? Json(v) : Json(nullptr)}, {has_min ? "min" : "max", limit}, {"passed", ok}};
+      if (!ok) {
+        ++failed;
+        e["by"] = std::isfinite(v) ? Json(has_min ? limit - v : v - limit) : Json(nullptr);
+      }
+      results.push_back(e);
+    }
+    if (matched == 0) {
+      ++failed;
+      results.push_back({{"metric", metric}, {"scene", scene}, {"noise", noise}, {"passed", false}, {"error", "no run matches"}});
+    }
+  }
+  out["passed"] = failed == 0;
+  out["failed"] = failed;
+  out["results"] = results;
+  return out;
+}
+
+std::string FormatRegression(const Json& r) {
+  std::ostringstream s;
+  const size_t n = r["results"].size();
+  if (r["passed"].get<bool>()) {
+    s << "regression check: all " << n << " checks passed\n";
+    return s.str();
+  }
+  s << "regression check: " << r["failed"].get<int>() << " of " << n << " checks FAILED\n";
+  s << "| metric | scene | noise | seed | value | limit | by | run |\n|---|---|---|---|---:|---:|---:|---|\n";
+  for (const Json& e : r["results"]) {
+    if (e["passed"].get<bool>()) continue;
+    const std::string limit = e.contains("min") ? ">= " + Fixed(e["min"].get<double>(), 3) : e.contains("max") ? "<= " + Fixed(e["max"].get<double>(), 3) : "";
+    s << "| " << e["metric"].get<std::string>() << " | " << e["scene"].get<std::string>() << " | " << e["noise"].get<std::string>() << " | "
+      << Text(e.value("seed", Json(""))) << " | "
+      << (e.contains("value") && e["value"].is_number() ? Fixed(e["value"].get<double>(), 3) : e.contains("error") ? e["error"].get<std::string>() : "no value")
+      << " | " << limit << " | " << (e.contains("by") && e["by"].is_number() ? Fixed(e["by"].get<double>(), 3) : "") << " | "
+      << Text(e.value("run", Json(""))) << " |\n";
+  }
+  return s.str();
 }
 
 }  // namespace cmx

@@ -51,4 +51,14 @@ std::vector<std::pair<std::string, double>> HeadlineMetrics(const Json& metrics)
 /// True when a larger value of the headline column is better (IoU, recall, detected, fps).
 bool HigherIsBetter(const std::string& column);
 
+/// Regression check of the runs under `dirs` against thresholds
+/// {"checks": [{"scene": "drawer_open" | "*", "noise": "none" | "*", "metric": <report column>,
+///              "min": x | "max": x}, ...]}: every matching run must satisfy every check (a
+/// missing value fails; a check that matches no run fails). Returns {"passed", "failed",
+/// "results": [{metric, scene, noise, seed, run, value, min|max, passed, by}]}; throws
+/// naming `source` on a malformed thresholds file.
+Json CheckRegression(const std::vector<std::string>& dirs, const Json& thresholds, const std::string& source = "thresholds");
+/// A table of what regressed and by how much (or one line when all passed).
+std::string FormatRegression(const Json& result);
+
 }  // namespace cmx

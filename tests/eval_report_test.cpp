@@ -107,6 +107,35 @@ TEST(EvalReport, SweepAxesAndBestCell) {
   fs::remove_all(d);
 }
 
+TEST(EvalReport, RegressionCheckSaysWhatRegressedAndByHowMuch) {
+  const std::string d = TempDir("regress");
+  WriteMetrics(d + "/r1/metrics.json", Metrics("drawer", 1, 12.0, 0.8, 200));
+  WriteMetrics(d + "/r2/metrics.json", Metrics("door", 1, 7.0, 0.5, 200));
+  const Json thresholds = {{"checks",
+                            {{{"scene", "*"}, {"noise", "*"}, {"metric", "add_mm"}, {"max", 10.0}},
+                             {{"scene", "drawer"}, {"noise", "none"}, {"metric", "seg_iou"}, {"min", 0.75}},
+                             {{"scene", "pitcher"}, {"metric", "seg_iou"}, {"min", 0.5}}}}};
+  const Json r = CheckRegression({d}, thresholds);
+  EXPECT_FALSE(r["passed"].get<bool>());
+  EXPECT_EQ(r["failed"], 2);  // drawer ADD 12 > 10 (by 2), and no pitcher run at all
+  bool saw = false;
+  for (const Json& e : r["results"])
+    if (!e["passed"].get<bool>() && e["metric"] == "add_mm") {
+      saw = true;
+      EXPECT_EQ(e["scene"], "drawer");
+      EXPECT_NEAR(e["by"].get<double>(), 2.0, 1e-12);
+    }
+  EXPECT_TRUE(saw);
+  const std::string table = FormatRegression(r);
+  EXPECT_NE(table.find("2 of 4 checks FAILED"), std::string::npos) << table;
+  EXPECT_NE(table.find("| add_mm | drawer | none | 1 | 12.000 | <= 10.000 | 2.000 |"), std::string::npos) << table;
+  const Json ok = CheckRegression({d}, {{"checks", {{{"metric", "add_mm"}, {"max", 20.0}}}}});
+  EXPECT_TRUE(ok["passed"].get<bool>());
+  EXPECT_THROW(CheckRegression({d}, {{"checks", {{{"metric", "nope"}, {"max", 1.0}}}}}), std::runtime_error);
+  EXPECT_THROW(CheckRegression({d}, {{"checks", {{{"metric", "add_mm"}, {"max", 1.0}, {"min", 0.0}}}}}), std::runtime_error);
+  fs::remove_all(d);
+}
+
 TEST(EvalReport, PlotsDrawTheirSeries) {
   PlotPanel p;
   p.title = "test";

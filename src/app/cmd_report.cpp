@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "app/command.h"
+#include "core/fs.h"
 #include "core/log.h"
 #include "eval/report.h"
 
@@ -12,6 +13,7 @@ namespace cmx::app {
 void AddReportCommand(CLI::App& app) {
   struct Args {
     std::vector<std::string> dirs;
+    std::string check;
     ConfigArgs config;
     ReportOptions report;
   };
@@ -20,6 +22,8 @@ void AddReportCommand(CLI::App& app) {
   sub->add_option("DIR", args->dirs, "folders holding RUN/metrics.json (searched recursively)")->required();
   sub->add_option("--out", args->report.out_dir, "output folder")->capture_default_str();
   sub->add_option("--name", args->report.name, "file stem of the tables")->capture_default_str();
+  sub->add_option("--check", args->check, "regression thresholds (e.g. tests/regression_thresholds.json): exit 1 and print what regressed")
+      ->check(CLI::ExistingFile);
   sub->add_flag("--no-plots", [args](int64_t) { args->report.plots = false; }, "tables only");
   AddConfigArgs(sub, &args->config);
   sub->callback([args] {
@@ -32,12 +36,20 @@ void AddReportCommand(CLI::App& app) {
       cmd += " --out " + args->report.out_dir;
       if (args->report.name != "report") cmd += " --name " + args->report.name;
       if (!args->report.plots) cmd += " --no-plots";
+      if (!args->check.empty()) cmd += " --check " + args->check;
       args->report.command = cmd;
     }
     const ReportResult r = WriteReport(args->dirs, args->report);
     std::cout << r.markdown;
     LogInfo("merged " + std::to_string(r.runs) + " runs into " + args->report.out_dir + "/" + args->report.name +
             ".{md,csv,json} (" + std::to_string(r.files.size() - 3) + " plots)");
+    if (!args->check.empty()) {
+      const Json reg = CheckRegression(args->dirs, ReadJsonFile(args->check), args->check);
+      WriteJsonFile(args->report.out_dir + "/regression.json", reg);
+      std::cout << "\n" << FormatRegression(reg);
+      if (!reg["passed"].get<bool>())
+        throw std::runtime_error("regression: " + std::to_string(reg["failed"].get<int>()) + " checks failed (" + args->report.out_dir + "/regression.json)");
+    }
   });
 }
 
