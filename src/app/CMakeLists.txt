@@ -4,6 +4,7 @@ add_executable(cmx_app
   command.cpp
   cmd_info.cpp
   cmd_demo.cpp
+  cmd_run.cpp
   cmd_eval.cpp
   cmd_report.cpp
   cmd_sweep.cpp

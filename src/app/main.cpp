@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   // The subcommand table: only what exists is listed.
   cmx::app::AddInfoCommand(app);
   cmx::app::AddDemoCommand(app);
+  cmx::app::AddRunCommand(app);
   cmx::app::AddEvalCommand(app);
   cmx::app::AddReportCommand(app);
   cmx::app::AddSweepCommand(app);
