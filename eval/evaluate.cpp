@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iomanip>
 #include <nanoflann.hpp>
 #include <sstream>
@@ -163,6 +164,12 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
         Fail(result_file, s.str());
       }
     }
+  }
+  if (rs.contains("folder") && rs["folder"].is_string()) {  // moved folders are fine: only a hint
+    std::error_code e1, e2;
+    const auto a = std::filesystem::weakly_canonical(rs["folder"].get<std::string>(), e1);
+    const auto b = std::filesystem::weakly_canonical(seq_dir, e2);
+    if (!e1 && !e2 && a != b) LogVerbose("eval: the run was made from " + a.string() + ", scoring against " + b.string());
   }
   const RgbdSequenceReader seq(seq_dir);
   if (seq.size() != gt.frames)
