@@ -576,7 +576,7 @@ const Json& At(const Json& j, std::initializer_list<const char*> path) {
 
 std::string FormatMetricsTable(const Json& m) {
   std::ostringstream s;
-  auto row = [&](const std::string& name, const std::string& value) { s << "  " << std::left << std::setw(34) << name << value << "\n"; };
+  auto row = [&](const std::string& name, const std::string& value) { s << "  " << std::left << std::setw(36) << name << value << "\n"; };
   s << "scene " << Fmt(m.value("scene", Json(""))) << ", " << Fmt(At(m, {"frames"})) << " frames, noise " << Fmt(At(m, {"noise"}))
     << ", seed " << Fmt(At(m, {"seed"})) << "\n";
   const Json ints = m.value("interactions", Json::array());
@@ -596,7 +596,7 @@ std::string FormatMetricsTable(const Json& m) {
   row("false interactions", Fmt(At(m, {"false_interactions"})));
   row("actor IoU", Fmt(At(m, {"actor_iou"}), 3));
   for (const char* c : {"all", "actor", "background", "object"})
-    row(std::string("tracking EPE ") + c + " mean/median/p90 [mm]",
+    row(std::string("EPE ") + c + " mean/median/p90 [mm]",
         Fmt(At(m, {"tracking_epe_mm", c, "mean"})) + " / " + Fmt(At(m, {"tracking_epe_mm", c, "median"})) + " / " +
             Fmt(At(m, {"tracking_epe_mm", c, "p90"})));
   row("runtime total [s] / fps", Fmt(At(m, {"runtime_s", "total"})) + " / " + Fmt(At(m, {"fps"})));

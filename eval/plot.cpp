@@ -56,7 +56,7 @@ ColorImage ToImage(const cv::Mat& m) {
 }
 
 void DrawPanel(cv::Mat& img, const PlotPanel& p, cv::Rect area) {
-  const int left = 70, right = 150, top = 28, bottom = 44;
+  const int left = 84, right = 150, top = 28, bottom = 44;
   const cv::Rect plot(area.x + left, area.y + top, area.width - left - right, area.height - top - bottom);
   Text(img, p.title, {area.x + left, area.y + 18}, 0.5);
 

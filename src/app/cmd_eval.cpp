@@ -33,7 +33,7 @@ void AddEvalCommand(CLI::App& app) {
     Stopwatch watch;
     const EvaluationResult r = EvaluateRunDetailed(args->seq, args->run, args->eval);
     WriteEvaluation(args->run, r);
-    std::cout << FormatMetricsTable(r.metrics);
+    std::cout << FormatMetricsTable(r.metrics) << std::flush;
     LogInfo("wrote " + args->run + "/metrics.json and metrics_frames.json (" + std::to_string(watch.seconds()).substr(0, 4) + " s)");
   });
 }

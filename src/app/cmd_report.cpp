@@ -40,7 +40,7 @@ void AddReportCommand(CLI::App& app) {
       args->report.command = cmd;
     }
     const ReportResult r = WriteReport(args->dirs, args->report);
-    std::cout << r.markdown;
+    std::cout << r.markdown << std::flush;
     LogInfo("merged " + std::to_string(r.runs) + " runs into " + args->report.out_dir + "/" + args->report.name +
             ".{md,csv,json} (" + std::to_string(r.files.size() - 3) + " plots)");
     if (!args->check.empty()) {
