@@ -14,6 +14,10 @@ set(CMX_CORE_SOURCES
 )
 set(CMX_REGISTRATION_SOURCES
   registration/rigid_estimation.cpp
+  registration/kdtree.cpp
+  registration/nonrigid_icp.cpp
+  registration/rigid_icp.cpp
+  registration/tracker.cpp
 )
 set(CMX_SEGMENTATION_SOURCES
   segmentation/actor_segmentation.cpp
@@ -26,6 +30,11 @@ set(CMX_MOTION_SOURCES
   motion/object_motion.cpp
 )
 set(CMX_ROBOT_SOURCES
+  robot/articulation.cpp
+  robot/articulation_metrics.cpp
+  robot/cylinder_refine.cpp
+  robot/handle_detection.cpp
+  robot/robot.cpp
 )
 set(CMX_PIPELINE_SOURCES
   pipeline.cpp

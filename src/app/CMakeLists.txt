@@ -7,10 +7,12 @@ add_executable(cmx_app
   cmd_run.cpp
   cmd_eval.cpp
   cmd_report.cpp
+  cmd_synth.cpp
+  cmd_render.cpp
   cmd_sweep.cpp
   cmd_bench.cpp
 )
 set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_include_directories(cmx_app PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
-target_link_libraries(cmx_app PRIVATE cmxlib cmx_synth cmx_eval CLI11::CLI11)
+target_link_libraries(cmx_app PRIVATE cmxlib cmx_synth cmx_eval cmx_render CLI11::CLI11)
 cmx_warnings(cmx_app)

@@ -26,6 +26,8 @@ void AddDemoCommand(CLI::App& app);
 void AddRunCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
+void AddSynthCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);
 void AddSweepCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);
 

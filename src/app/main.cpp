@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   cmx::app::AddRunCommand(app);
   cmx::app::AddEvalCommand(app);
   cmx::app::AddReportCommand(app);
+  cmx::app::AddSynthCommand(app);
+  cmx::app::AddRenderCommand(app);
   cmx::app::AddSweepCommand(app);
   cmx::app::AddBenchCommand(app);
 

@@ -1,0 +1,1027 @@
+#include "registration/nonrigid_icp.h"
+
+#include <omp.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/check.h"
+#include "core/log.h"
+#include "registration/kdtree.h"
+
+namespace cmx {
+
+void NonRigidIcpOptions::Check() const {
+  CheckNonNegative("nonrigid.point_to_point_weight", point_to_point_weight);
+  CheckNonNegative("nonrigid.stiffness_weight", stiffness_weight);
+  CheckPositive("nonrigid.huber_delta", huber_delta);
+  CheckRange("nonrigid.neighbours", neighbours, 1, 64);
+  CheckPositive("nonrigid.sigma_reg", sigma_reg);
+  CheckPositive("nonrigid.neighbour_radius", neighbour_radius);
+  CheckPositive("nonrigid.max_distance", max_distance);
+  CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
+  CheckNonNegative("nonrigid.max_color_difference", max_color_difference);
+  CheckRange("nonrigid.max_icp_iterations", max_icp_iterations, 1, 1000);
+  CheckRange("nonrigid.gauss_newton_iterations", gauss_newton_iterations, 1, 100);
+  CheckRange("nonrigid.max_cg_iterations", max_cg_iterations, 1, 100000);
+  CheckRange("nonrigid.cg_tolerance", cg_tolerance, 1e-12, 1.0);
+  CheckNonNegative("nonrigid.convergence_threshold", convergence_threshold);
+  CheckNonNegative("nonrigid.damping", damping);
+  CheckRange("nonrigid.lm_lambda", lm_lambda, 0.0, 1e6);
+  CheckRange("nonrigid.coarse_cluster_size", coarse_cluster_size, 0, 1000000);
+}
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using Eigen::Vector3f;
+
+// Points per chunk of the deterministic reductions: partial sums per fixed chunk, summed in
+// chunk order, give the same result on any thread count.
+constexpr int kChunk = 256;
+
+int Chunks(int n) { return (n + kChunk - 1) / kChunk; }
+
+// R = Rz(g) Ry(b) Rx(a) and its derivatives by a, b, g.
+struct EulerRotation {
+  Matrix3d R, dA, dB, dG;
+};
+
+EulerRotation EulerWithDerivatives(double a, double b, double g) {
+  const double ca = std::cos(a), sa = std::sin(a), cb = std::cos(b), sb = std::sin(b), cg = std::cos(g),
+               sg = std::sin(g);
+  Matrix3d Rx, Ry, Rz, dRx, dRy, dRz;
+  Rx << 1, 0, 0, 0, ca, -sa, 0, sa, ca;
+  Ry << cb, 0, sb, 0, 1, 0, -sb, 0, cb;
+  Rz << cg, -sg, 0, sg, cg, 0, 0, 0, 1;
+  dRx << 0, 0, 0, 0, -sa, -ca, 0, ca, -sa;
+  dRy << -sb, 0, cb, 0, 0, 0, -cb, 0, -sb;
+  dRz << -sg, -cg, 0, cg, -sg, 0, 0, 0, 0;
+  EulerRotation e;
+  const Matrix3d RzRy = Rz * Ry;
+  e.R = RzRy * Rx;
+  e.dA = RzRy * dRx;
+  e.dB = Rz * dRy * Rx;
+  e.dG = dRz * Ry * Rx;
+  return e;
+}
+
+// Huber loss L(d) = d^2/2 (|d| <= delta), delta (|d| - delta/2) beyond; its IRLS weight
+// w(d) = L'(d) / d = 1 or delta / |d|, so that d^2 w / 2 has L's gradient at d.
+inline double Huber(double d, double delta) {
+  const double a = std::abs(d);
+  return a <= delta ? 0.5 * d * d : delta * (a - 0.5 * delta);
+}
+inline double HuberWeight(double d, double delta) {
+  const double a = std::abs(d);
+  return a <= delta ? 1.0 : delta / a;
+}
+
+bool HasColors(const PointCloud& c) { return !c.colors.empty() && c.colors.size() == c.points.size(); }
+
+}  // namespace
+
+Eigen::Matrix3d EulerToRotation(double alpha, double beta, double gamma) {
+  return (Eigen::AngleAxisd(gamma, Vector3d::UnitZ()) * Eigen::AngleAxisd(beta, Vector3d::UnitY()) *
+          Eigen::AngleAxisd(alpha, Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Isometry3d WarpParamsToIsometry(const Vector6d& params, const Eigen::Vector3d& x) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const Matrix3d R = EulerToRotation(params[0], params[1], params[2]);
+  T.linear() = R;
+  T.translation() = x + params.tail<3>() - R * x;
+  return T;
+}
+
+Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d& x) {
+  const Matrix3d R = T.linear();
+  // R = Rz(g) Ry(b) Rx(a): R(2,0) = -sin b, R(2,1) = cos b sin a, R(2,2) = cos b cos a,
+  // R(1,0) = sin g cos b, R(0,0) = cos g cos b.
+  Vector6d p;
+  p[1] = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
+  p[0] = std::atan2(R(2, 1), R(2, 2));
+  p[2] = std::atan2(R(1, 0), R(0, 0));
+  p.tail<3>() = T.translation() - x + R * x;
+  return p;
+}
+
+void CheckRegistrationCloud(const PointCloud& cloud, const char* what) {
+  const size_t n = cloud.points.size();
+  if (n == 0) throw std::invalid_argument(std::string(what) + " is empty (no valid depth?)");
+  if (n < 3) {
+    throw std::invalid_argument(std::string(what) + " has " + std::to_string(n) +
+                                " point(s); registration needs at least 3 non-collinear points");
+  }
+  if (cloud.normals.size() != n) {
+    throw std::invalid_argument(std::string(what) + " has " + std::to_string(cloud.normals.size()) +
+                                " normals for " + std::to_string(n) + " points");
+  }
+  if (!cloud.colors.empty() && cloud.colors.size() != n) {
+    throw std::invalid_argument(std::string(what) + " has " + std::to_string(cloud.colors.size()) +
+                                " colors for " + std::to_string(n) + " points");
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    if (!cloud.points[i].allFinite() || !cloud.normals[i].allFinite()) {
+      throw std::invalid_argument(std::string(what) + ": point " + std::to_string(i) + " is not finite");
+    }
+    if (!(cloud.normals[i].squaredNorm() > 0.25f)) {
+      throw std::invalid_argument(std::string(what) + ": normal " + std::to_string(i) + " is not a unit vector");
+    }
+    mean += cloud.points[i].cast<double>();
+  }
+  mean /= static_cast<double>(n);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d d = cloud.points[i].cast<double>() - mean;
+    cov += d * d.transpose();
+  }
+  cov /= static_cast<double>(n);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov, Eigen::EigenvaluesOnly);
+  const Eigen::Vector3d ev = es.eigenvalues();  // ascending
+  // Spread across the line below ~1 um (or 1e-6 of the extent): the points are collinear and
+  // a warp field (or even a rigid pose) is not determined.
+  if (!(ev[1] > 1e-12 && ev[1] > 1e-12 * ev[2])) {
+    throw std::invalid_argument(std::string(what) + ": all points are collinear (or coincide); cannot register");
+  }
+}
+
+StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options) {
+  options.Check();
+  const int n = static_cast<int>(points.size());
+  StiffnessGraph g;
+  g.points = n;
+  g.offsets.assign(static_cast<size_t>(n) + 1, 0);
+  if (n < 2) return g;
+  const int k = std::min(options.neighbours, n - 1);
+  const float r2 = static_cast<float>(options.neighbour_radius * options.neighbour_radius);
+  const double inv2s2 = 1.0 / (2.0 * options.sigma_reg * options.sigma_reg);
+  PointKdTree tree(points);
+  // Directed kNN pairs (i, j in N(i)), stored as (min, max) so both directions of a pair meet.
+  std::vector<std::pair<long long, double>> directed(static_cast<size_t>(n) * k, {-1, 0.0});
+#pragma omp parallel
+  {
+    std::vector<int> idx(static_cast<size_t>(k) + 1);
+    std::vector<float> d2(static_cast<size_t>(k) + 1);
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      const int found = tree.Knn(points[i], k + 1, idx.data(), d2.data());
+      int used = 0;
+      for (int m = 0; m < found && used < k; ++m) {
+        const int j = idx[m];
+        if (j == i) continue;
+        auto& slot = directed[static_cast<size_t>(i) * k + used++];
+        if (d2[m] > r2) continue;
+        const long long a = std::min(i, j), b = std::max(i, j);
+        slot = {a * n + b, std::exp(-static_cast<double>(d2[m]) * inv2s2)};
+      }
+    }
+  }
+  directed.erase(std::remove_if(directed.begin(), directed.end(), [](const auto& e) { return e.first < 0; }),
+                 directed.end());
+  std::sort(directed.begin(), directed.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (size_t m = 0; m < directed.size();) {
+    size_t e = m;
+    double w = 0;
+    while (e < directed.size() && directed[e].first == directed[m].first) w += directed[e++].second;
+    g.edge_i.push_back(static_cast<int>(directed[m].first / n));
+    g.edge_j.push_back(static_cast<int>(directed[m].first % n));
+    g.weight.push_back(w);
+    m = e;
+  }
+  for (size_t e = 0; e < g.edges(); ++e) {
+    ++g.offsets[g.edge_i[e] + 1];
+    ++g.offsets[g.edge_j[e] + 1];
+  }
+  for (int p = 0; p < n; ++p) g.offsets[p + 1] += g.offsets[p];
+  g.adjacent.resize(g.offsets[n]);
+  g.adjacent_edge.resize(g.offsets[n]);
+  std::vector<int> fill(g.offsets.begin(), g.offsets.end() - 1);
+  for (size_t e = 0; e < g.edges(); ++e) {
+    const int a = g.edge_i[e], b = g.edge_j[e];
+    g.adjacent[fill[a]] = b;
+    g.adjacent_edge[fill[a]++] = static_cast<int>(e);
+    g.adjacent[fill[b]] = a;
+    g.adjacent_edge[fill[b]++] = static_cast<int>(e);
+  }
+  return g;
+}
+
+struct NonRigidIcp::Impl {
+  NonRigidIcpOptions opt;
+  StiffnessGraph graph;
+  int n = 0;
+  int E = 0;
+
+  // Buffers, sized once in the constructor (no allocation per iteration or per frame).
+  std::vector<Vector6d> theta;    // current parameters (angles, displacement) about the state points
+  std::vector<EulerRotation> rot;  // R and its derivatives at theta, per point
+  std::vector<Matrix3d> M;        // data block m m^T + w_point I (zero without a pair)
+  std::vector<Matrix6d> Pinv;     // block-Jacobi preconditioner: inverse of the diagonal block
+  std::vector<Vector6d> Lambda;   // per point: diagonal damping (damping + LM lambda)
+  std::vector<Vector6d> theta_saved;
+  std::vector<Matrix3d> Rbuf;     // rotations for energy evaluation
+  double lm = 0;                  // current Levenberg-Marquardt factor
+  std::vector<Vector6d> s;        // per edge: IRLS stiffness weight of each component
+  std::vector<Vector6d> sd;       // per edge: s (.) residual
+  std::vector<Vector3d> h;        // per edge: (x_j - x_i) / 2 in the current state
+  // Per adjacency entry (CSR order), what the matrix-free product needs, contiguous so the CG
+  // streams through it: neighbour, edge sign, IRLS weights, half edge vector.
+  struct AdjEntry {
+    int l;
+    float sg;
+    float s[6];
+    float h[3];
+  };
+  std::vector<AdjEntry> adj;
+  Eigen::VectorXd g, x, r, z, p, q;  // 6n each
+  std::vector<double> partial_a, partial_b;
+  std::vector<int> corr;
+  std::vector<Vector3f> warped, warped_n;
+
+  // Coarse level of the preconditioner: aggregates of graph-connected points, each moved by
+  // one rigid increment (prolongation P_i u = (u_rot, u_t + u_rot x (x_i - c_a))), which the
+  // stiffness term does not penalize inside an aggregate. A_c = P^T H P is solved exactly
+  // (sparse Cholesky, pattern analysed once). The low-frequency modes of the stiff graph,
+  // which block-Jacobi CG needs hundreds of iterations for, live in this space.
+  int na = 0;
+  std::vector<int> agg, agg_offsets, agg_members;
+  std::vector<int> cpair_a, cpair_b, cpair_offsets, cpair_edges;
+  std::vector<int> agg_pair_offsets, agg_pairs;
+  std::vector<Vector3d> agg_centre;
+  Eigen::SparseMatrix<double> Ac;  // lower triangle
+  std::vector<int> diag_index;     // 21 per aggregate (r >= c)
+  std::vector<int> off_index;      // 36 per coarse pair: block (b, a), b > a
+  std::vector<Matrix6d> pair_aa, pair_bb, pair_ba;
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt;
+  Eigen::VectorXd rc, uc;
+  bool coarse_ok = false;
+  bool coarse_cut = false;    // aggregates were cut along the warm start's discontinuities
+  std::vector<char> cut;      // per edge
+
+  explicit Impl(const PointCloud& model, const NonRigidIcpOptions& o) : opt(o) {
+    opt.Check();
+    CheckRegistrationCloud(model, "non-rigid ICP model");
+    n = static_cast<int>(model.size());
+    graph = BuildStiffnessGraph(model.points, opt);
+    E = static_cast<int>(graph.edges());
+    theta.assign(n, Vector6d::Zero());
+    rot.resize(n);
+    M.resize(n);
+    Pinv.resize(n);
+    Lambda.resize(n);
+    theta_saved.resize(n);
+    Rbuf.resize(n);
+    s.resize(E);
+    sd.resize(E);
+    h.resize(E);
+    adj.resize(graph.adjacent.size());
+    for (Eigen::VectorXd* v : {&g, &x, &r, &z, &p, &q}) v->setZero(6 * static_cast<Eigen::Index>(n));
+    partial_a.resize(std::max(Chunks(n), Chunks(E)));
+    partial_b.resize(partial_a.size());
+    corr.assign(n, -1);
+    warped.resize(n);
+    warped_n.resize(n);
+    BuildCoarse();
+  }
+
+  // Aggregates grow only through edges not marked in `cut` (null: none cut).
+  void BuildCoarse(const std::vector<char>* cut = nullptr) {
+    const int target = opt.coarse_cluster_size;
+    na = 0;
+    coarse_cut = cut != nullptr;
+    if (target <= 1 || n < 2 * target) return;
+    agg.assign(n, -1);
+    std::vector<int> queue;
+    queue.reserve(n);
+    std::vector<int> sizes;
+    // Breadth-first growth from seeds in point order (raster order for back-projected clouds).
+    for (int seed = 0; seed < n; ++seed) {
+      if (agg[seed] >= 0) continue;
+      const int id = na++;
+      queue.clear();
+      queue.push_back(seed);
+      agg[seed] = id;
+      for (size_t head = 0; head < queue.size() && static_cast<int>(queue.size()) < target; ++head) {
+        const int i = queue[head];
+        for (int a = graph.offsets[i]; a < graph.offsets[i + 1] && static_cast<int>(queue.size()) < target; ++a) {
+          const int j = graph.adjacent[a];
+          if (agg[j] < 0 && !(cut && (*cut)[graph.adjacent_edge[a]])) {
+            agg[j] = id;
+            queue.push_back(j);
+          }
+        }
+      }
+      sizes.push_back(static_cast<int>(queue.size()));
+    }
+    // Fold small leftovers into a neighbouring full-size aggregate.
+    const int small = std::max(1, target / 4);
+    std::vector<int> remap(na);
+    for (int a = 0; a < na; ++a) remap[a] = a;
+    for (int i = 0; i < n; ++i) {
+      const int a = agg[i];
+      if (sizes[a] >= small || remap[a] != a) continue;
+      for (int k = graph.offsets[i]; k < graph.offsets[i + 1]; ++k) {
+        if (cut && (*cut)[graph.adjacent_edge[k]]) continue;
+        const int b = agg[graph.adjacent[k]];
+        if (sizes[b] >= small) {
+          remap[a] = b;
+          break;
+        }
+      }
+    }
+    std::vector<int> compact(na, -1);
+    int m = 0;
+    for (int a = 0; a < na; ++a)
+      if (remap[a] == a) compact[a] = m++;
+    for (int i = 0; i < n; ++i) agg[i] = compact[remap[agg[i]]];
+    na = m;
+    agg_offsets.assign(na + 1, 0);
+    for (int i = 0; i < n; ++i) ++agg_offsets[agg[i] + 1];
+    for (int a = 0; a < na; ++a) agg_offsets[a + 1] += agg_offsets[a];
+    agg_members.resize(n);
+    {
+      std::vector<int> fill(agg_offsets.begin(), agg_offsets.end() - 1);
+      for (int i = 0; i < n; ++i) agg_members[fill[agg[i]]++] = i;
+    }
+    // Coarse pairs: aggregates joined by at least one fine edge, with their fine edges.
+    std::vector<std::pair<long long, int>> keyed;
+    for (int e = 0; e < E; ++e) {
+      const int a = agg[graph.edge_i[e]], b = agg[graph.edge_j[e]];
+      if (a == b) continue;
+      keyed.emplace_back(static_cast<long long>(std::min(a, b)) * na + std::max(a, b), e);
+    }
+    std::sort(keyed.begin(), keyed.end());
+    cpair_a.clear();
+    cpair_b.clear();
+    cpair_offsets.assign(1, 0);
+    cpair_edges.clear();
+    for (size_t k = 0; k < keyed.size(); ++k) {
+      if (k == 0 || keyed[k].first != keyed[k - 1].first) {
+        if (k > 0) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
+        cpair_a.push_back(static_cast<int>(keyed[k].first / na));
+        cpair_b.push_back(static_cast<int>(keyed[k].first % na));
+      }
+      cpair_edges.push_back(keyed[k].second);
+    }
+    if (!keyed.empty()) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
+    const int np = static_cast<int>(cpair_a.size());
+    agg_pair_offsets.assign(na + 1, 0);
+    for (int k = 0; k < np; ++k) {
+      ++agg_pair_offsets[cpair_a[k] + 1];
+      ++agg_pair_offsets[cpair_b[k] + 1];
+    }
+    for (int a = 0; a < na; ++a) agg_pair_offsets[a + 1] += agg_pair_offsets[a];
+    agg_pairs.resize(agg_pair_offsets[na]);
+    {
+      std::vector<int> fill(agg_pair_offsets.begin(), agg_pair_offsets.end() - 1);
+      for (int k = 0; k < np; ++k) {
+        agg_pairs[fill[cpair_a[k]]++] = k;
+        agg_pairs[fill[cpair_b[k]]++] = k;
+      }
+    }
+    // Sparsity pattern (lower triangle): dense 6x6 blocks on the diagonal and per coarse pair.
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(static_cast<size_t>(na) * 21 + static_cast<size_t>(np) * 36);
+    for (int a = 0; a < na; ++a)
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c <= rr; ++c) trip.emplace_back(6 * a + rr, 6 * a + c, 1.0);
+    for (int k = 0; k < np; ++k)
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c < 6; ++c) trip.emplace_back(6 * cpair_b[k] + rr, 6 * cpair_a[k] + c, 0.0);
+    Ac.resize(6 * na, 6 * na);
+    Ac.setFromTriplets(trip.begin(), trip.end());
+    Ac.makeCompressed();
+    auto index_of = [&](int row, int col) {
+      const int* inner = Ac.innerIndexPtr();
+      const int* begin = inner + Ac.outerIndexPtr()[col];
+      const int* end = inner + Ac.outerIndexPtr()[col + 1];
+      return static_cast<int>(std::lower_bound(begin, end, row) - inner);
+    };
+    diag_index.resize(static_cast<size_t>(na) * 21);
+    for (int a = 0; a < na; ++a) {
+      int k = 0;
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c <= rr; ++c) diag_index[21 * a + k++] = index_of(6 * a + rr, 6 * a + c);
+    }
+    off_index.resize(static_cast<size_t>(np) * 36);
+    for (int k = 0; k < np; ++k)
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c < 6; ++c) off_index[36 * k + 6 * rr + c] = index_of(6 * cpair_b[k] + rr, 6 * cpair_a[k] + c);
+    pair_aa.resize(np);
+    pair_bb.resize(np);
+    pair_ba.resize(np);
+    agg_centre.resize(na);
+    llt.analyzePattern(Ac);
+    rc.setZero(6 * na);
+    uc.setZero(6 * na);
+  }
+
+  void CheckInput(const PointCloud& state, const PointCloud& frame) const {
+    if (static_cast<int>(state.size()) != n) {
+      throw std::invalid_argument("non-rigid ICP: model state has " + std::to_string(state.size()) +
+                                  " points, the model has " + std::to_string(n));
+    }
+    CheckRegistrationCloud(state, "non-rigid ICP model state");
+    CheckRegistrationCloud(frame, "non-rigid ICP frame");
+  }
+
+  void SetInitial(const std::vector<Vector6d>& initial) {
+    if (initial.empty()) {
+      std::fill(theta.begin(), theta.end(), Vector6d::Zero());
+      return;
+    }
+    if (static_cast<int>(initial.size()) != n) {
+      throw std::invalid_argument("non-rigid ICP: initial parameters for " + std::to_string(initial.size()) +
+                                  " points, the model has " + std::to_string(n));
+    }
+    for (int i = 0; i < n; ++i) {
+      if (!initial[i].allFinite()) throw std::invalid_argument("non-rigid ICP: initial parameters are not finite");
+      theta[i] = initial[i];
+    }
+  }
+
+  // Per-state geometry: half edge vectors and aggregate centres.
+  void PrepareState(const PointCloud& state) {
+#pragma omp parallel for schedule(static)
+    for (int e = 0; e < E; ++e) {
+      h[e] = 0.5 * (state.points[graph.edge_j[e]] - state.points[graph.edge_i[e]]).cast<double>();
+    }
+#pragma omp parallel for schedule(static)
+    for (int a = 0; a < na; ++a) {
+      Vector3d c = Vector3d::Zero();
+      for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) c += state.points[agg_members[k]].cast<double>();
+      agg_centre[a] = c / static_cast<double>(agg_offsets[a + 1] - agg_offsets[a]);
+    }
+  }
+
+  void ComputeWarp(const PointCloud& state) {
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      const Matrix3d R = EulerToRotation(theta[i][0], theta[i][1], theta[i][2]);
+      warped[i] = (state.points[i].cast<double>() + theta[i].tail<3>()).cast<float>();
+      warped_n[i] = (R * state.normals[i].cast<double>()).cast<float>();
+    }
+  }
+
+  int UpdateCorrespondences(const PointCloud& state, const PointCloud& frame, const PointKdTree& tree) {
+    const float max_d2 = static_cast<float>(opt.max_distance * opt.max_distance);
+    const float min_cos = static_cast<float>(std::cos(opt.max_normal_angle_deg * M_PI / 180.0));
+    const bool use_color = opt.max_color_difference < 1.8 && HasColors(state) && HasColors(frame);
+    const float max_c2 = static_cast<float>(opt.max_color_difference * opt.max_color_difference);
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      int j = tree.Nearest(warped[i], max_d2);
+      if (j >= 0 && warped_n[i].dot(frame.normals[j]) < min_cos) j = -1;
+      if (j >= 0 && use_color && (state.colors[i] - frame.colors[j]).squaredNorm() > max_c2) j = -1;
+      corr[i] = j;
+    }
+    return static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
+  }
+
+  // Stiffness residual of edge e at theta: (angles_i - angles_j, d_i - d_j + (R_i + R_j - 2I) h).
+  Vector6d EdgeResidual(int e, const std::vector<Vector6d>& th, const Matrix3d& Ri, const Matrix3d& Rj) const {
+    const int i = graph.edge_i[e], j = graph.edge_j[e];
+    Vector6d d;
+    d.head<3>() = th[i].head<3>() - th[j].head<3>();
+    d.tail<3>() = th[i].tail<3>() - th[j].tail<3>() + (Ri + Rj - 2.0 * Matrix3d::Identity()) * h[e];
+    return d;
+  }
+
+  // Linearizes E at theta: fills M, g, Pinv, s, sd and returns E(theta).
+  //
+  // Data pair (i, y, normal m): r = x_i + d_i - y, energy r^T (m m^T + w_point I) r; only d_i
+  // enters, so the block is M_i on the displacement part and the gradient half is M_i r.
+  // Edge e = (i, j), residual D (above), energy w_stiff W_e sum_c L(D_c). IRLS replaces L(D_c) by
+  // w_c D_c^2 / 2 (same gradient), giving per component s_c = w_stiff W_e w_c / 2 in the halved
+  // normal equations. Jacobians: dD/dtheta_i = [[I, 0], [G_i, I]], dD/dtheta_j = [[-I, 0], [G_j, -I]]
+  // with G_k = [dR_k/dalpha h, dR_k/dbeta h, dR_k/dgamma h]. The gradient uses these exactly; the
+  // Gauss-Newton matrix uses G_k at zero angles, G0 v = v x h (per-frame angles are small, and
+  // the matrix stays SPD and cheap to apply: only s and h per edge).
+  double Assemble(const PointCloud& state, const PointCloud& frame) {
+    const double wpt = opt.point_to_point_weight;
+    const int chunks = Chunks(n);
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < chunks; ++ch) {
+      double e_sum = 0;
+      const int end = std::min(n, (ch + 1) * kChunk);
+      for (int i = ch * kChunk; i < end; ++i) {
+        rot[i] = EulerWithDerivatives(theta[i][0], theta[i][1], theta[i][2]);
+        auto gi = g.segment<6>(6 * i);
+        gi.setZero();
+        const int j = corr[i];
+        if (j < 0) {
+          M[i].setZero();
+          continue;
+        }
+        const Vector3d res = state.points[i].cast<double>() + theta[i].tail<3>() - frame.points[j].cast<double>();
+        const Vector3d m = frame.normals[j].cast<double>();
+        Matrix3d Mi = m * m.transpose();
+        Mi.diagonal().array() += wpt;
+        M[i] = Mi;
+        gi.tail<3>() = Mi * res;
+        const double rn = m.dot(res);
+        e_sum += rn * rn + wpt * res.squaredNorm();
+      }
+      partial_a[ch] = e_sum;
+    }
+    double energy = 0;
+    for (int ch = 0; ch < chunks; ++ch) energy += partial_a[ch];
+
+    const int echunks = Chunks(E);
+    const double delta = opt.huber_delta, ws = opt.stiffness_weight;
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < echunks; ++ch) {
+      double e_sum = 0;
+      const int end = std::min(E, (ch + 1) * kChunk);
+      for (int e = ch * kChunk; e < end; ++e) {
+        const Vector6d d = EdgeResidual(e, theta, rot[graph.edge_i[e]].R, rot[graph.edge_j[e]].R);
+        const double W = ws * graph.weight[e];
+        double L = 0;
+        for (int k = 0; k < 6; ++k) {
+          L += Huber(d[k], delta);
+          s[e][k] = 0.5 * W * HuberWeight(d[k], delta);
+        }
+        sd[e] = s[e].cwiseProduct(d);
+        e_sum += W * L;
+      }
+      partial_a[ch] = e_sum;
+    }
+    for (int ch = 0; ch < echunks; ++ch) energy += partial_a[ch];
+
+    // Stiffness into each point's gradient and diagonal block; block-Jacobi preconditioner.
+    const double lambda = opt.damping;
+#pragma omp parallel for schedule(static)
+    for (int k = 0; k < n; ++k) {
+      Matrix6d H = Matrix6d::Zero();
+      H.bottomRightCorner<3, 3>() = M[k];
+      Vector6d grad = Vector6d::Zero();
+      const EulerRotation& er = rot[k];
+      for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
+        const int e = graph.adjacent_edge[a];
+        const double sg = graph.edge_i[e] == k ? 1.0 : -1.0;
+        const Vector3d& he = h[e];
+        const Vector6d& sde = sd[e];
+        // Exact gradient: J_k^T S D = (sg sd_rot + G_k^T sd_t, sg sd_t).
+        grad[0] += sg * sde[0] + (er.dA * he).dot(sde.tail<3>());
+        grad[1] += sg * sde[1] + (er.dB * he).dot(sde.tail<3>());
+        grad[2] += sg * sde[2] + (er.dG * he).dot(sde.tail<3>());
+        grad.tail<3>() += sg * sde.tail<3>();
+        // Gauss-Newton block J0^T S J0 = [[S_r + G0^T S_t G0, sg G0^T S_t], [sg S_t G0, S_t]].
+        Matrix3d G0;
+        G0 << 0, he.z(), -he.y(), -he.z(), 0, he.x(), he.y(), -he.x(), 0;  // G0 v = v x h
+        const Vector6d& se = s[e];
+        const Eigen::DiagonalMatrix<double, 3> St(se[3], se[4], se[5]);
+        const Matrix3d StG0 = St * G0;
+        H.topLeftCorner<3, 3>() += G0.transpose() * StG0;
+        H.topLeftCorner<3, 3>().diagonal() += se.head<3>();
+        H.bottomLeftCorner<3, 3>() += sg * StG0;
+        H.topRightCorner<3, 3>() += sg * StG0.transpose();
+        H.bottomRightCorner<3, 3>().diagonal() += se.tail<3>();
+        AdjEntry& ae = adj[a];
+        ae.l = graph.adjacent[a];
+        ae.sg = static_cast<float>(sg);
+        for (int c = 0; c < 6; ++c) ae.s[c] = static_cast<float>(se[c]);
+        for (int c = 0; c < 3; ++c) ae.h[c] = static_cast<float>(he[c]);
+      }
+      g.segment<6>(6 * k) += grad;
+      Lambda[k].setConstant(lambda + lm);
+      H.diagonal() += Lambda[k];
+      Eigen::LLT<Matrix6d> llt6(H);
+      if (llt6.info() == Eigen::Success) {
+        Pinv[k] = llt6.solve(Matrix6d::Identity());
+      } else {
+        Pinv[k] = H.diagonal().cwiseMax(1e-12).cwiseInverse().asDiagonal();
+      }
+    }
+    return energy;
+  }
+
+  // q = H v over a chunk of points; returns sum v . q over the chunk.
+  // (H v)_k = Lambda_k v_k + (0, M_k v_k,t) + sum_e J0_k^T S_e (J0_i v_i + J0_j v_j).
+  double ApplyChunk(const Eigen::VectorXd& v, int begin, int end) {
+    double dot = 0;
+    for (int k = begin; k < end; ++k) {
+      const Vector6d vk = v.segment<6>(6 * k);
+      Vector6d out = Lambda[k].cwiseProduct(vk);
+      out.tail<3>() += M[k] * vk.tail<3>();
+      for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
+        const AdjEntry& ae = adj[a];
+        const double sg = ae.sg;
+        const Vector6d vl = v.segment<6>(6 * ae.l);
+        const Vector3d he(ae.h[0], ae.h[1], ae.h[2]);
+        // Linearized edge residual change w = J0_i v_i + J0_j v_j.
+        const Vector3d wr = sg * (vk.head<3>() - vl.head<3>());
+        const Vector3d wt = (vk.head<3>() + vl.head<3>()).cross(he) + sg * (vk.tail<3>() - vl.tail<3>());
+        const Vector3d sr(ae.s[0] * wr[0], ae.s[1] * wr[1], ae.s[2] * wr[2]);
+        const Vector3d st(ae.s[3] * wt[0], ae.s[4] * wt[1], ae.s[5] * wt[2]);
+        out.head<3>() += sg * sr + he.cross(st);
+        out.tail<3>() += sg * st;
+      }
+      q.segment<6>(6 * k) = out;
+      dot += vk.dot(out);
+    }
+    return dot;
+  }
+
+  // Fills A_c = P^T H P from the current weights and factorizes it. P_i = [[I, 0], [B_i, I]],
+  // B_i u = u x (x_i - c_a). Edges inside an aggregate contribute nothing (a rigid increment
+  // leaves their linearized residual at zero); an edge between aggregates adds K^T S K with
+  // K_k = J0_k P_k = [[sg I, 0], [G0 + sg B_k, sg I]].
+  void FactorCoarse(const PointCloud& state) {
+    coarse_ok = false;
+    if (na == 0) return;
+    double* val = Ac.valuePtr();
+    const int np = static_cast<int>(cpair_a.size());
+    auto K_of = [&](int k, int e, double sg) {
+      const Vector3d& he = h[e];
+      Matrix3d G0;
+      G0 << 0, he.z(), -he.y(), -he.z(), 0, he.x(), he.y(), -he.x(), 0;
+      const Vector3d qv = state.points[k].cast<double>() - agg_centre[agg[k]];
+      Matrix3d B;  // B u = u x q
+      B << 0, qv.z(), -qv.y(), -qv.z(), 0, qv.x(), qv.y(), -qv.x(), 0;
+      Matrix6d K = Matrix6d::Zero();
+      K.topLeftCorner<3, 3>().diagonal().setConstant(sg);
+      K.bottomRightCorner<3, 3>().diagonal().setConstant(sg);
+      K.bottomLeftCorner<3, 3>() = G0 + sg * B;
+      return K;
+    };
+#pragma omp parallel for schedule(static)
+    for (int k = 0; k < np; ++k) {
+      Matrix6d aa = Matrix6d::Zero(), bb = Matrix6d::Zero(), ba = Matrix6d::Zero();
+      for (int m = cpair_offsets[k]; m < cpair_offsets[k + 1]; ++m) {
+        const int e = cpair_edges[m];
+        const int i = graph.edge_i[e], j = graph.edge_j[e];
+        const Matrix6d Ki = K_of(i, e, 1.0), Kj = K_of(j, e, -1.0);
+        const Eigen::DiagonalMatrix<double, 6> S(s[e]);
+        const bool i_in_a = agg[i] == cpair_a[k];
+        const Matrix6d& Ka = i_in_a ? Ki : Kj;
+        const Matrix6d& Kb = i_in_a ? Kj : Ki;
+        const Matrix6d SKa = S * Ka, SKb = S * Kb;
+        aa += Ka.transpose() * SKa;
+        bb += Kb.transpose() * SKb;
+        ba += Kb.transpose() * SKa;
+      }
+      pair_aa[k] = aa;
+      pair_bb[k] = bb;
+      pair_ba[k] = ba;
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c < 6; ++c) val[off_index[36 * k + 6 * rr + c]] = ba(rr, c);
+    }
+#pragma omp parallel for schedule(static)
+    for (int a = 0; a < na; ++a) {
+      Matrix6d D = Matrix6d::Zero();
+      for (int m = agg_offsets[a]; m < agg_offsets[a + 1]; ++m) {
+        const int i = agg_members[m];
+        const Vector3d qv = state.points[i].cast<double>() - agg_centre[a];
+        Matrix3d B;
+        B << 0, qv.z(), -qv.y(), -qv.z(), 0, qv.x(), qv.y(), -qv.x(), 0;
+        Matrix3d Mt = M[i];
+        Mt.diagonal() += Lambda[i].tail<3>();
+        // P^T diag(Lambda_rot, M + Lambda_t) P.
+        const Matrix3d MB = Mt * B;
+        D.topLeftCorner<3, 3>() += B.transpose() * MB;
+        D.topLeftCorner<3, 3>().diagonal() += Lambda[i].head<3>();
+        D.topRightCorner<3, 3>() += MB.transpose();
+        D.bottomLeftCorner<3, 3>() += MB;
+        D.bottomRightCorner<3, 3>() += Mt;
+      }
+      for (int m = agg_pair_offsets[a]; m < agg_pair_offsets[a + 1]; ++m) {
+        const int k = agg_pairs[m];
+        D += cpair_a[k] == a ? pair_aa[k] : pair_bb[k];
+      }
+      int m = 0;
+      for (int rr = 0; rr < 6; ++rr)
+        for (int c = 0; c <= rr; ++c) val[diag_index[21 * a + m++]] = D(rr, c);
+    }
+    llt.factorize(Ac);
+    coarse_ok = llt.info() == Eigen::Success;
+  }
+
+  // z = M^-1 r (block-Jacobi + coarse correction); the chunks' r . z into partial_b.
+  void Precondition(const PointCloud& state) {
+    const int chunks = Chunks(n);
+    if (coarse_ok) {
+#pragma omp parallel for schedule(static)
+      for (int a = 0; a < na; ++a) {
+        Vector6d sum = Vector6d::Zero();
+        for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) {
+          const int i = agg_members[k];
+          const Vector3d rt = r.segment<3>(6 * i + 3);
+          const Vector3d qv = state.points[i].cast<double>() - agg_centre[a];
+          sum.head<3>() += r.segment<3>(6 * i) + qv.cross(rt);  // B^T r_t = q x r_t
+          sum.tail<3>() += rt;
+        }
+        rc.segment<6>(6 * a) = sum;
+      }
+      uc = llt.solve(rc);
+    }
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < chunks; ++ch) {
+      double sz = 0;
+      const int end = std::min(n, (ch + 1) * kChunk);
+      for (int i = ch * kChunk; i < end; ++i) {
+        Vector6d zi = Pinv[i] * r.segment<6>(6 * i);
+        if (coarse_ok) {
+          const int a = agg[i];
+          const Vector3d ur = uc.segment<3>(6 * a);
+          zi.head<3>() += ur;
+          zi.tail<3>() += uc.segment<3>(6 * a + 3) + ur.cross(state.points[i].cast<double>() - agg_centre[a]);
+        }
+        z.segment<6>(6 * i) = zi;
+        sz += r.segment<6>(6 * i).dot(zi);
+      }
+      partial_b[ch] = sz;
+    }
+  }
+
+  // Preconditioned CG on H x = -g from x = 0. Returns iterations; rel = |r| / |g| at exit.
+  int ConjugateGradient(const PointCloud& state, double* rel) {
+    const int chunks = Chunks(n);
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < chunks; ++ch) {
+      double sb = 0;
+      const int end = std::min(n, (ch + 1) * kChunk);
+      for (int i = ch * kChunk; i < end; ++i) {
+        x.segment<6>(6 * i).setZero();
+        r.segment<6>(6 * i) = -g.segment<6>(6 * i);
+        sb += r.segment<6>(6 * i).squaredNorm();
+      }
+      partial_a[ch] = sb;
+    }
+    double bb = 0;
+    for (int ch = 0; ch < chunks; ++ch) bb += partial_a[ch];
+    const double bnorm = std::sqrt(bb);
+    if (!(bnorm > 0)) {
+      *rel = 0;
+      return 0;
+    }
+    Precondition(state);
+    double rz = 0;
+    for (int ch = 0; ch < chunks; ++ch) rz += partial_b[ch];
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; ++i) p.segment<6>(6 * i) = z.segment<6>(6 * i);
+    const double tol = opt.cg_tolerance * bnorm;
+    double rnorm = bnorm;
+    int it = 0;
+    while (it < opt.max_cg_iterations) {
+#pragma omp parallel for schedule(static)
+      for (int ch = 0; ch < chunks; ++ch) partial_a[ch] = ApplyChunk(p, ch * kChunk, std::min(n, (ch + 1) * kChunk));
+      double pq = 0;
+      for (int ch = 0; ch < chunks; ++ch) pq += partial_a[ch];
+      if (!(pq > 0)) break;
+      const double alpha = rz / pq;
+#pragma omp parallel for schedule(static)
+      for (int ch = 0; ch < chunks; ++ch) {
+        double sr = 0;
+        const int end = std::min(n, (ch + 1) * kChunk);
+        for (int i = ch * kChunk; i < end; ++i) {
+          x.segment<6>(6 * i) += alpha * p.segment<6>(6 * i);
+          r.segment<6>(6 * i) -= alpha * q.segment<6>(6 * i);
+          sr += r.segment<6>(6 * i).squaredNorm();
+        }
+        partial_a[ch] = sr;
+      }
+      double rr = 0;
+      for (int ch = 0; ch < chunks; ++ch) rr += partial_a[ch];
+      ++it;
+      rnorm = std::sqrt(rr);
+      if (rnorm <= tol) break;
+      Precondition(state);
+      double rz_new = 0;
+      for (int ch = 0; ch < chunks; ++ch) rz_new += partial_b[ch];
+      const double beta = rz_new / rz;
+      rz = rz_new;
+#pragma omp parallel for schedule(static)
+      for (int i = 0; i < n; ++i) p.segment<6>(6 * i) = z.segment<6>(6 * i) + beta * p.segment<6>(6 * i);
+    }
+    *rel = rnorm / bnorm;
+    return it;
+  }
+
+  // theta += x; returns the largest displacement change of a point in the step.
+  double ApplyStep() {
+    const int chunks = Chunks(n);
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < chunks; ++ch) {
+      double mx = 0;
+      const int end = std::min(n, (ch + 1) * kChunk);
+      for (int i = ch * kChunk; i < end; ++i) {
+        const Vector6d dx = x.segment<6>(6 * i);
+        theta[i] += dx;
+        mx = std::max(mx, dx.tail<3>().norm());
+      }
+      partial_a[ch] = mx;
+    }
+    double mx = 0;
+    for (int ch = 0; ch < chunks; ++ch) mx = std::max(mx, partial_a[ch]);
+    return mx;
+  }
+
+  NonRigidIcpResult Run(const PointCloud& state, const PointCloud& frame, const std::vector<int>* fixed_corr,
+                        const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
+    Stopwatch total;
+    CheckInput(state, frame);
+    SetInitial(initial);
+    NonRigidIcpResult res;
+    std::unique_ptr<PointKdTree> tree;
+    if (fixed_corr) {
+      CheckCorrespondences(*fixed_corr, frame);
+      corr = *fixed_corr;
+    } else {
+      Stopwatch sw;
+      tree = std::make_unique<PointKdTree>(frame.points);
+      res.seconds_index = sw.seconds();
+    }
+    PrepareState(state);
+    if (opt.coarse_cluster_size > 1 && !initial.empty()) {
+      // Warm start: aggregates must not straddle what already moves apart (a door against its
+      // wall), or the coarse correction drags one side with the other. Cut the graph where
+      // the starting parameters differ by more than 10 delta in any component.
+      cut.assign(E, 0);
+      const double limit = 10.0 * opt.huber_delta;
+#pragma omp parallel for schedule(static)
+      for (int i = 0; i < n; ++i) Rbuf[i] = EulerToRotation(theta[i][0], theta[i][1], theta[i][2]);
+#pragma omp parallel for schedule(static)
+      for (int e = 0; e < E; ++e) {
+        const Vector6d d = EdgeResidual(e, theta, Rbuf[graph.edge_i[e]], Rbuf[graph.edge_j[e]]);
+        cut[e] = d.cwiseAbs().maxCoeff() > limit ? 1 : 0;
+      }
+      Stopwatch sb;
+      BuildCoarse(&cut);
+      res.seconds_coarse += sb.seconds();
+    } else if (coarse_cut) {
+      BuildCoarse();
+    }
+    lm = opt.lm_lambda;
+    int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
+    int step = 0;
+    for (int icp = 0; icp < opt.max_icp_iterations && !res.converged; ++icp) {
+      if (tree) {
+        Stopwatch sw;
+        ComputeWarp(state);
+        count = UpdateCorrespondences(state, frame, *tree);
+        res.seconds_correspondences += sw.seconds();
+      }
+      res.icp_iterations = icp + 1;
+      if (count == 0) break;  // nothing to pull on: keep the start
+      for (int gn = 0; gn < opt.gauss_newton_iterations; ++gn) {
+        NonRigidIteration it;
+        it.icp_iteration = icp;
+        it.gauss_newton_iteration = step++;
+        it.correspondences = count;
+        it.lm_lambda = lm;
+        Stopwatch sa;
+        it.energy = Assemble(state, frame);
+        res.seconds_assembly += sa.seconds();
+        Stopwatch sk;
+        FactorCoarse(state);
+        res.seconds_coarse += sk.seconds();
+        Stopwatch sc;
+        it.cg_iterations = ConjugateGradient(state, &it.cg_relative_residual);
+        res.seconds_cg += sc.seconds();
+        Stopwatch se;
+        theta_saved = theta;
+        it.max_step = ApplyStep();
+        it.energy_after = EnergyOf(state, frame, corr, theta);
+        res.seconds_assembly += se.seconds();
+        if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
+          // The linear model was wrong over this step: undo it, damp harder.
+          theta = theta_saved;
+          it.accepted = false;
+          lm = std::max(lm * 5.0, 1e-6);
+        } else {
+          lm = lm / 3.0;
+        }
+        res.energy.push_back(it.energy);
+        res.iterations.push_back(it);
+        res.cg_iterations += it.cg_iterations;
+        res.cg_relative_residual = it.cg_relative_residual;
+        res.gauss_newton_iterations = step;
+        if (callback) callback(it);
+        if (it.accepted && it.max_step < opt.convergence_threshold) {
+          res.converged = true;
+          break;
+        }
+        if (!it.accepted && it.max_step < opt.convergence_threshold) {
+          res.converged = true;  // even tiny steps raise E: at the minimum within rounding
+          break;
+        }
+        if (lm > 1e8) break;  // no descent found
+      }
+    }
+    res.correspondences = count;
+    ComputeWarp(state);
+    res.energy.push_back(EnergyOf(state, frame, corr, theta));
+    res.parameters = theta;
+    res.correspondence = corr;
+    res.warped_points = warped;
+    res.warped_normals = warped_n;
+    res.transforms.resize(n);
+    for (int i = 0; i < n; ++i) res.transforms[i] = WarpParamsToIsometry(theta[i], state.points[i].cast<double>()).cast<float>();
+    res.seconds_total = total.seconds();
+    return res;
+  }
+
+  void CheckCorrespondences(const std::vector<int>& cr, const PointCloud& frame) const {
+    if (static_cast<int>(cr.size()) != n) {
+      throw std::invalid_argument("non-rigid ICP: " + std::to_string(cr.size()) + " correspondences for " +
+                                  std::to_string(n) + " points");
+    }
+    for (int j : cr) {
+      if (j < -1 || j >= static_cast<int>(frame.size())) {
+        throw std::invalid_argument("non-rigid ICP: correspondence index " + std::to_string(j) + " out of range");
+      }
+    }
+  }
+
+  double EnergyOf(const PointCloud& state, const PointCloud& frame, const std::vector<int>& cr,
+                  const std::vector<Vector6d>& th) {
+    const double wpt = opt.point_to_point_weight;
+    const int chunks = Chunks(n);
+    std::vector<double>& pa = partial_a;
+    std::vector<Matrix3d>& R = Rbuf;
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < chunks; ++ch) {
+      double e_sum = 0;
+      const int end = std::min(n, (ch + 1) * kChunk);
+      for (int i = ch * kChunk; i < end; ++i) {
+        R[i] = EulerToRotation(th[i][0], th[i][1], th[i][2]);
+        const int j = cr[i];
+        if (j < 0) continue;
+        const Vector3d res = state.points[i].cast<double>() + th[i].tail<3>() - frame.points[j].cast<double>();
+        const double rn = frame.normals[j].cast<double>().dot(res);
+        e_sum += rn * rn + wpt * res.squaredNorm();
+      }
+      pa[ch] = e_sum;
+    }
+    double energy = 0;
+    for (int ch = 0; ch < chunks; ++ch) energy += pa[ch];
+    const int echunks = Chunks(E);
+    std::vector<double>& pb = partial_b;
+#pragma omp parallel for schedule(static)
+    for (int ch = 0; ch < echunks; ++ch) {
+      double e_sum = 0;
+      const int end = std::min(E, (ch + 1) * kChunk);
+      for (int e = ch * kChunk; e < end; ++e) {
+        const Vector6d d = EdgeResidual(e, th, R[graph.edge_i[e]], R[graph.edge_j[e]]);
+        double L = 0;
+        for (int k = 0; k < 6; ++k) L += Huber(d[k], opt.huber_delta);
+        e_sum += opt.stiffness_weight * graph.weight[e] * L;
+      }
+      pb[ch] = e_sum;
+    }
+    for (int ch = 0; ch < echunks; ++ch) energy += pb[ch];
+    return energy;
+  }
+};
+
+NonRigidIcp::NonRigidIcp(const PointCloud& model, const NonRigidIcpOptions& options)
+    : impl_(std::make_unique<Impl>(model, options)) {}
+NonRigidIcp::~NonRigidIcp() = default;
+
+const NonRigidIcpOptions& NonRigidIcp::options() const { return impl_->opt; }
+const StiffnessGraph& NonRigidIcp::graph() const { return impl_->graph; }
+const std::vector<int>& NonRigidIcp::aggregates() const { return impl_->agg; }
+
+NonRigidIcpResult NonRigidIcp::Register(const PointCloud& state, const PointCloud& frame,
+                                        const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
+  return impl_->Run(state, frame, nullptr, initial, callback);
+}
+
+NonRigidIcpResult NonRigidIcp::Solve(const PointCloud& state, const PointCloud& frame,
+                                     const std::vector<int>& correspondence, const std::vector<Vector6d>& initial,
+                                     const NonRigidCallback& callback) {
+  return impl_->Run(state, frame, &correspondence, initial, callback);
+}
+
+double NonRigidIcp::Energy(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
+                           const std::vector<Vector6d>& parameters) const {
+  impl_->CheckInput(state, frame);
+  impl_->CheckCorrespondences(correspondence, frame);
+  if (static_cast<int>(parameters.size()) != impl_->n) {
+    throw std::invalid_argument("non-rigid ICP energy: " + std::to_string(parameters.size()) + " parameter vectors for " +
+                                std::to_string(impl_->n) + " points");
+  }
+  impl_->PrepareState(state);
+  return impl_->EnergyOf(state, frame, correspondence, parameters);
+}
+
+NonRigidIcpResult RegisterNonRigid(const PointCloud& model, const PointCloud& frame, const NonRigidIcpOptions& options,
+                                   const NonRigidCallback& callback) {
+  NonRigidIcp icp(model, options);
+  return icp.Register(model, frame, {}, callback);
+}
+
+}  // namespace cmx
