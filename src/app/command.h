@@ -28,5 +28,7 @@ void AddEvalCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddSynthCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
+void AddSweepCommand(CLI::App& app);
+void AddBenchCommand(CLI::App& app);
 
 }  // namespace cmx::app

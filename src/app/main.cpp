@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
   cmx::app::AddReportCommand(app);
   cmx::app::AddSynthCommand(app);
   cmx::app::AddRenderCommand(app);
+  cmx::app::AddSweepCommand(app);
+  cmx::app::AddBenchCommand(app);
 
   // CLI11 reads an unknown word as a stray positional; name it instead.
   for (int i = 1; i < argc; ++i) {
