@@ -36,9 +36,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
   set.Add("input", &o.input, "intrinsics for sequences without camera.json");
   set.Add("model", &o.model, "back-projection of the frame-0 model (downsampled)");
   set.Add("frames", &o.frames, "back-projection of every tracked frame");
-#if CMX_HAVE_TRACKER
   set.Add("nonrigid", &o.nonrigid, "non-rigid ICP (paper 3.2)");
-#endif
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)");
   set.Add("contact", &o.contact, "contact detection (paper 3.4)");
   set.Add("object", &o.object, "object segmentation and motion (paper 3.5)");
@@ -102,7 +100,6 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
   return out;
 }
 
-#if CMX_HAVE_TRACKER
 namespace {
 
 Json SummarizeTracking(const std::vector<double>& seconds, const std::vector<int>& iterations,
@@ -119,7 +116,6 @@ Json SummarizeTracking(const std::vector<double>& seconds, const std::vector<int
 }
 
 }  // namespace
-#endif
 
 PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
   {
@@ -168,7 +164,6 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
       throw std::runtime_error("tracking hook returned trajectories of the wrong shape");
     res.tracking = Json::object();
   } else {
-#if CMX_HAVE_TRACKER
     Progress progress("tracking", last - first);
     TrackingCallback cb = [&](const FrameDiagnostics&, int done, int total_frames) {
       progress.Step(done);
@@ -185,9 +180,6 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
       correspondences.push_back(d.correspondences);
     }
     res.tracking = SummarizeTracking(seconds, iterations, correspondences);
-#else
-    throw std::runtime_error("this build has no non-rigid tracker (src/registration/tracker.h)");
-#endif
   }
   res.stage_seconds.emplace_back("tracking", sw.seconds());
 

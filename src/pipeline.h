@@ -18,12 +18,7 @@
 #include "motion/object_motion.h"
 #include "segmentation/actor_segmentation.h"
 
-#if __has_include("registration/tracker.h")
 #include "registration/tracker.h"
-#define CMX_HAVE_TRACKER 1
-#else
-#define CMX_HAVE_TRACKER 0
-#endif
 
 namespace cmx {
 
@@ -51,9 +46,7 @@ struct PipelineOptions {
   SequenceInputOptions input;  ///< stage "input": intrinsics for sequences without camera.json
   BackProjectOptions model;    ///< stage "model": the frame-0 model (downsampled)
   BackProjectOptions frames;   ///< stage "frames": every tracked frame
-#if CMX_HAVE_TRACKER
   NonRigidIcpOptions nonrigid;  ///< stage "nonrigid"
-#endif
   ActorSegmentationOptions actor;  ///< stage "actor"
   ContactOptions contact;          ///< stage "contact"
   ObjectMotionOptions object;      ///< stage "object"
