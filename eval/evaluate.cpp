@@ -18,6 +18,8 @@
 #include "core/trajectory_io.h"
 #include "eval/ground_truth.h"
 #include "eval/metrics.h"
+#include "robot/articulation_metrics.h"
+#include "robot/robot.h"
 
 namespace cmx {
 
@@ -75,6 +77,41 @@ std::vector<std::pair<int, Eigen::Isometry3d>> ReadFramePoses(const std::string&
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   return out;
+}
+
+// Truth of the robot stage for interaction k, in the camera frame (the run's frame). The joint
+// comes from interactions.json; the handle from its "handle_part_ids"[0]: the generator's bar
+// handles (door, drawer: MakeBarHandle) have their bar along the part's x axis, centred at the
+// part origin, so at onset centre = T_cam_world T_world_part(onset) origin, axis = its x
+// column. Other handles (the pitcher's rod is not at its part origin) have no handle truth.
+RobotTruth RobotTruthOf(const GroundTruth& gt, const Json& interactions_json, const Json& scene_json, size_t k) {
+  const GtInteraction& it = gt.interactions[k];
+  const Eigen::Isometry3d T_cam_world = gt.T_world_cam.inverse();
+  RobotTruth t;
+  t.joint_type = it.joint.type;
+  t.joint_axis = (T_cam_world.linear() * it.joint.axis).normalized();
+  t.joint_pivot = T_cam_world * it.joint.pivot;
+  t.range_lo = it.joint.range_lo;
+  t.range_hi = it.joint.range_hi;
+  t.contact_point = it.contact_points_world.empty() ? Eigen::Vector3d(T_cam_world * it.joint.pivot)
+                                                    : Eigen::Vector3d(T_cam_world * it.contact_points_world.front());
+  const Json* ij = nullptr;
+  if (interactions_json.is_object() && interactions_json.contains("interactions") && interactions_json["interactions"].is_array() &&
+      k < interactions_json["interactions"].size())
+    ij = &interactions_json["interactions"][k];
+  if (!ij || !ij->contains("handle_part_ids") || !(*ij)["handle_part_ids"].is_array() || (*ij)["handle_part_ids"].empty()) return t;
+  const GtPart* handle = gt.FindPart((*ij)["handle_part_ids"][0].get<int>());
+  if (!handle || handle->name == "pitcher_handle" || it.onset_frame < 0 ||
+      it.onset_frame >= static_cast<int>(handle->T_world_part.size()))
+    return t;
+  const Eigen::Isometry3d T = T_cam_world * handle->T_world_part[static_cast<size_t>(it.onset_frame)];
+  t.has_handle = true;
+  t.handle_center = T.translation();
+  t.handle_axis = T.linear().col(0);
+  if (scene_json.contains("object") && scene_json["object"].is_object() && scene_json["object"].contains("handle_radius") &&
+      scene_json["object"]["handle_radius"].is_number())
+    t.handle_radius = scene_json["object"]["handle_radius"].get<double>();
+  return t;
 }
 
 std::string RunFile(const std::string& run_dir, const std::string& name) {
@@ -303,6 +340,18 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   const IntervalMatching match = MatchIntervals(true_iv, det_iv);
   auto ms = [&](int fa, int fb) { return 1000.0 * (gt.timestamps[static_cast<size_t>(fa)] - gt.timestamps[static_cast<size_t>(fb)]); };
 
+  // Robot stage scores: only for runs that wrote robot.json (older runs still evaluate).
+  std::vector<RobotSummary> robot_est;
+  Json interactions_json = Json::object();
+  const std::string robot_file = run_dir + "/robot.json";
+  const bool has_robot = PathExists(robot_file);
+  if (has_robot) {
+    robot_est = ReadRobotJson(robot_file);
+    if (robot_est.size() != det_iv.size())
+      Fail(robot_file, std::to_string(robot_est.size()) + " interactions, result.json has " + std::to_string(det_iv.size()));
+    interactions_json = ReadJsonFile(gt.folder + "/interactions.json");
+  }
+
   Json ints = Json::array(), ints_frames = Json::array();
   for (size_t k = 0; k < gt.interactions.size(); ++k) {
     const GtInteraction& it = gt.interactions[k];
@@ -333,6 +382,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
       m["offset_error_ms"] = nullptr;
       m["bop_recall"] = 0.0;
       m["detected_index"] = nullptr;
+      if (has_robot) m["robot"] = nullptr;  // nothing detected: no estimate to score
       ints.push_back(m);
       ints_frames.push_back(mf);
       continue;
@@ -418,6 +468,10 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     mf["rotation_error_deg"] = pr;
     mf["translation_error_mm"] = pt;
     mf["add_mm"] = pa;
+    if (has_robot) {
+      const RobotSummary& est_k = robot_est[static_cast<size_t>(d)];
+      m["robot"] = RobotScoresToJson(est_k, ScoreRobot(est_k, RobotTruthOf(gt, interactions_json, scene_json, k)));
+    }
     ints.push_back(m);
     ints_frames.push_back(mf);
   }
@@ -592,6 +646,15 @@ std::string FormatMetricsTable(const Json& m) {
     row("translation error mean/max [mm]", Fmt(At(it, {"translation_error_mm", "mean"})) + " / " + Fmt(At(it, {"translation_error_mm", "max"})));
     row("ADD mean/max [mm]", Fmt(At(it, {"add_mm", "mean"})) + " / " + Fmt(At(it, {"add_mm", "max"})));
     row("BOP recall (ADD < 10% diameter)", Fmt(At(it, {"bop_recall"}), 3));
+    if (it.contains("robot") && it["robot"].is_object()) {
+      const Json& r = it["robot"];
+      const bool deg = r.contains("range_error_deg") && !r["range_error_deg"].is_null();
+      row("robot joint (correct type)", Fmt(At(r, {"joint_type"})) + " (" + Fmt(At(r, {"joint_type_correct"})) + ")");
+      row("robot axis error [deg] / line [mm]", Fmt(At(r, {"axis_error_deg"})) + " / " + Fmt(At(r, {"axis_line_distance_mm"})));
+      row(deg ? "robot range error [deg]" : "robot range error [mm]", Fmt(At(r, {deg ? "range_error_deg" : "range_error_mm"})));
+      row("robot handle pos [mm] / axis [deg]", Fmt(At(r, {"handle_position_error_mm"})) + " / " + Fmt(At(r, {"handle_axis_error_deg"})));
+      row("robot handle radius error [mm]", Fmt(At(r, {"handle_radius_error_mm"})));
+    }
   }
   row("false interactions", Fmt(At(m, {"false_interactions"})));
   row("actor IoU", Fmt(At(m, {"actor_iou"}), 3));

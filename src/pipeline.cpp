@@ -42,6 +42,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)");
   set.Add("contact", &o.contact, "contact detection (paper 3.4)");
   set.Add("object", &o.object, "object segmentation and motion (paper 3.5)");
+  set.Add("robot", &o.robot, "grasp primitive, articulation model and robot exports (paper 5)");
   set.Add("run", &o.run, "seed, threads, frame range");
 }
 
@@ -193,6 +194,41 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
 
   res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options);
   for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
+
+  sw.reset();
+  const InteractionAnalysis& a = res.analysis;
+  if (!a.interactions.empty()) {
+    // The model is downsampled (1 cm voxels): the handle is detected on the full-resolution
+    // cloud of the model's frame, which still shows the object at its onset pose as long as
+    // nothing moved it before (true for the first interaction; later ones fall back to the
+    // segment when the dense points near it do not fit).
+    const PointCloud dense = BackProjectFrame(sequence.ReadFrame(first), sequence.camera(), BackProjectOptions{});
+    for (size_t k = 0; k < a.interactions.size(); ++k) {
+      const RobotInput in = MakeRobotInput(res, k, dense);
+      RobotResult rr;
+      try {
+        rr = AnalyzeInteraction(in, options.robot);
+      } catch (const std::exception& e) {
+        // One interaction the robot stage cannot model (too few frames, ...) must not fail the
+        // run; require_handle asks for the failure.
+        if (options.robot.require_handle) throw;
+        LogWarning("robot: interaction " + std::to_string(k + 1) + ": " + e.what());
+        rr = RobotResult{};
+        rr.onset_frame = in.onset_frame;
+        rr.offset_frame = in.offset_frame;
+        rr.timestamps = in.timestamps;
+        rr.contact_point = in.contact_point;
+        rr.articulation.reason = std::string("not analysed: ") + e.what();
+        rr.grasp_error = e.what();
+      }
+      std::ostringstream s;
+      s << "robot: interaction " << k + 1 << ": joint " << rr.articulation.type << ", "
+        << (rr.has_grasp ? "grasp " + rr.grasp.rule : "no grasp (" + rr.grasp_error + ")");
+      LogInfo(s.str());
+      res.robot.push_back(std::move(rr));
+    }
+  }
+  res.stage_seconds.emplace_back("robot", sw.seconds());
   res.total_seconds = total.seconds();
   return res;
 }
@@ -294,6 +330,21 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
   return j;
 }
 
+RobotInput MakeRobotInput(const PipelineResult& r, size_t k, const PointCloud& dense) {
+  const InteractionAnalysis& a = r.analysis;
+  const ContactInterval& ci = a.contact.interactions.at(static_cast<size_t>(a.interactions.at(k)));
+  const ObjectMotionResult& o = a.objects.at(k);
+  RobotInput in;
+  in.segment = r.model.Select(o.segment);
+  in.contact_point = ci.points.front().cast<double>();
+  in.motions = o.motion;  // p_t = T * p_onset, onset..offset
+  for (int t = ci.onset; t <= ci.offset; ++t) in.timestamps.push_back(r.timestamps.at(static_cast<size_t>(t)));
+  in.onset_frame = r.first_frame + ci.onset;
+  in.offset_frame = r.first_frame + ci.offset;
+  in.dense = dense;
+  return in;
+}
+
 void WriteRunFolder(const std::string& out_dir, const PipelineResult& r, const PipelineOptions& options) {
   StagedOutputDir out(out_dir);
   const InteractionAnalysis& a = r.analysis;
@@ -328,6 +379,10 @@ void WriteRunFolder(const std::string& out_dir, const PipelineResult& r, const P
     WriteTumTrajectory(out.file("contact_" + K + ".txt"), contact);
     WriteTumTrajectory(out.file("object_" + K + "_poses.txt"), poses);
   }
+  if (r.robot.size() != a.interactions.size())
+    throw std::invalid_argument("WriteRunFolder: " + std::to_string(r.robot.size()) + " robot results for " +
+                                std::to_string(a.interactions.size()) + " interactions");
+  WriteRobotOutputs(out.path(), r.robot, options.robot);
   WriteJsonFile(out.file("result.json"), RunResultJson(r, options));
   out.Commit();
 }

@@ -16,6 +16,8 @@
 #include "core/sequence.h"
 #include "core/trajectories.h"
 #include "motion/object_motion.h"
+#include "robot/robot.h"
+#include "robot/robot_options.h"
 #include "segmentation/actor_segmentation.h"
 
 #if __has_include("registration/tracker.h")
@@ -57,6 +59,7 @@ struct PipelineOptions {
   ActorSegmentationOptions actor;  ///< stage "actor"
   ContactOptions contact;          ///< stage "contact"
   ObjectMotionOptions object;      ///< stage "object"
+  RobotOptions robot;              ///< stage "robot": grasp primitive, articulation, exports (paper §5)
   RunOptions run;                  ///< stage "run"
 
   PipelineOptions();  ///< the pipeline's defaults (model: every 2nd pixel, 1 cm voxels; frames: every 2nd pixel)
@@ -92,7 +95,8 @@ struct PipelineResult {
   PointTrajectories trajectories;    ///< [processed frames, model points], camera frame
   Json tracking;                     ///< tracking summary (per-frame diagnostics)
   InteractionAnalysis analysis;
-  std::vector<std::pair<std::string, double>> stage_seconds;  ///< "model", "tracking", "actor", "contact", "object"
+  std::vector<RobotResult> robot;    ///< per kept interaction (same order as analysis.interactions)
+  std::vector<std::pair<std::string, double>> stage_seconds;  ///< "model", "tracking", "actor", "contact", "object", "robot"
   double total_seconds = 0;
   int threads = 0;                   ///< OpenMP threads used
 };
@@ -116,8 +120,13 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
 /// sequence, model_points, stage_seconds, interactions, plus actor / contact details).
 Json RunResultJson(const PipelineResult& result, const PipelineOptions& options);
 
+/// Robot stage input of kept interaction k (0-based) of `result`: the object segment (model
+/// points), the contact point and motions onset..offset, the timestamps and sequence frames,
+/// and `dense` (may be empty) as the full-resolution cloud of the model's frame.
+RobotInput MakeRobotInput(const PipelineResult& result, size_t k, const PointCloud& dense);
+
 /// Writes RUN/: result.json, model.ply, trajectories.npy, labels.npy, contact_K.txt,
-/// object_K_poses.txt (K = 1, 2, ...), into a staging folder renamed into place at the end.
+/// object_K_poses.txt (K = 1, 2, ...), robot.json and the robot stage's per-K files, into a staging folder renamed into place at the end.
 void WriteRunFolder(const std::string& out_dir, const PipelineResult& result, const PipelineOptions& options);
 
 }  // namespace cmx

@@ -376,6 +376,45 @@ TEST_F(EvalEvaluate, UsesTheRunsOwnContactDistanceAndLabel) {
   EXPECT_NEAR(e.metrics["interactions"][0]["segmentation_iou"].get<double>(), 0.0, 1e-12);
 }
 
+TEST_F(EvalEvaluate, ScoresRobotJsonWhenPresent) {
+  // Without robot.json (an older run) there are no robot keys.
+  EXPECT_FALSE(EvaluateRunDetailed(root_ + "/seq", root_ + "/run").metrics["interactions"][0].contains("robot"));
+
+  // A sequence whose interaction names its handle part, and a run with robot.json: the handle
+  // centre 5 mm off the handle part's origin, along its x axis; the joint type right (free).
+  const std::string seq = root_ + "/seq_robot", run = root_ + "/run_robot";
+  fs::copy(root_ + "/seq", seq, fs::copy_options::recursive);
+  Json inter = ReadJsonFile(seq + "/groundtruth/interactions.json");
+  inter["interactions"][0]["handle_part_ids"] = {kHandle};
+  WriteJsonFile(seq + "/groundtruth/interactions.json", inter);
+  WriteRun(run);
+  const Eigen::Isometry3d T_cam_handle = WorldFromCam().inverse() * PartPose(kHandle, kOnset);
+  const Eigen::Vector3d c = T_cam_handle.translation() + Eigen::Vector3d(0, 0.005, 0);
+  const Eigen::Vector3d ax = T_cam_handle.linear().col(0);
+  auto entry = [](int onset, int offset) {
+    return Json{{"onset_frame", onset}, {"offset_frame", offset}, {"grasp", nullptr}, {"articulation", {{"type", "free"}, {"confidence", 0.9}}}};
+  };
+  Json first = entry(2, kOffset);
+  first["grasp"] = {{"rule", "plane_outliers"}, {"center", {c.x(), c.y(), c.z()}}, {"axis", {ax.x(), ax.y(), ax.z()}},
+                    {"radius", 0.01}, {"length", 0.1}};
+  WriteJsonFile(run + "/robot.json", {{"frame", "camera"}, {"interactions", {first, entry(0, 1)}}});
+  const Json m = EvaluateRunDetailed(seq, run).metrics;
+  ASSERT_TRUE(m["interactions"][0].contains("robot"));
+  const Json& r = m["interactions"][0]["robot"];
+  EXPECT_EQ(r["joint_type"], "free");
+  EXPECT_TRUE(r["joint_type_correct"].get<bool>());
+  EXPECT_TRUE(r["handle_detected"].get<bool>());
+  ASSERT_TRUE(r["handle_position_error_mm"].is_number());
+  EXPECT_NEAR(r["handle_position_error_mm"].get<double>(), 5.0, 1e-6);
+  EXPECT_NEAR(r["handle_axis_error_deg"].get<double>(), 0.0, 1e-3);
+  EXPECT_TRUE(r["handle_radius_error_mm"].is_null());  // scene.json gives no handle_radius
+  EXPECT_NE(FormatMetricsTable(m).find("robot handle pos"), std::string::npos);
+
+  // robot.json that does not match result.json's interactions is refused.
+  WriteJsonFile(run + "/robot.json", {{"frame", "camera"}, {"interactions", {first}}});
+  EXPECT_THROW(EvaluateRunDetailed(seq, run), std::runtime_error);
+}
+
 void ExpectThrowWith(const std::function<void()>& f, const std::string& needle) {
   try {
     f();

@@ -4,12 +4,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "core/fs.h"
 #include "core/npy.h"
 #include "core/trajectory_io.h"
+#include "robot/robot.h"
 #include "pipeline.h"
 #include "pipeline_box_scene.h"
 
@@ -124,7 +126,7 @@ TEST_F(PipelineRun, WritesTheRunFolder) {
   EXPECT_EQ(j["model_points"], r.model.size());
   EXPECT_TRUE(j["parameters"].contains("object"));
   EXPECT_EQ(j["parameters"]["contact"]["enter_threshold"], opt.contact.enter_threshold);
-  for (const char* s : {"model", "tracking", "actor", "contact", "object"}) EXPECT_TRUE(j["stage_seconds"].contains(s)) << s;
+  for (const char* s : {"model", "tracking", "actor", "contact", "object", "robot"}) EXPECT_TRUE(j["stage_seconds"].contains(s)) << s;
   ASSERT_EQ(j["interactions"].size(), 1u);
   EXPECT_EQ(j["interactions"][0]["onset_frame"], 9);
   EXPECT_EQ(j["interactions"][0]["offset_frame"], 18);
@@ -143,6 +145,25 @@ TEST_F(PipelineRun, WritesTheRunFolder) {
   EXPECT_TRUE(poses.front().pose.matrix().isIdentity(1e-9));
   EXPECT_NEAR(poses.back().pose.translation().z(), -0.15, 1e-3);
   EXPECT_EQ(ReadTumTrajectory(run + "/contact_1.txt").size(), 10u);
+
+  // Robot stage (issue 8 wiring): robot.json names the drawer's slide as a prismatic joint
+  // along its true motion; the action graph is written per interaction.
+  EXPECT_TRUE(j["parameters"].contains("robot"));
+  ASSERT_EQ(r.robot.size(), 1u);
+  ASSERT_TRUE(fs::exists(run + "/robot.json"));
+  EXPECT_TRUE(fs::exists(run + "/action_graph_1.json"));
+  const std::vector<RobotSummary> robot = ReadRobotJson(run + "/robot.json");
+  ASSERT_EQ(robot.size(), 1u);
+  EXPECT_EQ(robot[0].onset_frame, 9);
+  EXPECT_EQ(robot[0].offset_frame, 18);
+  EXPECT_EQ(robot[0].joint_type, "prismatic");
+  const Eigen::Vector3d slide = (scene_->boxes[2].offset(18) - scene_->boxes[2].offset(9)).cast<double>();
+  ASSERT_GT(slide.norm(), 0.05);
+  ASSERT_GT(robot[0].joint_axis.norm(), 0.5);
+  const double cos_angle = std::abs(robot[0].joint_axis.normalized().dot(slide.normalized()));
+  EXPECT_GT(cos_angle, std::cos(3.0 * M_PI / 180.0)) << "axis " << robot[0].joint_axis.transpose();
+  // The span of the slide: its distance over the interaction (within 1 cm).
+  EXPECT_NEAR(robot[0].range_hi - robot[0].range_lo, slide.norm(), 0.01);
   fs::remove_all(run);
 }
 
