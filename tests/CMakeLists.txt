@@ -59,3 +59,10 @@ target_link_libraries(registration_ceres_test PRIVATE Ceres::ceres)
 cmx_add_test(registration_tracker_test)
 cmx_add_test(pipeline_options_test)
 cmx_add_test(eval_sweep_test)
+
+# The regression suite: the three standard scenes at reduced resolution, both noise models,
+# synth -> run -> eval, checked against tests/regression_thresholds.json (a failure prints a
+# table of what regressed and by how much).
+add_test(NAME regression_suite
+         COMMAND ${CMAKE_SOURCE_DIR}/scripts/regression.sh ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/regression)
+set_tests_properties(regression_suite PROPERTIES TIMEOUT 1800)
