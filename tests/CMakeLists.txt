@@ -1,7 +1,16 @@
 # GoogleTest, one test file per module, registered with ctest.
 include(GoogleTest)
 # Test data shipped outside the repo (../shared/data) and inside it.
-set(CMX_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder holding real/ test recordings")
+# Test recordings live outside the repository (../shared/data/real); look beside the checkout
+# first, then at the workplace's shared folder. Tests that need them skip when none is found.
+set(_cmx_data_default "${CMAKE_SOURCE_DIR}/../shared/data")
+foreach(_candidate "${CMAKE_SOURCE_DIR}/../shared/data" "/work/shared/data")
+  if(EXISTS "${_candidate}/real")
+    set(_cmx_data_default "${_candidate}")
+    break()
+  endif()
+endforeach()
+set(CMX_SHARED_DATA "${_cmx_data_default}" CACHE PATH "Folder holding real/ test recordings")
 
 # Under sanitizers, third-party leaks are suppressed by name (tests/sanitizers/lsan.supp); the
 # slow unwinder is needed so that the suppressed frames appear in the stacks.

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <string>
 
+#include "support/real_data.h"
 #include "support/temp_dir.h"
 
 namespace {
@@ -46,6 +47,7 @@ TEST(Cli, UnknownSubcommandFails) {
 }
 
 TEST(Cli, InfoSummarizesARecording) {
+  CMX_REQUIRE_REAL_DATA();
   const Output o = RunCmx(std::string("info ") + CMX_SHARED_DATA + "/real/pcl_grabber_static");
   EXPECT_EQ(o.code, 0) << o.text;
   EXPECT_NE(o.text.find("frames          3"), std::string::npos) << o.text;
@@ -59,6 +61,7 @@ TEST(Cli, InfoOnMissingFolderFailsNamingIt) {
 }
 
 TEST(Cli, BadOptionValueFailsNamingTheKey) {
+  CMX_REQUIRE_REAL_DATA();
   const std::string seq = std::string(CMX_SHARED_DATA) + "/real/pcl_grabber_static";
   Output o = RunCmx("info " + seq + " --set input.depth_scale=-1");
   EXPECT_NE(o.code, 0);

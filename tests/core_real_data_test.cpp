@@ -3,6 +3,7 @@
 
 #include "core/backproject.h"
 #include "core/sequence.h"
+#include "support/real_data.h"
 
 namespace cmx {
 namespace {
@@ -15,6 +16,7 @@ struct Expect {
 class RealData : public ::testing::TestWithParam<Expect> {};
 
 TEST_P(RealData, BackProjectsToPlausibleGeometryWithNormalsFacingTheCamera) {
+  CMX_REQUIRE_REAL_DATA();
   const Expect e = GetParam();
   SequenceInputOptions input;
   if (std::string(e.folder) == "tum_fr2_desk_pair") input.intrinsics = {520.9, 521.0, 325.1, 249.7};

@@ -8,6 +8,7 @@
 #include "core/fs.h"
 #include "core/image_io.h"
 #include "core/sequence.h"
+#include "support/real_data.h"
 #include "support/temp_dir.h"
 
 namespace cmx {
@@ -108,6 +109,7 @@ TEST(Sequence, WithoutAssociationsPairsRgbAndDepthByTimestamp) {
 }
 
 TEST(Sequence, LoadsCapturedRecordings) {
+  CMX_REQUIRE_REAL_DATA();
   const std::string root = std::string(CMX_SHARED_DATA) + "/real/";
   RgbdSequenceReader grabber(root + "pcl_grabber_static");
   EXPECT_EQ(grabber.size(), 3);
@@ -126,6 +128,7 @@ TEST(Sequence, LoadsCapturedRecordings) {
 }
 
 TEST(Sequence, CapturedSequenceWithoutCameraJsonUsesGivenOrTumIntrinsics) {
+  CMX_REQUIRE_REAL_DATA();
   const std::string folder = std::string(CMX_SHARED_DATA) + "/real/tum_fr2_desk_pair";
   RgbdSequenceReader defaults(folder);
   EXPECT_FALSE(defaults.has_camera_json());
