@@ -70,8 +70,7 @@ void AddDemoCommand(CLI::App& app) {
     if (args->render) {
       LogInfo("demo 4/5: rendering figures -> " + figures);
       const RenderRunResult r = RenderRun(run, seq, figures);
-      figure_files = r.files;
-      for (const std::string& note : r.notes) LogInfo("  " + note);
+      figure_files = r.files;  // RenderRun logs its own notes (what it skipped and why)
     } else {
       LogInfo("demo 4/5: figures skipped (--no-render)");
     }
