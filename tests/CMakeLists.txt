@@ -1,6 +1,5 @@
 # GoogleTest, one test file per module, registered with ctest.
 include(GoogleTest)
-# Test data shipped outside the repo (../shared/data) and inside it.
 # Test recordings live outside the repository (../shared/data/real); look beside the checkout
 # first, then at the workplace's shared folder. Tests that need them skip when none is found.
 set(_cmx_data_default "${CMAKE_SOURCE_DIR}/../shared/data")
