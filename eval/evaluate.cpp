@@ -1,4 +1,5 @@
 #include "eval/evaluate.h"
+#include "eval/json_path.h"
 
 #include <algorithm>
 #include <cmath>
@@ -616,15 +617,6 @@ std::string Fmt(const Json& v, int prec = 2) {
   }
   if (v.is_string()) return v.get<std::string>();
   return v.dump();
-}
-const Json& At(const Json& j, std::initializer_list<const char*> path) {
-  static const Json null_json;
-  const Json* p = &j;
-  for (const char* k : path) {
-    if (!p->is_object() || !p->contains(k)) return null_json;
-    p = &(*p)[k];
-  }
-  return *p;
 }
 }  // namespace
 

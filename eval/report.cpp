@@ -1,4 +1,5 @@
 #include "eval/report.h"
+#include "eval/json_path.h"
 
 #include <algorithm>
 #include <cctype>
@@ -46,15 +47,6 @@ std::vector<std::string> FindMetricsFiles(const std::vector<std::string>& dirs) 
 
 namespace {
 
-const Json& At(const Json& j, std::initializer_list<const char*> path) {
-  static const Json null_json;
-  const Json* p = &j;
-  for (const char* k : path) {
-    if (!p->is_object() || !p->contains(k)) return null_json;
-    p = &(*p)[k];
-  }
-  return *p;
-}
 double D(const Json& v) { return v.is_number() ? v.get<double>() : NAN; }
 
 double MeanFinite(const std::vector<double>& v) {
