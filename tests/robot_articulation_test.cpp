@@ -112,6 +112,23 @@ TEST(RobotArticulation, RobustnessMatters) {
             AxisLineDistance(b.point, b.axis, h.pivot, h.axis, h.handle));
 }
 
+// The door of the standard scene rests while the hand grasps and then swings: the resting frames
+// alone fit a straight line with little rotation, which must not make the joint prismatic.
+TEST(RobotArticulation, HingeThatRestsFirstIsRevolute) {
+  Hinge h;
+  h.opening = 30 * kDeg;
+  std::vector<Eigen::Isometry3d> motions;
+  std::mt19937_64 rng(7);
+  const int rest = 18;
+  for (int t = 0; t < h.frames; ++t) {
+    const double s = t < rest ? 0.0 : Smooth(static_cast<double>(t - rest) / (h.frames - 1 - rest));
+    motions.push_back(Perturb(AboutLine(h.axis, h.pivot, h.opening * s), 0.2 * kDeg, 0.001, rng));
+  }
+  const ArticulationModel m = FitArticulation(motions, h.handle, RobotOptions{});
+  ASSERT_EQ(m.type, "revolute") << m.reason;
+  EXPECT_LT(AxisAngleErrorDeg(m.axis, h.axis), 2.0);
+}
+
 TEST(RobotArticulation, StraightSlideIsPrismatic) {
   const Eigen::Vector3d dir = Eigen::Vector3d(0.1, 0.05, -1.0).normalized();  // pulled towards the camera
   const Eigen::Vector3d handle(0.05, 0.2, 1.3);

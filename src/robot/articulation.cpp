@@ -248,14 +248,21 @@ ArticulationModel FitArticulation(const std::vector<Eigen::Isometry3d>& motions,
   m.revolute = rev.summary;
   m.prismatic = pri.summary;
 
-  // Robust largest rotation over the prismatic fit's inlier frames (a noisy end frame must not
-  // turn a slide into a hinge).
+  // Robust largest rotation over all frames but the trimmed ends: its 80th percentile, so one
+  // noisy end frame cannot turn a slide into a hinge, while a hinge whose early frames happen to
+  // fit a line (a door's first 12 of 40 frames) is not called a slide.
   double inlier_rotation = 0;
-  if (pri.summary.valid) {
-    for (int t = 0; t < n; ++t) {
-      if (pri.inlier[t]) inlier_rotation = std::max(inlier_rotation, pri.cand.rot[t]);
+  {
+    std::vector<double> angles;
+    for (int t = trim; t < n - trim; ++t) angles.push_back(RotationAngle(motions[t].linear()) * kRadToDeg);
+    if (!angles.empty()) {
+      const size_t k = std::min(angles.size() - 1, static_cast<size_t>(0.8 * static_cast<double>(angles.size())));
+      std::nth_element(angles.begin(), angles.begin() + static_cast<std::ptrdiff_t>(k), angles.end());
+      inlier_rotation = angles[k];
     }
   }
+  // A slide must also explain most frames, not a short stretch of a larger motion.
+  const bool prismatic_covers = pri.summary.valid && pri.summary.inlier_frames >= 0.7 * n;
   const auto conf = [&](const RobustFit& f) {
     return f.summary.valid ? std::exp(-0.5 * f.summary.score * f.summary.score) * f.summary.inlier_frames / n : 0.0;
   };
@@ -265,7 +272,7 @@ ArticulationModel FitArticulation(const std::vector<Eigen::Isometry3d>& motions,
   if (m.max_displacement < options.min_motion && m.max_rotation_deg < options.prismatic_max_rotation_deg) {
     why << "no significant motion (contact point moves " << m.max_displacement * 1000 << " mm, rotation "
         << m.max_rotation_deg << " deg)";
-  } else if (pri.summary.valid && pri.summary.rms_position <= o.position_tolerance &&
+  } else if (prismatic_covers && pri.summary.rms_position <= o.position_tolerance &&
              inlier_rotation < options.prismatic_max_rotation_deg) {
     chosen = &pri;
     m.type = "prismatic";
