@@ -506,9 +506,14 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     if (md.is_array() && static_cast<int>(md.size()) == F)
       for (const Json& x : md) run_distance.push_back(x.is_number() ? x.get<double>() : NAN);
   }
+  // Per rigid part and frame: median EPE of its model points (where the tracker loses what).
+  std::vector<std::vector<double>> part_err(gt.parts.size());
+  Json e_part = Json::object();
+  for (const GtPart& p : gt.parts) e_part[p.name] = Json::array();
   for (int t = 0; t < F; ++t) {
     const int f = f0 + t;
     const std::vector<Eigen::Isometry3d> mot = part_motions(f);
+    for (auto& v : part_err) v.clear();
     double sum[4] = {0, 0, 0, 0};
     long cnt[4] = {0, 0, 0, 0};
     a_est.clear(), b_est.clear(), a_true.clear(), b_true.clear();
@@ -522,6 +527,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
       const double err = 1000.0 * (x.cast<double>() - y).norm();
       if (!std::isfinite(err)) continue;
       s_all.Add(err);
+      part_err[static_cast<size_t>(truth.part_index[static_cast<size_t>(i)])].push_back(err);
       (c == kActor ? s_actor : c == kObject ? s_obj : s_bg).Add(err);
       sum[0] += err, ++cnt[0];
       sum[c] += err, ++cnt[c];
@@ -532,6 +538,8 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     e_act.push_back(mean(kActor));
     e_obj.push_back(mean(kObject));
     e_bg.push_back(mean(kBackground));
+    for (size_t k = 0; k < gt.parts.size(); ++k)
+      e_part[gt.parts[k].name].push_back(part_err[k].empty() ? Json(nullptr) : Json(Summarize(part_err[k]).median));
     if (options.contact_distance_series) {
       cd_est.push_back(run_distance.empty() ? Num(1000.0 * MinDistance(a_est, b_est)) : Num(1000.0 * run_distance[static_cast<size_t>(t)]));
       cd_true.push_back(Num(1000.0 * MinDistance(a_true, b_true)));
@@ -584,6 +592,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   for (int t = 0; t < F; ++t) tsj.push_back(gt.timestamps[static_cast<size_t>(f0 + t)]);
   frames_json["timestamps"] = tsj;
   frames_json["tracking_epe_mm"] = {{"all", e_all}, {"actor", e_act}, {"background", e_bg}, {"object", e_obj}};
+  frames_json["tracking_epe_median_by_part_mm"] = e_part;
   frames_json["contact_threshold_mm"] = 1000.0 * gt.contact_threshold;
   frames_json["contact_distance_mm"] = {{"estimated", cd_est}, {"true", cd_true}};
   frames_json["contact_distance_source"] = run_distance.empty() ? "trajectories" : "result.json contact.min_distance";

@@ -103,16 +103,37 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
 
 namespace {
 
-Json SummarizeTracking(const std::vector<double>& seconds, const std::vector<int>& iterations,
-                       const std::vector<int>& correspondences) {
+// Per-frame solver diagnostics: a solver that always stops at its caps is not converging.
+Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   Json j;
-  j["frames"] = seconds.size();
+  j["frames"] = frames.size();
   double total = 0;
-  for (double s : seconds) total += s;
+  std::vector<double> seconds, cg_residual, energy_initial, energy_final;
+  std::vector<int> icp, gauss_newton, cg, correspondences, converged;
+  for (const FrameDiagnostics& d : frames) {
+    total += d.seconds_total;
+    seconds.push_back(d.seconds_total);
+    icp.push_back(d.icp_iterations);
+    gauss_newton.push_back(d.gauss_newton_iterations);
+    cg.push_back(d.cg_iterations);
+    cg_residual.push_back(d.cg_relative_residual);
+    energy_initial.push_back(d.energy_initial);
+    energy_final.push_back(d.energy_final);
+    correspondences.push_back(d.correspondences);
+    converged.push_back(d.converged ? 1 : 0);
+  }
   j["seconds_total"] = total;
-  j["seconds_per_frame"] = seconds.empty() ? 0.0 : total / seconds.size();
-  j["icp_iterations"] = iterations;
+  j["seconds_per_frame"] = frames.empty() ? 0.0 : total / frames.size();
+  j["converged_frames"] = std::count(converged.begin(), converged.end(), 1);
+  j["seconds"] = seconds;
+  j["icp_iterations"] = icp;
+  j["gauss_newton_iterations"] = gauss_newton;
+  j["cg_iterations"] = cg;
+  j["cg_relative_residual"] = cg_residual;
+  j["energy_initial"] = energy_initial;
+  j["energy_final"] = energy_final;
   j["correspondences"] = correspondences;
+  j["converged"] = converged;
   return j;
 }
 
@@ -173,14 +194,7 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
     TrackingResult tr = TrackSequence(sequence, first, last, res.model, options.nonrigid, options.frames, cb);
     progress.Finish();
     res.trajectories = std::move(tr.trajectories);
-    std::vector<double> seconds;
-    std::vector<int> iterations, correspondences;
-    for (const FrameDiagnostics& d : tr.frames) {
-      seconds.push_back(d.seconds_total);
-      iterations.push_back(d.icp_iterations);
-      correspondences.push_back(d.correspondences);
-    }
-    res.tracking = SummarizeTracking(seconds, iterations, correspondences);
+    res.tracking = SummarizeTracking(tr.frames);
   }
   res.stage_seconds.emplace_back("tracking", sw.seconds());
 

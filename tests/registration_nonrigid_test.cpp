@@ -165,6 +165,79 @@ TEST(NonRigidIcp, ConvergedInputStaysPut) {
   EXPECT_LE(r.energy.back(), r.energy.front() * (1 + 1e-9) + 1e-12);
 }
 
+// A wall, and in the frame a same-coloured panel 2.5 cm in front of part of it (a hand over a
+// handle): the covered wall points must not pair with the panel when the camera is known.
+TEST(NonRigidIcp, OccludedPointsGetNoCorrespondence) {
+  const Camera cam = testscene::SmallCamera();
+  const Eigen::Vector3f grey(0.5f, 0.5f, 0.5f);
+  const testscene::Rect wall{{-1.5, -1.2, 2.0}, {3.0, 0, 0}, {0, 2.4, 0}, grey, 1};
+  const testscene::Rect panel{{-0.2, -0.2, 1.975}, {0.4, 0, 0}, {0, 0.4, 0}, grey, 2};
+  const auto model = testscene::Render({wall}, cam, 4);
+  const auto frame = testscene::Render({wall, panel}, cam, 2);
+  auto covered = [&](const Eigen::Vector3f& p) {  // the panel is in front of this wall point
+    const Eigen::Vector3f q = p * (1.975f / p.z());
+    return std::abs(q.x()) < 0.2f && std::abs(q.y()) < 0.2f;
+  };
+  NonRigidIcpOptions o;
+  o.max_icp_iterations = 1;
+  int n_covered = 0, paired_blind = 0, paired_seeing = 0, open_unpaired = 0;
+  NonRigidIcp blind(model.cloud, o), seeing(model.cloud, o);
+  seeing.SetCamera(cam, 2);
+  const NonRigidIcpResult rb = blind.Register(model.cloud, frame.cloud);
+  const NonRigidIcpResult rs = seeing.Register(model.cloud, frame.cloud);
+  for (size_t i = 0; i < model.cloud.size(); ++i) {
+    if (covered(model.cloud.points[i])) {
+      ++n_covered;
+      paired_blind += rb.correspondence[i] >= 0;
+      paired_seeing += rs.correspondence[i] >= 0;
+    } else {
+      open_unpaired += rs.correspondence[i] < 0;
+    }
+  }
+  std::printf("%d covered points: %d paired without the camera, %d with; %d open points unpaired\n", n_covered,
+              paired_blind, paired_seeing, open_unpaired);
+  ASSERT_GT(n_covered, 100);
+  EXPECT_GT(paired_blind, n_covered * 9 / 10);  // without visibility they pair with the panel
+  EXPECT_EQ(paired_seeing, 0);
+  EXPECT_LT(open_unpaired, static_cast<int>(model.cloud.size()) / 50);  // and the rest still pairs
+  // The wall stays put with the camera; without it, the covered part is pulled towards the panel.
+  double worst_seeing = 0;
+  for (size_t i = 0; i < model.cloud.size(); ++i)
+    worst_seeing = std::max(worst_seeing, static_cast<double>((rs.warped_points[i] - model.cloud.points[i]).norm()));
+  EXPECT_LT(worst_seeing, 1e-3);
+}
+
+// Each model point's nearest frame point has a normal 90 degrees off (an edge), its partner on
+// the same surface is 12 mm away: the pair is the closest compatible candidate, not nothing.
+TEST(NonRigidIcp, PairsWithTheClosestCompatibleCandidate) {
+  auto grid = [](float dz, const Eigen::Vector3f& normal) {
+    PointCloud c;
+    for (int y = 0; y < 30; ++y)
+      for (int x = 0; x < 30; ++x) {
+        c.points.emplace_back(0.01f * x, 0.01f * y, 2.0f + dz);
+        c.normals.push_back(normal);
+        c.colors.emplace_back(0.5f, 0.5f, 0.5f);
+      }
+    return c;
+  };
+  const PointCloud model = grid(0.f, {0, 0, -1});
+  PointCloud frame = grid(-0.012f, {0, 0, -1});
+  const PointCloud edge = grid(-0.005f, {1, 0, 0});
+  for (size_t i = 0; i < edge.size(); ++i) frame.push_back_from(edge, i);
+  NonRigidIcpOptions o;
+  o.max_icp_iterations = 1;
+  o.correspondence_candidates = 1;
+  const NonRigidIcpResult nearest_only = RegisterNonRigid(model, frame, o);
+  o.correspondence_candidates = 8;
+  const NonRigidIcpResult candidates = RegisterNonRigid(model, frame, o);
+  int paired = 0;
+  for (size_t i = 0; i < model.size(); ++i) paired += candidates.correspondence[i] >= 0 && candidates.correspondence[i] < 900;
+  std::printf("pairs: nearest only %d, closest compatible of 8: %d (of %zu)\n", nearest_only.correspondences,
+              candidates.correspondences, model.size());
+  EXPECT_EQ(nearest_only.correspondences, 0);
+  EXPECT_EQ(paired, static_cast<int>(model.size()));  // all on the surface, none on the edge
+}
+
 TEST(NonRigidIcp, PointsWithoutCorrespondencesFollowTheirNeighbours) {
   const Camera cam = testscene::SmallCamera();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

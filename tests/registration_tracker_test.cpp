@@ -73,9 +73,10 @@ TEST(Tracker, DoorOpeningTrackedFrameByFrame) {
 }
 
 TEST(Tracker, WarmStartSavesIterations) {
-  NonRigidIcpOptions cold;
+  NonRigidIcpOptions warm_o, cold;
+  warm_o.warm_start = true;
   cold.warm_start = false;
-  const DoorTrack warm_t = TrackDoor({});
+  const DoorTrack warm_t = TrackDoor(warm_o);
   const DoorTrack cold_t = TrackDoor(cold);
   int warm = 0, coldn = 0;
   for (size_t f = 1; f < warm_t.result.frames.size(); ++f) {  // frame 1 has nothing to start from

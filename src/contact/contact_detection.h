@@ -12,8 +12,8 @@
 namespace cmx {
 
 struct ContactOptions {
-  double enter_threshold = 0.022;  ///< contact begins when the actor-background distance falls below [m]
-  double exit_threshold = 0.024;   ///< and ends when it rises above [m] (>= enter_threshold)
+  double enter_threshold = 0.03;   ///< contact begins when the actor-background distance falls below [m] (the frame-0 model sees the back of the hand: touching reads 15-25 mm)
+  double exit_threshold = 0.035;   ///< and ends when it rises above [m] (>= enter_threshold)
   int min_frames = 3;              ///< intervals shorter than this are dropped [frames]
   int max_gap_frames = 1;          ///< intervals separated by at most this many frames are merged [frames]
   std::string point = "closest_pair";  ///< contact point: "closest_pair" midpoint | "centroid" of the closest background points

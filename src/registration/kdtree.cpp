@@ -64,9 +64,16 @@ int PointKdTree::Nearest(const Eigen::Vector3f& query, float max_dist_sq, float*
 
 int PointKdTree::Knn(const Eigen::Vector3f& query, int k, int* indices, float* dist_sq) const {
   if (impl_->adaptor.points->empty() || k <= 0) return 0;
-  std::vector<uint32_t> idx(static_cast<size_t>(k));
+  // Small k (correspondence candidates) on the stack: this runs once per point per iteration.
+  uint32_t local[64];
+  std::vector<uint32_t> heap;
+  uint32_t* idx = local;
+  if (k > 64) {
+    heap.resize(static_cast<size_t>(k));
+    idx = heap.data();
+  }
   nanoflann::KNNResultSet<float, uint32_t, size_t> result(static_cast<size_t>(k));
-  result.init(idx.data(), dist_sq);
+  result.init(idx, dist_sq);
   impl_->tree.findNeighbors(result, query.data(), nanoflann::SearchParams());
   const int n = static_cast<int>(result.size());
   for (int i = 0; i < n; ++i) indices[i] = static_cast<int>(idx[i]);

@@ -17,6 +17,8 @@
 
 namespace cmx {
 
+constexpr int kMaxCandidates = 32;  // bound of correspondence_candidates (stack buffers)
+
 void NonRigidIcpOptions::Check() const {
   CheckNonNegative("nonrigid.point_to_point_weight", point_to_point_weight);
   CheckNonNegative("nonrigid.stiffness_weight", stiffness_weight);
@@ -25,6 +27,8 @@ void NonRigidIcpOptions::Check() const {
   CheckPositive("nonrigid.sigma_reg", sigma_reg);
   CheckPositive("nonrigid.neighbour_radius", neighbour_radius);
   CheckPositive("nonrigid.max_distance", max_distance);
+  CheckRange("nonrigid.correspondence_candidates", correspondence_candidates, 1, kMaxCandidates);
+  CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);
   CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("nonrigid.max_color_difference", max_color_difference);
   CheckRange("nonrigid.max_icp_iterations", max_icp_iterations, 1, 1000);
@@ -269,6 +273,11 @@ struct NonRigidIcp::Impl {
   bool coarse_ok = false;
   bool coarse_cut = false;    // aggregates were cut along the warm start's discontinuities
   std::vector<char> cut;      // per edge
+  // Visibility test: the frame's depth on a grid of pixel_stride cells (0 = no point there).
+  bool has_camera = false;
+  Camera camera;
+  int cell = 1, grid_w = 0, grid_h = 0;
+  std::vector<float> grid_z;
 
   explicit Impl(const PointCloud& model, const NonRigidIcpOptions& o) : opt(o) {
     opt.Check();
@@ -475,16 +484,63 @@ struct NonRigidIcp::Impl {
     }
   }
 
+  // Frame depth per grid cell, for the visibility test.
+  void BuildDepthGrid(const PointCloud& frame) {
+    grid_w = (camera.width + cell - 1) / cell;
+    grid_h = (camera.height + cell - 1) / cell;
+    grid_z.assign(static_cast<size_t>(grid_w) * grid_h, 0.f);
+    if (frame.pixels.size() != frame.size()) return;  // no pixels: every point counts as visible
+    for (size_t k = 0; k < frame.size(); ++k) {
+      const int gu = frame.pixels[k].x() / cell, gv = frame.pixels[k].y() / cell;
+      if (gu < 0 || gv < 0 || gu >= grid_w || gv >= grid_h) continue;
+      float& z = grid_z[static_cast<size_t>(gv) * grid_w + gu];
+      if (z == 0.f || frame.points[k].z() < z) z = frame.points[k].z();
+    }
+  }
+
+  // False when the point is outside the image or behind a frame surface by more than the margin.
+  bool Visible(const Eigen::Vector3f& p) const {
+    if (p.z() <= 0.f) return false;
+    const Eigen::Vector2f uv = camera.Project(p);
+    if (!camera.InImage(uv.x(), uv.y())) return false;
+    const int gu = static_cast<int>(uv.x() + 0.5f) / cell, gv = static_cast<int>(uv.y() + 0.5f) / cell;
+    if (gu >= grid_w || gv >= grid_h) return false;
+    const float z = grid_z[static_cast<size_t>(gv) * grid_w + gu];
+    return z == 0.f || z >= p.z() - static_cast<float>(opt.occlusion_margin);  // no depth there: unknown, keep
+  }
+
   int UpdateCorrespondences(const PointCloud& state, const PointCloud& frame, const PointKdTree& tree) {
+    const bool visibility = has_camera && opt.occlusion_margin > 0;
     const float max_d2 = static_cast<float>(opt.max_distance * opt.max_distance);
     const float min_cos = static_cast<float>(std::cos(opt.max_normal_angle_deg * M_PI / 180.0));
     const bool use_color = opt.max_color_difference < 1.8 && HasColors(state) && HasColors(frame);
     const float max_c2 = static_cast<float>(opt.max_color_difference * opt.max_color_difference);
+    const int k_max = opt.correspondence_candidates;
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; ++i) {
-      int j = tree.Nearest(warped[i], max_d2);
-      if (j >= 0 && warped_n[i].dot(frame.normals[j]) < min_cos) j = -1;
-      if (j >= 0 && use_color && (state.colors[i] - frame.colors[j]).squaredNorm() > max_c2) j = -1;
+      if (visibility && !Visible(warped[i])) {
+        corr[i] = -1;
+        continue;
+      }
+      auto compatible = [&](int j) {
+        return warped_n[i].dot(frame.normals[j]) >= min_cos &&
+               (!use_color || (state.colors[i] - frame.colors[j]).squaredNorm() <= max_c2);
+      };
+      int j = -1;
+      if (k_max == 1) {
+        j = tree.Nearest(warped[i], max_d2);
+        if (j >= 0 && !compatible(j)) j = -1;
+      } else {
+        int idx[kMaxCandidates];
+        float d2[kMaxCandidates];
+        const int found = tree.Knn(warped[i], k_max, idx, d2);
+        for (int c = 0; c < found && d2[c] < max_d2; ++c) {
+          if (compatible(idx[c])) {
+            j = idx[c];
+            break;
+          }
+        }
+      }
       corr[i] = j;
     }
     return static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
@@ -842,6 +898,7 @@ struct NonRigidIcp::Impl {
     } else {
       Stopwatch sw;
       tree = std::make_unique<PointKdTree>(frame.points);
+      if (has_camera && opt.occlusion_margin > 0) BuildDepthGrid(frame);
       res.seconds_index = sw.seconds();
     }
     PrepareState(state);
@@ -992,6 +1049,13 @@ NonRigidIcp::NonRigidIcp(const PointCloud& model, const NonRigidIcpOptions& opti
 NonRigidIcp::~NonRigidIcp() = default;
 
 const NonRigidIcpOptions& NonRigidIcp::options() const { return impl_->opt; }
+void NonRigidIcp::SetCamera(const Camera& camera, int pixel_stride) {
+  camera.Check();
+  CheckPositive("pixel_stride", pixel_stride);
+  impl_->camera = camera;
+  impl_->cell = pixel_stride;
+  impl_->has_camera = true;
+}
 const StiffnessGraph& NonRigidIcp::graph() const { return impl_->graph; }
 const std::vector<int>& NonRigidIcp::aggregates() const { return impl_->agg; }
 

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "core/camera.h"
 #include "core/point_cloud.h"
 
 namespace cmx {
@@ -42,7 +43,15 @@ struct NonRigidIcpOptions {
   // Correspondences: each warped model point -> nearest frame point, then rejection.
   double max_distance = 0.03;         ///< reject pairs farther apart than this [m]
   double max_normal_angle_deg = 60;   ///< reject pairs whose normals differ by more [deg]
-  double max_color_difference = 0.5;  ///< reject pairs whose RGB (in [0,1]) differ by more (Euclidean); >= 1.8 = off
+  double max_color_difference = 0.25; ///< reject pairs whose RGB (in [0,1]) differ by more (Euclidean); >= 1.8 = off
+  /// Nearest neighbours examined per model point: the closest that passes the normal and colour
+  /// tests is its pair (a lifted pitcher's lid is nearest to the side wall, whose normal is off
+  /// by 90 degrees; its own partner is 1 cm farther). 1 = the nearest or nothing.
+  int correspondence_candidates = 8;
+  /// Visibility (needs SetCamera): a warped model point whose pixel shows a frame surface more
+  /// than this much closer is occluded (the hand in front of the handle) and gets no pair, as
+  /// does a point outside the image; 0 = off [m].
+  double occlusion_margin = 0.02;
   // Solver.
   int max_icp_iterations = 5;        ///< correspondence updates per frame
   int gauss_newton_iterations = 1;   ///< Gauss-Newton steps per correspondence update
@@ -56,7 +65,7 @@ struct NonRigidIcpOptions {
   /// Two-level preconditioner: block-Jacobi plus an exact solve on aggregates of about this many
   /// graph-connected points (one shared 6D increment each); 0 = block-Jacobi only.
   int coarse_cluster_size = 64;
-  bool warm_start = true;            ///< tracking: start each frame from the previous frame's motion
+  bool warm_start = false;           ///< tracking: start each frame from the previous frame's motion
 
   template <class F>
   void ForEachField(F&& f) {
@@ -69,6 +78,8 @@ struct NonRigidIcpOptions {
     f("max_distance", max_distance, "correspondence rejection distance [m]");
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
     f("max_color_difference", max_color_difference, "correspondence rejection RGB distance (colors in [0,1]; >= 1.8 off)");
+    f("correspondence_candidates", correspondence_candidates, "nearest frame points examined per model point; the closest compatible one pairs");
+    f("occlusion_margin", occlusion_margin, "a model point is occluded when the frame is this much closer at its pixel (0 = off) [m]");
     f("max_icp_iterations", max_icp_iterations, "correspondence updates per frame");
     f("gauss_newton_iterations", gauss_newton_iterations, "Gauss-Newton steps per correspondence update");
     f("max_cg_iterations", max_cg_iterations, "conjugate-gradient iterations per Gauss-Newton step");
@@ -157,6 +168,9 @@ class NonRigidIcp {
   NonRigidIcp& operator=(const NonRigidIcp&) = delete;
 
   const NonRigidIcpOptions& options() const;
+  /// Enables the visibility test (options.occlusion_margin): frames come from this camera,
+  /// back-projected every `pixel_stride` pixels (PointCloud::pixels are full-image pixels).
+  void SetCamera(const Camera& camera, int pixel_stride);
   const StiffnessGraph& graph() const;
 
   /// Warps `state` (the model in its previous state: same points, same order; colors are

@@ -9,13 +9,15 @@ namespace cmx {
 namespace {
 
 TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& next, int first_frame, int last_frame,
-                     const PointCloud& model, const NonRigidIcpOptions& options, const TrackingCallback& callback) {
+                     const PointCloud& model, const NonRigidIcpOptions& options, const TrackingCallback& callback,
+                     const Camera* camera = nullptr, int pixel_stride = 1) {
   options.Check();
   if (first_frame < 0 || last_frame < first_frame) {
     throw std::invalid_argument("tracking: bad frame range [" + std::to_string(first_frame) + ", " +
                                 std::to_string(last_frame) + "]");
   }
   NonRigidIcp icp(model, options);
+  if (camera) icp.SetCamera(*camera, pixel_stride);
   const int n = static_cast<int>(model.size());
   const int frames = last_frame - first_frame + 1;
   TrackingResult out;
@@ -104,7 +106,7 @@ TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame
     *seconds = sw.seconds();
     return cloud;
   };
-  return Track(next, first_frame, last_frame, model, options, callback);
+  return Track(next, first_frame, last_frame, model, options, callback, &sequence.camera(), frame_options.pixel_stride);
 }
 
 TrackingResult TrackSequence(const std::function<PointCloud(int)>& frame_cloud, int first_frame, int last_frame,
