@@ -238,6 +238,34 @@ TEST(NonRigidIcp, PairsWithTheClosestCompatibleCandidate) {
   EXPECT_EQ(paired, static_cast<int>(model.size()));  // all on the surface, none on the edge
 }
 
+// A surface 40 % darker in the frame (turned away from the light) still pairs in chromaticity but
+// not in RGB; a surface of another hue (skin against a grey handle) pairs in neither.
+TEST(NonRigidIcp, ChromaticityIgnoresShadingButNotHue) {
+  auto plane = [](const Eigen::Vector3f& color) {
+    PointCloud c;
+    for (int y = 0; y < 20; ++y)
+      for (int x = 0; x < 20; ++x) {
+        c.points.emplace_back(0.01f * x, 0.01f * y, 2.0f);
+        c.normals.emplace_back(0.f, 0.f, -1.f);
+        c.colors.push_back(color);
+      }
+    return c;
+  };
+  const Eigen::Vector3f wood(0.56f, 0.35f, 0.20f), skin(0.88f, 0.66f, 0.53f), grey(0.70f, 0.70f, 0.74f);
+  auto pairs = [&](const std::string& space, double limit, const Eigen::Vector3f& model_color,
+                   const Eigen::Vector3f& frame_color) {
+    NonRigidIcpOptions o;
+    o.max_icp_iterations = 1;
+    o.color_space = space;
+    o.max_color_difference = limit;
+    return RegisterNonRigid(plane(model_color), plane(frame_color), o).correspondences;
+  };
+  EXPECT_EQ(pairs("chromaticity", 0.05, wood, 0.6f * wood), 400);
+  EXPECT_EQ(pairs("rgb", 0.25, wood, 0.6f * wood), 0);
+  EXPECT_EQ(pairs("chromaticity", 0.05, grey, skin), 0);
+  EXPECT_EQ(pairs("chromaticity", 0.05, grey, 0.7f * skin), 0);
+}
+
 TEST(NonRigidIcp, PointsWithoutCorrespondencesFollowTheirNeighbours) {
   const Camera cam = testscene::SmallCamera();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

@@ -31,6 +31,8 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);
   CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("nonrigid.max_color_difference", max_color_difference);
+  if (color_space != "rgb" && color_space != "chromaticity")
+    throw std::invalid_argument("nonrigid.color_space must be rgb or chromaticity, got '" + color_space + "'");
   CheckRange("nonrigid.max_icp_iterations", max_icp_iterations, 1, 1000);
   CheckRange("nonrigid.gauss_newton_iterations", gauss_newton_iterations, 1, 100);
   CheckRange("nonrigid.max_cg_iterations", max_cg_iterations, 1, 100000);
@@ -278,6 +280,9 @@ struct NonRigidIcp::Impl {
   Camera camera;
   int cell = 1, grid_w = 0, grid_h = 0;
   std::vector<float> grid_z;
+  // Chromaticities of the current frame and state (color_space = chromaticity).
+  std::vector<Eigen::Vector3f> frame_chroma, state_chroma;
+  const PointCloud* frame_chroma_of = nullptr;
 
   explicit Impl(const PointCloud& model, const NonRigidIcpOptions& o) : opt(o) {
     opt.Check();
@@ -484,6 +489,15 @@ struct NonRigidIcp::Impl {
     }
   }
 
+  // Chromaticity rgb / (r + g + b); near black it is undefined and set to grey (1/3, 1/3, 1/3).
+  static void ToChromaticity(const std::vector<Eigen::Vector3f>& rgb, std::vector<Eigen::Vector3f>* out) {
+    out->resize(rgb.size());
+    for (size_t k = 0; k < rgb.size(); ++k) {
+      const float sum = rgb[k].sum();
+      (*out)[k] = sum > 0.05f ? Eigen::Vector3f(rgb[k] / sum) : Eigen::Vector3f::Constant(1.f / 3.f);
+    }
+  }
+
   // Frame depth per grid cell, for the visibility test.
   void BuildDepthGrid(const PointCloud& frame) {
     grid_w = (camera.width + cell - 1) / cell;
@@ -514,6 +528,14 @@ struct NonRigidIcp::Impl {
     const float max_d2 = static_cast<float>(opt.max_distance * opt.max_distance);
     const float min_cos = static_cast<float>(std::cos(opt.max_normal_angle_deg * M_PI / 180.0));
     const bool use_color = opt.max_color_difference < 1.8 && HasColors(state) && HasColors(frame);
+    const bool chroma = opt.color_space == "chromaticity";
+    if (use_color && chroma && frame_chroma_of != &frame) {
+      ToChromaticity(frame.colors, &frame_chroma);
+      ToChromaticity(state.colors, &state_chroma);
+      frame_chroma_of = &frame;
+    }
+    const std::vector<Eigen::Vector3f>& ca = chroma ? state_chroma : state.colors;
+    const std::vector<Eigen::Vector3f>& cb = chroma ? frame_chroma : frame.colors;
     const float max_c2 = static_cast<float>(opt.max_color_difference * opt.max_color_difference);
     const int k_max = opt.correspondence_candidates;
 #pragma omp parallel for schedule(static)
@@ -524,7 +546,7 @@ struct NonRigidIcp::Impl {
       }
       auto compatible = [&](int j) {
         return warped_n[i].dot(frame.normals[j]) >= min_cos &&
-               (!use_color || (state.colors[i] - frame.colors[j]).squaredNorm() <= max_c2);
+               (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2);
       };
       int j = -1;
       if (k_max == 1) {
@@ -890,6 +912,7 @@ struct NonRigidIcp::Impl {
     Stopwatch total;
     CheckInput(state, frame);
     SetInitial(initial);
+    frame_chroma_of = nullptr;  // a new frame may sit at the old one's address
     NonRigidIcpResult res;
     std::unique_ptr<PointKdTree> tree;
     if (fixed_corr) {

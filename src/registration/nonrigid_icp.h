@@ -43,7 +43,10 @@ struct NonRigidIcpOptions {
   // Correspondences: each warped model point -> nearest frame point, then rejection.
   double max_distance = 0.03;         ///< reject pairs farther apart than this [m]
   double max_normal_angle_deg = 60;   ///< reject pairs whose normals differ by more [deg]
-  double max_color_difference = 0.25; ///< reject pairs whose RGB (in [0,1]) differ by more (Euclidean); >= 1.8 = off
+  double max_color_difference = 0.05; ///< reject pairs whose colours differ by more (Euclidean, in color_space); >= 1.8 = off
+  /// "rgb": RGB in [0, 1]; "chromaticity": rgb / (r + g + b), blind to shading (a door turning
+  /// away from the light darkens by 0.2-0.3 in RGB but keeps its chromaticity).
+  std::string color_space = "chromaticity";
   /// Nearest neighbours examined per model point: the closest that passes the normal and colour
   /// tests is its pair (a lifted pitcher's lid is nearest to the side wall, whose normal is off
   /// by 90 degrees; its own partner is 1 cm farther). 1 = the nearest or nothing.
@@ -77,7 +80,8 @@ struct NonRigidIcpOptions {
     f("neighbour_radius", neighbour_radius, "drop graph edges longer than this [m]");
     f("max_distance", max_distance, "correspondence rejection distance [m]");
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
-    f("max_color_difference", max_color_difference, "correspondence rejection RGB distance (colors in [0,1]; >= 1.8 off)");
+    f("max_color_difference", max_color_difference, "correspondence rejection colour distance in color_space (>= 1.8 off)");
+    f("color_space", color_space, "colour compared by the rejection: rgb | chromaticity");
     f("correspondence_candidates", correspondence_candidates, "nearest frame points examined per model point; the closest compatible one pairs");
     f("occlusion_margin", occlusion_margin, "a model point is occluded when the frame is this much closer at its pixel (0 = off) [m]");
     f("max_icp_iterations", max_icp_iterations, "correspondence updates per frame");
