@@ -107,11 +107,17 @@ namespace {
 Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   Json j;
   j["frames"] = frames.size();
-  double total = 0;
+  double total = 0, frame = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
   std::vector<int> icp, gauss_newton, cg, correspondences, converged;
   for (const FrameDiagnostics& d : frames) {
     total += d.seconds_total;
+    frame += d.seconds_frame;
+    index += d.seconds_index;
+    corr += d.seconds_correspondences;
+    assembly += d.seconds_assembly;
+    coarse += d.seconds_coarse;
+    cg_s += d.seconds_cg;
     seconds.push_back(d.seconds_total);
     icp.push_back(d.icp_iterations);
     gauss_newton.push_back(d.gauss_newton_iterations);
@@ -124,6 +130,9 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   }
   j["seconds_total"] = total;
   j["seconds_per_frame"] = frames.empty() ? 0.0 : total / frames.size();
+  // Where the registration time goes, summed over frames (reading + back-projection apart).
+  j["seconds_by_phase"] = {{"read_backproject", frame}, {"kdtree", index}, {"correspondences", corr},
+                           {"assembly", assembly}, {"coarse", coarse}, {"cg", cg_s}};
   j["converged_frames"] = std::count(converged.begin(), converged.end(), 1);
   j["seconds"] = seconds;
   j["icp_iterations"] = icp;
@@ -342,8 +351,23 @@ RobotInput MakeRobotInput(const PipelineResult& r, size_t k, const PointCloud& d
   const ObjectMotionResult& o = a.objects.at(k);
   RobotInput in;
   in.segment = r.model.Select(o.segment);
-  in.contact_point = ci.points.front().cast<double>();
   in.motions = o.motion;  // p_t = T * p_onset, onset..offset
+  // Where the hand holds the object: the per-frame contact points carried back to the onset
+  // pose by the object's motion, their per-axis median. The onset frame's point alone is the
+  // noisiest (the hand is still arriving; 43 mm mean error on the drawer at 320x240).
+  {
+    std::vector<double> xs[3];
+    const size_t frames = std::min(ci.points.size(), in.motions.size());
+    for (size_t t = 0; t < frames; ++t) {
+      const Eigen::Vector3d p = in.motions[t].inverse() * ci.points[t].cast<double>();
+      for (int c = 0; c < 3; ++c) xs[c].push_back(p[c]);
+    }
+    in.contact_point = ci.points.front().cast<double>();
+    for (int c = 0; c < 3 && frames > 0; ++c) {
+      std::nth_element(xs[c].begin(), xs[c].begin() + static_cast<std::ptrdiff_t>(frames / 2), xs[c].end());
+      in.contact_point[c] = xs[c][frames / 2];
+    }
+  }
   for (int t = ci.onset; t <= ci.offset; ++t) in.timestamps.push_back(r.timestamps.at(static_cast<size_t>(t)));
   in.onset_frame = r.first_frame + ci.onset;
   in.offset_frame = r.first_frame + ci.offset;

@@ -39,6 +39,27 @@ TEST(RobotGrasp, CylinderFitRecoversAxisAndRadiusFromNoisyHalfCylinder) {
   EXPECT_LT(fit.rms, 0.002);
 }
 
+// The segment kept a 4 cm piece of a 14 cm bar: the fit grows along its axis over the whole
+// cloud to the bar's ends, and stops at a gap (a second bar 3 cm beyond the end stays out).
+TEST(RobotGrasp, HandleGrowsAlongItsAxisToTheBarEnds) {
+  std::mt19937_64 rng(3);
+  const Cylinder bar{Eigen::Vector3d(0.05, 0.02, 1.1), Eigen::Vector3d::UnitX(), 0.01, 0.14};
+  Segment whole, piece;
+  robot_test::SampleCylinder(bar, 0.003, whole, 0.0, rng);
+  robot_test::SampleCylinder({bar.center + Eigen::Vector3d(0.04, 0, 0), bar.axis, bar.radius, 0.04}, 0.003, piece, 0.0, rng);
+  robot_test::SampleCylinder({bar.center + Eigen::Vector3d(0.07 + 0.03 + 0.05, 0, 0), bar.axis, bar.radius, 0.1}, 0.003,
+                             whole, 0.0, rng);  // beyond a 3 cm gap
+  GraspPrimitive g;
+  g.cylinder = FitCylinder(piece.points, piece.normals, RobotOptions{});
+  ASSERT_NEAR(g.cylinder.length, 0.04, 0.01);
+  const int added = ExtendAlongAxis(whole.points, RobotOptions{}, &g);
+  std::printf("grown by %d points: length %.1f mm, centre %.1f mm off\n", added, 1000 * g.cylinder.length,
+              1000 * HandlePositionError(g.cylinder.point, bar.center));
+  EXPECT_NEAR(g.cylinder.length, bar.length, 0.008);
+  EXPECT_LT(HandlePositionError(g.cylinder.point, bar.center), 0.005);
+  EXPECT_LT((g.T_cam_grasp.translation() - g.cylinder.point).norm(), 1e-12);
+}
+
 TEST(RobotGrasp, CylinderFitIsReproducibleForASeed) {
   std::mt19937_64 rng(5);
   Segment s;

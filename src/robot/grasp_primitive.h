@@ -62,4 +62,11 @@ struct GraspPrimitive {
 GraspPrimitive DetectHandle(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
                             const Eigen::Vector3d& contact_point, const RobotOptions& options);
 
+/// The object segment can miss part of a bar handle (its points dropped out of the motion
+/// inliers): grows the fitted cylinder along its axis over `points` (e.g. the whole frame-0
+/// cloud), taking points within the fit's radius + threshold of the axis that continue the bar
+/// without a gap above options.cluster_tolerance, and re-centres it and updates its length.
+/// Returns how many points it added.
+int ExtendAlongAxis(const std::vector<Eigen::Vector3f>& points, const RobotOptions& options, GraspPrimitive* grasp);
+
 }  // namespace cmx

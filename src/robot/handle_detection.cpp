@@ -436,4 +436,27 @@ GraspPrimitive DetectHandle(const std::vector<Eigen::Vector3f>& points, const st
   return g;
 }
 
+int ExtendAlongAxis(const std::vector<Eigen::Vector3f>& points, const RobotOptions& options, GraspPrimitive* grasp) {
+  CylinderFit& c = grasp->cylinder;
+  // Axial coordinates of every point on the bar's surface, then the contiguous run through the fit.
+  std::vector<double> along;
+  for (const Eigen::Vector3f& pf : points) {
+    const Eigen::Vector3d p = pf.cast<double>();
+    if (std::abs(RadialDistance(p, c.point, c.axis) - c.radius) <= c.threshold) along.push_back(c.axis.dot(p - c.point));
+  }
+  std::sort(along.begin(), along.end());
+  double lo = -0.5 * c.length, hi = 0.5 * c.length;
+  const double gap = options.cluster_tolerance;
+  int added = 0;
+  const auto mid = std::lower_bound(along.begin(), along.end(), 0.0);
+  for (auto it = mid; it != along.end() && *it <= hi + gap; ++it)
+    if (*it > hi) hi = *it, ++added;
+  for (auto it = std::make_reverse_iterator(mid); it != along.rend() && *it >= lo - gap; ++it)
+    if (*it < lo) lo = *it, ++added;
+  c.point += c.axis * (0.5 * (lo + hi));
+  c.length = hi - lo;
+  grasp->T_cam_grasp.translation() = c.point;
+  return added;
+}
+
 }  // namespace cmx

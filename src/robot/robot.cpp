@@ -139,6 +139,7 @@ RobotResult AnalyzeInteraction(const RobotInput& input, const RobotOptions& opti
       const PointCloud near = SelectNear(input.dense, input.segment, options.dense_radius);
       r.grasp = DetectHandle(near.points, near.normals, input.contact_point, options);
       r.grasp_from_dense = true;
+      if (r.grasp.rule == "plane_outliers") ExtendAlongAxis(input.dense.points, options, &r.grasp);
     } else {
       r.grasp = DetectHandle(input.segment.points, input.segment.normals, input.contact_point, options);
     }

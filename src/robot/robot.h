@@ -18,7 +18,7 @@ namespace cmx {
 
 struct RobotInput {
   PointCloud segment;                    ///< object segment at the onset frame (points + normals used), camera frame
-  Eigen::Vector3d contact_point = Eigen::Vector3d::Zero();  ///< at onset, camera frame [m]
+  Eigen::Vector3d contact_point = Eigen::Vector3d::Zero();  ///< where the hand holds the object, at the onset pose, camera frame [m]
   std::vector<Eigen::Isometry3d> motions;  ///< per frame onset..offset: p_t = T * p_onset (camera frame)
   std::vector<double> timestamps;        ///< per frame onset..offset [s]
   /// Optional: a full-resolution cloud of the same geometry (e.g. BackProjectFrame of frame 0
