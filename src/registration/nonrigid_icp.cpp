@@ -548,11 +548,11 @@ struct NonRigidIcp::Impl {
         return warped_n[i].dot(frame.normals[j]) >= min_cos &&
                (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2);
       };
-      int j = -1;
-      if (k_max == 1) {
-        j = tree.Nearest(warped[i], max_d2);
-        if (j >= 0 && !compatible(j)) j = -1;
-      } else {
+      // The nearest first: it is compatible for most points, and then it is the answer.
+      int j = tree.Nearest(warped[i], max_d2);
+      const bool look_further = j >= 0 && !compatible(j) && k_max > 1;  // none within reach: none further
+      if (j >= 0 && !compatible(j)) j = -1;
+      if (look_further) {
         int idx[kMaxCandidates];
         float d2[kMaxCandidates];
         const int found = tree.Knn(warped[i], k_max, idx, d2);
