@@ -2,14 +2,14 @@
 # Regenerates the committed results table reports/standard.{md,csv,json} (+ plots): the three
 # standard scenes x {none, kinect} x seeds 1..3 through synth -> run -> eval -> report.
 #   scripts/results_table.sh [BUILD_DIR (default build)] [WORK (default build/results)]
-# Environment: CMX_SCALE (scene.image_scale, default 0.5), CMX_FPS (default 15), CMX_THREADS (2).
+# Environment: CMX_SCALE (scene.image_scale, default 0.5), CMX_FPS (default 30, the scenes' own), CMX_THREADS (2).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$root/build}"
 work="${2:-$build/results}"
 cmx="$build/cmx"
 scale="${CMX_SCALE:-0.5}"
-fps="${CMX_FPS:-15}"
+fps="${CMX_FPS:-30}"
 threads="${CMX_THREADS:-2}"
 rm -rf "$work" && mkdir -p "$work"
 for scene in drawer_open door_open pitcher_flip; do

@@ -408,6 +408,11 @@ void WriteRunFolder(const std::string& out_dir, const PipelineResult& r, const P
     }
     WriteTumTrajectory(out.file("contact_" + K + ".txt"), contact);
     WriteTumTrajectory(out.file("object_" + K + "_poses.txt"), poses);
+    // The initial moving cluster of the spectral step, as a mask over model points (cmx render
+    // shows it beside the final segment).
+    std::vector<uint8_t> cluster(r.model.size(), 0);
+    for (int i : o.cluster) cluster[static_cast<size_t>(i)] = 1;
+    WriteNpyUint8(out.file("object_" + K + "_cluster.npy"), cluster, {cluster.size()});
   }
   if (r.robot.size() != a.interactions.size())
     throw std::invalid_argument("WriteRunFolder: " + std::to_string(r.robot.size()) + " robot results for " +

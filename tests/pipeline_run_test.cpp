@@ -113,7 +113,7 @@ TEST_F(PipelineRun, WritesTheRunFolder) {
   const PipelineResult r = RunPipeline(reader, opt, ExactTracking(*scene_));
   const std::string run = TempFolder("run");
   WriteRunFolder(run, r, opt);
-  for (const char* f : {"result.json", "model.ply", "trajectories.npy", "labels.npy", "contact_1.txt", "object_1_poses.txt"})
+  for (const char* f : {"result.json", "model.ply", "trajectories.npy", "labels.npy", "contact_1.txt", "object_1_poses.txt", "object_1_cluster.npy"})
     EXPECT_TRUE(fs::exists(fs::path(run) / f)) << f;
   // No staging folder left next to it.
   for (const auto& e : fs::directory_iterator(fs::path(run).parent_path()))
