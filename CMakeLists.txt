@@ -37,12 +37,14 @@ function(cmx_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-unknown-pragmas)
 endfunction()
 
-# The commit the binary was built from, for result.json and report headers.
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE CMX_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT CMX_GIT_COMMIT)
-  set(CMX_GIT_COMMIT "unknown")
-endif()
+# The commit the binary was built from, for result.json and report headers: regenerated at
+# every build (cmake/commit_stamp.cmake), so incremental builds do not report a stale one.
+set(CMX_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+add_custom_target(cmx_commit_stamp
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMX_GENERATED_DIR}/cmx_commit.h
+          -P ${CMAKE_SOURCE_DIR}/cmake/commit_stamp.cmake
+  BYPRODUCTS ${CMX_GENERATED_DIR}/cmx_commit.h
+  COMMENT "commit stamp")
 
 add_subdirectory(src)
 add_subdirectory(synth)

@@ -52,7 +52,9 @@ add_library(cmxlib STATIC
 set_target_properties(cmxlib PROPERTIES OUTPUT_NAME cmx)
 target_include_directories(cmxlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(cmxlib SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR} ${SPECTRA_INCLUDE_DIR} ${PCL_INCLUDE_DIRS})
-target_compile_definitions(cmxlib PRIVATE CMX_VERSION="${PROJECT_VERSION}" CMX_GIT_COMMIT="${CMX_GIT_COMMIT}")
+target_compile_definitions(cmxlib PRIVATE CMX_VERSION="${PROJECT_VERSION}")
+target_include_directories(cmxlib PRIVATE ${CMX_GENERATED_DIR})
+add_dependencies(cmxlib cmx_commit_stamp)
 target_link_libraries(cmxlib
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
   PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres)

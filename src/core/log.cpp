@@ -10,9 +10,7 @@
 #ifndef CMX_VERSION
 #define CMX_VERSION "0.0.0"
 #endif
-#ifndef CMX_GIT_COMMIT
-#define CMX_GIT_COMMIT "unknown"
-#endif
+#include "cmx_commit.h"  // generated at build time: CMX_GIT_COMMIT
 
 namespace cmx {
 namespace {
