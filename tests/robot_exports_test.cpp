@@ -42,6 +42,29 @@ std::string TempDir() {
   return dir;
 }
 
+// The dense cloud is searched around the segment and around the grasp: a handle the segment
+// lost (covered by the hand) is still found near the contact point, and nothing farther.
+TEST(RobotExports, DenseSelectionCoversTheSegmentAndTheGrasp) {
+  PointCloud dense, segment;
+  auto add = [](PointCloud& c, float x) {
+    c.points.emplace_back(x, 0.f, 1.f);
+    c.normals.emplace_back(0.f, 0.f, -1.f);
+  };
+  for (int i = 0; i < 10; ++i) add(segment, 0.01f * i);          // x in [0, 0.09]
+  for (int i = 0; i < 60; ++i) add(dense, 0.005f * i);           // x in [0, 0.295]
+  const Eigen::Vector3d grasp(0.2, 0, 1);
+  const PointCloud around_segment = SelectNear(dense, segment, 0.015);
+  const PointCloud both = SelectNear(dense, segment, 0.015, grasp, 0.026);
+  auto count_near_grasp = [&](const PointCloud& c) {
+    int k = 0;
+    for (const auto& p : c.points) k += std::abs(p.x() - 0.2f) <= 0.03f;
+    return k;
+  };
+  EXPECT_EQ(count_near_grasp(around_segment), 0);
+  EXPECT_EQ(count_near_grasp(both), 11);  // x = 0.175 .. 0.225
+  EXPECT_EQ(both.size(), around_segment.size() + 11);
+}
+
 TEST(RobotExports, DoorInteractionGivesHandleHingeAndGraspTrajectory) {
   const robot_test::Door d = robot_test::MakeDoor(0.0);
   const RobotInput in = DoorInput(d, 45 * kDeg, 30);

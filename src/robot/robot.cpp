@@ -78,7 +78,8 @@ Eigen::Isometry3d ContactFrame(const Eigen::Vector3d& contact, const Articulatio
 
 }  // namespace
 
-PointCloud SelectNear(const PointCloud& dense, const PointCloud& segment, double radius) {
+PointCloud SelectNear(const PointCloud& dense, const PointCloud& segment, double radius, const Eigen::Vector3d& centre,
+                      double centre_radius) {
   const auto cell_of = [&](const Eigen::Vector3f& p) {
     return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / radius)), static_cast<int>(std::floor(p.y() / radius)),
                            static_cast<int>(std::floor(p.z() / radius)));
@@ -95,7 +96,7 @@ PointCloud SelectNear(const PointCloud& dense, const PointCloud& segment, double
   for (size_t i = 0; i < dense.size(); ++i) {
     const Eigen::Vector3f& p = dense.points[i];
     const Eigen::Vector3i c = cell_of(p);
-    bool near = false;
+    bool near = centre_radius > 0 && (p.cast<double>() - centre).norm() <= centre_radius;
     for (int dx = -1; dx <= 1 && !near; ++dx) {
       for (int dy = -1; dy <= 1 && !near; ++dy) {
         for (int dz = -1; dz <= 1 && !near; ++dz) {
@@ -136,7 +137,10 @@ RobotResult AnalyzeInteraction(const RobotInput& input, const RobotOptions& opti
   }
   try {
     if (!input.dense.empty()) {
-      const PointCloud near = SelectNear(input.dense, input.segment, options.dense_radius);
+      // Around the segment, and around the grasp: the segment can miss the handle (its points
+      // leave the motion inliers when the hand covers them).
+      const PointCloud near =
+          SelectNear(input.dense, input.segment, options.dense_radius, input.contact_point, options.near_contact_radius);
       r.grasp = DetectHandle(near.points, near.normals, input.contact_point, options);
       r.grasp_from_dense = true;
       if (r.grasp.rule == "plane_outliers") ExtendAlongAxis(input.dense.points, options, &r.grasp);

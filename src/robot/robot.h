@@ -45,8 +45,10 @@ struct RobotResult {
   std::vector<StampedPose> grasp_observed, grasp_model;
 };
 
-/// The points of `dense` within `radius` of a point of `segment` (hash grid; order kept).
-PointCloud SelectNear(const PointCloud& dense, const PointCloud& segment, double radius);
+/// The points of `dense` within `radius` of a point of `segment` (hash grid; order kept), and
+/// those within `centre_radius` of `centre` (0 = none).
+PointCloud SelectNear(const PointCloud& dense, const PointCloud& segment, double radius,
+                      const Eigen::Vector3d& centre = Eigen::Vector3d::Zero(), double centre_radius = 0);
 
 /// Grasp primitive + articulation + grasp trajectories. Throws std::invalid_argument on bad
 /// input (sizes, too few frames, non-finite values). A missing handle is reported in
