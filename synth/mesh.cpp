@@ -52,6 +52,32 @@ TriMesh MakeBoxMinMax(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
 
 TriMesh MakeBox(const Eigen::Vector3f& size) { return MakeBoxMinMax(-0.5f * size, 0.5f * size); }
 
+namespace {
+
+// A flat disc of radius r at height z closing a surface of revolution about the z axis, facing
+// -z (bottom) or +z; nothing when r <= 0.
+void AddCap(float r, float z, bool bottom, int segments, TriMesh* m) {
+  if (r <= 0) return;
+  const Eigen::Vector3f n(0, 0, bottom ? -1.f : 1.f);
+  const int c = static_cast<int>(m->vertices.size());
+  m->vertices.emplace_back(0, 0, z);
+  m->normals.push_back(n);
+  for (int s = 0; s < segments; ++s) {
+    const float a = 2 * kPi * s / segments;
+    m->vertices.emplace_back(r * std::cos(a), r * std::sin(a), z);
+    m->normals.push_back(n);
+  }
+  for (int s = 0; s < segments; ++s) {
+    const int a = c + 1 + s, b = c + 1 + (s + 1) % segments;
+    if (bottom)
+      m->triangles.emplace_back(c, b, a);
+    else
+      m->triangles.emplace_back(c, a, b);
+  }
+}
+
+}  // namespace
+
 TriMesh MakeCylinder(float r0, float r1, float length, int segments, bool caps) {
   TriMesh m;
   // Side: smooth normals tilted by the taper.
@@ -70,26 +96,8 @@ TriMesh MakeCylinder(float r0, float r1, float length, int segments, bool caps) 
     m.triangles.emplace_back(a, b + segments, a + segments);
   }
   if (caps) {
-    for (int end = 0; end < 2; ++end) {
-      const float r = end == 0 ? r0 : r1, z = end == 0 ? 0.f : length;
-      if (r <= 0) continue;
-      const Eigen::Vector3f n(0, 0, end == 0 ? -1.f : 1.f);
-      const int c = static_cast<int>(m.vertices.size());
-      m.vertices.emplace_back(0, 0, z);
-      m.normals.push_back(n);
-      for (int s = 0; s < segments; ++s) {
-        const float a = 2 * kPi * s / segments;
-        m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), z);
-        m.normals.push_back(n);
-      }
-      for (int s = 0; s < segments; ++s) {
-        const int a = c + 1 + s, b = c + 1 + (s + 1) % segments;
-        if (end == 0)
-          m.triangles.emplace_back(c, b, a);
-        else
-          m.triangles.emplace_back(c, a, b);
-      }
-    }
+    AddCap(r0, 0.f, true, segments, &m);
+    AddCap(r1, length, false, segments, &m);
   }
   return m;
 }
@@ -135,26 +143,8 @@ TriMesh MakeRevolution(const std::vector<Eigen::Vector2f>& profile, int segments
       m.triangles.emplace_back(a, b, b + segments);
       m.triangles.emplace_back(a, b + segments, a + segments);
     }
-  for (int end = 0; end < 2; ++end) {
-    const Eigen::Vector2f p = end == 0 ? profile.front() : profile.back();
-    if (p.x() <= 0) continue;
-    const Eigen::Vector3f nn(0, 0, end == 0 ? -1.f : 1.f);
-    const int c = static_cast<int>(m.vertices.size());
-    m.vertices.emplace_back(0, 0, p.y());
-    m.normals.push_back(nn);
-    for (int s = 0; s < segments; ++s) {
-      const float a = 2 * kPi * s / segments;
-      m.vertices.emplace_back(p.x() * std::cos(a), p.x() * std::sin(a), p.y());
-      m.normals.push_back(nn);
-    }
-    for (int s = 0; s < segments; ++s) {
-      const int a = c + 1 + s, b = c + 1 + (s + 1) % segments;
-      if (end == 0)
-        m.triangles.emplace_back(c, b, a);
-      else
-        m.triangles.emplace_back(c, a, b);
-    }
-  }
+  AddCap(profile.front().x(), profile.front().y(), true, segments, &m);
+  AddCap(profile.back().x(), profile.back().y(), false, segments, &m);
   return m;
 }
 

@@ -280,9 +280,8 @@ struct NonRigidIcp::Impl {
   Camera camera;
   int cell = 1, grid_w = 0, grid_h = 0;
   std::vector<float> grid_z;
-  // Chromaticities of the current frame and state (color_space = chromaticity).
+  // Chromaticities of the current frame and state (color_space = chromaticity), set by Run().
   std::vector<Eigen::Vector3f> frame_chroma, state_chroma;
-  const PointCloud* frame_chroma_of = nullptr;
 
   explicit Impl(const PointCloud& model, const NonRigidIcpOptions& o) : opt(o) {
     opt.Check();
@@ -528,12 +527,7 @@ struct NonRigidIcp::Impl {
     const float max_d2 = static_cast<float>(opt.max_distance * opt.max_distance);
     const float min_cos = static_cast<float>(std::cos(opt.max_normal_angle_deg * M_PI / 180.0));
     const bool use_color = opt.max_color_difference < 1.8 && HasColors(state) && HasColors(frame);
-    const bool chroma = opt.color_space == "chromaticity";
-    if (use_color && chroma && frame_chroma_of != &frame) {
-      ToChromaticity(frame.colors, &frame_chroma);
-      ToChromaticity(state.colors, &state_chroma);
-      frame_chroma_of = &frame;
-    }
+    const bool chroma = opt.color_space == "chromaticity";  // then Run() filled the *_chroma arrays
     const std::vector<Eigen::Vector3f>& ca = chroma ? state_chroma : state.colors;
     const std::vector<Eigen::Vector3f>& cb = chroma ? frame_chroma : frame.colors;
     const float max_c2 = static_cast<float>(opt.max_color_difference * opt.max_color_difference);
@@ -912,7 +906,6 @@ struct NonRigidIcp::Impl {
     Stopwatch total;
     CheckInput(state, frame);
     SetInitial(initial);
-    frame_chroma_of = nullptr;  // a new frame may sit at the old one's address
     NonRigidIcpResult res;
     std::unique_ptr<PointKdTree> tree;
     if (fixed_corr) {
@@ -922,6 +915,10 @@ struct NonRigidIcp::Impl {
       Stopwatch sw;
       tree = std::make_unique<PointKdTree>(frame.points);
       if (has_camera && opt.occlusion_margin > 0) BuildDepthGrid(frame);
+      if (opt.color_space == "chromaticity" && HasColors(state) && HasColors(frame)) {
+        ToChromaticity(frame.colors, &frame_chroma);
+        ToChromaticity(state.colors, &state_chroma);
+      }
       res.seconds_index = sw.seconds();
     }
     PrepareState(state);
