@@ -126,6 +126,11 @@ TEST(NonRigidIcp, DoorOpeningTenDegreesKeepsTheHingeDiscontinuity) {
   NonRigidIcpOptions o;
   // One frame with the whole 10 degree swing: the far edge moves 10 cm.
   o.max_distance = 0.12;
+  // The paper's graph. With the default crease cut the panel is freed from the floor it
+  // stands on, and its in-plane position is then observed only at its edges: after one 10
+  // degree step it sits 7.9 mm towards the hinge, slid within its own plane.
+  // Frame by frame the default graph keeps it within 2 mm (Tracker.DoorOpeningTrackedFrameByFrame).
+  o.concave_crease_deg = 0;
   o.max_icp_iterations = 30;
   o.max_cg_iterations = 20;
   const NonRigidIcpResult r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), Trace());
@@ -149,6 +154,80 @@ TEST(NonRigidIcp, DoorOpeningTenDegreesKeepsTheHingeDiscontinuity) {
   std::printf("rigid: door median %.3f mm; wall median %.3f mm\n", er.door_median_mm, er.wall_median_mm);
   EXPECT_GT(er.door_median_mm, 5.0 * e.door_median_mm);
   EXPECT_GT(er.door_median_mm, 10.0);
+}
+
+TEST(StiffnessGraph, ConcaveCreasesAreCutConvexOnesKept) {
+  // A box on the floor (camera frame, y down): floor y = 0.7, box front z = 1.6, box top
+  // y = 0.4. Floor-front meet in a concave crease, front-top in a convex one.
+  std::vector<Eigen::Vector3f> points, normals;
+  std::vector<int> part;  // 0 floor, 1 front, 2 top
+  for (int a = 0; a < 20; ++a) {
+    for (int b = 0; b < 20; ++b) {
+      const float x = 0.05f + 0.015f * a, t = 0.015f * b;
+      points.emplace_back(x, 0.7f, 1.6f - 0.3f + t);  // floor in front of the box
+      normals.emplace_back(0, -1, 0);
+      part.push_back(0);
+      points.emplace_back(x, 0.4f + t, 1.6f);  // front face
+      normals.emplace_back(0, 0, -1);
+      part.push_back(1);
+      points.emplace_back(x, 0.4f, 1.6f + t);  // top face
+      normals.emplace_back(0, -1, 0);
+      part.push_back(2);
+    }
+  }
+  auto edges_between = [&](const StiffnessGraph& g, int p, int q) {
+    int count = 0;
+    for (size_t e = 0; e < g.edges(); ++e) {
+      const int a = part[g.edge_i[e]], b = part[g.edge_j[e]];
+      count += (a == p && b == q) || (a == q && b == p);
+    }
+    return count;
+  };
+  NonRigidIcpOptions o;
+  o.neighbours = 8;
+  const StiffnessGraph cut = BuildStiffnessGraph(points, o, &normals);
+  const StiffnessGraph kept = BuildStiffnessGraph(points, o);  // no normals: the paper's graph
+  o.concave_crease_deg = 0;
+  const StiffnessGraph off = BuildStiffnessGraph(points, o, &normals);
+  EXPECT_GT(edges_between(kept, 0, 1), 0);
+  EXPECT_EQ(edges_between(off, 0, 1), edges_between(kept, 0, 1));
+  EXPECT_EQ(edges_between(cut, 0, 1), 0);                           // concave: cut
+  EXPECT_EQ(edges_between(cut, 1, 2), edges_between(kept, 1, 2));  // convex: kept
+  EXPECT_GT(edges_between(cut, 1, 2), 0);
+  EXPECT_EQ(edges_between(cut, 0, 0), edges_between(kept, 0, 0));  // flat: kept
+  std::vector<Eigen::Vector3f> too_few(3, Eigen::Vector3f::UnitZ());
+  EXPECT_THROW(BuildStiffnessGraph(points, o, &too_few), std::invalid_argument);
+}
+
+TEST(NonRigidIcp, TornEdgesLeaveTheStiffnessTerm) {
+  const Camera cam = testscene::SmallCamera();
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
+  NonRigidIcp icp(model.cloud, Env());
+  const size_t E = icp.graph().edges();
+  const std::vector<double> weights = icp.graph().weight;
+  // Move one point: the energy on fixed (identity) correspondences includes its edges...
+  std::vector<int> corr(model.cloud.size());
+  for (size_t i = 0; i < corr.size(); ++i) corr[i] = static_cast<int>(i);
+  std::vector<Vector6d> params(model.cloud.size(), Vector6d::Zero());
+  const int moved = 0;
+  params[moved][4] = 0.01;
+  const double before = icp.Energy(model.cloud, model.cloud, corr, params);
+  // ...until they are torn: then only its data term is left.
+  std::vector<char> torn(E, 0);
+  int torn_count = 0;
+  for (size_t e = 0; e < E; ++e) {
+    if (icp.graph().edge_i[e] == moved || icp.graph().edge_j[e] == moved) torn[e] = 1, ++torn_count;
+  }
+  ASSERT_GT(torn_count, 0);
+  icp.TearEdges(torn);
+  const double after = icp.Energy(model.cloud, model.cloud, corr, params);
+  EXPECT_LT(after, before);
+  for (size_t e = 0; e < E; ++e) EXPECT_EQ(icp.graph().weight[e], torn[e] ? 0.0 : weights[e]);
+  // Restored when no longer flagged.
+  icp.TearEdges(std::vector<char>(E, 0));
+  EXPECT_EQ(icp.graph().weight, weights);
+  EXPECT_DOUBLE_EQ(icp.Energy(model.cloud, model.cloud, corr, params), before);
+  EXPECT_THROW(icp.TearEdges(std::vector<char>(E + 1, 0)), std::invalid_argument);
 }
 
 TEST(NonRigidIcp, ConvergedInputStaysPut) {

@@ -72,6 +72,56 @@ TEST(Tracker, DoorOpeningTrackedFrameByFrame) {
   }
 }
 
+// A box resting on the floor, lifted straight up 5 mm per frame: its front and side slide
+// along themselves, only its top and edges say it rises, while the stiffness graph ties its
+// bottom to the static floor.
+constexpr double kLiftStep = 0.005;
+constexpr int kLiftFrames = 6;
+constexpr int kBox = 7;
+
+std::vector<testscene::Rect> BoxOnFloor(double lift) {
+  const Eigen::Vector3f box_color(0.25f, 0.35f, 0.85f);
+  std::vector<testscene::Rect> rects = {
+      {{-2.0, 0.7, 1.0}, {4.0, 0, 0}, {0, 0, 1.8}, {0.45f, 0.40f, 0.35f}, testscene::kFloor},
+      {{-2.0, -1.5, 2.8}, {4.0, 0, 0}, {0, 2.2, 0}, {0.60f, 0.60f, 0.55f}, testscene::kBackground},
+      {{0.05, 0.4 - lift, 1.6}, {0.3, 0, 0}, {0, 0.3, 0}, box_color, kBox},  // front
+      {{0.05, 0.4 - lift, 1.6}, {0, 0, 0.3}, {0, 0.3, 0}, box_color, kBox},  // left side
+      {{0.05, 0.4 - lift, 1.6}, {0.3, 0, 0}, {0, 0, 0.3}, box_color, kBox},  // top
+  };
+  return rects;
+}
+
+// Median box error and largest floor drift at the last frame [mm].
+std::pair<double, double> TrackLiftedBox(const NonRigidIcpOptions& o) {
+  const Camera cam = testscene::SmallCamera();
+  const testscene::Rendered model = testscene::Render(BoxOnFloor(0), cam, 2);
+  auto frame = [&](int f) { return testscene::Render(BoxOnFloor(f * kLiftStep), cam, 1).cloud; };
+  const TrackingResult r = TrackSequence(frame, 0, kLiftFrames, model.cloud, o);
+  std::vector<double> box, floor;
+  const Eigen::Vector3f lift(0, static_cast<float>(-kLiftFrames * kLiftStep), 0);
+  for (size_t i = 0; i < model.cloud.size(); ++i) {
+    const Eigen::Vector3f q = r.trajectories.at(kLiftFrames, static_cast<int>(i));
+    if (model.ids[i] == kBox) box.push_back(1e3 * (q - model.cloud.points[i] - lift).norm());
+    if (model.ids[i] == testscene::kFloor) floor.push_back(1e3 * (q - model.cloud.points[i]).norm());
+  }
+  return {Median(box), Percentile(floor, 1.0)};
+}
+
+TEST(Tracker, BoxLiftedOffTheFloorLeavesIt) {
+  const auto [box, floor] = TrackLiftedBox({});
+  NonRigidIcpOptions paper_graph;
+  paper_graph.concave_crease_deg = 0;
+  const auto [box_tied, floor_tied] = TrackLiftedBox(paper_graph);
+  std::printf("lifted box after %.0f mm: box median %.2f mm, floor max %.2f mm; without the crease cut %.2f / %.2f mm\n",
+              1e3 * kLiftFrames * kLiftStep, box, floor, box_tied, floor_tied);
+  // Measured 3.8 mm behind after 30 mm (the tracking target is 5 mm); tied to the
+  // floor by the paper's graph it stays 25 mm behind.
+  EXPECT_LT(box, 5.0);
+  EXPECT_LT(floor, 1.0);
+  // The concave crease where box meets floor is what frees it.
+  EXPECT_GT(box_tied, 3.0 * box);
+}
+
 TEST(Tracker, WarmStartSavesIterations) {
   NonRigidIcpOptions warm_o, cold;
   warm_o.warm_start = true;

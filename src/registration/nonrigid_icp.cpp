@@ -26,6 +26,8 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.neighbours", neighbours, 1, 64);
   CheckPositive("nonrigid.sigma_reg", sigma_reg);
   CheckPositive("nonrigid.neighbour_radius", neighbour_radius);
+  CheckRange("nonrigid.concave_crease_deg", concave_crease_deg, 0.0, 180.0);
+  CheckRange("nonrigid.tear_distance", tear_distance, 0.0, 1.0);
   CheckPositive("nonrigid.max_distance", max_distance);
   CheckRange("nonrigid.correspondence_candidates", correspondence_candidates, 1, kMaxCandidates);
   CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);
@@ -162,8 +164,21 @@ void CheckRegistrationCloud(const PointCloud& cloud, const char* what) {
   }
 }
 
-StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options) {
+StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options,
+                                   const std::vector<Eigen::Vector3f>* normals) {
   options.Check();
+  if (normals && normals->size() != points.size()) {
+    throw std::invalid_argument("stiffness graph: " + std::to_string(normals->size()) + " normals for " +
+                                std::to_string(points.size()) + " points");
+  }
+  const bool cut_creases = normals && options.concave_crease_deg > 0;
+  const float cos_crease = static_cast<float>(std::cos(options.concave_crease_deg * M_PI / 180.0));
+  // Concave: the normals converge along the edge. Needs consistently oriented normals.
+  auto across_concave_crease = [&](int i, int j) {
+    const Eigen::Vector3f& ni = (*normals)[i];
+    const Eigen::Vector3f& nj = (*normals)[j];
+    return ni.dot(nj) < cos_crease && (nj - ni).dot(points[j] - points[i]) < 0;
+  };
   const int n = static_cast<int>(points.size());
   StiffnessGraph g;
   g.points = n;
@@ -187,7 +202,7 @@ StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, c
         const int j = idx[m];
         if (j == i) continue;
         auto& slot = directed[static_cast<size_t>(i) * k + used++];
-        if (d2[m] > r2) continue;
+        if (d2[m] > r2 || (cut_creases && across_concave_crease(i, j))) continue;
         const long long a = std::min(i, j), b = std::max(i, j);
         slot = {a * n + b, std::exp(-static_cast<double>(d2[m]) * inv2s2)};
       }
@@ -275,6 +290,8 @@ struct NonRigidIcp::Impl {
   bool coarse_ok = false;
   bool coarse_cut = false;    // aggregates were cut along the warm start's discontinuities
   std::vector<char> cut;      // per edge
+  std::vector<char> motion_cut;  // per edge, torn by TearEdges (empty: none)
+  std::vector<double> weight_untorn;  // the graph's weights before any TearEdges
   // Visibility test: the frame's depth on a grid of pixel_stride cells (0 = no point there).
   bool has_camera = false;
   Camera camera;
@@ -287,7 +304,7 @@ struct NonRigidIcp::Impl {
     opt.Check();
     CheckRegistrationCloud(model, "non-rigid ICP model");
     n = static_cast<int>(model.size());
-    graph = BuildStiffnessGraph(model.points, opt);
+    graph = BuildStiffnessGraph(model.points, opt, &model.normals);
     E = static_cast<int>(graph.edges());
     theta.assign(n, Vector6d::Zero());
     rot.resize(n);
@@ -313,7 +330,7 @@ struct NonRigidIcp::Impl {
   void BuildCoarse(const std::vector<char>* cut = nullptr) {
     const int target = opt.coarse_cluster_size;
     na = 0;
-    coarse_cut = cut != nullptr;
+    coarse_cut = cut != nullptr && cut != &motion_cut;
     if (target <= 1 || n < 2 * target) return;
     agg.assign(n, -1);
     std::vector<int> queue;
@@ -933,13 +950,13 @@ struct NonRigidIcp::Impl {
 #pragma omp parallel for schedule(static)
       for (int e = 0; e < E; ++e) {
         const Vector6d d = EdgeResidual(e, theta, Rbuf[graph.edge_i[e]], Rbuf[graph.edge_j[e]]);
-        cut[e] = d.cwiseAbs().maxCoeff() > limit ? 1 : 0;
+        cut[e] = d.cwiseAbs().maxCoeff() > limit || (!motion_cut.empty() && motion_cut[e]) ? 1 : 0;
       }
       Stopwatch sb;
       BuildCoarse(&cut);
       res.seconds_coarse += sb.seconds();
     } else if (coarse_cut) {
-      BuildCoarse();
+      BuildCoarse(motion_cut.empty() ? nullptr : &motion_cut);
     }
     lm = opt.lm_lambda;
     int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
@@ -1075,6 +1092,18 @@ void NonRigidIcp::SetCamera(const Camera& camera, int pixel_stride) {
   impl_->camera = camera;
   impl_->cell = pixel_stride;
   impl_->has_camera = true;
+}
+void NonRigidIcp::TearEdges(const std::vector<char>& torn) {
+  Impl& m = *impl_;
+  if (torn.size() != m.graph.edges()) {
+    throw std::invalid_argument("non-rigid ICP: " + std::to_string(torn.size()) + " edge flags for " +
+                                std::to_string(m.graph.edges()) + " graph edges");
+  }
+  if (torn == m.motion_cut) return;
+  if (m.weight_untorn.empty()) m.weight_untorn = m.graph.weight;
+  for (size_t e = 0; e < torn.size(); ++e) m.graph.weight[e] = torn[e] ? 0.0 : m.weight_untorn[e];
+  m.motion_cut = torn;
+  m.BuildCoarse(&m.motion_cut);
 }
 const StiffnessGraph& NonRigidIcp::graph() const { return impl_->graph; }
 const std::vector<int>& NonRigidIcp::aggregates() const { return impl_->agg; }

@@ -40,6 +40,10 @@ struct NonRigidIcpOptions {
   int neighbours = 6;              ///< k of the kNN graph on the model
   double sigma_reg = 0.02;         ///< radial extent of the stiffness weights w_ij [m]
   double neighbour_radius = 0.06;  ///< graph edges longer than this are dropped [m]
+  /// Graph edges across a concave crease sharper than this are dropped (0 = keep all) [deg].
+  /// Where one object rests on another (a pitcher on a table) the surfaces meet in a concave
+  /// crease; an object's own edges are mostly convex (n_j - n_i).(x_j - x_i) > 0.
+  double concave_crease_deg = 30;
   // Correspondences: each warped model point -> the closest of its nearest frame points that
   // passes the distance, normal and colour tests (and the visibility test with a camera).
   double max_distance = 0.03;         ///< reject pairs farther apart than this [m]
@@ -70,6 +74,10 @@ struct NonRigidIcpOptions {
   /// graph-connected points (one shared 6D increment each); 0 = block-Jacobi only.
   int coarse_cluster_size = 64;
   bool warm_start = false;           ///< tracking: start each frame from the previous frame's motion
+  /// Tracking: once the motions tracked so far move an edge's midpoint apart by more than this,
+  /// the edge leaves the stiffness graph for the rest of the sequence (NonRigidIcp::TearEdges);
+  /// 0 = off: the paper's fixed graph [m].
+  double tear_distance = 0.005;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -79,6 +87,7 @@ struct NonRigidIcpOptions {
     f("neighbours", neighbours, "k of the fixed kNN stiffness graph on the frame-0 model");
     f("sigma_reg", sigma_reg, "stiffness weight radius sigma_reg [m]");
     f("neighbour_radius", neighbour_radius, "drop graph edges longer than this [m]");
+    f("concave_crease_deg", concave_crease_deg, "drop graph edges across concave creases sharper than this (0 = off) [deg]");
     f("max_distance", max_distance, "correspondence rejection distance [m]");
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
     f("max_color_difference", max_color_difference, "correspondence rejection colour distance in color_space (>= 1.8 off)");
@@ -94,6 +103,7 @@ struct NonRigidIcpOptions {
     f("lm_lambda", lm_lambda, "initial Levenberg-Marquardt damping added to the diagonal (0 = plain Gauss-Newton until a step fails)");
     f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");
     f("warm_start", warm_start, "start each frame from the previous frame's motion");
+    f("tear_distance", tear_distance, "tracking: a graph edge whose ends' tracked motions differ by more is removed for good (0 = off) [m]");
   }
   void Check() const;
 };
@@ -111,8 +121,11 @@ struct StiffnessGraph {
   size_t edges() const { return edge_i.size(); }
 };
 
-/// kNN graph (k = options.neighbours, edges up to options.neighbour_radius) on the points.
-StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options);
+/// kNN graph (k = options.neighbours, edges up to options.neighbour_radius) on the points;
+/// with normals (one per point), edges across concave creases beyond options.concave_crease_deg
+/// are dropped.
+StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options,
+                                   const std::vector<Eigen::Vector3f>* normals = nullptr);
 
 /// Rotation of the Euler angles (alpha, beta, gamma): R = Rz(gamma) Ry(beta) Rx(alpha).
 Eigen::Matrix3d EulerToRotation(double alpha, double beta, double gamma);
@@ -177,6 +190,11 @@ class NonRigidIcp {
   /// back-projected every `pixel_stride` pixels (PointCloud::pixels are full-image pixels).
   void SetCamera(const Camera& camera, int pixel_stride);
   const StiffnessGraph& graph() const;
+  /// Removes the flagged graph edges (one flag per edge of graph(); unflagged ones are
+  /// restored) from the stiffness term and from the coarse aggregates, e.g. where the motion
+  /// tracked so far has torn the model apart: the Huber term's constant pull across a door's
+  /// gap would otherwise slide the textureless wall along with the panel.
+  void TearEdges(const std::vector<char>& torn);
 
   /// Warps `state` (the model in its previous state: same points, same order; colors are
   /// compared with the frame's) to `frame`. `initial`: per-point parameters (about the state's

@@ -31,6 +31,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
   PointCloud state = model;  // the model in its previous state (points, normals; colors stay)
   std::vector<Vector6d> initial;
   std::vector<Vector6d> last_params;
+  std::vector<char> edge_cut(icp.graph().edges(), 0);
   for (int f = first_frame + 1; f <= last_frame; ++f) {
     FrameDiagnostics d;
     d.frame = f;
@@ -62,6 +63,19 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
       out.trajectories.at(f - first_frame, i) = r.warped_points[i];
     }
     last_params = r.parameters;
+    if (options.tear_distance > 0) {
+      // Where the motion so far tears the model (a panel swinging away from its wall), the
+      // edges across the tear go for good (once torn, always torn).
+      const StiffnessGraph& g = icp.graph();
+      const double limit = options.tear_distance;
+#pragma omp parallel for schedule(static)
+      for (int e = 0; e < static_cast<int>(g.edges()); ++e) {
+        const int a = g.edge_i[e], b = g.edge_j[e];
+        const Eigen::Vector3d mid = 0.5 * (model.points[a] + model.points[b]).cast<double>();
+        if ((T_acc[a] * mid - T_acc[b] * mid).norm() > limit) edge_cut[e] = 1;
+      }
+      icp.TearEdges(edge_cut);
+    }
     d.correspondences = r.correspondences;
     d.icp_iterations = r.icp_iterations;
     d.gauss_newton_iterations = r.gauss_newton_iterations;
