@@ -3,13 +3,13 @@
 # synth -> run -> eval, then `cmx report --check tests/regression_thresholds.json` (exit 1 and a
 # table of what regressed when a threshold is missed).
 #   scripts/regression.sh [BUILD_DIR (default build)] [OUT (default build/regression)]
-# Environment: CMX_REGRESSION_SCALE (image_scale, default 0.25), CMX_THREADS (default 2).
+# Environment: CMX_REGRESSION_SCALE (image_scale, default 0.5: 320x240, as the results table), CMX_THREADS (default 2).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$root/build}"
 out="${2:-$build/regression}"
 cmx="$build/cmx"
-scale="${CMX_REGRESSION_SCALE:-0.25}"
+scale="${CMX_REGRESSION_SCALE:-0.5}"
 threads="${CMX_THREADS:-2}"
 [ -x "$cmx" ] || { echo "regression: $cmx not built" >&2; exit 2; }
 mkdir -p "$out"
