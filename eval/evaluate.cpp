@@ -426,6 +426,28 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
       if (labels[static_cast<size_t>(i)] == label) pred_seg.push_back(i);
     m["segmentation_iou"] = IndexSetIoU(pred_seg, true_seg);
     m["predicted_segment_size"] = static_cast<int>(pred_seg.size());
+    // Where the segment's points are, by true part: what it misses and what it wrongly takes.
+    {
+      std::vector<int> in_part(gt.parts.size(), 0), of_part(gt.parts.size(), 0);
+      int unlabelled = 0;
+      for (int i = 0; i < P; ++i) {
+        const int pi = truth.part_index[static_cast<size_t>(i)];
+        if (pi >= 0) ++of_part[static_cast<size_t>(pi)];
+      }
+      for (int i : pred_seg) {
+        const int pi = truth.part_index[static_cast<size_t>(i)];
+        if (pi >= 0) ++in_part[static_cast<size_t>(pi)];
+        else ++unlabelled;
+      }
+      Json by_part = Json::object();
+      for (size_t q = 0; q < gt.parts.size(); ++q) {
+        const bool moved = std::find(it.moved_part_ids.begin(), it.moved_part_ids.end(), gt.parts[q].id) != it.moved_part_ids.end();
+        if (in_part[q] == 0 && !moved) continue;
+        by_part[gt.parts[q].name] = {{"in_segment", in_part[q]}, {"model_points", of_part[q]}, {"moved", moved}};
+      }
+      if (unlabelled > 0) by_part["(no part)"] = {{"in_segment", unlabelled}};
+      m["segment_by_part"] = by_part;
+    }
 
     // Pose error over the frames of the true interval that have an estimate; both motions are
     // taken relative to the first such frame (the run's poses are relative to its own onset).

@@ -45,7 +45,8 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
 }
 
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
-                                        int image_height, const PipelineOptions& options) {
+                                        int image_height, const PipelineOptions& options, const Camera* camera,
+                                        const FrameDepthSource& depth) {
   if (traj.points != static_cast<int>(model.size()))
     throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(traj.points) + " trajectories for " +
                                 std::to_string(model.size()) + " model points");
@@ -80,10 +81,14 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     in.offset = ci.offset;
     in.contact_point = ci.points.front();
     in.seed = options.run.seed + 1000003ul * (c + 1);
+    in.camera = camera;
+    in.depth = depth;
     ObjectMotionResult obj = SegmentObject(in, options.object);
     std::ostringstream s;
     s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
       << " points, moved " << obj.max_displacement << " m";
+    if (options.object.frame_evidence && depth)
+      s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
     if (!obj.moved && !options.run.keep_static_contacts) {
       LogInfo(s.str() + " -> nothing moved, not an interaction");
       out.static_contacts.push_back(static_cast<int>(c));
@@ -207,7 +212,9 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
   }
   res.stage_seconds.emplace_back("tracking", sw.seconds());
 
-  res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options);
+  const FrameDepthSource depth = [&](int f) { return sequence.ReadFrame(first + f).depth; };
+  res.analysis =
+      AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options, &res.camera, depth);
   for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
 
   sw.reset();
@@ -335,6 +342,8 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["cluster_size"] = o.cluster.size();
     e["cluster_motion"] = o.cluster_motion;
     e["other_cluster_motion"] = o.other_motion;
+    e["frame_evidence_added"] = o.evidence_added;
+    e["frame_evidence_removed"] = o.evidence_removed;
     e["contact_point_onset"] = Vec3(ci.points.front());
     e["T_cam_local"] = Pose16(o.T_cam_local);
     e["residual_rms"] = o.residual_rms;

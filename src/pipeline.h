@@ -72,11 +72,16 @@ struct InteractionAnalysis {
   std::vector<std::pair<std::string, double>> stage_seconds;  ///< "actor", "contact", "object"
 };
 
+/// Depth of a trajectory frame (0 = the model's frame) [m], for object.frame_evidence.
+using FrameDepthSource = std::function<DepthImage(int frame)>;
+
 /// Actor segmentation, contact detection and object segmentation + motion on a model and its
 /// trajectories (frame 0 = the model). image_width/height bound the seed pixel. Frame indices
-/// in the result are trajectory frames.
+/// in the result are trajectory frames. With a camera and a depth source the object stage may
+/// use the frames' depth (object.frame_evidence).
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& trajectories, int image_width,
-                                        int image_height, const PipelineOptions& options);
+                                        int image_height, const PipelineOptions& options,
+                                        const Camera* camera = nullptr, const FrameDepthSource& depth = {});
 
 struct PipelineResult {
   std::string sequence_folder;

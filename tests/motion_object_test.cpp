@@ -165,6 +165,59 @@ TEST(ObjectMotion, IntersectionRemovesAPointThatDeviatesInOneFrameOnly) {
   EXPECT_EQ(r.segment, s.moving);
 }
 
+// Depth of the drawer scene at interaction fraction a, ray-cast: the part (its rectangle
+// pulled 0.25 a towards the camera), the cabinet front at 1.2 m, the cabinet's inside (1.5 m)
+// behind the opening. 1 px = 1 cm at 1.2 m.
+DepthImage DrawerDepth(const Camera& cam, double a) {
+  DepthImage d(cam.width, cam.height, 0.0f);
+  const double zp = 1.19 - 0.25 * a;
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = 0; u < cam.width; ++u) {
+      const double dx = (u - cam.cx) / cam.fx, dy = (v - cam.cy) / cam.fy;
+      const bool on_part = std::abs(dx * zp) <= 0.15 && std::abs(dy * zp) <= 0.1;
+      const bool in_opening = std::abs(dx * 1.2) <= 0.15 && std::abs(dy * 1.2) <= 0.1;
+      *d.at(u, v) = static_cast<float>(on_part ? zp : in_opening ? 1.5 : 1.2);
+    }
+  return d;
+}
+
+TEST(ObjectMotion, FrameEvidenceMendsTheSegmentWhereTrajectoriesErr) {
+  Scene s = MakeScene(Drawer, 0.0f, 1);
+  // Three drawer points lag 2 cm in one frame (the tracker fell behind); a cabinet point next
+  // to the drawer is dragged along with it (the tracker's error, not the world's).
+  const std::vector<int> lagging = {s.moving[5], s.moving[120], s.moving[300]};
+  for (int i : lagging) s.traj.at(15, i) += Eigen::Vector3f(0, 0, 0.02f);
+  int dragged = -1;
+  for (int i = 0; i < s.traj.points && dragged < 0; ++i) {
+    const Eigen::Vector3f p = s.traj.at(0, i);
+    if (!s.is_actor[i] && std::abs(p.x() - 0.17f) < 0.003f && std::abs(p.y()) < 0.003f) dragged = i;
+  }
+  ASSERT_GE(dragged, 0);
+  for (int t = 0; t < s.traj.frames; ++t) s.traj.at(t, dragged) = s.truth[t].cast<float>() * s.traj.at(0, dragged);
+  Camera cam;
+  cam.width = 120;
+  cam.height = 100;
+  cam.fx = cam.fy = 120;
+  cam.cx = 59.5;
+  cam.cy = 49.5;
+  ObjectMotionInput in = InputOf(s);
+  in.camera = &cam;
+  in.depth = [&](int t) { return DrawerDepth(cam, std::clamp((t - s.onset) / double(s.offset - s.onset), 0.0, 1.0)); };
+  ObjectMotionOptions trajectories_only;
+  trajectories_only.frame_evidence = false;
+  const ObjectMotionResult before = SegmentObject(InputOf(s), trajectories_only);
+  for (int i : lagging) EXPECT_FALSE(std::binary_search(before.segment.begin(), before.segment.end(), i));
+  EXPECT_TRUE(std::binary_search(before.segment.begin(), before.segment.end(), dragged));
+  const ObjectMotionResult after = SegmentObject(in);
+  EXPECT_EQ(after.segment, s.moving);
+  EXPECT_EQ(after.evidence_added, 3);
+  EXPECT_EQ(after.evidence_removed, 1);
+  ExpectPoses(s, after, 1e-3, 1e-4);
+  // A depth image of the wrong size is an error, not a guess.
+  in.depth = [&](int) { return DepthImage(10, 10, 1.0f); };
+  EXPECT_THROW(SegmentObject(in), std::runtime_error);
+}
+
 TEST(ObjectMotion, ConsistentInliersRule) {
   const std::vector<std::vector<uint8_t>> table = {{1, 1, 0, 1}, {1, 0, 0, 1}, {1, 1, 0, 0}};
   EXPECT_EQ(ConsistentInliers(table, 1.0), (std::vector<int>{0}));

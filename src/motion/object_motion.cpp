@@ -25,6 +25,9 @@ void ObjectMotionOptions::Check() const {
   CheckPositive("inlier_threshold", inlier_threshold);
   CheckRange("min_inlier_fraction", min_inlier_fraction, 0.0, 1.0);
   CheckNonNegative("min_motion", min_motion);
+  CheckNonNegative("evidence_frames", evidence_frames);
+  CheckPositive("evidence_threshold", evidence_threshold);
+  CheckPositive("evidence_min_votes", evidence_min_votes);
 }
 
 std::vector<int> ConsistentInliers(const std::vector<std::vector<uint8_t>>& inlier, double fraction) {
@@ -174,6 +177,72 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     for (int k : ConsistentInliers(inlier, options.min_inlier_fraction)) res.segment.push_back(background[k]);
   } else {
     res.segment = res.cluster;
+  }
+
+  // 4b. Optional frame evidence: the frames' depth decides where the two hypotheses differ.
+  if (options.frame_evidence && in.depth && in.camera && frames >= 2) {
+    const Camera& cam = *in.camera;
+    auto CheckDepthSize = [&](const DepthImage& d, int frame) {
+      if (d.width != cam.width || d.height != cam.height)
+        throw std::runtime_error("object segmentation: depth of frame " + std::to_string(frame) + " is " +
+                                 std::to_string(d.width) + "x" + std::to_string(d.height) + ", the camera " +
+                                 std::to_string(cam.width) + "x" + std::to_string(cam.height));
+    };
+    const float tau = static_cast<float>(options.evidence_threshold);
+    // Does frame `d` show a surface at p's depth (within tau) at p's pixel (`interior`: and at
+    // its 4 neighbours, so a point next to an object's silhouette, where one pixel decides,
+    // gets no answer)? Something nearer (the hand) or no depth: no.
+    auto fits = [&](const DepthImage& d, const Eigen::Vector3f& p, bool interior) {
+      if (!(p.z() > 0)) return false;
+      const Eigen::Vector2f uv = cam.Project(p);
+      const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+      const int m = interior ? 1 : 0;
+      if (u < m || v < m || u >= d.width - m || v >= d.height - m) return false;
+      auto at_depth = [&](int uu, int vv) {
+        const float z = *d.at(uu, vv);
+        return z > 0 && std::abs(z - p.z()) < tau;
+      };
+      if (!at_depth(u, v)) return false;
+      return !interior || (at_depth(u - 1, v) && at_depth(u + 1, v) && at_depth(u, v - 1) && at_depth(u, v + 1));
+    };
+    // A surface that was already there at onset (a wall the point would slide along) is no
+    // evidence of motion.
+    const DepthImage d_onset = in.depth(on);
+    CheckDepthSize(d_onset, on);
+    const int examined = options.evidence_frames > 0 ? std::min(options.evidence_frames, frames - 1) : frames - 1;
+    std::vector<int> moved_votes(background.size(), 0), static_votes(background.size(), 0);
+    for (int m = 0; m < examined; ++m) {
+      const int f = 1 + static_cast<int>((static_cast<long long>(m) * (frames - 1)) / examined);
+      if (failed[f]) continue;
+      const DepthImage d = in.depth(on + f);
+      CheckDepthSize(d, on + f);
+      const Eigen::Isometry3f T = res.motion[f].cast<float>();
+#pragma omp parallel for schedule(static)
+      for (int k = 0; k < static_cast<int>(background.size()); ++k) {
+        const Eigen::Vector3f x = traj.at(on, background[k]);
+        const Eigen::Vector3f y = T * x;
+        if ((y - x).norm() < 2 * tau) continue;  // the hypotheses coincide here
+        const bool at_moved = fits(d, y, true) && !fits(d_onset, y, false), at_static = fits(d, x, true);
+        if (at_moved && !at_static) ++moved_votes[k];
+        if (at_static && !at_moved) ++static_votes[k];
+      }
+    }
+    std::vector<uint8_t> in_segment(traj.points, 0);
+    for (int i : res.segment) in_segment[i] = 1;
+    const int need = options.evidence_min_votes;
+    for (size_t k = 0; k < background.size(); ++k) {
+      const int i = background[k];
+      if (!in_segment[i] && moved_votes[k] >= need && moved_votes[k] > 2 * static_votes[k]) {
+        in_segment[i] = 1;
+        ++res.evidence_added;
+      } else if (in_segment[i] && static_votes[k] >= need && static_votes[k] > 2 * moved_votes[k]) {
+        in_segment[i] = 0;
+        ++res.evidence_removed;
+      }
+    }
+    res.segment.clear();
+    for (int i = 0; i < traj.points; ++i)
+      if (in_segment[i]) res.segment.push_back(i);
   }
 
   // 5. Optional refit on the segment: least squares over its points that fit the frame's motion,

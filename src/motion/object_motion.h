@@ -7,9 +7,12 @@
 //    interaction (optionally: inlier in at least a fraction of the frames).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <functional>
 #include <string>
 #include <vector>
 
+#include "core/camera.h"
+#include "core/image.h"
 #include "core/trajectories.h"
 
 namespace cmx {
@@ -25,6 +28,15 @@ struct ObjectMotionOptions {
   double min_inlier_fraction = 1.0;    ///< in the segment when a motion inlier in this fraction of the frames (1 = intersection)
   bool refit_poses = true;             ///< re-estimate each frame's motion on the final segment (least squares on its inliers)
   double min_motion = 0.005;           ///< the object counts as moved when its mean displacement reaches this [m]
+  /// Frame evidence (needs the frames' depth): a background point whose tracked trajectory was
+  /// rejected (a few mm of lag in one frame is enough) joins the segment when the frames' depth
+  /// shows it moved with the object: at its pixel under the object's motion the frame has a
+  /// surface at its depth, and at its pixel unmoved it has none. The same test removes points
+  /// the frames show static. Votes come only from frames where the two places differ.
+  bool frame_evidence = true;
+  int evidence_frames = 30;            ///< frames of the interaction examined (evenly spaced; 0 = all)
+  double evidence_threshold = 0.01;    ///< a surface is "at its depth" within this [m]
+  int evidence_min_votes = 3;          ///< frames that must agree (and outvote the other hypothesis 2:1)
 
   template <class F>
   void ForEachField(F&& f) {
@@ -38,6 +50,10 @@ struct ObjectMotionOptions {
     f("min_inlier_fraction", min_inlier_fraction, "fraction of frames a segment point must be an inlier (1 = intersection)");
     f("refit_poses", refit_poses, "refit the per-frame motion on the final segment");
     f("min_motion", min_motion, "least mean displacement of a moved object [m]");
+    f("frame_evidence", frame_evidence, "decide segment membership from the frames' depth where the two hypotheses differ");
+    f("evidence_frames", evidence_frames, "frames examined by the frame evidence (0 = all)");
+    f("evidence_threshold", evidence_threshold, "frame evidence: depth agreement [m]");
+    f("evidence_min_votes", evidence_min_votes, "frame evidence: least agreeing frames");
   }
   void Check() const;
 };
@@ -48,6 +64,10 @@ struct ObjectMotionInput {
   int onset = 0, offset = 0;                        ///< the interaction's frames (inclusive)
   Eigen::Vector3f contact_point = Eigen::Vector3f::Zero();  ///< contact point at onset (camera frame) [m]
   unsigned long seed = 1;                           ///< seeds subsampling, k-means++ and RANSAC
+  /// For options.frame_evidence: the camera and the depth of a frame (trajectory index, 0 =
+  /// the model's frame). Empty: no frame evidence.
+  const Camera* camera = nullptr;
+  std::function<DepthImage(int frame)> depth;
 };
 
 struct ObjectMotionResult {
@@ -56,6 +76,7 @@ struct ObjectMotionResult {
   double cluster_motion = 0;       ///< its mean displacement from onset over the interaction [m]
   double other_motion = 0;         ///< the other cluster's [m]
   std::vector<int> segment;        ///< the final object segment (model indices), ascending
+  int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
   /// Per frame onset..offset: the object's motion relative to onset in the camera frame,
   /// p_t = motion[t - onset] * p_onset (identity at onset).
   std::vector<Eigen::Isometry3d> motion;
