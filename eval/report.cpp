@@ -71,11 +71,14 @@ const std::vector<Column>& Columns() {
       {"seg_iou", "seg IoU"},
       {"rot_err_deg", "rot err [deg]"},
       {"trans_err_mm", "trans err [mm]"},
+      {"rot_med_deg", "rot err median [deg]"},
+      {"trans_med_mm", "trans err median [mm]"},
       {"add_mm", "ADD [mm]"},
       {"bop_recall", "recall ADD<0.1d"},
       {"false_interactions", "false int."},
       {"actor_iou", "actor IoU"},
       {"epe_all_mm", "EPE all [mm]"},
+      {"epe_all_med_mm", "EPE all median [mm]"},
       {"epe_actor_mm", "EPE actor [mm]"},
       {"epe_background_mm", "EPE bg [mm]"},
       {"epe_object_mm", "EPE obj [mm]"},
@@ -93,7 +96,7 @@ bool HigherIsBetter(const std::string& c) {
 }
 
 std::vector<std::pair<std::string, double>> HeadlineMetrics(const Json& m) {
-  std::vector<double> det, on, off, on_ms, cerr, iou, rot, tra, add, rec;
+  std::vector<double> det, on, off, on_ms, cerr, iou, rot, tra, rot_med, tra_med, add, rec;
   for (const Json& it : m.value("interactions", Json::array())) {
     const bool d = it.value("detected", false);
     det.push_back(d ? 1.0 : 0.0);
@@ -106,6 +109,8 @@ std::vector<std::pair<std::string, double>> HeadlineMetrics(const Json& m) {
     cerr.push_back(D(At(it, {"contact_point_error_mm", "mean"})));
     rot.push_back(D(At(it, {"rotation_error_deg", "mean"})));
     tra.push_back(D(At(it, {"translation_error_mm", "mean"})));
+    rot_med.push_back(D(At(it, {"rotation_error_deg", "median"})));
+    tra_med.push_back(D(At(it, {"translation_error_mm", "median"})));
     add.push_back(D(At(it, {"add_mm", "mean"})));
   }
   return {
@@ -117,11 +122,14 @@ std::vector<std::pair<std::string, double>> HeadlineMetrics(const Json& m) {
       {"seg_iou", MeanFinite(iou)},
       {"rot_err_deg", MeanFinite(rot)},
       {"trans_err_mm", MeanFinite(tra)},
+      {"rot_med_deg", MeanFinite(rot_med)},
+      {"trans_med_mm", MeanFinite(tra_med)},
       {"add_mm", MeanFinite(add)},
       {"bop_recall", MeanFinite(rec)},
       {"false_interactions", D(At(m, {"false_interactions"}))},
       {"actor_iou", D(At(m, {"actor_iou"}))},
       {"epe_all_mm", D(At(m, {"tracking_epe_mm", "all", "mean"}))},
+      {"epe_all_med_mm", D(At(m, {"tracking_epe_mm", "all", "median"}))},
       {"epe_actor_mm", D(At(m, {"tracking_epe_mm", "actor", "mean"}))},
       {"epe_background_mm", D(At(m, {"tracking_epe_mm", "background", "mean"}))},
       {"epe_object_mm", D(At(m, {"tracking_epe_mm", "object", "mean"}))},
