@@ -27,15 +27,17 @@ struct Setup {
   std::unique_ptr<NonRigidIcp> icp;
 };
 
-Setup& GetSetup(int stride) {
-  static std::map<int, std::unique_ptr<Setup>> cache;
-  auto& s = cache[stride];
+// frame_stride: every pixel (307k points) or every 2nd, as `cmx run` back-projects its frames
+// (frames.pixel_stride = 2, 77k points).
+Setup& GetSetup(int stride, int frame_stride) {
+  static std::map<std::pair<int, int>, std::unique_ptr<Setup>> cache;
+  auto& s = cache[{stride, frame_stride}];
   if (s) return *s;
   s = std::make_unique<Setup>();
   const Camera cam;  // 640x480, fx 525
   s->model = testscene::Render(testscene::DoorScene(0.0), cam, stride);
-  const PointCloud frame1 = testscene::Render(testscene::DoorScene(kStep), cam, 1).cloud;
-  s->frame2 = testscene::Render(testscene::DoorScene(2 * kStep), cam, 1).cloud;
+  const PointCloud frame1 = testscene::Render(testscene::DoorScene(kStep), cam, frame_stride).cloud;
+  s->frame2 = testscene::Render(testscene::DoorScene(2 * kStep), cam, frame_stride).cloud;
   s->icp = std::make_unique<NonRigidIcp>(s->model.cloud, NonRigidIcpOptions{});
   const NonRigidIcpResult r1 = s->icp->Register(s->model.cloud, frame1);
   s->state1 = s->model.cloud;
@@ -52,7 +54,7 @@ Setup& GetSetup(int stride) {
 void BM_NonRigidFrame(benchmark::State& state) {
   const int stride = static_cast<int>(state.range(0));
   omp_set_num_threads(static_cast<int>(state.range(1)));
-  Setup& s = GetSetup(stride);
+  Setup& s = GetSetup(stride, static_cast<int>(state.range(2)));
   NonRigidIcpResult r;
   std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
   for (auto _ : state) {
@@ -85,13 +87,15 @@ void BM_NonRigidFrame(benchmark::State& state) {
   state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
 }
 BENCHMARK(BM_NonRigidFrame)
-    ->ArgNames({"stride", "threads"})
-    ->Args({8, 1})
-    ->Args({8, 2})
-    ->Args({4, 1})
-    ->Args({4, 2})
-    ->Args({2, 1})
-    ->Args({2, 2})
+    ->ArgNames({"stride", "threads", "frame_stride"})
+    ->Args({8, 1, 1})
+    ->Args({8, 2, 1})
+    ->Args({4, 1, 1})
+    ->Args({4, 2, 1})
+    ->Args({4, 1, 2})
+    ->Args({4, 2, 2})
+    ->Args({2, 1, 1})
+    ->Args({2, 2, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
