@@ -46,7 +46,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
 
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
                                         int image_height, const PipelineOptions& options, const Camera* camera,
-                                        const FrameDepthSource& depth) {
+                                        const FrameDepthSource& depth, const FrameCloudSource& frame_cloud) {
   if (traj.points != static_cast<int>(model.size()))
     throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(traj.points) + " trajectories for " +
                                 std::to_string(model.size()) + " model points");
@@ -83,6 +83,8 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     in.seed = options.run.seed + 1000003ul * (c + 1);
     in.camera = camera;
     in.depth = depth;
+    in.frame_cloud = frame_cloud;
+    in.normals = &model.normals;
     ObjectMotionResult obj = SegmentObject(in, options.object);
     std::ostringstream s;
     s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
@@ -213,8 +215,11 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
   res.stage_seconds.emplace_back("tracking", sw.seconds());
 
   const FrameDepthSource depth = [&](int f) { return sequence.ReadFrame(first + f).depth; };
-  res.analysis =
-      AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options, &res.camera, depth);
+  const FrameCloudSource frame_cloud = [&](int f) {
+    return BackProjectFrame(sequence.ReadFrame(first + f), sequence.camera(), options.frames);
+  };
+  res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options,
+                                     &res.camera, depth, frame_cloud);
   for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
 
   sw.reset();
@@ -344,6 +349,7 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["other_cluster_motion"] = o.other_motion;
     e["frame_evidence_added"] = o.evidence_added;
     e["frame_evidence_removed"] = o.evidence_removed;
+    e["poses_refined_frames"] = o.refined_frames;
     e["contact_point_onset"] = Vec3(ci.points.front());
     e["T_cam_local"] = Pose16(o.T_cam_local);
     e["residual_rms"] = o.residual_rms;

@@ -74,14 +74,17 @@ struct InteractionAnalysis {
 
 /// Depth of a trajectory frame (0 = the model's frame) [m], for object.frame_evidence.
 using FrameDepthSource = std::function<DepthImage(int frame)>;
+/// Back-projected cloud of a trajectory frame, for object.refine_poses_on_frames.
+using FrameCloudSource = std::function<PointCloud(int frame)>;
 
 /// Actor segmentation, contact detection and object segmentation + motion on a model and its
 /// trajectories (frame 0 = the model). image_width/height bound the seed pixel. Frame indices
-/// in the result are trajectory frames. With a camera and a depth source the object stage may
-/// use the frames' depth (object.frame_evidence).
+/// in the result are trajectory frames. With a camera and frame sources the object stage may
+/// use the frames (object.frame_evidence, object.refine_poses_on_frames).
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& trajectories, int image_width,
                                         int image_height, const PipelineOptions& options,
-                                        const Camera* camera = nullptr, const FrameDepthSource& depth = {});
+                                        const Camera* camera = nullptr, const FrameDepthSource& depth = {},
+                                        const FrameCloudSource& frame_cloud = {});
 
 struct PipelineResult {
   std::string sequence_folder;

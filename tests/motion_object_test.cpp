@@ -218,6 +218,55 @@ TEST(ObjectMotion, FrameEvidenceMendsTheSegmentWhereTrajectoriesErr) {
   EXPECT_THROW(SegmentObject(in), std::runtime_error);
 }
 
+TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {
+  // The whole drawer's trajectories lag 6 mm behind it (along its pull, towards the camera)
+  // during the interaction: the trajectory poses carry the lag, the frames do not.
+  Scene s = MakeScene(Drawer, 0.0f, 1);
+  for (int t = s.onset + 1; t <= s.offset; ++t)
+    for (int i : s.moving) s.traj.at(t, i).z() += 0.006f;
+  Camera cam;
+  cam.width = 120;
+  cam.height = 100;
+  cam.fx = cam.fy = 120;
+  cam.cx = 59.5;
+  cam.cy = 49.5;
+  auto fraction = [&](int t) { return std::clamp((t - s.onset) / double(s.offset - s.onset), 0.0, 1.0); };
+  auto cloud_of = [&](int t) {  // every surface faces the camera
+    const DepthImage d = DrawerDepth(cam, fraction(t));
+    PointCloud c;
+    for (int v = 0; v < cam.height; ++v)
+      for (int u = 0; u < cam.width; ++u) {
+        c.points.push_back(cam.BackProject(u, v, *d.at(u, v)));
+        c.normals.push_back(Eigen::Vector3f(0, 0, -1));
+      }
+    return c;
+  };
+  const std::vector<Eigen::Vector3f> normals(s.traj.points, Eigen::Vector3f(0, 0, -1));
+  ObjectMotionInput in = InputOf(s);
+  in.frame_cloud = cloud_of;
+  in.normals = &normals;
+  ObjectMotionOptions plain, refined;
+  refined.refine_poses_on_frames = true;
+  const ObjectMotionResult a = SegmentObject(in, plain), b = SegmentObject(in, refined);
+  EXPECT_EQ(a.refined_frames, 0);
+  EXPECT_EQ(b.refined_frames, s.offset - s.onset);
+  double worst_a = 0, worst_b = 0;
+  const Eigen::Vector3d c(0, 0, 1.19);  // the drawer's centre at onset
+  for (int t = s.onset + 1; t <= s.offset; ++t) {
+    const Eigen::Isometry3d truth = s.truth[t] * s.truth[s.onset].inverse();
+    worst_a = std::max(worst_a, (a.motion[t - s.onset] * c - truth * c).norm());
+    worst_b = std::max(worst_b, (b.motion[t - s.onset] * c - truth * c).norm());
+  }
+  std::printf("drawer lagging 6 mm: worst pose error %.2f mm from the trajectories, %.3f mm refined on the frames\n",
+              1e3 * worst_a, 1e3 * worst_b);
+  EXPECT_GT(worst_a, 0.005);
+  EXPECT_LT(worst_b, 0.001);
+  // A correction larger than allowed is refused: the trajectory pose stays.
+  refined.refine_max_correction = 0.002;
+  const ObjectMotionResult r = SegmentObject(in, refined);
+  EXPECT_EQ(r.refined_frames, 0);
+}
+
 TEST(ObjectMotion, ConsistentInliersRule) {
   const std::vector<std::vector<uint8_t>> table = {{1, 1, 0, 1}, {1, 0, 0, 1}, {1, 1, 0, 0}};
   EXPECT_EQ(ConsistentInliers(table, 1.0), (std::vector<int>{0}));

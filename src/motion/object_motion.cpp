@@ -11,6 +11,7 @@
 #include "core/check.h"
 #include "core/log.h"
 #include "registration/rigid_estimation.h"
+#include "registration/rigid_icp.h"
 #include "segmentation/spectral_clustering.h"
 
 namespace cmx {
@@ -28,6 +29,11 @@ void ObjectMotionOptions::Check() const {
   CheckNonNegative("evidence_frames", evidence_frames);
   CheckPositive("evidence_threshold", evidence_threshold);
   CheckPositive("evidence_min_votes", evidence_min_votes);
+  CheckRange("refine_max_points", refine_max_points, 10, 1000000);
+  CheckPositive("refine_iterations", refine_iterations);
+  CheckPositive("refine_max_distance", refine_max_distance);
+  CheckRange("refine_min_pairs", refine_min_pairs, 0.0, 1.0);
+  CheckPositive("refine_max_correction", refine_max_correction);
 }
 
 std::vector<int> ConsistentInliers(const std::vector<std::vector<uint8_t>>& inlier, double fraction) {
@@ -273,6 +279,63 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
         }
       }
       if (a.size() >= 3) res.motion[f] = EstimateRigidUmeyama(a, b);
+    }
+  }
+
+  // 6. Optional pose refinement on the frames, frame by frame (each start may be the previous
+  //    frame's refined pose, so this loop is sequential; the ICP inside is parallel).
+  if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2) {
+    if (in.normals->size() != static_cast<size_t>(traj.points))
+      throw std::invalid_argument("object segmentation: " + std::to_string(in.normals->size()) + " normals for " +
+                                  std::to_string(traj.points) + " trajectories");
+    std::vector<int> pick = res.segment;
+    if (static_cast<int>(pick.size()) > options.refine_max_points) {
+      std::mt19937_64 sub(rng());
+      std::shuffle(pick.begin(), pick.end(), sub);
+      pick.resize(options.refine_max_points);
+      std::sort(pick.begin(), pick.end());
+    }
+    PointCloud source;
+    for (int i : pick) {
+      source.points.push_back(traj.at(on, i));
+      source.normals.push_back((*in.normals)[i]);
+    }
+    RigidIcpOptions ro;
+    ro.max_iterations = options.refine_iterations;
+    ro.max_distance = options.refine_max_distance;
+    // Pure point-to-plane: point-to-point pairs with a sampled frame pull the segment in-plane
+    // towards the pixel grid (up to half a pixel); directions no plane fixes keep their start.
+    ro.point_to_point_weight = 0;
+    const int need = static_cast<int>(std::ceil(options.refine_min_pairs * source.size()));
+    Eigen::Isometry3d previous = Eigen::Isometry3d::Identity();
+    for (int f = 1; f < frames; ++f) {
+      const PointCloud target = in.frame_cloud(on + f);
+      RigidIcpResult best;
+      best.correspondences = -1;
+      for (const Eigen::Isometry3d& start : {res.motion[f], previous}) {
+        try {
+          const RigidIcpResult r = RegisterRigidIcp(source, target, ro, start);
+          if (r.correspondences > best.correspondences ||
+              (r.correspondences == best.correspondences && r.rmse < best.rmse))
+            best = r;
+        } catch (const std::invalid_argument& e) {
+          LogWarning("object segmentation: no pose refinement at frame " + std::to_string(on + f) + ": " + e.what());
+          break;
+        }
+      }
+      // The frames correct the tracker's lag, not its identity: a refined pose far from the
+      // trajectories' has slid along a symmetry or locked onto the hand.
+      double correction = 0;
+      if (best.correspondences >= 0)
+        for (const Eigen::Vector3f& p : source.points) {
+          const Eigen::Vector3d x = p.cast<double>();
+          correction = std::max(correction, (best.T_target_source * x - res.motion[f] * x).norm());
+        }
+      if (best.correspondences >= need && correction <= options.refine_max_correction) {
+        res.motion[f] = best.T_target_source;
+        ++res.refined_frames;
+      }
+      previous = res.motion[f];
     }
   }
 

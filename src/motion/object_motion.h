@@ -13,6 +13,7 @@
 
 #include "core/camera.h"
 #include "core/image.h"
+#include "core/point_cloud.h"
 #include "core/trajectories.h"
 
 namespace cmx {
@@ -37,6 +38,16 @@ struct ObjectMotionOptions {
   int evidence_frames = 30;            ///< frames of the interaction examined (evenly spaced; 0 = all)
   double evidence_threshold = 0.01;    ///< a surface is "at its depth" within this [m]
   int evidence_min_votes = 3;          ///< frames that must agree (and outvote the other hypothesis 2:1)
+  /// Pose refinement on the frames (needs the frames' clouds): per frame, rigid point-to-plane
+  /// ICP of the segment (at onset) to the frame, from the trajectory-based pose and from the
+  /// previous frame's refined pose; the start with more pairs wins. The poses then follow the
+  /// frames instead of the tracker's lag.
+  bool refine_poses_on_frames = false;
+  int refine_max_points = 3000;        ///< segment points used (seeded subsample beyond)
+  int refine_iterations = 10;          ///< ICP iterations per start
+  double refine_max_distance = 0.01;   ///< ICP pair rejection distance [m]
+  double refine_min_pairs = 0.3;       ///< keep the unrefined pose when fewer of the points pair
+  double refine_max_correction = 0.02; ///< ... or when the refined pose moves the segment's points farther than this from the unrefined one [m]
 
   template <class F>
   void ForEachField(F&& f) {
@@ -54,6 +65,12 @@ struct ObjectMotionOptions {
     f("evidence_frames", evidence_frames, "frames examined by the frame evidence (0 = all)");
     f("evidence_threshold", evidence_threshold, "frame evidence: depth agreement [m]");
     f("evidence_min_votes", evidence_min_votes, "frame evidence: least agreeing frames");
+    f("refine_poses_on_frames", refine_poses_on_frames, "refine each frame's pose by rigid ICP of the segment to the frame");
+    f("refine_max_points", refine_max_points, "pose refinement: segment points used at most");
+    f("refine_iterations", refine_iterations, "pose refinement: ICP iterations per start");
+    f("refine_max_distance", refine_max_distance, "pose refinement: pair rejection distance [m]");
+    f("refine_min_pairs", refine_min_pairs, "pose refinement: least fraction of paired points");
+    f("refine_max_correction", refine_max_correction, "pose refinement: largest accepted change of a segment point [m]");
   }
   void Check() const;
 };
@@ -68,6 +85,10 @@ struct ObjectMotionInput {
   /// the model's frame). Empty: no frame evidence.
   const Camera* camera = nullptr;
   std::function<DepthImage(int frame)> depth;
+  /// For options.refine_poses_on_frames: the frame's cloud (points + normals, camera frame)
+  /// and the model's normals at onset (one per trajectory). Empty: no refinement.
+  std::function<PointCloud(int frame)> frame_cloud;
+  const std::vector<Eigen::Vector3f>* normals = nullptr;
 };
 
 struct ObjectMotionResult {
@@ -77,6 +98,7 @@ struct ObjectMotionResult {
   double other_motion = 0;         ///< the other cluster's [m]
   std::vector<int> segment;        ///< the final object segment (model indices), ascending
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
+  int refined_frames = 0;                        ///< frames whose pose the frames refined
   /// Per frame onset..offset: the object's motion relative to onset in the camera frame,
   /// p_t = motion[t - onset] * p_onset (identity at onset).
   std::vector<Eigen::Isometry3d> motion;
