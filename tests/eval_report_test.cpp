@@ -25,8 +25,9 @@ std::string TempDir(const std::string& name) {
 Json Metrics(const std::string& scene, int seed, double add, double iou, double w_stiff) {
   auto stats = [](double v) { return Json{{"mean", v}, {"median", v}, {"max", v}}; };
   Json it = {{"detected", true}, {"onset_error_frames", 1}, {"offset_error_frames", -2}, {"onset_error_ms", 33.3},
-             {"contact_point_error_mm", stats(4.0)}, {"segmentation_iou", iou}, {"rotation_error_deg", stats(1.5)},
-             {"translation_error_mm", stats(3.0)}, {"add_mm", stats(add)}, {"bop_recall", 1.0}};
+             {"contact_point_error_mm", stats(4.0)}, {"segmentation_iou", iou},
+             {"rotation_error_deg", {{"mean", 1.5}, {"median", 1.2}, {"max", 2.0}}},
+             {"translation_error_mm", {{"mean", 3.0}, {"median", 2.5}, {"max", 4.0}}}, {"add_mm", stats(add)}, {"bop_recall", 1.0}};
   auto epe = [](double v) { return Json{{"mean", v}, {"median", v}, {"p90", v}}; };
   return {{"scene", scene}, {"frames", 60}, {"threads", 2}, {"noise", "none"}, {"seed", seed},
           {"interactions", {it}}, {"false_interactions", 0}, {"actor_iou", 0.9},
@@ -80,7 +81,8 @@ TEST(EvalReport, MeansAcrossSeedsAreTheSameInAllTables) {
   EXPECT_NE(md.find("**15.000**"), std::string::npos);
   const std::string csv = ReadTextFile(d + "/out/report.csv");
   EXPECT_EQ(csv.rfind("# command: cmx report test", 0), 0u);
-  EXPECT_NE(csv.find("drawer,none,mean (2),,1.000,1.000,-2.000,33.300,4.000,0.700,1.500,3.000,15.000"), std::string::npos) << csv;
+  // ... rot / trans means, then their medians, then ADD.
+  EXPECT_NE(csv.find("drawer,none,mean (2),,1.000,1.000,-2.000,33.300,4.000,0.700,1.500,3.000,1.200,2.500,15.000"), std::string::npos) << csv;
   fs::remove_all(d);
 }
 
