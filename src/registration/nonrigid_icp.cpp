@@ -290,7 +290,7 @@ struct NonRigidIcp::Impl {
   bool coarse_ok = false;
   bool coarse_cut = false;    // aggregates were cut along the warm start's discontinuities
   std::vector<char> cut;      // per edge
-  std::vector<char> motion_cut;  // per edge, torn by TearEdges (empty: none)
+  std::vector<char> torn_edges;       // per edge, set by TearEdges (empty: none torn)
   std::vector<double> weight_untorn;  // the graph's weights before any TearEdges
   // Visibility test: the frame's depth on a grid of pixel_stride cells (0 = no point there).
   bool has_camera = false;
@@ -330,7 +330,7 @@ struct NonRigidIcp::Impl {
   void BuildCoarse(const std::vector<char>* cut = nullptr) {
     const int target = opt.coarse_cluster_size;
     na = 0;
-    coarse_cut = cut != nullptr && cut != &motion_cut;
+    coarse_cut = cut != nullptr && cut != &torn_edges;
     if (target <= 1 || n < 2 * target) return;
     agg.assign(n, -1);
     std::vector<int> queue;
@@ -950,13 +950,13 @@ struct NonRigidIcp::Impl {
 #pragma omp parallel for schedule(static)
       for (int e = 0; e < E; ++e) {
         const Vector6d d = EdgeResidual(e, theta, Rbuf[graph.edge_i[e]], Rbuf[graph.edge_j[e]]);
-        cut[e] = d.cwiseAbs().maxCoeff() > limit || (!motion_cut.empty() && motion_cut[e]) ? 1 : 0;
+        cut[e] = d.cwiseAbs().maxCoeff() > limit || (!torn_edges.empty() && torn_edges[e]) ? 1 : 0;
       }
       Stopwatch sb;
       BuildCoarse(&cut);
       res.seconds_coarse += sb.seconds();
     } else if (coarse_cut) {
-      BuildCoarse(motion_cut.empty() ? nullptr : &motion_cut);
+      BuildCoarse(torn_edges.empty() ? nullptr : &torn_edges);
     }
     lm = opt.lm_lambda;
     int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
@@ -1099,11 +1099,11 @@ void NonRigidIcp::TearEdges(const std::vector<char>& torn) {
     throw std::invalid_argument("non-rigid ICP: " + std::to_string(torn.size()) + " edge flags for " +
                                 std::to_string(m.graph.edges()) + " graph edges");
   }
-  if (torn == m.motion_cut) return;
+  if (torn == m.torn_edges) return;
   if (m.weight_untorn.empty()) m.weight_untorn = m.graph.weight;
   for (size_t e = 0; e < torn.size(); ++e) m.graph.weight[e] = torn[e] ? 0.0 : m.weight_untorn[e];
-  m.motion_cut = torn;
-  m.BuildCoarse(&m.motion_cut);
+  m.torn_edges = torn;
+  m.BuildCoarse(&m.torn_edges);
 }
 const StiffnessGraph& NonRigidIcp::graph() const { return impl_->graph; }
 const std::vector<int>& NonRigidIcp::aggregates() const { return impl_->agg; }
