@@ -214,7 +214,7 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
   }
   res.stage_seconds.emplace_back("tracking", sw.seconds());
 
-  const FrameDepthSource depth = [&](int f) { return sequence.ReadFrame(first + f).depth; };
+  const FrameDepthSource depth = [&](int f) { return sequence.ReadDepth(first + f); };
   const FrameCloudSource frame_cloud = [&](int f) {
     return BackProjectFrame(sequence.ReadFrame(first + f), sequence.camera(), options.frames);
   };

@@ -165,6 +165,22 @@ TEST(ObjectMotion, IntersectionRemovesAPointThatDeviatesInOneFrameOnly) {
   EXPECT_EQ(r.segment, s.moving);
 }
 
+// The camera at the origin of MakeScene's frame: 1 px = 1 cm at 1.2 m.
+Camera DrawerCamera() {
+  Camera cam;
+  cam.width = 120;
+  cam.height = 100;
+  cam.fx = cam.fy = 120;
+  cam.cx = 59.5;
+  cam.cy = 49.5;
+  return cam;
+}
+
+// How far frame t is through the scene's interaction, in [0, 1] (the argument of its motion).
+double InteractionFraction(const Scene& s, int t) {
+  return std::clamp((t - s.onset) / double(s.offset - s.onset), 0.0, 1.0);
+}
+
 // Depth of the drawer scene at interaction fraction a, ray-cast: the part (its rectangle
 // pulled 0.25 a towards the camera), the cabinet front at 1.2 m, the cabinet's inside (1.5 m)
 // behind the opening. 1 px = 1 cm at 1.2 m.
@@ -194,15 +210,10 @@ TEST(ObjectMotion, FrameEvidenceMendsTheSegmentWhereTrajectoriesErr) {
   }
   ASSERT_GE(dragged, 0);
   for (int t = 0; t < s.traj.frames; ++t) s.traj.at(t, dragged) = s.truth[t].cast<float>() * s.traj.at(0, dragged);
-  Camera cam;
-  cam.width = 120;
-  cam.height = 100;
-  cam.fx = cam.fy = 120;
-  cam.cx = 59.5;
-  cam.cy = 49.5;
+  const Camera cam = DrawerCamera();
   ObjectMotionInput in = InputOf(s);
   in.camera = &cam;
-  in.depth = [&](int t) { return DrawerDepth(cam, std::clamp((t - s.onset) / double(s.offset - s.onset), 0.0, 1.0)); };
+  in.depth = [&](int t) { return DrawerDepth(cam, InteractionFraction(s, t)); };
   ObjectMotionOptions trajectories_only;
   trajectories_only.frame_evidence = false;
   const ObjectMotionResult before = SegmentObject(InputOf(s), trajectories_only);
@@ -224,15 +235,9 @@ TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {
   Scene s = MakeScene(Drawer, 0.0f, 1);
   for (int t = s.onset + 1; t <= s.offset; ++t)
     for (int i : s.moving) s.traj.at(t, i).z() += 0.006f;
-  Camera cam;
-  cam.width = 120;
-  cam.height = 100;
-  cam.fx = cam.fy = 120;
-  cam.cx = 59.5;
-  cam.cy = 49.5;
-  auto fraction = [&](int t) { return std::clamp((t - s.onset) / double(s.offset - s.onset), 0.0, 1.0); };
+  const Camera cam = DrawerCamera();
   auto cloud_of = [&](int t) {  // every surface faces the camera
-    const DepthImage d = DrawerDepth(cam, fraction(t));
+    const DepthImage d = DrawerDepth(cam, InteractionFraction(s, t));
     PointCloud c;
     for (int v = 0; v < cam.height; ++v)
       for (int u = 0; u < cam.width; ++u) {

@@ -148,25 +148,31 @@ SequenceOpenOptions SequenceInputOptions::ToOpenOptions() const {
 }
 
 RgbdFrame RgbdSequenceReader::ReadFrame(int i) const {
-  if (i < 0 || i >= size())
-    throw std::out_of_range(folder_ + ": frame " + std::to_string(i) + " out of range [0, " + std::to_string(size()) + ")");
-  const Entry& e = entries_[i];
   RgbdFrame frame;
+  frame.depth = ReadDepth(i);  // checks the index and the depth image's size
+  const Entry& e = entries_[i];
   frame.index = i;
   frame.timestamp = e.depth_time;
   const std::string rgb_file = folder_ + "/" + e.rgb_file;
-  const std::string depth_file = folder_ + "/" + e.depth_file;
   frame.color = ReadColorPng(rgb_file);
+  if (frame.color.width != frame.depth.width || frame.color.height != frame.depth.height)
+    Fail(rgb_file, "color image is " + std::to_string(frame.color.width) + "x" + std::to_string(frame.color.height) +
+                       " but its depth image is " + std::to_string(frame.depth.width) + "x" +
+                       std::to_string(frame.depth.height));
+  return frame;
+}
+
+DepthImage RgbdSequenceReader::ReadDepth(int i) const {
+  if (i < 0 || i >= size())
+    throw std::out_of_range(folder_ + ": frame " + std::to_string(i) + " out of range [0, " + std::to_string(size()) + ")");
+  const std::string depth_file = folder_ + "/" + entries_[i].depth_file;
   const Depth16Image raw = ReadUint16Png(depth_file);
   if (raw.width != camera_.width || raw.height != camera_.height)
     Fail(depth_file, "depth image is " + std::to_string(raw.width) + "x" + std::to_string(raw.height) +
                          " but the camera is " + std::to_string(camera_.width) + "x" + std::to_string(camera_.height));
-  if (frame.color.width != raw.width || frame.color.height != raw.height)
-    Fail(rgb_file, "color image is " + std::to_string(frame.color.width) + "x" + std::to_string(frame.color.height) +
-                       " but its depth image is " + std::to_string(raw.width) + "x" + std::to_string(raw.height));
-  frame.depth = DepthImage(raw.width, raw.height);
-  for (size_t p = 0; p < raw.data.size(); ++p) frame.depth.data[p] = static_cast<float>(raw.data[p] / camera_.depth_scale);
-  return frame;
+  DepthImage depth(raw.width, raw.height);
+  for (size_t p = 0; p < raw.data.size(); ++p) depth.data[p] = static_cast<float>(raw.data[p] / camera_.depth_scale);
+  return depth;
 }
 
 RgbdSequenceWriter::RgbdSequenceWriter(const std::string& folder, const Camera& camera) : folder_(folder), camera_(camera) {

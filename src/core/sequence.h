@@ -60,6 +60,8 @@ class RgbdSequenceReader {
 
   /// Reads frame i; throws naming the file on a missing/corrupt image, wrong format or size.
   RgbdFrame ReadFrame(int i) const;
+  /// Only frame i's depth [m] (no colour decoded); the same checks.
+  DepthImage ReadDepth(int i) const;
 
  private:
   struct Entry {

@@ -74,6 +74,140 @@ Eigen::Matrix3d PrincipalAxes(const std::vector<Eigen::Vector3f>& points, const 
   return R;
 }
 
+namespace {
+
+// Step 4b of SegmentObject: every background point votes, frame by frame, for the place the
+// frame's depth confirms: where the object's motion puts it, or where it was. Edits the segment.
+void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& options, const std::vector<int>& background,
+                        const std::vector<int>& failed, ObjectMotionResult* res) {
+  const PointTrajectories& traj = *in.trajectories;
+  const int on = in.onset, frames = static_cast<int>(res->motion.size());
+  const Camera& cam = *in.camera;
+  auto CheckDepthSize = [&](const DepthImage& d, int frame) {
+    if (d.width != cam.width || d.height != cam.height)
+      throw std::runtime_error("object segmentation: depth of frame " + std::to_string(frame) + " is " +
+                               std::to_string(d.width) + "x" + std::to_string(d.height) + ", the camera " +
+                               std::to_string(cam.width) + "x" + std::to_string(cam.height));
+  };
+  const float tau = static_cast<float>(options.evidence_threshold);
+  // Does frame `d` show a surface at p's depth (within tau) at p's pixel (`interior`: and at
+  // its 4 neighbours, so a point next to an object's silhouette, where one pixel decides,
+  // gets no answer)? Something nearer (the hand) or no depth: no.
+  auto fits = [&](const DepthImage& d, const Eigen::Vector3f& p, bool interior) {
+    if (!(p.z() > 0)) return false;
+    const Eigen::Vector2f uv = cam.Project(p);
+    const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+    const int m = interior ? 1 : 0;
+    if (u < m || v < m || u >= d.width - m || v >= d.height - m) return false;
+    auto at_depth = [&](int uu, int vv) {
+      const float z = *d.at(uu, vv);
+      return z > 0 && std::abs(z - p.z()) < tau;
+    };
+    if (!at_depth(u, v)) return false;
+    return !interior || (at_depth(u - 1, v) && at_depth(u + 1, v) && at_depth(u, v - 1) && at_depth(u, v + 1));
+  };
+  // A surface that was already there at onset (a wall the point would slide along) is no
+  // evidence of motion.
+  const DepthImage d_onset = in.depth(on);
+  CheckDepthSize(d_onset, on);
+  const int examined = options.evidence_frames > 0 ? std::min(options.evidence_frames, frames - 1) : frames - 1;
+  std::vector<int> moved_votes(background.size(), 0), static_votes(background.size(), 0);
+  for (int m = 0; m < examined; ++m) {
+    const int f = 1 + static_cast<int>((static_cast<long long>(m) * (frames - 1)) / examined);
+    if (failed[f]) continue;
+    const DepthImage d = in.depth(on + f);
+    CheckDepthSize(d, on + f);
+    const Eigen::Isometry3f T = res->motion[f].cast<float>();
+#pragma omp parallel for schedule(static)
+    for (int k = 0; k < static_cast<int>(background.size()); ++k) {
+      const Eigen::Vector3f x = traj.at(on, background[k]);
+      const Eigen::Vector3f y = T * x;
+      if ((y - x).norm() < 2 * tau) continue;  // the hypotheses coincide here
+      const bool at_moved = fits(d, y, true) && !fits(d_onset, y, false), at_static = fits(d, x, true);
+      if (at_moved && !at_static) ++moved_votes[k];
+      if (at_static && !at_moved) ++static_votes[k];
+    }
+  }
+  std::vector<uint8_t> in_segment(traj.points, 0);
+  for (int i : res->segment) in_segment[i] = 1;
+  const int need = options.evidence_min_votes;
+  for (size_t k = 0; k < background.size(); ++k) {
+    const int i = background[k];
+    if (!in_segment[i] && moved_votes[k] >= need && moved_votes[k] > 2 * static_votes[k]) {
+      in_segment[i] = 1;
+      ++res->evidence_added;
+    } else if (in_segment[i] && static_votes[k] >= need && static_votes[k] > 2 * moved_votes[k]) {
+      in_segment[i] = 0;
+      ++res->evidence_removed;
+    }
+  }
+  res->segment.clear();
+  for (int i = 0; i < traj.points; ++i)
+    if (in_segment[i]) res->segment.push_back(i);
+}
+
+// Step 6 of SegmentObject: rigid ICP of the segment to each frame, frame by frame (each start
+// may be the previous frame's refined pose, so the loop is sequential; the ICP is parallel).
+void RefinePosesOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions& options, std::mt19937_64& rng,
+                         ObjectMotionResult* res) {
+  const PointTrajectories& traj = *in.trajectories;
+  const int on = in.onset, frames = static_cast<int>(res->motion.size());
+  if (in.normals->size() != static_cast<size_t>(traj.points))
+    throw std::invalid_argument("object segmentation: " + std::to_string(in.normals->size()) + " normals for " +
+                                std::to_string(traj.points) + " trajectories");
+  std::vector<int> pick = res->segment;
+  if (static_cast<int>(pick.size()) > options.refine_max_points) {
+    std::mt19937_64 sub(rng());
+    std::shuffle(pick.begin(), pick.end(), sub);
+    pick.resize(options.refine_max_points);
+    std::sort(pick.begin(), pick.end());
+  }
+  PointCloud source;
+  for (int i : pick) {
+    source.points.push_back(traj.at(on, i));
+    source.normals.push_back((*in.normals)[i]);
+  }
+  RigidIcpOptions ro;
+  ro.max_iterations = options.refine_iterations;
+  ro.max_distance = options.refine_max_distance;
+  // Pure point-to-plane: point-to-point pairs with a sampled frame pull the segment in-plane
+  // towards the pixel grid (up to half a pixel); directions no plane fixes keep their start.
+  ro.point_to_point_weight = 0;
+  const int need = static_cast<int>(std::ceil(options.refine_min_pairs * source.size()));
+  Eigen::Isometry3d previous = Eigen::Isometry3d::Identity();
+  for (int f = 1; f < frames; ++f) {
+    const PointCloud target = in.frame_cloud(on + f);
+    RigidIcpResult best;
+    best.correspondences = -1;
+    for (const Eigen::Isometry3d& start : {res->motion[f], previous}) {
+      try {
+        const RigidIcpResult r = RegisterRigidIcp(source, target, ro, start);
+        if (r.correspondences > best.correspondences ||
+            (r.correspondences == best.correspondences && r.rmse < best.rmse))
+          best = r;
+      } catch (const std::invalid_argument& e) {
+        LogWarning("object segmentation: no pose refinement at frame " + std::to_string(on + f) + ": " + e.what());
+        break;
+      }
+    }
+    // The frames correct the tracker's lag, not its identity: a refined pose far from the
+    // trajectories' has slid along a symmetry or locked onto the hand.
+    double correction = 0;
+    if (best.correspondences >= 0)
+      for (const Eigen::Vector3f& p : source.points) {
+        const Eigen::Vector3d x = p.cast<double>();
+        correction = std::max(correction, (best.T_target_source * x - res->motion[f] * x).norm());
+      }
+    if (best.correspondences >= need && correction <= options.refine_max_correction) {
+      res->motion[f] = best.T_target_source;
+      ++res->refined_frames;
+    }
+    previous = res->motion[f];
+  }
+}
+
+}  // namespace
+
 ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotionOptions& options) {
   options.Check();
   if (!in.trajectories || !in.is_actor) throw std::invalid_argument("SegmentObject: missing input");
@@ -186,70 +320,7 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   }
 
   // 4b. Optional frame evidence: the frames' depth decides where the two hypotheses differ.
-  if (options.frame_evidence && in.depth && in.camera && frames >= 2) {
-    const Camera& cam = *in.camera;
-    auto CheckDepthSize = [&](const DepthImage& d, int frame) {
-      if (d.width != cam.width || d.height != cam.height)
-        throw std::runtime_error("object segmentation: depth of frame " + std::to_string(frame) + " is " +
-                                 std::to_string(d.width) + "x" + std::to_string(d.height) + ", the camera " +
-                                 std::to_string(cam.width) + "x" + std::to_string(cam.height));
-    };
-    const float tau = static_cast<float>(options.evidence_threshold);
-    // Does frame `d` show a surface at p's depth (within tau) at p's pixel (`interior`: and at
-    // its 4 neighbours, so a point next to an object's silhouette, where one pixel decides,
-    // gets no answer)? Something nearer (the hand) or no depth: no.
-    auto fits = [&](const DepthImage& d, const Eigen::Vector3f& p, bool interior) {
-      if (!(p.z() > 0)) return false;
-      const Eigen::Vector2f uv = cam.Project(p);
-      const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
-      const int m = interior ? 1 : 0;
-      if (u < m || v < m || u >= d.width - m || v >= d.height - m) return false;
-      auto at_depth = [&](int uu, int vv) {
-        const float z = *d.at(uu, vv);
-        return z > 0 && std::abs(z - p.z()) < tau;
-      };
-      if (!at_depth(u, v)) return false;
-      return !interior || (at_depth(u - 1, v) && at_depth(u + 1, v) && at_depth(u, v - 1) && at_depth(u, v + 1));
-    };
-    // A surface that was already there at onset (a wall the point would slide along) is no
-    // evidence of motion.
-    const DepthImage d_onset = in.depth(on);
-    CheckDepthSize(d_onset, on);
-    const int examined = options.evidence_frames > 0 ? std::min(options.evidence_frames, frames - 1) : frames - 1;
-    std::vector<int> moved_votes(background.size(), 0), static_votes(background.size(), 0);
-    for (int m = 0; m < examined; ++m) {
-      const int f = 1 + static_cast<int>((static_cast<long long>(m) * (frames - 1)) / examined);
-      if (failed[f]) continue;
-      const DepthImage d = in.depth(on + f);
-      CheckDepthSize(d, on + f);
-      const Eigen::Isometry3f T = res.motion[f].cast<float>();
-#pragma omp parallel for schedule(static)
-      for (int k = 0; k < static_cast<int>(background.size()); ++k) {
-        const Eigen::Vector3f x = traj.at(on, background[k]);
-        const Eigen::Vector3f y = T * x;
-        if ((y - x).norm() < 2 * tau) continue;  // the hypotheses coincide here
-        const bool at_moved = fits(d, y, true) && !fits(d_onset, y, false), at_static = fits(d, x, true);
-        if (at_moved && !at_static) ++moved_votes[k];
-        if (at_static && !at_moved) ++static_votes[k];
-      }
-    }
-    std::vector<uint8_t> in_segment(traj.points, 0);
-    for (int i : res.segment) in_segment[i] = 1;
-    const int need = options.evidence_min_votes;
-    for (size_t k = 0; k < background.size(); ++k) {
-      const int i = background[k];
-      if (!in_segment[i] && moved_votes[k] >= need && moved_votes[k] > 2 * static_votes[k]) {
-        in_segment[i] = 1;
-        ++res.evidence_added;
-      } else if (in_segment[i] && static_votes[k] >= need && static_votes[k] > 2 * moved_votes[k]) {
-        in_segment[i] = 0;
-        ++res.evidence_removed;
-      }
-    }
-    res.segment.clear();
-    for (int i = 0; i < traj.points; ++i)
-      if (in_segment[i]) res.segment.push_back(i);
-  }
+  if (options.frame_evidence && in.depth && in.camera && frames >= 2) ApplyFrameEvidence(in, options, background, failed, &res);
 
   // 5. Optional refit on the segment: least squares over its points that fit the frame's motion,
   //    more points than the cluster, so less noise.
@@ -282,62 +353,9 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     }
   }
 
-  // 6. Optional pose refinement on the frames, frame by frame (each start may be the previous
-  //    frame's refined pose, so this loop is sequential; the ICP inside is parallel).
-  if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2) {
-    if (in.normals->size() != static_cast<size_t>(traj.points))
-      throw std::invalid_argument("object segmentation: " + std::to_string(in.normals->size()) + " normals for " +
-                                  std::to_string(traj.points) + " trajectories");
-    std::vector<int> pick = res.segment;
-    if (static_cast<int>(pick.size()) > options.refine_max_points) {
-      std::mt19937_64 sub(rng());
-      std::shuffle(pick.begin(), pick.end(), sub);
-      pick.resize(options.refine_max_points);
-      std::sort(pick.begin(), pick.end());
-    }
-    PointCloud source;
-    for (int i : pick) {
-      source.points.push_back(traj.at(on, i));
-      source.normals.push_back((*in.normals)[i]);
-    }
-    RigidIcpOptions ro;
-    ro.max_iterations = options.refine_iterations;
-    ro.max_distance = options.refine_max_distance;
-    // Pure point-to-plane: point-to-point pairs with a sampled frame pull the segment in-plane
-    // towards the pixel grid (up to half a pixel); directions no plane fixes keep their start.
-    ro.point_to_point_weight = 0;
-    const int need = static_cast<int>(std::ceil(options.refine_min_pairs * source.size()));
-    Eigen::Isometry3d previous = Eigen::Isometry3d::Identity();
-    for (int f = 1; f < frames; ++f) {
-      const PointCloud target = in.frame_cloud(on + f);
-      RigidIcpResult best;
-      best.correspondences = -1;
-      for (const Eigen::Isometry3d& start : {res.motion[f], previous}) {
-        try {
-          const RigidIcpResult r = RegisterRigidIcp(source, target, ro, start);
-          if (r.correspondences > best.correspondences ||
-              (r.correspondences == best.correspondences && r.rmse < best.rmse))
-            best = r;
-        } catch (const std::invalid_argument& e) {
-          LogWarning("object segmentation: no pose refinement at frame " + std::to_string(on + f) + ": " + e.what());
-          break;
-        }
-      }
-      // The frames correct the tracker's lag, not its identity: a refined pose far from the
-      // trajectories' has slid along a symmetry or locked onto the hand.
-      double correction = 0;
-      if (best.correspondences >= 0)
-        for (const Eigen::Vector3f& p : source.points) {
-          const Eigen::Vector3d x = p.cast<double>();
-          correction = std::max(correction, (best.T_target_source * x - res.motion[f] * x).norm());
-        }
-      if (best.correspondences >= need && correction <= options.refine_max_correction) {
-        res.motion[f] = best.T_target_source;
-        ++res.refined_frames;
-      }
-      previous = res.motion[f];
-    }
-  }
+  // 6. Optional pose refinement on the frames.
+  if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
+    RefinePosesOnFrames(in, options, rng, &res);
 
   // Residuals and displacement of the segment under the final motions.
   for (int f = 0; f < frames && !res.segment.empty(); ++f) {
