@@ -214,19 +214,60 @@ TEST(ObjectMotion, FrameEvidenceMendsTheSegmentWhereTrajectoriesErr) {
   ObjectMotionInput in = InputOf(s);
   in.camera = &cam;
   in.depth = [&](int t) { return DrawerDepth(cam, InteractionFraction(s, t)); };
-  ObjectMotionOptions trajectories_only;
+  // The intersection alone (the closer-to-the-motion rule would take the lagging points back
+  // too, from the trajectories: here the frames are to do it).
+  ObjectMotionOptions intersection;
+  intersection.closer_to_motion_ratio = 0;
+  ObjectMotionOptions trajectories_only = intersection;
   trajectories_only.frame_evidence = false;
   const ObjectMotionResult before = SegmentObject(InputOf(s), trajectories_only);
   for (int i : lagging) EXPECT_FALSE(std::binary_search(before.segment.begin(), before.segment.end(), i));
   EXPECT_TRUE(std::binary_search(before.segment.begin(), before.segment.end(), dragged));
-  const ObjectMotionResult after = SegmentObject(in);
+  const ObjectMotionResult after = SegmentObject(in, intersection);
   EXPECT_EQ(after.segment, s.moving);
   EXPECT_EQ(after.evidence_added, 3);
   EXPECT_EQ(after.evidence_removed, 1);
   ExpectPoses(s, after, 1e-3, 1e-4);
   // A depth image of the wrong size is an error, not a guess.
   in.depth = [&](int) { return DepthImage(10, 10, 1.0f); };
-  EXPECT_THROW(SegmentObject(in), std::runtime_error);
+  EXPECT_THROW(SegmentObject(in, intersection), std::runtime_error);
+}
+
+TEST(ObjectMotion, PointsCloserToTheMotionJoinTheSegment) {
+  // The door's points 2.5-6 cm from its hinge lag 15 mm in one frame (the wall's stiffness held
+  // them): beyond the inlier threshold once, so the intersection drops them, though they follow
+  // the door everywhere else and move 2-5 cm.
+  Scene s = MakeScene(Door, 0.001f, 2);
+  std::vector<int> lagging;
+  for (int i : s.moving) {
+    const Eigen::Vector3f p = s.traj.at(0, i);
+    if (p.x() > -0.125f && p.x() < -0.09f) lagging.push_back(i);
+  }
+  ASSERT_GT(lagging.size(), 40u);
+  for (int i : lagging) s.traj.at(18, i) += Eigen::Vector3f(0, 0, -0.015f);
+  ObjectMotionOptions intersection;
+  intersection.closer_to_motion_ratio = 0;
+  const ObjectMotionResult before = SegmentObject(InputOf(s), intersection);
+  for (int i : lagging) EXPECT_FALSE(std::binary_search(before.segment.begin(), before.segment.end(), i));
+  const ObjectMotionResult after = SegmentObject(InputOf(s));
+  EXPECT_EQ(after.closer_added, static_cast<int>(after.segment.size() - before.segment.size()));
+  EXPECT_GE(after.closer_added, static_cast<int>(lagging.size()));
+  for (int i : lagging) EXPECT_TRUE(std::binary_search(after.segment.begin(), after.segment.end(), i)) << i;
+  // Static points stay out, except on the hinge line, where nothing tells them apart.
+  for (int i : after.segment)
+    if (!std::binary_search(s.moving.begin(), s.moving.end(), i)) {
+      const Eigen::Vector3f p = s.traj.at(0, i);
+      EXPECT_LT(std::hypot(p.x() + 0.15f, p.z() - 1.19f), 0.015f) << "point " << i;
+    }
+  // A point 3 cm off in one frame is a glitch, not lag: it stays out.
+  Scene g = MakeScene(Door, 0.001f, 2);
+  const int bad = lagging.back();
+  g.traj.at(18, bad) += Eigen::Vector3f(0.03f, 0, 0);
+  const ObjectMotionResult glitch = SegmentObject(InputOf(g));
+  EXPECT_FALSE(std::binary_search(glitch.segment.begin(), glitch.segment.end(), bad));
+  ObjectMotionOptions bad_ratio;
+  bad_ratio.closer_to_motion_ratio = 1.5;
+  EXPECT_THROW(SegmentObject(InputOf(s), bad_ratio), std::invalid_argument);
 }
 
 TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {

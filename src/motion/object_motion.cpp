@@ -25,6 +25,7 @@ void ObjectMotionOptions::Check() const {
   CheckPositive("ransac_threshold", ransac_threshold);
   CheckPositive("inlier_threshold", inlier_threshold);
   CheckRange("min_inlier_fraction", min_inlier_fraction, 0.0, 1.0);
+  CheckRange("closer_to_motion_ratio", closer_to_motion_ratio, 0.0, 1.0);
   CheckNonNegative("min_motion", min_motion);
   CheckNonNegative("evidence_frames", evidence_frames);
   CheckPositive("evidence_threshold", evidence_threshold);
@@ -144,6 +145,46 @@ void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& 
   res->segment.clear();
   for (int i = 0; i < traj.points; ++i)
     if (in_segment[i]) res->segment.push_back(i);
+}
+
+// Step 4a of SegmentObject: background points outside the segment whose trajectory stays close
+// to the object's motion and much closer to it than to their onset position join it.
+void AddPointsCloserToTheMotion(const PointTrajectories& traj, int on, const std::vector<int>& background,
+                                const std::vector<int>& failed, const ObjectMotionOptions& options,
+                                ObjectMotionResult* res) {
+  const int frames = static_cast<int>(res->motion.size());
+  std::vector<uint8_t> in_segment(traj.points, 0);
+  for (int i : res->segment) in_segment[i] = 1;
+  std::vector<Eigen::Isometry3f> motion(frames);
+  for (int f = 0; f < frames; ++f) motion[f] = res->motion[f].cast<float>();
+  const double th = options.inlier_threshold, ratio = options.closer_to_motion_ratio;
+  std::vector<uint8_t> add(background.size(), 0);
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < static_cast<int>(background.size()); ++k) {
+    const int i = background[k];
+    if (in_segment[i]) continue;
+    const Eigen::Vector3f x = traj.at(on, i);
+    double moved2 = 0, static2 = 0, moved_max = 0;
+    int used = 0;
+    for (int f = 1; f < frames; ++f) {
+      if (failed[f]) continue;
+      const Eigen::Vector3f p = traj.at(on + f, i);
+      const double dm = (motion[f] * x - p).norm(), ds = (x - p).norm();
+      moved2 += dm * dm;
+      static2 += ds * ds;
+      moved_max = std::max(moved_max, dm);
+      ++used;
+    }
+    if (used == 0) continue;
+    const double moved_rms = std::sqrt(moved2 / used), static_rms = std::sqrt(static2 / used);
+    add[k] = moved_rms < th && moved_rms < ratio * static_rms && moved_max < 2 * th;
+  }
+  for (size_t k = 0; k < background.size(); ++k)
+    if (add[k]) {
+      res->segment.push_back(background[k]);
+      ++res->closer_added;
+    }
+  std::sort(res->segment.begin(), res->segment.end());
 }
 
 // Step 6 of SegmentObject: rigid ICP of the segment to each frame, frame by frame (each start
@@ -318,6 +359,10 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   } else {
     res.segment = res.cluster;
   }
+
+  // 4a. Points the intersection rejects for a few mm of lag but that follow the motion.
+  if (options.closer_to_motion_ratio > 0 && frames >= 2)
+    AddPointsCloserToTheMotion(traj, on, background, failed, options, &res);
 
   // 4b. Optional frame evidence: the frames' depth decides where the two hypotheses differ.
   if (options.frame_evidence && in.depth && in.camera && frames >= 2) ApplyFrameEvidence(in, options, background, failed, &res);

@@ -4,7 +4,9 @@
 //    into two groups with the rigidity similarity, the cluster that moves most;
 // 2. per frame t, RANSAC + Umeyama between that cluster at onset and at t; the motion inliers
 //    among all background points; the segment is the intersection of the inliers over the
-//    interaction (optionally: inlier in at least a fraction of the frames).
+//    interaction (optionally: inlier in at least a fraction of the frames); points it rejects
+//    that follow the motion far more closely than they stay put are added back;
+// 3. optionally the frames' depth decides where the two hypotheses differ (frame evidence).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
@@ -27,6 +29,13 @@ struct ObjectMotionOptions {
   double ransac_threshold = 0.005;     ///< RANSAC inlier distance on the cluster [m]
   double inlier_threshold = 0.01;      ///< motion inlier distance over all background points [m]
   double min_inlier_fraction = 1.0;    ///< in the segment when a motion inlier in this fraction of the frames (1 = intersection)
+  /// Points the intersection rejects but whose trajectory follows the object's motion much
+  /// more closely than staying put join the segment: RMS distance to the motion over the
+  /// interaction under inlier_threshold and under this times the RMS distance to the onset
+  /// position, never farther than 2 inlier_threshold from it (a one-frame glitch stays out).
+  /// Near a hinge both hypotheses keep a point within inlier_threshold, and a few mm of lag
+  /// in one frame reject it; 0 = off.
+  double closer_to_motion_ratio = 0.5;
   bool refit_poses = true;             ///< re-estimate each frame's motion on the final segment (least squares on its inliers)
   double min_motion = 0.005;           ///< the object counts as moved when its mean displacement reaches this [m]
   /// Frame evidence (needs the frames' depth): a background point whose tracked trajectory was
@@ -59,6 +68,7 @@ struct ObjectMotionOptions {
     f("ransac_threshold", ransac_threshold, "RANSAC inlier distance on the motion cluster [m]");
     f("inlier_threshold", inlier_threshold, "motion inlier distance over the background [m]");
     f("min_inlier_fraction", min_inlier_fraction, "fraction of frames a segment point must be an inlier (1 = intersection)");
+    f("closer_to_motion_ratio", closer_to_motion_ratio, "add rejected points whose RMS distance to the motion is below this times that to staying put (0 = off)");
     f("refit_poses", refit_poses, "refit the per-frame motion on the final segment");
     f("min_motion", min_motion, "least mean displacement of a moved object [m]");
     f("frame_evidence", frame_evidence, "decide segment membership from the frames' depth where the two hypotheses differ");
@@ -97,6 +107,7 @@ struct ObjectMotionResult {
   double cluster_motion = 0;       ///< its mean displacement from onset over the interaction [m]
   double other_motion = 0;         ///< the other cluster's [m]
   std::vector<int> segment;        ///< the final object segment (model indices), ascending
+  int closer_added = 0;                          ///< segment points added by closer_to_motion_ratio
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
   int refined_frames = 0;                        ///< frames whose pose the frames refined
   /// Per frame onset..offset: the object's motion relative to onset in the camera frame,
