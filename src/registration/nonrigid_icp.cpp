@@ -257,15 +257,21 @@ struct NonRigidIcp::Impl {
   std::vector<Vector6d> s;        // per edge: IRLS stiffness weight of each component
   std::vector<Vector6d> sd;       // per edge: s (.) residual
   std::vector<Vector3d> h;        // per edge: (x_j - x_i) / 2 in the current state
-  // Per adjacency entry (CSR order), what the matrix-free product needs, contiguous so the CG
-  // streams through it: neighbour, edge sign, IRLS weights, half edge vector.
-  struct AdjEntry {
-    int l;
-    float sg;
+  // Matrix-free product, edge by edge: each edge's weights and half vector in float (so the CG
+  // streams through them), its weighted linearized residual change S_e w_e per product, and per
+  // adjacency entry (CSR order) the edge index, negated (~e) where the point is the edge's j.
+  struct EdgeEntry {
     float s[6];
     float h[3];
   };
-  std::vector<AdjEntry> adj;
+  std::vector<EdgeEntry> edge_coef;
+  struct EdgeProduct {
+    float sr[3];   // S_rot w_rot
+    float st[3];   // S_t w_t
+    float hst[3];  // h x S_t w_t
+  };
+  std::vector<EdgeProduct> edge_prod;
+  std::vector<int> adj_edge;
   Eigen::VectorXd g, x, r, z, p, q;  // 6n each
   std::vector<double> partial_a, partial_b;
   std::vector<int> corr;
@@ -316,7 +322,14 @@ struct NonRigidIcp::Impl {
     s.resize(E);
     sd.resize(E);
     h.resize(E);
-    adj.resize(graph.adjacent.size());
+    edge_coef.resize(E);
+    edge_prod.resize(E);
+    adj_edge.resize(graph.adjacent.size());
+    for (int k = 0; k < n; ++k)
+      for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
+        const int e = graph.adjacent_edge[a];
+        adj_edge[a] = graph.edge_i[e] == k ? e : ~e;
+      }
     for (Eigen::VectorXd* v : {&g, &x, &r, &z, &p, &q}) v->setZero(6 * static_cast<Eigen::Index>(n));
     partial_a.resize(std::max(Chunks(n), Chunks(E)));
     partial_b.resize(partial_a.size());
@@ -643,6 +656,9 @@ struct NonRigidIcp::Impl {
           s[e][k] = 0.5 * W * HuberWeight(d[k], delta);
         }
         sd[e] = s[e].cwiseProduct(d);
+        EdgeEntry& ec = edge_coef[e];
+        for (int k = 0; k < 6; ++k) ec.s[k] = static_cast<float>(s[e][k]);
+        for (int k = 0; k < 3; ++k) ec.h[k] = static_cast<float>(h[e][k]);
         e_sum += W * L;
       }
       partial_a[ch] = e_sum;
@@ -678,11 +694,6 @@ struct NonRigidIcp::Impl {
         H.bottomLeftCorner<3, 3>() += sg * StG0;
         H.topRightCorner<3, 3>() += sg * StG0.transpose();
         H.bottomRightCorner<3, 3>().diagonal() += se.tail<3>();
-        AdjEntry& ae = adj[a];
-        ae.l = graph.adjacent[a];
-        ae.sg = static_cast<float>(sg);
-        for (int c = 0; c < 6; ++c) ae.s[c] = static_cast<float>(se[c]);
-        for (int c = 0; c < 3; ++c) ae.h[c] = static_cast<float>(he[c]);
       }
       g.segment<6>(6 * k) += grad;
       Lambda[k].setConstant(lambda + lm);
@@ -697,31 +708,65 @@ struct NonRigidIcp::Impl {
     return energy;
   }
 
-  // q = H v over a chunk of points; returns sum v . q over the chunk.
-  // (H v)_k = Lambda_k v_k + (0, M_k v_k,t) + sum_e J0_k^T S_e (J0_i v_i + J0_j v_j).
-  double ApplyChunk(const Eigen::VectorXd& v, int begin, int end) {
+  // Matrix-free q = H v in two passes: per edge e = (i, j) the linearized residual change
+  // w = J0_i v_i + J0_j v_j = (v_i,r - v_j,r, (v_i,r + v_j,r) x h + v_i,t - v_j,t), weighted by S_e
+  // (computed once per edge, not once per end); then per point k
+  // (H v)_k = Lambda_k v_k + (0, M_k v_k,t) + sum_e J0_k^T S_e w_e, J0_k^T u = (sg u_r + h x u_t, sg u_t).
+  void EdgeProductsChunk(const Eigen::VectorXd& v, int begin, int end) {
+    for (int e = begin; e < end; ++e) {
+      const EdgeEntry& ec = edge_coef[e];
+      const Vector6d vi = v.segment<6>(6 * graph.edge_i[e]), vj = v.segment<6>(6 * graph.edge_j[e]);
+      const Vector3d he(ec.h[0], ec.h[1], ec.h[2]);
+      const Vector3d wr = vi.head<3>() - vj.head<3>();
+      const Vector3d wt = (vi.head<3>() + vj.head<3>()).cross(he) + vi.tail<3>() - vj.tail<3>();
+      const Vector3d st(ec.s[3] * wt[0], ec.s[4] * wt[1], ec.s[5] * wt[2]);
+      const Vector3d hst = he.cross(st);
+      EdgeProduct& ep = edge_prod[e];
+      for (int c = 0; c < 3; ++c) {
+        ep.sr[c] = static_cast<float>(ec.s[c] * wr[c]);
+        ep.st[c] = static_cast<float>(st[c]);
+        ep.hst[c] = static_cast<float>(hst[c]);
+      }
+    }
+  }
+
+  // Second pass over a chunk of points; returns sum v . q over the chunk.
+  double GatherChunk(const Eigen::VectorXd& v, int begin, int end) {
     double dot = 0;
     for (int k = begin; k < end; ++k) {
       const Vector6d vk = v.segment<6>(6 * k);
       Vector6d out = Lambda[k].cwiseProduct(vk);
       out.tail<3>() += M[k] * vk.tail<3>();
+      Eigen::Vector3f rot_sum = Eigen::Vector3f::Zero(), t_sum = Eigen::Vector3f::Zero();
       for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
-        const AdjEntry& ae = adj[a];
-        const double sg = ae.sg;
-        const Vector6d vl = v.segment<6>(6 * ae.l);
-        const Vector3d he(ae.h[0], ae.h[1], ae.h[2]);
-        // Linearized edge residual change w = J0_i v_i + J0_j v_j.
-        const Vector3d wr = sg * (vk.head<3>() - vl.head<3>());
-        const Vector3d wt = (vk.head<3>() + vl.head<3>()).cross(he) + sg * (vk.tail<3>() - vl.tail<3>());
-        const Vector3d sr(ae.s[0] * wr[0], ae.s[1] * wr[1], ae.s[2] * wr[2]);
-        const Vector3d st(ae.s[3] * wt[0], ae.s[4] * wt[1], ae.s[5] * wt[2]);
-        out.head<3>() += sg * sr + he.cross(st);
-        out.tail<3>() += sg * st;
+        const int code = adj_edge[a];
+        const bool is_i = code >= 0;
+        const EdgeProduct& ep = edge_prod[is_i ? code : ~code];
+        const Eigen::Vector3f sr(ep.sr[0], ep.sr[1], ep.sr[2]), st(ep.st[0], ep.st[1], ep.st[2]);
+        rot_sum += Eigen::Vector3f(ep.hst[0], ep.hst[1], ep.hst[2]) + (is_i ? sr : Eigen::Vector3f(-sr));
+        t_sum += is_i ? st : Eigen::Vector3f(-st);
       }
+      out.head<3>() += rot_sum.cast<double>();
+      out.tail<3>() += t_sum.cast<double>();
       q.segment<6>(6 * k) = out;
       dot += vk.dot(out);
     }
     return dot;
+  }
+
+  // q = H v; returns v . q (chunk sums in chunk order: the same on any thread count).
+  double Apply(const Eigen::VectorXd& v) {
+    const int echunks = Chunks(E), chunks = Chunks(n);
+#pragma omp parallel
+    {
+#pragma omp for schedule(static)
+      for (int ch = 0; ch < echunks; ++ch) EdgeProductsChunk(v, ch * kChunk, std::min(E, (ch + 1) * kChunk));
+#pragma omp for schedule(static)
+      for (int ch = 0; ch < chunks; ++ch) partial_a[ch] = GatherChunk(v, ch * kChunk, std::min(n, (ch + 1) * kChunk));
+    }
+    double pq = 0;
+    for (int ch = 0; ch < chunks; ++ch) pq += partial_a[ch];
+    return pq;
   }
 
   // Fills A_c = P^T H P from the current weights and factorizes it. P_i = [[I, 0], [B_i, I]],
@@ -865,10 +910,7 @@ struct NonRigidIcp::Impl {
     double rnorm = bnorm;
     int it = 0;
     while (it < opt.max_cg_iterations) {
-#pragma omp parallel for schedule(static)
-      for (int ch = 0; ch < chunks; ++ch) partial_a[ch] = ApplyChunk(p, ch * kChunk, std::min(n, (ch + 1) * kChunk));
-      double pq = 0;
-      for (int ch = 0; ch < chunks; ++ch) pq += partial_a[ch];
+      const double pq = Apply(p);
       if (!(pq > 0)) break;
       const double alpha = rz / pq;
 #pragma omp parallel for schedule(static)
