@@ -572,8 +572,12 @@ struct NonRigidIcp::Impl {
         return warped_n[i].dot(frame.normals[j]) >= min_cos &&
                (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2);
       };
-      // The nearest first: it is compatible for most points, and then it is the answer.
-      int j = tree.Nearest(warped[i], max_d2);
+      // The nearest first: it is compatible for most points, and then it is the answer. The
+      // previous pair bounds its distance (points move little between ICP iterations), which
+      // prunes the search; the bound is an upper one, so the answer is the same.
+      float bound = max_d2;
+      if (corr[i] >= 0) bound = std::min(bound, (warped[i] - frame.points[corr[i]]).squaredNorm() * 1.0001f + 1e-12f);
+      int j = tree.Nearest(warped[i], bound);
       const bool look_further = j >= 0 && !compatible(j) && k_max > 1;  // none within reach: none further
       if (j >= 0 && !compatible(j)) j = -1;
       if (look_further) {
@@ -972,6 +976,7 @@ struct NonRigidIcp::Impl {
       corr = *fixed_corr;
     } else {
       Stopwatch sw;
+      corr.assign(n, -1);  // indices into the previous frame mean nothing here
       tree = std::make_unique<PointKdTree>(frame.points);
       if (has_camera && opt.occlusion_margin > 0) BuildDepthGrid(frame);
       if (opt.color_space == "chromaticity" && HasColors(state) && HasColors(frame)) {
