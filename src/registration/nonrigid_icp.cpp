@@ -33,6 +33,7 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);
   CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("nonrigid.max_color_difference", max_color_difference);
+  if (max_intensity_ratio != 0) CheckRange("nonrigid.max_intensity_ratio", max_intensity_ratio, 1.0, 1e3);
   if (color_space != "rgb" && color_space != "chromaticity")
     throw std::invalid_argument("nonrigid.color_space must be rgb or chromaticity, got '" + color_space + "'");
   CheckRange("nonrigid.max_icp_iterations", max_icp_iterations, 1, 1000);
@@ -91,6 +92,40 @@ inline double Huber(double d, double delta) {
 inline double HuberWeight(double d, double delta) {
   const double a = std::abs(d);
   return a <= delta ? 1.0 : delta / a;
+}
+
+// Inverse of a symmetric positive definite 6x6 matrix by Cholesky, in plain loops: Eigen's
+// LLT::solve(Identity) goes through its general matrix kernels, which cost more than the whole
+// Gauss-Newton block at this size (once per point per step). False when A is not definite.
+bool InverseSpd6(const Matrix6d& A, Matrix6d* inv) {
+  double L[6][6] = {};
+  for (int j = 0; j < 6; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 0)) return false;
+    L[j][j] = std::sqrt(d);
+    for (int i = j + 1; i < 6; ++i) {
+      double v = A(i, j);
+      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+      L[i][j] = v / L[j][j];
+    }
+  }
+  double Li[6][6] = {};  // L^-1, lower triangular
+  for (int j = 0; j < 6; ++j) {
+    Li[j][j] = 1.0 / L[j][j];
+    for (int i = j + 1; i < 6; ++i) {
+      double v = 0;
+      for (int k = j; k < i; ++k) v -= L[i][k] * Li[k][j];
+      Li[i][j] = v / L[i][i];
+    }
+  }
+  for (int i = 0; i < 6; ++i)  // A^-1 = L^-T L^-1
+    for (int j = 0; j <= i; ++j) {
+      double v = 0;
+      for (int k = i; k < 6; ++k) v += Li[k][i] * Li[k][j];
+      (*inv)(i, j) = (*inv)(j, i) = v;
+    }
+  return true;
 }
 
 bool HasColors(const PointCloud& c) { return !c.colors.empty() && c.colors.size() == c.points.size(); }
@@ -561,6 +596,14 @@ struct NonRigidIcp::Impl {
     const std::vector<Eigen::Vector3f>& ca = chroma ? state_chroma : state.colors;
     const std::vector<Eigen::Vector3f>& cb = chroma ? frame_chroma : frame.colors;
     const float max_c2 = static_cast<float>(opt.max_color_difference * opt.max_color_difference);
+    const bool use_intensity = opt.max_intensity_ratio > 0 && HasColors(state) && HasColors(frame);
+    const float ratio = static_cast<float>(opt.max_intensity_ratio);
+    // Brightness within the ratio; near black (sum < 0.05) the ratio means nothing: accepted.
+    auto SimilarBrightness = [&](int i, int j) {
+      const float a = state.colors[i].sum(), b = frame.colors[j].sum();
+      if (a < 0.05f || b < 0.05f) return true;
+      return a <= ratio * b && b <= ratio * a;
+    };
     const int k_max = opt.correspondence_candidates;
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; ++i) {
@@ -570,7 +613,7 @@ struct NonRigidIcp::Impl {
       }
       auto compatible = [&](int j) {
         return warped_n[i].dot(frame.normals[j]) >= min_cos &&
-               (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2);
+               (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2) && (!use_intensity || SimilarBrightness(i, j));
       };
       // The nearest first: it is compatible for most points, and then it is the answer. The
       // previous pair bounds its distance (points move little between ICP iterations), which
@@ -677,15 +720,17 @@ struct NonRigidIcp::Impl {
       H.bottomRightCorner<3, 3>() = M[k];
       Vector6d grad = Vector6d::Zero();
       const EulerRotation& er = rot[k];
+      // Exact gradient: J_k^T S D = (sg sd_rot + G_k^T sd_t, sg sd_t), where
+      // (G_k^T sd_t)_a = sd_t . (dR/da h) = <dR/da, sd_t h^T>: the outer products summed over the
+      // point's edges first, the three derivatives applied once.
+      Matrix3d outer = Matrix3d::Zero();
       for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
         const int e = graph.adjacent_edge[a];
         const double sg = graph.edge_i[e] == k ? 1.0 : -1.0;
         const Vector3d& he = h[e];
         const Vector6d& sde = sd[e];
-        // Exact gradient: J_k^T S D = (sg sd_rot + G_k^T sd_t, sg sd_t).
-        grad[0] += sg * sde[0] + (er.dA * he).dot(sde.tail<3>());
-        grad[1] += sg * sde[1] + (er.dB * he).dot(sde.tail<3>());
-        grad[2] += sg * sde[2] + (er.dG * he).dot(sde.tail<3>());
+        outer.noalias() += sde.tail<3>() * he.transpose();
+        grad.head<3>() += sg * sde.head<3>();
         grad.tail<3>() += sg * sde.tail<3>();
         // Gauss-Newton block J0^T S J0 = [[S_r + G0^T S_t G0, sg G0^T S_t], [sg S_t G0, S_t]].
         Matrix3d G0;
@@ -699,15 +744,13 @@ struct NonRigidIcp::Impl {
         H.topRightCorner<3, 3>() += sg * StG0.transpose();
         H.bottomRightCorner<3, 3>().diagonal() += se.tail<3>();
       }
+      grad[0] += er.dA.cwiseProduct(outer).sum();
+      grad[1] += er.dB.cwiseProduct(outer).sum();
+      grad[2] += er.dG.cwiseProduct(outer).sum();
       g.segment<6>(6 * k) += grad;
       Lambda[k].setConstant(lambda + lm);
       H.diagonal() += Lambda[k];
-      Eigen::LLT<Matrix6d> llt6(H);
-      if (llt6.info() == Eigen::Success) {
-        Pinv[k] = llt6.solve(Matrix6d::Identity());
-      } else {
-        Pinv[k] = H.diagonal().cwiseMax(1e-12).cwiseInverse().asDiagonal();
-      }
+      if (!InverseSpd6(H, &Pinv[k])) Pinv[k] = H.diagonal().cwiseMax(1e-12).cwiseInverse().asDiagonal();
     }
     return energy;
   }
