@@ -270,6 +270,121 @@ TEST(ObjectMotion, PointsCloserToTheMotionJoinTheSegment) {
   EXPECT_THROW(SegmentObject(InputOf(s), bad_ratio), std::invalid_argument);
 }
 
+// A flat rectangle for the ray caster below: centre, two half-axes (their cross product is the
+// normal).
+struct Rect {
+  Eigen::Vector3f c, a, b;
+  Eigen::Vector3f normal() const { return a.cross(b).normalized(); }
+};
+
+// Depth along pixel rays of the nearest rectangle, 0 where none.
+DepthImage CastRects(const Camera& cam, const std::vector<Rect>& rects) {
+  DepthImage d(cam.width, cam.height, 0.0f);
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = 0; u < cam.width; ++u) {
+      const Eigen::Vector3f ray((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.f);
+      float best = 0;
+      for (const Rect& r : rects) {
+        const Eigen::Vector3f n = r.normal();
+        const float nr = n.dot(ray);
+        if (std::abs(nr) < 1e-6f) continue;
+        const float t = n.dot(r.c) / nr;  // ray.z = 1: t is the depth
+        const Eigen::Vector3f q = t * ray - r.c;
+        if (t <= 0 || std::abs(q.dot(r.a)) > r.a.squaredNorm() || std::abs(q.dot(r.b)) > r.b.squaredNorm()) continue;
+        if (best == 0 || t < best) best = t;
+      }
+      *d.at(u, v) = best;
+    }
+  return d;
+}
+
+TEST(ObjectMotion, FrameEvidenceSeesSurfacesAtAGrazingAngle) {
+  // An object slides 8 cm sideways in front of a far wall: a frontal panel, tracked, and a
+  // panel seen nearly edge-on (turned 70 degrees, 2.7 cm of depth per pixel), whose trajectories
+  // the tracker lost (they stayed put). With the points' normals the frames' depth answers for
+  // the edge-on panel too; with depth alone its pixels never agree with their neighbours.
+  const Camera cam = DrawerCamera();  // 1 px = 1 cm at 1.2 m
+  const float turn = 70.f * static_cast<float>(M_PI) / 180.f;
+  const Rect front{{-0.12f, 0, 1.2f}, {0.08f, 0, 0}, {0, 0.1f, 0}};
+  const Rect edge_on{{0.15f, 0, 1.3f}, {0.2f * std::cos(turn), 0, 0.2f * std::sin(turn)}, {0, 0.1f, 0}};
+  const Rect wall{{0, 0, 2.0f}, {1.5f, 0, 0}, {0, 1.5f, 0}};
+  const int frames = 20, onset = 4, offset = 16;
+  auto shift = [&](int t) {
+    return Eigen::Vector3f(-0.08f * std::clamp((t - onset) / float(offset - onset), 0.f, 1.f), 0, 0);
+  };
+  // Model points: the three surfaces sampled on a 1 cm grid (the visible side), plus a hand patch.
+  std::vector<Eigen::Vector3f> p0, n0;
+  std::vector<int> kind;  // 0 wall, 1 front, 2 edge-on, 3 hand
+  auto sample = [&](const Rect& r, int k, float step) {
+    const int na = static_cast<int>(2 * r.a.norm() / step), nb = static_cast<int>(2 * r.b.norm() / step);
+    for (int i = 0; i <= na; ++i)
+      for (int j = 0; j <= nb; ++j) {
+        p0.push_back(r.c + r.a * (-1.f + 2.f * i / na) + r.b * (-1.f + 2.f * j / nb));
+        n0.push_back(r.normal().z() < 0 ? r.normal() : Eigen::Vector3f(-r.normal()));
+        kind.push_back(k);
+      }
+  };
+  sample(front, 1, 0.01f);
+  sample(edge_on, 2, 0.01f);
+  const DepthImage at_onset = CastRects(cam, {front, edge_on, wall});
+  for (int v = 0; v < cam.height; v += 2)  // the wall where it is seen at onset
+    for (int u = 0; u < cam.width; u += 2)
+      if (std::abs(*at_onset.at(u, v) - 2.0f) < 1e-3f) {
+        p0.push_back(cam.BackProject(u, v, 2.0f));
+        n0.emplace_back(0, 0, -1);
+        kind.push_back(0);
+      }
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 3; ++x) {
+      p0.emplace_back(-0.13f + 0.01f * x, -0.01f + 0.01f * y, 1.18f);
+      n0.emplace_back(0, 0, -1);
+      kind.push_back(3);
+    }
+  const int n = static_cast<int>(p0.size());
+  PointTrajectories traj(frames, n);
+  std::vector<uint8_t> is_actor(n, 0);
+  for (int t = 0; t < frames; ++t)
+    for (int i = 0; i < n; ++i) {
+      const bool follows = kind[i] == 1 || (kind[i] == 3 && t >= onset);
+      traj.at(t, i) = follows ? Eigen::Vector3f(p0[i] + shift(t)) : p0[i];  // edge-on: lost, stays
+      if (kind[i] == 3) is_actor[i] = 1;
+    }
+  ObjectMotionInput in;
+  in.trajectories = &traj;
+  in.is_actor = &is_actor;
+  in.onset = onset;
+  in.offset = offset;
+  in.contact_point = Eigen::Vector3f(-0.12f, 0, 1.19f);
+  in.camera = &cam;
+  in.depth = [&](int t) {
+    Rect f = front, e = edge_on;
+    f.c += shift(t);
+    e.c += shift(t);
+    return CastRects(cam, {f, e, wall});
+  };
+  ObjectMotionOptions o;
+  o.neighbourhood_radius = 0.35;
+  o.closer_to_motion_ratio = 0;
+  auto count = [&](const ObjectMotionResult& r, int k) {
+    int c = 0;
+    for (int i : r.segment) c += kind[i] == k;
+    return c;
+  };
+  int edge_on_points = 0;
+  for (int k : kind) edge_on_points += k == 2;
+  const ObjectMotionResult depth_only = SegmentObject(in, o);
+  const std::vector<Eigen::Vector3f> normals = n0;
+  in.normals = &normals;
+  const ObjectMotionResult with_normals = SegmentObject(in, o);
+  std::printf("edge-on panel points in the segment: %d with depth alone, %d with normals (of %d); wall %d / %d\n",
+              count(depth_only, 2), count(with_normals, 2), edge_on_points, count(depth_only, 0), count(with_normals, 0));
+  EXPECT_EQ(count(depth_only, 1), count(with_normals, 1));
+  EXPECT_LT(count(depth_only, 2), edge_on_points / 4);
+  // Not all: where the panel's moved place was already panel at onset, the frames say nothing.
+  EXPECT_GT(count(with_normals, 2), edge_on_points / 2);
+  EXPECT_EQ(count(with_normals, 0), 0);
+}
+
 TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {
   // The whole drawer's trajectories lag 6 mm behind it (along its pull, towards the camera)
   // during the interaction: the trajectory poses carry the lag, the frames do not.

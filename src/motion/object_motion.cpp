@@ -93,16 +93,31 @@ void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& 
   const float tau = static_cast<float>(options.evidence_threshold);
   // Does frame `d` show a surface at p's depth (within tau) at p's pixel (`interior`: and at
   // its 4 neighbours, so a point next to an object's silhouette, where one pixel decides,
-  // gets no answer)? Something nearer (the hand) or no depth: no.
-  auto fits = [&](const DepthImage& d, const Eigen::Vector3f& p, bool interior) {
+  // gets no answer)? Something nearer (the hand) or no depth: no. With the point's normal n the
+  // depth expected at each pixel is that of p's tangent plane along the pixel's ray, so that a
+  // surface seen at a grazing angle (a drawer's inside wall, 3 cm of depth per pixel) can answer.
+  const bool with_normals = options.evidence_tangent_plane && in.normals &&
+                            in.normals->size() == static_cast<size_t>(traj.points);
+  auto fits = [&](const DepthImage& d, const Eigen::Vector3f& p, const Eigen::Vector3f* n, bool interior) {
     if (!(p.z() > 0)) return false;
     const Eigen::Vector2f uv = cam.Project(p);
     const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
     const int m = interior ? 1 : 0;
     if (u < m || v < m || u >= d.width - m || v >= d.height - m) return false;
+    const float np = n ? n->dot(p) : 0.f;
+    auto expected = [&](int uu, int vv) {
+      if (!n) return p.z();
+      const Eigen::Vector3f ray(static_cast<float>((uu - cam.cx) / cam.fx), static_cast<float>((vv - cam.cy) / cam.fy), 1.f);
+      const float nr = n->dot(ray);
+      if (std::abs(nr) < 0.1f * ray.norm()) return p.z();  // edge-on: the plane says nothing
+      // Where the plane is within half the tolerance of the point's own depth (surfaces facing
+      // the camera) the point's depth: a noisy normal would only add its error there.
+      const float z = np / nr;
+      return std::abs(z - p.z()) < 0.5f * tau ? p.z() : z;
+    };
     auto at_depth = [&](int uu, int vv) {
       const float z = *d.at(uu, vv);
-      return z > 0 && std::abs(z - p.z()) < tau;
+      return z > 0 && std::abs(z - expected(uu, vv)) < tau;
     };
     if (!at_depth(u, v)) return false;
     return !interior || (at_depth(u - 1, v) && at_depth(u + 1, v) && at_depth(u, v - 1) && at_depth(u, v + 1));
@@ -124,7 +139,14 @@ void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& 
       const Eigen::Vector3f x = traj.at(on, background[k]);
       const Eigen::Vector3f y = T * x;
       if ((y - x).norm() < 2 * tau) continue;  // the hypotheses coincide here
-      const bool at_moved = fits(d, y, true) && !fits(d_onset, y, false), at_static = fits(d, x, true);
+      Eigen::Vector3f nx, ny;
+      if (with_normals) {
+        nx = (*in.normals)[background[k]];
+        ny = T.linear() * nx;
+      }
+      const Eigen::Vector3f* pnx = with_normals ? &nx : nullptr;
+      const Eigen::Vector3f* pny = with_normals ? &ny : nullptr;
+      const bool at_moved = fits(d, y, pny, true) && !fits(d_onset, y, pny, false), at_static = fits(d, x, pnx, true);
       if (at_moved && !at_static) ++moved_votes[k];
       if (at_static && !at_moved) ++static_votes[k];
     }

@@ -42,11 +42,13 @@ struct ObjectMotionOptions {
   /// rejected (a few mm of lag in one frame is enough) joins the segment when the frames' depth
   /// shows it moved with the object: at its pixel under the object's motion the frame has a
   /// surface at its depth, and at its pixel unmoved it has none. The same test removes points
-  /// the frames show static. Votes come only from frames where the two places differ.
+  /// the frames show static. Votes come only from frames where the two places differ. With
+  /// `normals` in the input the depth expected at a pixel is the point's tangent plane's there.
   bool frame_evidence = true;
   int evidence_frames = 30;            ///< frames of the interaction examined (evenly spaced; 0 = all)
   double evidence_threshold = 0.01;    ///< a surface is "at its depth" within this [m]
   int evidence_min_votes = 3;          ///< frames that must agree (and outvote the other hypothesis 2:1)
+  bool evidence_tangent_plane = true;  ///< with normals: expect the point's tangent plane's depth at each pixel (else its own depth)
   /// Pose refinement on the frames (needs the frames' clouds): per frame, rigid point-to-plane
   /// ICP of the segment (at onset) to the frame, from the trajectory-based pose and from the
   /// previous frame's refined pose; the start with more pairs wins. The poses then follow the
@@ -75,6 +77,7 @@ struct ObjectMotionOptions {
     f("evidence_frames", evidence_frames, "frames examined by the frame evidence (0 = all)");
     f("evidence_threshold", evidence_threshold, "frame evidence: depth agreement [m]");
     f("evidence_min_votes", evidence_min_votes, "frame evidence: least agreeing frames");
+    f("evidence_tangent_plane", evidence_tangent_plane, "frame evidence: expected depth from the point's tangent plane (needs normals)");
     f("refine_poses_on_frames", refine_poses_on_frames, "refine each frame's pose by rigid ICP of the segment to the frame");
     f("refine_max_points", refine_max_points, "pose refinement: segment points used at most");
     f("refine_iterations", refine_iterations, "pose refinement: ICP iterations per start");
@@ -95,8 +98,9 @@ struct ObjectMotionInput {
   /// the model's frame). Empty: no frame evidence.
   const Camera* camera = nullptr;
   std::function<DepthImage(int frame)> depth;
-  /// For options.refine_poses_on_frames: the frame's cloud (points + normals, camera frame)
-  /// and the model's normals at onset (one per trajectory). Empty: no refinement.
+  /// For options.refine_poses_on_frames: the frame's cloud (points + normals, camera frame).
+  /// Empty: no refinement. The model's normals at onset (one per trajectory) serve the pose
+  /// refinement and the frame evidence's tangent planes.
   std::function<PointCloud(int frame)> frame_cloud;
   const std::vector<Eigen::Vector3f>* normals = nullptr;
 };
