@@ -599,7 +599,7 @@ struct NonRigidIcp::Impl {
     const bool use_intensity = opt.max_intensity_ratio > 0 && HasColors(state) && HasColors(frame);
     const float ratio = static_cast<float>(opt.max_intensity_ratio);
     // Brightness within the ratio; near black (sum < 0.05) the ratio means nothing: accepted.
-    auto SimilarBrightness = [&](int i, int j) {
+    auto similar_brightness = [&](int i, int j) {
       const float a = state.colors[i].sum(), b = frame.colors[j].sum();
       if (a < 0.05f || b < 0.05f) return true;
       return a <= ratio * b && b <= ratio * a;
@@ -613,7 +613,7 @@ struct NonRigidIcp::Impl {
       }
       auto compatible = [&](int j) {
         return warped_n[i].dot(frame.normals[j]) >= min_cos &&
-               (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2) && (!use_intensity || SimilarBrightness(i, j));
+               (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2) && (!use_intensity || similar_brightness(i, j));
       };
       // The nearest first: it is compatible for most points, and then it is the answer. The
       // previous pair bounds its distance (points move little between ICP iterations), which
