@@ -383,6 +383,10 @@ TEST(ObjectMotion, FrameEvidenceSeesSurfacesAtAGrazingAngle) {
   // Not all: where the panel's moved place was already panel at onset, the frames say nothing.
   EXPECT_GT(count(with_normals, 2), edge_on_points / 2);
   EXPECT_EQ(count(with_normals, 0), 0);
+  // Normals that do not match the trajectories are an error, not a silent fallback.
+  const std::vector<Eigen::Vector3f> too_few(normals.begin(), normals.end() - 1);
+  in.normals = &too_few;
+  EXPECT_THROW(SegmentObject(in, o), std::invalid_argument);
 }
 
 TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {

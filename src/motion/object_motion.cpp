@@ -84,7 +84,7 @@ void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& 
   const PointTrajectories& traj = *in.trajectories;
   const int on = in.onset, frames = static_cast<int>(res->motion.size());
   const Camera& cam = *in.camera;
-  auto CheckDepthSize = [&](const DepthImage& d, int frame) {
+  auto check_depth_size = [&](const DepthImage& d, int frame) {
     if (d.width != cam.width || d.height != cam.height)
       throw std::runtime_error("object segmentation: depth of frame " + std::to_string(frame) + " is " +
                                std::to_string(d.width) + "x" + std::to_string(d.height) + ", the camera " +
@@ -96,8 +96,7 @@ void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& 
   // gets no answer)? Something nearer (the hand) or no depth: no. With the point's normal n the
   // depth expected at each pixel is that of p's tangent plane along the pixel's ray, so that a
   // surface seen at a grazing angle (a drawer's inside wall, 3 cm of depth per pixel) can answer.
-  const bool with_normals = options.evidence_tangent_plane && in.normals &&
-                            in.normals->size() == static_cast<size_t>(traj.points);
+  const bool with_normals = options.evidence_tangent_plane && in.normals;  // sizes checked by SegmentObject
   auto fits = [&](const DepthImage& d, const Eigen::Vector3f& p, const Eigen::Vector3f* n, bool interior) {
     if (!(p.z() > 0)) return false;
     const Eigen::Vector2f uv = cam.Project(p);
@@ -125,14 +124,14 @@ void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& 
   // A surface that was already there at onset (a wall the point would slide along) is no
   // evidence of motion.
   const DepthImage d_onset = in.depth(on);
-  CheckDepthSize(d_onset, on);
+  check_depth_size(d_onset, on);
   const int examined = options.evidence_frames > 0 ? std::min(options.evidence_frames, frames - 1) : frames - 1;
   std::vector<int> moved_votes(background.size(), 0), static_votes(background.size(), 0);
   for (int m = 0; m < examined; ++m) {
     const int f = 1 + static_cast<int>((static_cast<long long>(m) * (frames - 1)) / examined);
     if (failed[f]) continue;
     const DepthImage d = in.depth(on + f);
-    CheckDepthSize(d, on + f);
+    check_depth_size(d, on + f);
     const Eigen::Isometry3f T = res->motion[f].cast<float>();
 #pragma omp parallel for schedule(static)
     for (int k = 0; k < static_cast<int>(background.size()); ++k) {
@@ -215,9 +214,6 @@ void RefinePosesOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
                          ObjectMotionResult* res) {
   const PointTrajectories& traj = *in.trajectories;
   const int on = in.onset, frames = static_cast<int>(res->motion.size());
-  if (in.normals->size() != static_cast<size_t>(traj.points))
-    throw std::invalid_argument("object segmentation: " + std::to_string(in.normals->size()) + " normals for " +
-                                std::to_string(traj.points) + " trajectories");
   std::vector<int> pick = res->segment;
   if (static_cast<int>(pick.size()) > options.refine_max_points) {
     std::mt19937_64 sub(rng());
@@ -282,6 +278,9 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   if (in.onset < 0 || in.offset >= traj.frames || in.onset > in.offset)
     throw std::invalid_argument("SegmentObject: interaction " + std::to_string(in.onset) + ".." +
                                 std::to_string(in.offset) + " outside frames 0.." + std::to_string(traj.frames - 1));
+  if (in.normals && in.normals->size() != static_cast<size_t>(traj.points))
+    throw std::invalid_argument("SegmentObject: " + std::to_string(in.normals->size()) + " normals for " +
+                                std::to_string(traj.points) + " trajectories");
   const int on = in.onset, off = in.offset, frames = off - on + 1;
   std::vector<int> background;
   for (int i = 0; i < traj.points; ++i)

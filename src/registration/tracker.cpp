@@ -70,6 +70,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
       const double limit = options.tear_distance;
 #pragma omp parallel for schedule(static)
       for (int e = 0; e < static_cast<int>(g.edges()); ++e) {
+        if (edge_cut[e]) continue;  // once torn, always torn
         const int a = g.edge_i[e], b = g.edge_j[e];
         const Eigen::Vector3d mid = 0.5 * (model.points[a] + model.points[b]).cast<double>();
         if ((T_acc[a] * mid - T_acc[b] * mid).norm() > limit) edge_cut[e] = 1;
