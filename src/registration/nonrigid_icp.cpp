@@ -49,6 +49,7 @@ void NonRigidIcpOptions::Check() const {
 namespace {
 
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6f = Eigen::Matrix<float, 6, 1>;
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using Eigen::Vector3f;
@@ -308,6 +309,7 @@ struct NonRigidIcp::Impl {
   std::vector<EdgeProduct> edge_prod;
   std::vector<int> adj_edge;
   Eigen::VectorXd g, x, r, z, p, q;  // 6n each
+  Eigen::VectorXf pf;                // p in float, for the edge pass
   std::vector<double> partial_a, partial_b;
   std::vector<int> corr;
   std::vector<Vector3f> warped, warped_n;
@@ -366,6 +368,7 @@ struct NonRigidIcp::Impl {
         adj_edge[a] = graph.edge_i[e] == k ? e : ~e;
       }
     for (Eigen::VectorXd* v : {&g, &x, &r, &z, &p, &q}) v->setZero(6 * static_cast<Eigen::Index>(n));
+    pf.setZero(6 * static_cast<Eigen::Index>(n));
     partial_a.resize(std::max(Chunks(n), Chunks(E)));
     partial_b.resize(partial_a.size());
     corr.assign(n, -1);
@@ -759,20 +762,21 @@ struct NonRigidIcp::Impl {
   // w = J0_i v_i + J0_j v_j = (v_i,r - v_j,r, (v_i,r + v_j,r) x h + v_i,t - v_j,t), weighted by S_e
   // (computed once per edge, not once per end); then per point k
   // (H v)_k = Lambda_k v_k + (0, M_k v_k,t) + sum_e J0_k^T S_e w_e, J0_k^T u = (sg u_r + h x u_t, sg u_t).
-  void EdgeProductsChunk(const Eigen::VectorXd& v, int begin, int end) {
+  // The edge pass reads its vector in float (vf, a copy of v): it waits on these scattered loads.
+  void EdgeProductsChunk(const Eigen::VectorXf& vf, int begin, int end) {
     for (int e = begin; e < end; ++e) {
       const EdgeEntry& ec = edge_coef[e];
-      const Vector6d vi = v.segment<6>(6 * graph.edge_i[e]), vj = v.segment<6>(6 * graph.edge_j[e]);
-      const Vector3d he(ec.h[0], ec.h[1], ec.h[2]);
-      const Vector3d wr = vi.head<3>() - vj.head<3>();
-      const Vector3d wt = (vi.head<3>() + vj.head<3>()).cross(he) + vi.tail<3>() - vj.tail<3>();
-      const Vector3d st(ec.s[3] * wt[0], ec.s[4] * wt[1], ec.s[5] * wt[2]);
-      const Vector3d hst = he.cross(st);
+      const Vector6f vi = vf.segment<6>(6 * graph.edge_i[e]), vj = vf.segment<6>(6 * graph.edge_j[e]);
+      const Eigen::Vector3f he(ec.h[0], ec.h[1], ec.h[2]);
+      const Eigen::Vector3f wr = vi.head<3>() - vj.head<3>();
+      const Eigen::Vector3f wt = (vi.head<3>() + vj.head<3>()).cross(he) + vi.tail<3>() - vj.tail<3>();
+      const Eigen::Vector3f st(ec.s[3] * wt[0], ec.s[4] * wt[1], ec.s[5] * wt[2]);
+      const Eigen::Vector3f hst = he.cross(st);
       EdgeProduct& ep = edge_prod[e];
       for (int c = 0; c < 3; ++c) {
-        ep.sr[c] = static_cast<float>(ec.s[c] * wr[c]);
-        ep.st[c] = static_cast<float>(st[c]);
-        ep.hst[c] = static_cast<float>(hst[c]);
+        ep.sr[c] = ec.s[c] * wr[c];
+        ep.st[c] = st[c];
+        ep.hst[c] = hst[c];
       }
     }
   }
@@ -801,13 +805,13 @@ struct NonRigidIcp::Impl {
     return dot;
   }
 
-  // q = H v; returns v . q (chunk sums in chunk order: the same on any thread count).
-  double Apply(const Eigen::VectorXd& v) {
+  // q = H v (vf: v in float); returns v . q (chunk sums in chunk order: the same on any thread count).
+  double Apply(const Eigen::VectorXd& v, const Eigen::VectorXf& vf) {
     const int echunks = Chunks(E), chunks = Chunks(n);
 #pragma omp parallel
     {
 #pragma omp for schedule(static)
-      for (int ch = 0; ch < echunks; ++ch) EdgeProductsChunk(v, ch * kChunk, std::min(E, (ch + 1) * kChunk));
+      for (int ch = 0; ch < echunks; ++ch) EdgeProductsChunk(vf, ch * kChunk, std::min(E, (ch + 1) * kChunk));
 #pragma omp for schedule(static)
       for (int ch = 0; ch < chunks; ++ch) partial_a[ch] = GatherChunk(v, ch * kChunk, std::min(n, (ch + 1) * kChunk));
     }
@@ -952,12 +956,15 @@ struct NonRigidIcp::Impl {
     double rz = 0;
     for (int ch = 0; ch < chunks; ++ch) rz += partial_b[ch];
 #pragma omp parallel for schedule(static)
-    for (int i = 0; i < n; ++i) p.segment<6>(6 * i) = z.segment<6>(6 * i);
+    for (int i = 0; i < n; ++i) {
+      p.segment<6>(6 * i) = z.segment<6>(6 * i);
+      pf.segment<6>(6 * i) = p.segment<6>(6 * i).cast<float>();
+    }
     const double tol = opt.cg_tolerance * bnorm;
     double rnorm = bnorm;
     int it = 0;
     while (it < opt.max_cg_iterations) {
-      const double pq = Apply(p);
+      const double pq = Apply(p, pf);
       if (!(pq > 0)) break;
       const double alpha = rz / pq;
 #pragma omp parallel for schedule(static)
@@ -982,7 +989,10 @@ struct NonRigidIcp::Impl {
       const double beta = rz_new / rz;
       rz = rz_new;
 #pragma omp parallel for schedule(static)
-      for (int i = 0; i < n; ++i) p.segment<6>(6 * i) = z.segment<6>(6 * i) + beta * p.segment<6>(6 * i);
+      for (int i = 0; i < n; ++i) {
+        p.segment<6>(6 * i) = z.segment<6>(6 * i) + beta * p.segment<6>(6 * i);
+        pf.segment<6>(6 * i) = p.segment<6>(6 * i).cast<float>();
+      }
     }
     *rel = rnorm / bnorm;
     return it;
