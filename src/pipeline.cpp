@@ -85,6 +85,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     in.depth = depth;
     in.frame_cloud = frame_cloud;
     in.normals = &model.normals;
+    in.colors = &model.colors;
     ObjectMotionResult obj = SegmentObject(in, options.object);
     std::ostringstream s;
     s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()

@@ -411,6 +411,7 @@ TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {
   in.frame_cloud = cloud_of;
   in.normals = &normals;
   ObjectMotionOptions plain, refined;
+  plain.refine_poses_on_frames = false;
   refined.refine_poses_on_frames = true;
   const ObjectMotionResult a = SegmentObject(in, plain), b = SegmentObject(in, refined);
   EXPECT_EQ(a.refined_frames, 0);

@@ -40,6 +40,75 @@ TEST(RigidIcp, IdentityStaysOnAConvergedInput) {
   EXPECT_LT(Eigen::AngleAxisd(r.T_target_source.linear()).angle(), 1e-4);
 }
 
+// A 40 x 40 cm panel (normal -z) at z = 1 m with a lip at its right edge (normal +x; 4 % of the
+// points): only the lip fixes the x translation.
+PointCloud PanelWithLip(double lip_dx, double dz, const Eigen::Vector3f& panel_color, int grid = 40) {
+  PointCloud c;
+  for (int a = 0; a < grid; ++a)
+    for (int b = 0; b < grid; ++b) {
+      c.points.emplace_back(-0.2f + 0.4f * a / (grid - 1), -0.2f + 0.4f * b / (grid - 1), 1.0f + dz);
+      c.normals.emplace_back(0, 0, -1);
+      c.colors.push_back(panel_color);
+    }
+  for (int a = 0; a < 8; ++a)
+    for (int b = 0; b < 8; ++b) {
+      c.points.emplace_back(0.2f + lip_dx, -0.05f + 0.1f * a / 7, 0.97f + 0.03f * b / 7 + dz);
+      c.normals.emplace_back(1, 0, 0);
+      c.colors.push_back(panel_color);
+    }
+  return c;
+}
+
+TEST(RigidIcp, WeaklyConstrainedDirectionsKeepTheirStart) {
+  // The panel moves 3 mm along its normal; the lip's target is 8 mm off in x (a hand pulling
+  // at a handle): with the degeneracy test the x translation, which only the lip's 4 % fix,
+  // keeps its start and z is still corrected; without it the lip drags the panel 8 mm.
+  const Eigen::Vector3f blue(0.1f, 0.2f, 0.7f);
+  const PointCloud source = PanelWithLip(0, 0, blue), target = PanelWithLip(0.008, 0.003, blue);
+  RigidIcpOptions o;
+  o.point_to_point_weight = 0;
+  o.max_distance = 0.02;
+  const RigidIcpResult plain = RegisterRigidIcp(source, target, o);
+  o.min_constraint_ratio = 0.05;
+  const RigidIcpResult aware = RegisterRigidIcp(source, target, o);
+  const Eigen::Vector3d tp = plain.T_target_source.translation(), ta = aware.T_target_source.translation();
+  std::printf("x / z translation [mm]: plain %.2f / %.2f, degeneracy-aware %.2f / %.2f\n", 1e3 * tp.x(), 1e3 * tp.z(),
+              1e3 * ta.x(), 1e3 * ta.z());
+  EXPECT_GT(tp.x(), 0.006);
+  EXPECT_LT(std::abs(ta.x()), 0.5e-3);
+  EXPECT_NEAR(ta.z(), 0.003, 0.3e-3);
+  EXPECT_LT(Eigen::AngleAxisd(aware.T_target_source.linear()).angle(), 1e-3);
+}
+
+TEST(RigidIcp, ColourTestIgnoresAnOccluder) {
+  // A skin-coloured hand 6 mm in front of a blue panel hides a third of it; the panel did not
+  // move. Paired with the hand, the panel is pulled towards the camera and tilted.
+  const Eigen::Vector3f blue(0.1f, 0.2f, 0.7f), skin(0.88f, 0.67f, 0.55f);
+  const PointCloud source = PanelWithLip(0, 0, blue);
+  PointCloud target = PanelWithLip(0, 0, blue);
+  for (size_t i = 0; i < target.size(); ++i)
+    if (target.points[i].x() < -0.07f && target.normals[i].z() < 0) {
+      target.points[i].z() -= 0.006f;
+      target.colors[i] = skin;
+    }
+  RigidIcpOptions o;
+  o.point_to_point_weight = 0;
+  o.max_distance = 0.01;
+  const RigidIcpResult plain = RegisterRigidIcp(source, target, o);
+  o.max_chromaticity_difference = 0.05;
+  const RigidIcpResult colour = RegisterRigidIcp(source, target, o);
+  double worst_plain = 0, worst_colour = 0;
+  for (const auto& p : source.points) {
+    worst_plain = std::max(worst_plain, (plain.T_target_source * p.cast<double>() - p.cast<double>()).norm());
+    worst_colour = std::max(worst_colour, (colour.T_target_source * p.cast<double>() - p.cast<double>()).norm());
+  }
+  std::printf("panel behind a hand: worst point moved %.2f mm without, %.4f mm with the colour test\n", 1e3 * worst_plain,
+              1e3 * worst_colour);
+  EXPECT_GT(worst_plain, 2e-3);
+  EXPECT_LT(worst_colour, 0.1e-3);
+  EXPECT_LT(colour.correspondences, plain.correspondences);
+}
+
 TEST(RigidIcp, DegenerateInputGetsAClearError) {
   PointCloud empty;
   const auto frame = testscene::Render(testscene::DoorScene(0.0), testscene::SmallCamera(), 4);
@@ -47,6 +116,9 @@ TEST(RigidIcp, DegenerateInputGetsAClearError) {
   EXPECT_THROW(RegisterRigidIcp(frame.cloud, empty), std::invalid_argument);
   RigidIcpOptions bad;
   bad.max_distance = -1;
+  EXPECT_THROW(RegisterRigidIcp(frame.cloud, frame.cloud, bad), std::invalid_argument);
+  bad.max_distance = 0.03;
+  bad.min_constraint_ratio = 2;
   EXPECT_THROW(RegisterRigidIcp(frame.cloud, frame.cloud, bad), std::invalid_argument);
 }
 

@@ -35,6 +35,8 @@ void ObjectMotionOptions::Check() const {
   CheckPositive("refine_max_distance", refine_max_distance);
   CheckRange("refine_min_pairs", refine_min_pairs, 0.0, 1.0);
   CheckPositive("refine_max_correction", refine_max_correction);
+  CheckRange("refine_min_constraint", refine_min_constraint, 0.0, 1.0);
+  CheckRange("refine_max_color_difference", refine_max_color_difference, 0.0, 2.0);
 }
 
 std::vector<int> ConsistentInliers(const std::vector<std::vector<uint8_t>>& inlier, double fraction) {
@@ -222,9 +224,11 @@ void RefinePosesOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     std::sort(pick.begin(), pick.end());
   }
   PointCloud source;
+  const bool with_colors = in.colors && in.colors->size() == static_cast<size_t>(traj.points);
   for (int i : pick) {
     source.points.push_back(traj.at(on, i));
     source.normals.push_back((*in.normals)[i]);
+    if (with_colors) source.colors.push_back((*in.colors)[i]);
   }
   RigidIcpOptions ro;
   ro.max_iterations = options.refine_iterations;
@@ -232,6 +236,8 @@ void RefinePosesOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
   // Pure point-to-plane: point-to-point pairs with a sampled frame pull the segment in-plane
   // towards the pixel grid (up to half a pixel); directions no plane fixes keep their start.
   ro.point_to_point_weight = 0;
+  ro.min_constraint_ratio = options.refine_min_constraint;
+  ro.max_chromaticity_difference = options.refine_max_color_difference;
   const int need = static_cast<int>(std::ceil(options.refine_min_pairs * source.size()));
   Eigen::Isometry3d previous = Eigen::Isometry3d::Identity();
   for (int f = 1; f < frames; ++f) {

@@ -59,6 +59,8 @@ struct ObjectMotionOptions {
   double refine_max_distance = 0.01;   ///< ICP pair rejection distance [m]
   double refine_min_pairs = 0.3;       ///< keep the unrefined pose when fewer of the points pair
   double refine_max_correction = 0.02; ///< ... or when the refined pose moves the segment's points farther than this from the unrefined one [m]
+  double refine_min_constraint = 0.05; ///< refine only the pose directions the frame constrains (eigenvalue ratio; 0 = all)
+  double refine_max_color_difference = 0.05; ///< with colours: reject ICP pairs whose chromaticity differs by more (the hand in front; 0 = off)
 
   template <class F>
   void ForEachField(F&& f) {
@@ -84,6 +86,8 @@ struct ObjectMotionOptions {
     f("refine_max_distance", refine_max_distance, "pose refinement: pair rejection distance [m]");
     f("refine_min_pairs", refine_min_pairs, "pose refinement: least fraction of paired points");
     f("refine_max_correction", refine_max_correction, "pose refinement: largest accepted change of a segment point [m]");
+    f("refine_max_color_difference", refine_max_color_difference, "pose refinement: reject pairs whose chromaticity differs by more (0 = off)");
+    f("refine_min_constraint", refine_min_constraint, "pose refinement: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
   }
   void Check() const;
 };
@@ -103,6 +107,8 @@ struct ObjectMotionInput {
   /// refinement and the frame evidence's tangent planes.
   std::function<PointCloud(int frame)> frame_cloud;
   const std::vector<Eigen::Vector3f>* normals = nullptr;
+  /// Optional: the model's colours (RGB, one per trajectory), for the pose refinement's colour test.
+  const std::vector<Eigen::Vector3f>* colors = nullptr;
 };
 
 struct ObjectMotionResult {

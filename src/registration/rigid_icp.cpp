@@ -1,6 +1,7 @@
 #include "registration/rigid_icp.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 
 #include "core/check.h"
@@ -8,6 +9,14 @@
 #include "registration/nonrigid_icp.h"
 
 namespace cmx {
+namespace {
+
+Eigen::Vector3f Chromaticity(const Eigen::Vector3f& rgb) {
+  const float sum = rgb.sum();
+  return sum > 0.05f ? Eigen::Vector3f(rgb / sum) : Eigen::Vector3f::Constant(1.f / 3.f);  // near black: grey
+}
+
+}  // namespace
 
 void RigidIcpOptions::Check() const {
   CheckRange("rigid_icp.max_iterations", max_iterations, 1, 10000);
@@ -16,6 +25,8 @@ void RigidIcpOptions::Check() const {
   CheckRange("rigid_icp.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("rigid_icp.convergence_translation", convergence_translation);
   CheckNonNegative("rigid_icp.convergence_rotation_deg", convergence_rotation_deg);
+  CheckRange("rigid_icp.min_constraint_ratio", min_constraint_ratio, 0.0, 1.0);
+  CheckRange("rigid_icp.max_chromaticity_difference", max_chromaticity_difference, 0.0, 2.0);
 }
 
 RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
@@ -29,9 +40,20 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& p : source.points) c += p.cast<double>();
   c /= n;
+  // Rotations scaled by the cloud's RMS radius: both halves of the update in metres, so the
+  // eigenvalues of the normal equations compare (min_constraint_ratio).
+  double radius_sq = 0;
+  for (const auto& p : source.points) radius_sq += (p.cast<double>() - c).squaredNorm();
+  const double radius = std::max(std::sqrt(radius_sq / n), 1e-6);
   const float max_d2 = static_cast<float>(options.max_distance * options.max_distance);
   const double min_cos = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
   const double wpt = options.point_to_point_weight;
+  const bool use_color = options.max_chromaticity_difference > 0 && source.colors.size() == source.size() &&
+                         target.colors.size() == target.size();
+  const float max_color_sq = static_cast<float>(options.max_chromaticity_difference * options.max_chromaticity_difference);
+  std::vector<Eigen::Vector3f> source_chroma;
+  if (use_color)
+    for (const auto& c : source.colors) source_chroma.push_back(Chromaticity(c));
   RigidIcpResult res;
   res.T_target_source = initial;
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
@@ -57,6 +79,7 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
         if (j < 0) continue;
         const Eigen::Vector3d m = target.normals[j].cast<double>();
         if ((R * source.normals[i].cast<double>()).dot(m) < min_cos) continue;
+        if (use_color && (Chromaticity(target.colors[j]) - source_chroma[i]).squaredNorm() > max_color_sq) continue;
         // r = m^T (p - y); update p' = p + w x (p - c) + v: dr/dw = (p - c) x m, dr/dv = m.
         const Eigen::Vector3d res = p - target.points[j].cast<double>();
         const double r = m.dot(res);
@@ -90,7 +113,24 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
     if (count < 6) break;
     // Directions no plane constrains (sliding along a wall) get no update rather than noise.
     H.diagonal().array() += 1e-6 * H.trace() / 6.0 + 1e-12;
-    const Vector6d dx = -H.ldlt().solve(b);
+    Vector6d dx = -H.ldlt().solve(b);
+    if (options.min_constraint_ratio > 0) {
+      // Degeneracy-aware update (Zhang, Kaess and Singh, ICRA 2016): in the scaled parameters
+      // u = (radius w, v), solve only in the span of the well-constrained eigenvectors.
+      Vector6d scale;
+      scale << 1.0 / radius, 1.0 / radius, 1.0 / radius, 1, 1, 1;  // x = scale .* u
+      const Matrix6d Hs = scale.asDiagonal() * H * scale.asDiagonal();
+      const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(Hs);
+      const Eigen::Matrix<double, 6, 1>& lambda = eig.eigenvalues();  // ascending
+      const Vector6d bs = scale.cwiseProduct(b);
+      Vector6d u = Vector6d::Zero();
+      for (int k = 0; k < 6; ++k) {
+        if (!(lambda[k] >= options.min_constraint_ratio * lambda[5]) || !(lambda[k] > 0)) continue;
+        const Vector6d& e = eig.eigenvectors().col(k);
+        u -= e * (e.dot(bs) / lambda[k]);
+      }
+      dx = scale.cwiseProduct(u);
+    }
     const Eigen::Vector3d w = dx.head<3>();
     const double angle = w.norm();
     Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
