@@ -92,13 +92,28 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
     EXPECT_GT(p.x(), -0.01f);
     EXPECT_LT(p.x(), 0.21f);
   }
-  // Segment = the drawer front; poses = its translation relative to onset.
+  // Segment = the drawer front; poses = its translation relative to onset, refined on the
+  // frames (default): within 1.5 mm (the first frame, with the arm on the front, 1.2 mm).
   const ObjectMotionResult& o = a.objects[0];
   EXPECT_GE(IoU(o.segment, PointsOnBox(*scene_, r.model, 2)), 0.95);
   ASSERT_EQ(o.motion.size(), 10u);
+  EXPECT_GT(o.refined_frames, 0);
   for (int t = ci.onset; t <= ci.offset; ++t) {
     const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
     const Eigen::Isometry3d& m = o.motion[t - ci.onset];
+    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1.5e-3f) << "frame " << t;
+    EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3);
+  }
+  // From the exact trajectories alone, exact poses.
+  PipelineOptions unrefined = TestOptions();
+  unrefined.object.refine_poses_on_frames = false;
+  const PipelineResult u = RunPipeline(reader, unrefined, ExactTracking(*scene_));
+  ASSERT_EQ(u.analysis.objects.size(), 1u);
+  const ObjectMotionResult& ou = u.analysis.objects[0];
+  ASSERT_EQ(ou.motion.size(), 10u);
+  for (int t = ci.onset; t <= ci.offset; ++t) {
+    const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
+    const Eigen::Isometry3d& m = ou.motion[t - ci.onset];
     EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1e-3f) << "frame " << t;
     EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3);
   }

@@ -53,13 +53,13 @@ struct ObjectMotionOptions {
   /// ICP of the segment (at onset) to the frame, from the trajectory-based pose and from the
   /// previous frame's refined pose; the start with more pairs wins. The poses then follow the
   /// frames instead of the tracker's lag.
-  bool refine_poses_on_frames = false;
+  bool refine_poses_on_frames = true;
   int refine_max_points = 3000;        ///< segment points used (seeded subsample beyond)
   int refine_iterations = 10;          ///< ICP iterations per start
   double refine_max_distance = 0.01;   ///< ICP pair rejection distance [m]
   double refine_min_pairs = 0.3;       ///< keep the unrefined pose when fewer of the points pair
   double refine_max_correction = 0.02; ///< ... or when the refined pose moves the segment's points farther than this from the unrefined one [m]
-  double refine_min_constraint = 0.05; ///< refine only the pose directions the frame constrains (eigenvalue ratio; 0 = all)
+  double refine_min_constraint = 0.15; ///< refine only the pose directions the frame constrains (eigenvalue ratio; 0 = all)
   double refine_max_color_difference = 0.05; ///< with colours: reject ICP pairs whose chromaticity differs by more (the hand in front; 0 = off)
 
   template <class F>

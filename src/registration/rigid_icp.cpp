@@ -53,7 +53,7 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
   const float max_color_sq = static_cast<float>(options.max_chromaticity_difference * options.max_chromaticity_difference);
   std::vector<Eigen::Vector3f> source_chroma;
   if (use_color)
-    for (const auto& c : source.colors) source_chroma.push_back(Chromaticity(c));
+    for (const auto& rgb : source.colors) source_chroma.push_back(Chromaticity(rgb));
   RigidIcpResult res;
   res.T_target_source = initial;
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
