@@ -92,29 +92,31 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
     EXPECT_GT(p.x(), -0.01f);
     EXPECT_LT(p.x(), 0.21f);
   }
-  // Segment = the drawer front; poses = its translation relative to onset, refined on the
-  // frames (default): within 1.5 mm (the first frame, with the arm on the front, 1.2 mm).
+  // Segment = the drawer front; poses = its translation relative to onset: exact from the
+  // exact trajectories.
   const ObjectMotionResult& o = a.objects[0];
   EXPECT_GE(IoU(o.segment, PointsOnBox(*scene_, r.model, 2)), 0.95);
   ASSERT_EQ(o.motion.size(), 10u);
-  EXPECT_GT(o.refined_frames, 0);
+  EXPECT_EQ(o.refined_frames, 0);
   for (int t = ci.onset; t <= ci.offset; ++t) {
     const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
     const Eigen::Isometry3d& m = o.motion[t - ci.onset];
-    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1.5e-3f) << "frame " << t;
+    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1e-3f) << "frame " << t;
     EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3);
   }
-  // From the exact trajectories alone, exact poses.
-  PipelineOptions unrefined = TestOptions();
-  unrefined.object.refine_poses_on_frames = false;
-  const PipelineResult u = RunPipeline(reader, unrefined, ExactTracking(*scene_));
-  ASSERT_EQ(u.analysis.objects.size(), 1u);
-  const ObjectMotionResult& ou = u.analysis.objects[0];
-  ASSERT_EQ(ou.motion.size(), 10u);
+  // Refined on the frames (object.refine_poses_on_frames): within 1.5 mm; the frame where the
+  // arm lands on the front is 1.2 mm off (docs/pipeline.md).
+  PipelineOptions refined = TestOptions();
+  refined.object.refine_poses_on_frames = true;
+  const PipelineResult rr = RunPipeline(reader, refined, ExactTracking(*scene_));
+  ASSERT_EQ(rr.analysis.objects.size(), 1u);
+  const ObjectMotionResult& orf = rr.analysis.objects[0];
+  ASSERT_EQ(orf.motion.size(), 10u);
+  EXPECT_GT(orf.refined_frames, 0);
   for (int t = ci.onset; t <= ci.offset; ++t) {
     const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
-    const Eigen::Isometry3d& m = ou.motion[t - ci.onset];
-    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1e-3f) << "frame " << t;
+    const Eigen::Isometry3d& m = orf.motion[t - ci.onset];
+    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1.5e-3f) << "frame " << t;
     EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3);
   }
   // Labels: actor 1, object 2, the rest 0.

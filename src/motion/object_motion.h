@@ -53,7 +53,7 @@ struct ObjectMotionOptions {
   /// ICP of the segment (at onset) to the frame, from the trajectory-based pose and from the
   /// previous frame's refined pose; the start with more pairs wins. The poses then follow the
   /// frames instead of the tracker's lag.
-  bool refine_poses_on_frames = true;
+  bool refine_poses_on_frames = false;
   int refine_max_points = 3000;        ///< segment points used (seeded subsample beyond)
   int refine_iterations = 10;          ///< ICP iterations per start
   double refine_max_distance = 0.01;   ///< ICP pair rejection distance [m]
