@@ -96,29 +96,25 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
   // exact trajectories.
   const ObjectMotionResult& o = a.objects[0];
   EXPECT_GE(IoU(o.segment, PointsOnBox(*scene_, r.model, 2)), 0.95);
-  ASSERT_EQ(o.motion.size(), 10u);
+  auto expect_poses = [&](const ObjectMotionResult& obj, float max_translation_error) {
+    ASSERT_EQ(obj.motion.size(), 10u);
+    for (int t = ci.onset; t <= ci.offset; ++t) {
+      const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
+      const Eigen::Isometry3d& m = obj.motion[t - ci.onset];
+      EXPECT_LT((m.translation().cast<float>() - truth).norm(), max_translation_error) << "frame " << t;
+      EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3) << "frame " << t;
+    }
+  };
   EXPECT_EQ(o.refined_frames, 0);
-  for (int t = ci.onset; t <= ci.offset; ++t) {
-    const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
-    const Eigen::Isometry3d& m = o.motion[t - ci.onset];
-    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1e-3f) << "frame " << t;
-    EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3);
-  }
+  expect_poses(o, 1e-3f);
   // Refined on the frames (object.refine_poses_on_frames): within 1.5 mm; the frame where the
   // arm lands on the front is 1.2 mm off (docs/pipeline.md).
   PipelineOptions refined = TestOptions();
   refined.object.refine_poses_on_frames = true;
   const PipelineResult rr = RunPipeline(reader, refined, ExactTracking(*scene_));
   ASSERT_EQ(rr.analysis.objects.size(), 1u);
-  const ObjectMotionResult& orf = rr.analysis.objects[0];
-  ASSERT_EQ(orf.motion.size(), 10u);
-  EXPECT_GT(orf.refined_frames, 0);
-  for (int t = ci.onset; t <= ci.offset; ++t) {
-    const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
-    const Eigen::Isometry3d& m = orf.motion[t - ci.onset];
-    EXPECT_LT((m.translation().cast<float>() - truth).norm(), 1.5e-3f) << "frame " << t;
-    EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3);
-  }
+  EXPECT_GT(rr.analysis.objects[0].refined_frames, 0);
+  expect_poses(rr.analysis.objects[0], 1.5e-3f);
   // Labels: actor 1, object 2, the rest 0.
   for (int i : a.actor.actor_indices) EXPECT_EQ(a.labels[i], 1);
   for (int i : o.segment) EXPECT_EQ(a.labels[i], 2);

@@ -133,6 +133,11 @@ bool HasColors(const PointCloud& c) { return !c.colors.empty() && c.colors.size(
 
 }  // namespace
 
+Eigen::Vector3f Chromaticity(const Eigen::Vector3f& rgb) {
+  const float sum = rgb.sum();
+  return sum > 0.05f ? Eigen::Vector3f(rgb / sum) : Eigen::Vector3f::Constant(1.f / 3.f);
+}
+
 Eigen::Matrix3d EulerToRotation(double alpha, double beta, double gamma) {
   return (Eigen::AngleAxisd(gamma, Vector3d::UnitZ()) * Eigen::AngleAxisd(beta, Vector3d::UnitY()) *
           Eigen::AngleAxisd(alpha, Vector3d::UnitX()))
@@ -556,13 +561,9 @@ struct NonRigidIcp::Impl {
     }
   }
 
-  // Chromaticity rgb / (r + g + b); near black it is undefined and set to grey (1/3, 1/3, 1/3).
   static void ToChromaticity(const std::vector<Eigen::Vector3f>& rgb, std::vector<Eigen::Vector3f>* out) {
     out->resize(rgb.size());
-    for (size_t k = 0; k < rgb.size(); ++k) {
-      const float sum = rgb[k].sum();
-      (*out)[k] = sum > 0.05f ? Eigen::Vector3f(rgb[k] / sum) : Eigen::Vector3f::Constant(1.f / 3.f);
-    }
+    for (size_t k = 0; k < rgb.size(); ++k) (*out)[k] = Chromaticity(rgb[k]);
   }
 
   // Frame depth per grid cell, for the visibility test.

@@ -233,4 +233,8 @@ NonRigidIcpResult RegisterNonRigid(const PointCloud& model, const PointCloud& fr
 /// than 3 points, non-finite values, zero normals, or all points on one line.
 void CheckRegistrationCloud(const PointCloud& cloud, const char* what);
 
+/// Chromaticity rgb / (r + g + b), blind to shading; near black it is undefined and set to grey
+/// (1/3, 1/3, 1/3). The colour the correspondence tests compare (here and in the rigid ICP).
+Eigen::Vector3f Chromaticity(const Eigen::Vector3f& rgb);
+
 }  // namespace cmx

@@ -9,15 +9,6 @@
 #include "registration/nonrigid_icp.h"
 
 namespace cmx {
-namespace {
-
-Eigen::Vector3f Chromaticity(const Eigen::Vector3f& rgb) {
-  const float sum = rgb.sum();
-  return sum > 0.05f ? Eigen::Vector3f(rgb / sum) : Eigen::Vector3f::Constant(1.f / 3.f);  // near black: grey
-}
-
-}  // namespace
-
 void RigidIcpOptions::Check() const {
   CheckRange("rigid_icp.max_iterations", max_iterations, 1, 10000);
   CheckNonNegative("rigid_icp.point_to_point_weight", point_to_point_weight);
@@ -113,8 +104,10 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
     if (count < 6) break;
     // Directions no plane constrains (sliding along a wall) get no update rather than noise.
     H.diagonal().array() += 1e-6 * H.trace() / 6.0 + 1e-12;
-    Vector6d dx = -H.ldlt().solve(b);
-    if (options.min_constraint_ratio > 0) {
+    Vector6d dx;
+    if (options.min_constraint_ratio <= 0) {
+      dx = -H.ldlt().solve(b);
+    } else {
       // Degeneracy-aware update (Zhang, Kaess and Singh, ICRA 2016): in the scaled parameters
       // u = (radius w, v), solve only in the span of the well-constrained eigenvectors.
       Vector6d scale;
