@@ -3,12 +3,14 @@
 // wall, floor and background, ray-cast analytically into a 640x480 Kinect frame. The model is
 // the frame-0 render subsampled (stride 8 / 4 / 2: about 5k / 20k / 77k points). Each timed
 // registration is the tracker's step for frame 2: model state after frame 1, warm-started with
-// frame 1's motion.
+// frame 1's motion, with the camera set as the tracker sets it (visibility test; projective
+// search when `radius` > 0, else the kd-tree).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
 #include <cmath>
 #include <map>
+#include <tuple>
 #include <memory>
 
 #include "registration/nonrigid_icp.h"
@@ -29,16 +31,19 @@ struct Setup {
 
 // frame_stride: every pixel (307k points) or every 2nd, as `cmx run` back-projects its frames
 // (frames.pixel_stride = 2, 77k points).
-Setup& GetSetup(int stride, int frame_stride) {
-  static std::map<std::pair<int, int>, std::unique_ptr<Setup>> cache;
-  auto& s = cache[{stride, frame_stride}];
+Setup& GetSetup(int stride, int frame_stride, int radius) {
+  static std::map<std::tuple<int, int, int>, std::unique_ptr<Setup>> cache;
+  auto& s = cache[{stride, frame_stride, radius}];
   if (s) return *s;
   s = std::make_unique<Setup>();
   const Camera cam;  // 640x480, fx 525
   s->model = testscene::Render(testscene::DoorScene(0.0), cam, stride);
   const PointCloud frame1 = testscene::Render(testscene::DoorScene(kStep), cam, frame_stride).cloud;
   s->frame2 = testscene::Render(testscene::DoorScene(2 * kStep), cam, frame_stride).cloud;
-  s->icp = std::make_unique<NonRigidIcp>(s->model.cloud, NonRigidIcpOptions{});
+  NonRigidIcpOptions options;
+  options.projective_search_radius = radius;
+  s->icp = std::make_unique<NonRigidIcp>(s->model.cloud, options);
+  s->icp->SetCamera(cam, frame_stride);
   const NonRigidIcpResult r1 = s->icp->Register(s->model.cloud, frame1);
   s->state1 = s->model.cloud;
   for (size_t i = 0; i < s->state1.size(); ++i) {
@@ -54,7 +59,7 @@ Setup& GetSetup(int stride, int frame_stride) {
 void BM_NonRigidFrame(benchmark::State& state) {
   const int stride = static_cast<int>(state.range(0));
   omp_set_num_threads(static_cast<int>(state.range(1)));
-  Setup& s = GetSetup(stride, static_cast<int>(state.range(2)));
+  Setup& s = GetSetup(stride, static_cast<int>(state.range(2)), static_cast<int>(state.range(3)));
   NonRigidIcpResult r;
   std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
   for (auto _ : state) {
@@ -87,15 +92,21 @@ void BM_NonRigidFrame(benchmark::State& state) {
   state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
 }
 BENCHMARK(BM_NonRigidFrame)
-    ->ArgNames({"stride", "threads", "frame_stride"})
-    ->Args({8, 1, 1})
-    ->Args({8, 2, 1})
-    ->Args({4, 1, 1})
-    ->Args({4, 2, 1})
-    ->Args({4, 1, 2})
-    ->Args({4, 2, 2})
-    ->Args({2, 1, 1})
-    ->Args({2, 2, 1})
+    ->ArgNames({"stride", "threads", "frame_stride", "radius"})
+    ->Args({8, 1, 1, 0})
+    ->Args({8, 2, 1, 0})
+    ->Args({4, 1, 1, 0})
+    ->Args({4, 2, 1, 0})
+    ->Args({4, 1, 2, 0})
+    ->Args({4, 2, 2, 0})
+    ->Args({2, 1, 1, 0})
+    ->Args({2, 2, 1, 0})
+    ->Args({4, 1, 1, 2})
+    ->Args({4, 2, 1, 2})
+    ->Args({4, 2, 1, 3})
+    ->Args({4, 2, 1, 4})
+    ->Args({4, 2, 2, 2})
+    ->Args({4, 2, 2, 3})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

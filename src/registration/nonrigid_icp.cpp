@@ -31,6 +31,7 @@ void NonRigidIcpOptions::Check() const {
   CheckPositive("nonrigid.max_distance", max_distance);
   CheckRange("nonrigid.correspondence_candidates", correspondence_candidates, 1, kMaxCandidates);
   CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);
+  CheckRange("nonrigid.projective_search_radius", projective_search_radius, 0, 64);
   CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("nonrigid.max_color_difference", max_color_difference);
   if (max_intensity_ratio != 0) CheckRange("nonrigid.max_intensity_ratio", max_intensity_ratio, 1.0, 1e3);
@@ -340,11 +341,13 @@ struct NonRigidIcp::Impl {
   std::vector<char> cut;      // per edge
   std::vector<char> torn_edges;       // per edge, set by TearEdges (empty: none torn)
   std::vector<double> weight_untorn;  // the graph's weights before any TearEdges
-  // Visibility test: the frame's depth on a grid of pixel_stride cells (0 = no point there).
+  // Visibility test and projective search: the frame's depth and point index on a grid of
+  // pixel_stride cells (0 and -1 = no point there).
   bool has_camera = false;
   Camera camera;
   int cell = 1, grid_w = 0, grid_h = 0;
   std::vector<float> grid_z;
+  std::vector<int> grid_index;
   // Chromaticities of the current frame and state (color_space = chromaticity), set by Run().
   std::vector<Eigen::Vector3f> frame_chroma, state_chroma;
 
@@ -566,32 +569,45 @@ struct NonRigidIcp::Impl {
     for (size_t k = 0; k < rgb.size(); ++k) (*out)[k] = Chromaticity(rgb[k]);
   }
 
-  // Frame depth per grid cell, for the visibility test.
-  void BuildDepthGrid(const PointCloud& frame) {
+  // Frame depth and point per grid cell (the nearest where several share one), for the
+  // visibility test and the projective search.
+  void BuildFrameGrid(const PointCloud& frame) {
     grid_w = (camera.width + cell - 1) / cell;
     grid_h = (camera.height + cell - 1) / cell;
     grid_z.assign(static_cast<size_t>(grid_w) * grid_h, 0.f);
+    grid_index.assign(grid_z.size(), -1);
     if (frame.pixels.size() != frame.size()) return;  // no pixels: every point counts as visible
     for (size_t k = 0; k < frame.size(); ++k) {
       const int gu = frame.pixels[k].x() / cell, gv = frame.pixels[k].y() / cell;
       if (gu < 0 || gv < 0 || gu >= grid_w || gv >= grid_h) continue;
-      float& z = grid_z[static_cast<size_t>(gv) * grid_w + gu];
-      if (z == 0.f || frame.points[k].z() < z) z = frame.points[k].z();
+      const size_t c = static_cast<size_t>(gv) * grid_w + gu;
+      if (grid_z[c] == 0.f || frame.points[k].z() < grid_z[c]) {
+        grid_z[c] = frame.points[k].z();
+        grid_index[c] = static_cast<int>(k);
+      }
     }
+  }
+
+  // Grid cell of a point's projection; false outside the image (or behind the camera).
+  bool CellOf(const Eigen::Vector3f& p, int* gu, int* gv) const {
+    if (p.z() <= 0.f) return false;
+    const Eigen::Vector2f uv = camera.Project(p);
+    if (!camera.InImage(uv.x(), uv.y())) return false;
+    *gu = static_cast<int>(uv.x() + 0.5f) / cell;
+    *gv = static_cast<int>(uv.y() + 0.5f) / cell;
+    return *gu < grid_w && *gv < grid_h;
   }
 
   // False when the point is outside the image or behind a frame surface by more than the margin.
   bool Visible(const Eigen::Vector3f& p) const {
-    if (p.z() <= 0.f) return false;
-    const Eigen::Vector2f uv = camera.Project(p);
-    if (!camera.InImage(uv.x(), uv.y())) return false;
-    const int gu = static_cast<int>(uv.x() + 0.5f) / cell, gv = static_cast<int>(uv.y() + 0.5f) / cell;
-    if (gu >= grid_w || gv >= grid_h) return false;
+    int gu, gv;
+    if (!CellOf(p, &gu, &gv)) return false;
     const float z = grid_z[static_cast<size_t>(gv) * grid_w + gu];
     return z == 0.f || z >= p.z() - static_cast<float>(opt.occlusion_margin);  // no depth there: unknown, keep
   }
 
-  int UpdateCorrespondences(const PointCloud& state, const PointCloud& frame, const PointKdTree& tree) {
+  // Pairs for the warped model: through the kd-tree, or (tree null) by projective search.
+  int UpdateCorrespondences(const PointCloud& state, const PointCloud& frame, const PointKdTree* tree) {
     const bool visibility = has_camera && opt.occlusion_margin > 0;
     const float max_d2 = static_cast<float>(opt.max_distance * opt.max_distance);
     const float min_cos = static_cast<float>(std::cos(opt.max_normal_angle_deg * M_PI / 180.0));
@@ -619,18 +635,39 @@ struct NonRigidIcp::Impl {
         return warped_n[i].dot(frame.normals[j]) >= min_cos &&
                (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2) && (!use_intensity || similar_brightness(i, j));
       };
+      if (!tree) {
+        // The closest compatible frame point among the cells around the projection.
+        int gu, gv;
+        int best = -1;
+        if (CellOf(warped[i], &gu, &gv)) {
+          float best_d2 = max_d2;
+          const int r = opt.projective_search_radius;
+          for (int v = std::max(0, gv - r); v <= std::min(grid_h - 1, gv + r); ++v)
+            for (int u = std::max(0, gu - r); u <= std::min(grid_w - 1, gu + r); ++u) {
+              const int j = grid_index[static_cast<size_t>(v) * grid_w + u];
+              if (j < 0) continue;
+              const float d2 = (warped[i] - frame.points[j]).squaredNorm();
+              if (d2 < best_d2 && compatible(j)) {
+                best_d2 = d2;
+                best = j;
+              }
+            }
+        }
+        corr[i] = best;
+        continue;
+      }
       // The nearest first: it is compatible for most points, and then it is the answer. The
       // previous pair bounds its distance (points move little between ICP iterations), which
       // prunes the search; the bound is an upper one, so the answer is the same.
       float bound = max_d2;
       if (corr[i] >= 0) bound = std::min(bound, (warped[i] - frame.points[corr[i]]).squaredNorm() * 1.0001f + 1e-12f);
-      int j = tree.Nearest(warped[i], bound);
+      int j = tree->Nearest(warped[i], bound);
       const bool look_further = j >= 0 && !compatible(j) && k_max > 1;  // none within reach: none further
       if (j >= 0 && !compatible(j)) j = -1;
       if (look_further) {
         int idx[kMaxCandidates];
         float d2[kMaxCandidates];
-        const int found = tree.Knn(warped[i], k_max, idx, d2);
+        const int found = tree->Knn(warped[i], k_max, idx, d2);
         for (int c = 0; c < found && d2[c] < max_d2; ++c) {
           if (compatible(idx[c])) {
             j = idx[c];
@@ -1031,8 +1068,9 @@ struct NonRigidIcp::Impl {
     } else {
       Stopwatch sw;
       corr.assign(n, -1);  // indices into the previous frame mean nothing here
-      tree = std::make_unique<PointKdTree>(frame.points);
-      if (has_camera && opt.occlusion_margin > 0) BuildDepthGrid(frame);
+      res.projective_search = has_camera && opt.projective_search_radius > 0 && frame.pixels.size() == frame.size();
+      if (!res.projective_search) tree = std::make_unique<PointKdTree>(frame.points);
+      if (has_camera && (opt.occlusion_margin > 0 || res.projective_search)) BuildFrameGrid(frame);
       if (opt.color_space == "chromaticity" && HasColors(state) && HasColors(frame)) {
         ToChromaticity(frame.colors, &frame_chroma);
         ToChromaticity(state.colors, &state_chroma);
@@ -1063,10 +1101,10 @@ struct NonRigidIcp::Impl {
     int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
     int step = 0;
     for (int icp = 0; icp < opt.max_icp_iterations && !res.converged; ++icp) {
-      if (tree) {
+      if (!fixed_corr) {
         Stopwatch sw;
         ComputeWarp(state);
-        count = UpdateCorrespondences(state, frame, *tree);
+        count = UpdateCorrespondences(state, frame, tree.get());
         res.seconds_correspondences += sw.seconds();
       }
       res.icp_iterations = icp + 1;
