@@ -4,7 +4,8 @@
 // the frame-0 render subsampled (stride 8 / 4 / 2: about 5k / 20k / 77k points). Each timed
 // registration is the tracker's step for frame 2: model state after frame 1, warm-started with
 // frame 1's motion, with the camera set as the tracker sets it (visibility test; projective
-// search when `radius` > 0, else the kd-tree).
+// search when `radius` > 0, else the kd-tree). `icp` and `cg`: the solver's budget per frame
+// (max_icp_iterations, max_cg_iterations; defaults 5 and 10), for the speed-accuracy trade-off.
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -31,9 +32,9 @@ struct Setup {
 
 // frame_stride: every pixel (307k points) or every 2nd, as `cmx run` back-projects its frames
 // (frames.pixel_stride = 2, 77k points).
-Setup& GetSetup(int stride, int frame_stride, int radius) {
-  static std::map<std::tuple<int, int, int>, std::unique_ptr<Setup>> cache;
-  auto& s = cache[{stride, frame_stride, radius}];
+Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg) {
+  static std::map<std::tuple<int, int, int, int, int>, std::unique_ptr<Setup>> cache;
+  auto& s = cache[{stride, frame_stride, radius, icp, cg}];
   if (s) return *s;
   s = std::make_unique<Setup>();
   const Camera cam;  // 640x480, fx 525
@@ -42,6 +43,8 @@ Setup& GetSetup(int stride, int frame_stride, int radius) {
   s->frame2 = testscene::Render(testscene::DoorScene(2 * kStep), cam, frame_stride).cloud;
   NonRigidIcpOptions options;
   options.projective_search_radius = radius;
+  options.max_icp_iterations = icp;
+  options.max_cg_iterations = cg;
   s->icp = std::make_unique<NonRigidIcp>(s->model.cloud, options);
   s->icp->SetCamera(cam, frame_stride);
   const NonRigidIcpResult r1 = s->icp->Register(s->model.cloud, frame1);
@@ -59,7 +62,8 @@ Setup& GetSetup(int stride, int frame_stride, int radius) {
 void BM_NonRigidFrame(benchmark::State& state) {
   const int stride = static_cast<int>(state.range(0));
   omp_set_num_threads(static_cast<int>(state.range(1)));
-  Setup& s = GetSetup(stride, static_cast<int>(state.range(2)), static_cast<int>(state.range(3)));
+  Setup& s = GetSetup(stride, static_cast<int>(state.range(2)), static_cast<int>(state.range(3)),
+                      static_cast<int>(state.range(4)), static_cast<int>(state.range(5)));
   NonRigidIcpResult r;
   std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
   for (auto _ : state) {
@@ -92,21 +96,30 @@ void BM_NonRigidFrame(benchmark::State& state) {
   state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
 }
 BENCHMARK(BM_NonRigidFrame)
-    ->ArgNames({"stride", "threads", "frame_stride", "radius"})
-    ->Args({8, 1, 1, 0})
-    ->Args({8, 2, 1, 0})
-    ->Args({4, 1, 1, 0})
-    ->Args({4, 2, 1, 0})
-    ->Args({4, 1, 2, 0})
-    ->Args({4, 2, 2, 0})
-    ->Args({2, 1, 1, 0})
-    ->Args({2, 2, 1, 0})
-    ->Args({4, 1, 1, 2})
-    ->Args({4, 2, 1, 2})
-    ->Args({4, 2, 1, 3})
-    ->Args({4, 2, 1, 4})
-    ->Args({4, 2, 2, 2})
-    ->Args({4, 2, 2, 3})
+    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg"})
+    ->Args({8, 1, 1, 0, 5, 10})
+    ->Args({8, 2, 1, 0, 5, 10})
+    ->Args({4, 1, 1, 0, 5, 10})
+    ->Args({4, 2, 1, 0, 5, 10})
+    ->Args({4, 1, 2, 0, 5, 10})
+    ->Args({4, 2, 2, 0, 5, 10})
+    ->Args({2, 1, 1, 0, 5, 10})
+    ->Args({2, 2, 1, 0, 5, 10})
+    ->Args({4, 1, 1, 3, 5, 10})
+    ->Args({4, 2, 1, 3, 5, 10})
+    ->Args({4, 1, 2, 3, 5, 10})
+    ->Args({4, 2, 2, 3, 5, 10})
+    // The budget: fewer correspondence updates and CG iterations (20k points, 2 threads).
+    ->Args({4, 2, 1, 0, 3, 10})
+    ->Args({4, 2, 1, 3, 3, 10})
+    ->Args({4, 2, 1, 0, 2, 10})
+    ->Args({4, 2, 1, 3, 2, 10})
+    ->Args({4, 2, 1, 0, 5, 5})
+    ->Args({4, 2, 1, 3, 5, 5})
+    ->Args({4, 2, 1, 0, 3, 5})
+    ->Args({4, 2, 1, 3, 3, 5})
+    ->Args({4, 2, 1, 0, 2, 5})
+    ->Args({4, 2, 1, 3, 2, 5})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -541,12 +541,17 @@ struct NonRigidIcp::Impl {
     }
   }
 
-  // Per-state geometry: half edge vectors and aggregate centres.
+  // Per-state geometry: half edge vectors.
   void PrepareState(const PointCloud& state) {
 #pragma omp parallel for schedule(static)
     for (int e = 0; e < E; ++e) {
       h[e] = 0.5 * (state.points[graph.edge_j[e]] - state.points[graph.edge_i[e]]).cast<double>();
     }
+  }
+
+  // Centres of the current aggregates in the state (the pivots of their rigid increments):
+  // after any BuildCoarse, since the aggregates may have changed.
+  void CentreAggregates(const PointCloud& state) {
 #pragma omp parallel for schedule(static)
     for (int a = 0; a < na; ++a) {
       Vector3d c = Vector3d::Zero();
@@ -1097,6 +1102,7 @@ struct NonRigidIcp::Impl {
     } else if (coarse_cut) {
       BuildCoarse(torn_edges.empty() ? nullptr : &torn_edges);
     }
+    CentreAggregates(state);
     lm = opt.lm_lambda;
     int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
     int step = 0;
