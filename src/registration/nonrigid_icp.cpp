@@ -180,22 +180,46 @@ void CheckRegistrationCloud(const PointCloud& cloud, const char* what) {
     throw std::invalid_argument(std::string(what) + " has " + std::to_string(cloud.colors.size()) +
                                 " colors for " + std::to_string(n) + " points");
   }
+  // In parallel over fixed chunks (a frame has up to 307k points, checked every frame): the
+  // first bad point of each chunk, then the chunks' sums in chunk order.
+  constexpr int kCheckChunk = 4096;
+  const int chunks = static_cast<int>((n + kCheckChunk - 1) / kCheckChunk);
+  std::vector<long long> bad(chunks, -1);
+  std::vector<char> bad_normal(chunks, 0);
+  std::vector<Eigen::Vector3d> sums(chunks, Eigen::Vector3d::Zero());
+#pragma omp parallel for schedule(static)
+  for (int ch = 0; ch < chunks; ++ch) {
+    const size_t end = std::min(n, static_cast<size_t>(ch + 1) * kCheckChunk);
+    for (size_t i = static_cast<size_t>(ch) * kCheckChunk; i < end; ++i) {
+      const bool finite = cloud.points[i].allFinite() && cloud.normals[i].allFinite();
+      if (!finite || !(cloud.normals[i].squaredNorm() > 0.25f)) {
+        bad[ch] = static_cast<long long>(i);
+        bad_normal[ch] = finite;
+        break;
+      }
+      sums[ch] += cloud.points[i].cast<double>();
+    }
+  }
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < n; ++i) {
-    if (!cloud.points[i].allFinite() || !cloud.normals[i].allFinite()) {
-      throw std::invalid_argument(std::string(what) + ": point " + std::to_string(i) + " is not finite");
+  for (int ch = 0; ch < chunks; ++ch) {
+    if (bad[ch] >= 0) {
+      throw std::invalid_argument(std::string(what) + (bad_normal[ch] ? ": normal " : ": point ") +
+                                  std::to_string(bad[ch]) + (bad_normal[ch] ? " is not a unit vector" : " is not finite"));
     }
-    if (!(cloud.normals[i].squaredNorm() > 0.25f)) {
-      throw std::invalid_argument(std::string(what) + ": normal " + std::to_string(i) + " is not a unit vector");
-    }
-    mean += cloud.points[i].cast<double>();
+    mean += sums[ch];
   }
   mean /= static_cast<double>(n);
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d d = cloud.points[i].cast<double>() - mean;
-    cov += d * d.transpose();
+  std::vector<Eigen::Matrix3d> covs(chunks, Eigen::Matrix3d::Zero());
+#pragma omp parallel for schedule(static)
+  for (int ch = 0; ch < chunks; ++ch) {
+    const size_t end = std::min(n, static_cast<size_t>(ch + 1) * kCheckChunk);
+    for (size_t i = static_cast<size_t>(ch) * kCheckChunk; i < end; ++i) {
+      const Eigen::Vector3d d = cloud.points[i].cast<double>() - mean;
+      covs[ch] += d * d.transpose();
+    }
   }
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const Eigen::Matrix3d& c : covs) cov += c;
   cov /= static_cast<double>(n);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov, Eigen::EigenvaluesOnly);
   const Eigen::Vector3d ev = es.eigenvalues();  // ascending
