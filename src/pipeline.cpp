@@ -44,6 +44,27 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
   set.Add("run", &o.run, "seed, threads, frame range");
 }
 
+namespace {
+
+// object.extend_while_moving: interval c of `contact` ends where its object stops moving (before
+// the next interval), if that is later; the new frames get the object's motion and the last
+// contact point carried along with it.
+void ExtendWhileObjectMoves(const PointTrajectories& traj, size_t c, const PipelineOptions& options,
+                            ContactResult* contact, ObjectMotionResult* obj, std::ostringstream* log) {
+  ContactInterval& ci = contact->interactions[c];
+  const int last = c + 1 < contact->interactions.size() ? contact->interactions[c + 1].onset - 1 : traj.frames - 1;
+  const int end = LastMovingFrame(traj, obj->segment, ci.offset, last, options.object.extend_min_step);
+  if (end <= ci.offset) return;
+  ExtendObjectMotion(traj, ci.onset, end, options.object, options.run.seed + 7919ul * (c + 1), obj);
+  const Eigen::Isometry3d back = obj->motion[ci.offset - ci.onset].inverse();
+  const Eigen::Vector3d held = back * ci.points.back().cast<double>();  // at the onset pose
+  for (int t = ci.offset + 1; t <= end; ++t) ci.points.push_back((obj->motion[t - ci.onset] * held).cast<float>());
+  *log << " (still moving: contact " << ci.offset << " -> " << end << ")";
+  ci.offset = end;
+}
+
+}  // namespace
+
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
                                         int image_height, const PipelineOptions& options, const Camera* camera,
                                         const FrameDepthSource& depth, const FrameCloudSource& frame_cloud) {
@@ -73,7 +94,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
   out.labels.assign(model.size(), 0);
   for (int i : out.actor.actor_indices) out.labels[i] = 1;
   for (size_t c = 0; c < out.contact.interactions.size(); ++c) {
-    const ContactInterval& ci = out.contact.interactions[c];
+    ContactInterval& ci = out.contact.interactions[c];
     ObjectMotionInput in;
     in.trajectories = &traj;
     in.is_actor = &out.actor.is_actor;
@@ -98,6 +119,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
       out.static_contacts.push_back(static_cast<int>(c));
       continue;
     }
+    if (options.object.extend_while_moving && obj.moved) ExtendWhileObjectMoves(traj, c, options, &out.contact, &obj, &s);
     LogInfo(s.str());
     out.interactions.push_back(static_cast<int>(c));
     const int k = static_cast<int>(out.objects.size()) + 1;
@@ -353,6 +375,7 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["frame_evidence_added"] = o.evidence_added;
     e["frame_evidence_removed"] = o.evidence_removed;
     e["poses_refined_frames"] = o.refined_frames;
+    e["extended_frames"] = o.extended_frames;  // object.extend_while_moving: frames after the contact's end
     e["contact_point_onset"] = Vec3(ci.points.front());
     e["T_cam_local"] = Pose16(o.T_cam_local);
     e["residual_rms"] = o.residual_rms;

@@ -433,6 +433,27 @@ TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {
   EXPECT_EQ(r.refined_frames, 0);
 }
 
+// The hand is lost ten frames before it lets go (contact "ends" at 15 while the drawer slides
+// on to 25): the interaction is extended to the drawer's last moving frame, with its poses, but no
+// further than the next interaction and not through frames where it stands still.
+TEST(ObjectMotion, InteractionLastsWhileTheObjectMoves) {
+  Scene s = MakeScene(Drawer, 0.0f, 6);
+  ObjectMotionInput in = InputOf(s);
+  in.offset = 15;
+  ObjectMotionResult r = SegmentObject(in);
+  ASSERT_EQ(r.segment, s.moving);
+  const int last = s.traj.frames - 1;
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.001), s.offset);
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, 19, 0.001), 19);                 // the next one starts at 20
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, s.offset, last, 0.001), s.offset);  // at rest after 25
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 2, last, 0.001), 2);                // at rest before onset
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.02), 15);               // steps are 13 mm
+  ExtendObjectMotion(s.traj, s.onset, s.offset, ObjectMotionOptions{}, 11, &r);
+  ASSERT_EQ(r.residual_rms.size(), r.motion.size());
+  ExpectPoses(s, r, 1e-3, 1e-5);
+  EXPECT_THROW(LastMovingFrame(s.traj, r.segment, 15, last + 1, 0.001), std::invalid_argument);
+}
+
 TEST(ObjectMotion, ConsistentInliersRule) {
   const std::vector<std::vector<uint8_t>> table = {{1, 1, 0, 1}, {1, 0, 0, 1}, {1, 1, 0, 0}};
   EXPECT_EQ(ConsistentInliers(table, 1.0), (std::vector<int>{0}));

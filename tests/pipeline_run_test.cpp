@@ -260,5 +260,53 @@ TEST(PipelineRunScenes, TouchingWithoutMovingIsNotAnInteraction) {
   fs::remove_all(seq);
 }
 
+// The arm lets go at frame 15 (withdrawing 3 cm per frame) while the drawer slides on to frame
+// 22: with object.extend_while_moving the interaction lasts until the drawer stops, with its
+// poses and a contact point per frame; without, it ends with the contact.
+TEST(PipelineRunScenes, InteractionLastsWhileTheObjectMoves) {
+  test::BoxScene s = test::DrawerScene();
+  s.frames = 28;
+  auto pull = [](int t) { return -0.15f * std::clamp((t - 10) / 12.0f, 0.f, 1.f); };
+  s.boxes[2].offset = [pull](int t) { return Eigen::Vector3f(0, 0, pull(t)); };
+  s.boxes[3].offset = [pull](int t) {
+    const float reach = std::clamp(t / 10.0f, 0.f, 1.f);
+    const float s2 = reach * reach * (3 - 2 * reach);
+    Eigen::Vector3f o(-0.3f * s2, 0, 0.114f * s2 + pull(std::min(t, 15)));
+    if (t > 15) o.z() -= 0.03f * (t - 15);
+    return o;
+  };
+  const std::string seq = TempFolder("coasting");
+  s.Write(seq);
+  const RgbdSequenceReader reader(seq);
+  PipelineOptions opt = TestOptions();
+  const PipelineResult plain = RunPipeline(reader, opt, ExactTracking(s));
+  ASSERT_EQ(plain.analysis.interactions.size(), 1u);
+  const ContactInterval& cp = plain.analysis.contact.interactions[plain.analysis.interactions[0]];
+  EXPECT_EQ(cp.onset, 9);
+  EXPECT_LE(cp.offset, 17);
+  EXPECT_EQ(plain.analysis.objects[0].extended_frames, 0);
+  opt.object.extend_while_moving = true;
+  const PipelineResult r = RunPipeline(reader, opt, ExactTracking(s));
+  ASSERT_EQ(r.analysis.interactions.size(), 1u);
+  const ContactInterval& ci = r.analysis.contact.interactions[r.analysis.interactions[0]];
+  const ObjectMotionResult& o = r.analysis.objects[0];
+  EXPECT_EQ(ci.onset, cp.onset);
+  EXPECT_EQ(ci.offset, 22);
+  EXPECT_EQ(o.extended_frames, 22 - cp.offset);
+  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
+  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
+  EXPECT_EQ(o.residual_rms.size(), o.motion.size());
+  for (int t = ci.onset; t <= ci.offset; ++t) {
+    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
+    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 1e-3f) << "frame " << t;
+  }
+  // The contact point after the arm let go moves with the drawer from where the arm last held it.
+  for (int t = cp.offset + 1; t <= ci.offset; ++t) {
+    const Eigen::Vector3f moved = ci.points[cp.offset - ci.onset] + s.boxes[2].offset(t) - s.boxes[2].offset(cp.offset);
+    EXPECT_LT((ci.points[t - ci.onset] - moved).norm(), 1e-3f) << "frame " << t;
+  }
+  fs::remove_all(seq);
+}
+
 }  // namespace
 }  // namespace cmx

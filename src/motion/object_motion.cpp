@@ -37,6 +37,57 @@ void ObjectMotionOptions::Check() const {
   CheckPositive("refine_max_correction", refine_max_correction);
   CheckRange("refine_min_constraint", refine_min_constraint, 0.0, 1.0);
   CheckRange("refine_max_color_difference", refine_max_color_difference, 0.0, 2.0);
+  CheckPositive("extend_min_step", extend_min_step);
+}
+
+int LastMovingFrame(const PointTrajectories& traj, const std::vector<int>& segment, int offset, int last,
+                    double min_step) {
+  if (offset < 0 || offset >= traj.frames || last >= traj.frames)
+    throw std::invalid_argument("LastMovingFrame: frames " + std::to_string(offset) + ".." + std::to_string(last) +
+                                " outside the " + std::to_string(traj.frames) + " trajectory frames");
+  if (segment.empty()) return offset;
+  int end = offset;
+  for (int t = offset + 1; t <= last; ++t) {
+    double step = 0;
+    for (int i : segment) step += (traj.at(t, i) - traj.at(t - 1, i)).norm();
+    if (step / static_cast<double>(segment.size()) < min_step) break;
+    end = t;
+  }
+  return end;
+}
+
+void ExtendObjectMotion(const PointTrajectories& traj, int onset, int new_offset, const ObjectMotionOptions& options,
+                        unsigned long seed, ObjectMotionResult* res) {
+  const int first = onset + static_cast<int>(res->motion.size());
+  if (new_offset < first || res->segment.size() < 3) return;
+  if (new_offset >= traj.frames)
+    throw std::invalid_argument("ExtendObjectMotion: frame " + std::to_string(new_offset) + " beyond the " +
+                                std::to_string(traj.frames) + " trajectory frames");
+  std::vector<Eigen::Vector3f> src(res->segment.size());
+  for (size_t k = 0; k < src.size(); ++k) src[k] = traj.at(onset, res->segment[k]);
+  const int added = new_offset - first + 1;
+  std::vector<RansacRigidResult> fits(added);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int f = 0; f < added; ++f) {
+    std::vector<Eigen::Vector3f> dst(src.size());
+    for (size_t k = 0; k < src.size(); ++k) dst[k] = traj.at(first + f, res->segment[k]);
+    RigidRansacOptions ro;
+    ro.max_iterations = options.ransac_iterations;
+    ro.inlier_threshold = options.ransac_threshold;
+    ro.seed = seed + 0x9E3779B97F4A7C15ull * static_cast<unsigned long>(first + f);  // per frame: thread-count invariant
+    fits[f] = EstimateRigidRansac(src, dst, ro);
+  }
+  for (int f = 0; f < added; ++f) {
+    const int t = first + f;
+    const Eigen::Isometry3f T = fits[f].T_dst_src.cast<float>();
+    double s2 = 0;
+    for (size_t k = 0; k < src.size(); ++k) s2 += (T * src[k] - traj.at(t, res->segment[k])).squaredNorm();
+    res->motion.push_back(fits[f].T_dst_src);
+    res->ransac_inliers.push_back(static_cast<int>(fits[f].inliers.size()));
+    res->motion_inliers.push_back(static_cast<int>(fits[f].inliers.size()));
+    res->residual_rms.push_back(std::sqrt(s2 / static_cast<double>(src.size())));
+  }
+  res->extended_frames += added;
 }
 
 std::vector<int> ConsistentInliers(const std::vector<std::vector<uint8_t>>& inlier, double fraction) {

@@ -61,6 +61,13 @@ struct ObjectMotionOptions {
   double refine_max_correction = 0.02; ///< ... or when the refined pose moves the segment's points farther than this from the unrefined one [m]
   double refine_min_constraint = 0.15; ///< refine only the pose directions the frame constrains (eigenvalue ratio; 0 = all)
   double refine_max_color_difference = 0.05; ///< with colours: reject ICP pairs whose chromaticity differs by more (the hand in front; 0 = off)
+  /// The interaction lasts while the object moves: when the segment keeps moving after the
+  /// contact's detected end, the hand tracking was lost, not the grasp (an object does not move
+  /// by itself in these manipulations), so the offset moves to the segment's last moving frame
+  /// (before the next interaction), with poses by RANSAC + Umeyama on the segment and the
+  /// contact point carried along with the object.
+  bool extend_while_moving = false;
+  double extend_min_step = 0.001;      ///< the segment moves while its mean step between frames is at least this [m per frame]
 
   template <class F>
   void ForEachField(F&& f) {
@@ -87,6 +94,8 @@ struct ObjectMotionOptions {
     f("refine_min_pairs", refine_min_pairs, "pose refinement: least fraction of paired points");
     f("refine_max_correction", refine_max_correction, "pose refinement: largest accepted change of a segment point [m]");
     f("refine_max_color_difference", refine_max_color_difference, "pose refinement: reject pairs whose chromaticity differs by more (0 = off)");
+    f("extend_while_moving", extend_while_moving, "the interaction lasts while the object keeps moving after the contact's end");
+    f("extend_min_step", extend_min_step, "the object moves while its mean step between frames is at least this [m per frame]");
     f("refine_min_constraint", refine_min_constraint, "pose refinement: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
   }
   void Check() const;
@@ -120,6 +129,7 @@ struct ObjectMotionResult {
   int closer_added = 0;                          ///< segment points added by closer_to_motion_ratio
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
   int refined_frames = 0;                        ///< frames whose pose the frames refined
+  int extended_frames = 0;                       ///< frames added after the contact's end by ExtendObjectMotion
   /// Per frame onset..offset: the object's motion relative to onset in the camera frame,
   /// p_t = motion[t - onset] * p_onset (identity at onset).
   std::vector<Eigen::Isometry3d> motion;
@@ -135,6 +145,18 @@ struct ObjectMotionResult {
 
 /// Throws std::invalid_argument on inconsistent input (sizes, frames out of range).
 ObjectMotionResult SegmentObject(const ObjectMotionInput& input, const ObjectMotionOptions& options = {});
+
+/// The last frame in (offset, last] through which the segment has kept moving since `offset`:
+/// every step from frame t - 1 to t (the mean displacement of its points) at least `min_step`;
+/// `offset` when the first step after it is smaller.
+int LastMovingFrame(const PointTrajectories& trajectories, const std::vector<int>& segment, int offset, int last,
+                    double min_step);
+
+/// Appends to `result`'s per-frame arrays (motion, inlier counts, residuals) the frames after
+/// its last one through `new_offset`: seeded RANSAC + Umeyama on the segment, onset -> t (the
+/// inlier counts are then the segment's, not the background's).
+void ExtendObjectMotion(const PointTrajectories& trajectories, int onset, int new_offset,
+                        const ObjectMotionOptions& options, unsigned long seed, ObjectMotionResult* result);
 
 /// Intersection rule on a per-frame inlier table: item i is kept when inlier[t][i] holds in at
 /// least ceil(fraction * frames) of the frames (fraction 1: all). Returns kept items, ascending.
