@@ -3,7 +3,8 @@
 // wall, floor and background, ray-cast analytically into a 640x480 Kinect frame. The model is
 // the frame-0 render subsampled (stride 8 / 4 / 2: about 5k / 20k / 77k points). Each timed
 // registration is the tracker's step for frame 2: model state after frame 1, warm-started with
-// frame 1's motion, with the camera set as the tracker sets it (visibility test; projective
+// frame 1's motion (`warm` 1; `warm` 0: from zero, as `cmx run` tracks with its default
+// nonrigid.warm_start=false), with the camera set as the tracker sets it (visibility test; projective
 // search when `radius` > 0, else the kd-tree). `icp` and `cg`: the solver's budget per frame
 // (max_icp_iterations, max_cg_iterations; defaults 5 and 10), for the speed-accuracy trade-off.
 #include <benchmark/benchmark.h>
@@ -67,7 +68,7 @@ void BM_NonRigidFrame(benchmark::State& state) {
   NonRigidIcpResult r;
   std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
   for (auto _ : state) {
-    r = s.icp->Register(s.state1, s.frame2, s.warm);
+    r = s.icp->Register(s.state1, s.frame2, state.range(6) ? s.warm : std::vector<Vector6d>{});
     t_index.push_back(r.seconds_index);
     t_corr.push_back(r.seconds_correspondences);
     t_asm.push_back(r.seconds_assembly);
@@ -96,30 +97,35 @@ void BM_NonRigidFrame(benchmark::State& state) {
   state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
 }
 BENCHMARK(BM_NonRigidFrame)
-    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg"})
-    ->Args({8, 1, 1, 0, 5, 10})
-    ->Args({8, 2, 1, 0, 5, 10})
-    ->Args({4, 1, 1, 0, 5, 10})
-    ->Args({4, 2, 1, 0, 5, 10})
-    ->Args({4, 1, 2, 0, 5, 10})
-    ->Args({4, 2, 2, 0, 5, 10})
-    ->Args({2, 1, 1, 0, 5, 10})
-    ->Args({2, 2, 1, 0, 5, 10})
-    ->Args({4, 1, 1, 3, 5, 10})
-    ->Args({4, 2, 1, 3, 5, 10})
-    ->Args({4, 1, 2, 3, 5, 10})
-    ->Args({4, 2, 2, 3, 5, 10})
+    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg", "warm"})
+    ->Args({8, 1, 1, 0, 5, 10, 1})
+    ->Args({8, 2, 1, 0, 5, 10, 1})
+    ->Args({4, 1, 1, 0, 5, 10, 1})
+    ->Args({4, 2, 1, 0, 5, 10, 1})
+    ->Args({4, 1, 2, 0, 5, 10, 1})
+    ->Args({4, 2, 2, 0, 5, 10, 1})
+    ->Args({2, 1, 1, 0, 5, 10, 1})
+    ->Args({2, 2, 1, 0, 5, 10, 1})
+    ->Args({4, 1, 1, 3, 5, 10, 1})
+    ->Args({4, 2, 1, 3, 5, 10, 1})
+    ->Args({4, 1, 2, 3, 5, 10, 1})
+    ->Args({4, 2, 2, 3, 5, 10, 1})
+    // As `cmx run` tracks: no warm start.
+    ->Args({4, 1, 1, 0, 5, 10, 0})
+    ->Args({4, 2, 1, 0, 5, 10, 0})
+    ->Args({4, 2, 2, 0, 5, 10, 0})
+    ->Args({4, 2, 1, 3, 5, 10, 0})
     // The budget: fewer correspondence updates and CG iterations (20k points, 2 threads).
-    ->Args({4, 2, 1, 0, 3, 10})
-    ->Args({4, 2, 1, 3, 3, 10})
-    ->Args({4, 2, 1, 0, 2, 10})
-    ->Args({4, 2, 1, 3, 2, 10})
-    ->Args({4, 2, 1, 0, 5, 5})
-    ->Args({4, 2, 1, 3, 5, 5})
-    ->Args({4, 2, 1, 0, 3, 5})
-    ->Args({4, 2, 1, 3, 3, 5})
-    ->Args({4, 2, 1, 0, 2, 5})
-    ->Args({4, 2, 1, 3, 2, 5})
+    ->Args({4, 2, 1, 0, 3, 10, 1})
+    ->Args({4, 2, 1, 3, 3, 10, 1})
+    ->Args({4, 2, 1, 0, 2, 10, 1})
+    ->Args({4, 2, 1, 3, 2, 10, 1})
+    ->Args({4, 2, 1, 0, 5, 5, 1})
+    ->Args({4, 2, 1, 3, 5, 5, 1})
+    ->Args({4, 2, 1, 0, 3, 5, 1})
+    ->Args({4, 2, 1, 3, 3, 5, 1})
+    ->Args({4, 2, 1, 0, 2, 5, 1})
+    ->Args({4, 2, 1, 3, 2, 5, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
