@@ -27,6 +27,7 @@ TEST(PipelineOptions, StagesAndKeys) {
 }
 
 TEST(PipelineOptions, BadValuesNameTheKey) {
+  // The message starts with the full key, named once ("nonrigid.x", not "nonrigid.nonrigid.x").
   auto expect_error = [](const std::string& assignment, const std::string& key) {
     PipelineOptions o;
     OptionSet set;
@@ -36,15 +37,29 @@ TEST(PipelineOptions, BadValuesNameTheKey) {
       set.Check();
       FAIL() << assignment << " accepted";
     } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+      const std::string what = e.what();
+      EXPECT_EQ(what.find(key), 0u) << what;
+      const std::string stage = key.substr(0, key.find('.') + 1);
+      EXPECT_EQ(what.find(stage + stage), std::string::npos) << what;
     }
   };
-  expect_error("contact.exit_threshold=0.001", "exit_threshold");
-  expect_error("object.min_inlier_fraction=1.5", "min_inlier_fraction");
-  expect_error("actor.rule=colour", "rule");
-  expect_error("actor.seed_pixel=1,2,3", "seed_pixel");
-  expect_error("run.end_frame=0", "end_frame");
-  expect_error("object.no_such_key=1", "no_such_key");
+  expect_error("contact.exit_threshold=0.001", "contact.exit_threshold");
+  expect_error("object.min_inlier_fraction=1.5", "object.min_inlier_fraction");
+  expect_error("object.extend_min_step=0", "object.extend_min_step");
+  expect_error("actor.rule=colour", "actor.rule");
+  expect_error("actor.seed_pixel=1,2,3", "actor.seed_pixel");
+  expect_error("run.end_frame=0", "run.end_frame");
+  expect_error("nonrigid.occlusion_margin=-1", "nonrigid.occlusion_margin");
+  expect_error("nonrigid.projective_search_radius=65", "nonrigid.projective_search_radius");
+  PipelineOptions o;
+  OptionSet set;
+  BindOptions(set, o);
+  try {
+    set.Set("object.no_such_key=1");
+    FAIL() << "unknown key accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("object.no_such_key"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

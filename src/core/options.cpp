@@ -158,7 +158,9 @@ void OptionSet::Check() const {
     try {
       s.check();
     } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(s.name + "." + e.what());
+      // Some stages' checks already name their keys in full ("nonrigid.x", for direct callers).
+      const std::string what = e.what(), prefix = s.name + ".";
+      throw std::invalid_argument(what.compare(0, prefix.size(), prefix) == 0 ? what : prefix + what);
     }
   }
 }
