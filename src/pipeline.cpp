@@ -94,7 +94,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
   out.labels.assign(model.size(), 0);
   for (int i : out.actor.actor_indices) out.labels[i] = 1;
   for (size_t c = 0; c < out.contact.interactions.size(); ++c) {
-    ContactInterval& ci = out.contact.interactions[c];
+    const ContactInterval& ci = out.contact.interactions[c];
     ObjectMotionInput in;
     in.trajectories = &traj;
     in.is_actor = &out.actor.is_actor;
