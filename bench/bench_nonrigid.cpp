@@ -12,8 +12,8 @@
 
 #include <cmath>
 #include <map>
-#include <tuple>
 #include <memory>
+#include <tuple>
 
 #include "registration/nonrigid_icp.h"
 #include "tests/registration_test_scene.h"
