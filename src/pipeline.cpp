@@ -235,6 +235,11 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
     progress.Finish();
     res.trajectories = std::move(tr.trajectories);
     res.tracking = SummarizeTracking(tr.frames);
+    // Frames that stop at the update cap are within the budget, not converged: say how many.
+    std::ostringstream s;
+    s << "tracking: " << tr.frames.size() << " frames, " << res.tracking["converged_frames"].get<long>()
+      << " converged, the others stopped at nonrigid.max_icp_iterations = " << options.nonrigid.max_icp_iterations;
+    LogInfo(s.str());
   }
   res.stage_seconds.emplace_back("tracking", sw.seconds());
 
