@@ -49,11 +49,12 @@ namespace {
 // object.extend_while_moving: interval c of `contact` ends where its object stops moving (before
 // the next interval), if that is later; the new frames get the object's motion and the last
 // contact point carried along with it.
-void ExtendWhileObjectMoves(const PointTrajectories& traj, size_t c, const PipelineOptions& options,
-                            ContactResult* contact, ObjectMotionResult* obj, std::ostringstream* log) {
+void ExtendWhileObjectMoves(const PointTrajectories& traj, const std::vector<double>& timestamps, size_t c,
+                            const PipelineOptions& options, ContactResult* contact, ObjectMotionResult* obj,
+                            std::ostringstream* log) {
   ContactInterval& ci = contact->interactions[c];
   const int last = c + 1 < contact->interactions.size() ? contact->interactions[c + 1].onset - 1 : traj.frames - 1;
-  const int end = LastMovingFrame(traj, obj->segment, ci.offset, last, options.object.extend_min_step);
+  const int end = LastMovingFrame(traj, obj->segment, ci.offset, last, options.object.extend_min_speed, timestamps);
   if (end <= ci.offset) return;
   ExtendObjectMotion(traj, ci.onset, end, options.object, options.run.seed + 7919ul * (c + 1), obj);
   const Eigen::Isometry3d back = obj->motion[ci.offset - ci.onset].inverse();
@@ -67,7 +68,8 @@ void ExtendWhileObjectMoves(const PointTrajectories& traj, size_t c, const Pipel
 
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
                                         int image_height, const PipelineOptions& options, const Camera* camera,
-                                        const FrameDepthSource& depth, const FrameCloudSource& frame_cloud) {
+                                        const FrameDepthSource& depth, const FrameCloudSource& frame_cloud,
+                                        const std::vector<double>& timestamps) {
   if (traj.points != static_cast<int>(model.size()))
     throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(traj.points) + " trajectories for " +
                                 std::to_string(model.size()) + " model points");
@@ -119,7 +121,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
       out.static_contacts.push_back(static_cast<int>(c));
       continue;
     }
-    if (options.object.extend_while_moving && obj.moved) ExtendWhileObjectMoves(traj, c, options, &out.contact, &obj, &s);
+    if (options.object.extend_while_moving && obj.moved) ExtendWhileObjectMoves(traj, timestamps, c, options, &out.contact, &obj, &s);
     LogInfo(s.str());
     out.interactions.push_back(static_cast<int>(c));
     const int k = static_cast<int>(out.objects.size()) + 1;
@@ -248,7 +250,7 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
     return BackProjectFrame(sequence.ReadFrame(first + f), sequence.camera(), options.frames);
   };
   res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options,
-                                     &res.camera, depth, frame_cloud);
+                                     &res.camera, depth, frame_cloud, res.timestamps);
   for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
 
   sw.reset();

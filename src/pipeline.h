@@ -80,11 +80,13 @@ using FrameCloudSource = std::function<PointCloud(int frame)>;
 /// Actor segmentation, contact detection and object segmentation + motion on a model and its
 /// trajectories (frame 0 = the model). image_width/height bound the seed pixel. Frame indices
 /// in the result are trajectory frames. With a camera and frame sources the object stage may
-/// use the frames (object.frame_evidence, object.refine_poses_on_frames).
+/// use the frames (object.frame_evidence, object.refine_poses_on_frames); `timestamps` (one per
+/// trajectory frame [s], empty: 30 fps) time object.extend_while_moving.
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& trajectories, int image_width,
                                         int image_height, const PipelineOptions& options,
                                         const Camera* camera = nullptr, const FrameDepthSource& depth = {},
-                                        const FrameCloudSource& frame_cloud = {});
+                                        const FrameCloudSource& frame_cloud = {},
+                                        const std::vector<double>& timestamps = {});
 
 struct PipelineResult {
   std::string sequence_folder;

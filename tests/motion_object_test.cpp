@@ -443,15 +443,21 @@ TEST(ObjectMotion, InteractionLastsWhileTheObjectMoves) {
   ObjectMotionResult r = SegmentObject(in);
   ASSERT_EQ(r.segment, s.moving);
   const int last = s.traj.frames - 1;
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.001), s.offset);
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, 19, 0.001), 19);                 // the next one starts at 20
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, s.offset, last, 0.001), s.offset);  // at rest after 25
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 2, last, 0.001), 2);                // at rest before onset
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.02), 15);               // steps are 13 mm
+  // Steps of 13 mm per frame: 0.4 m/s at 30 fps (the default without timestamps), 0.13 m/s at 10.
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.03), s.offset);
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, 19, 0.03), 19);                 // the next one starts at 20
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, s.offset, last, 0.03), s.offset);  // at rest after 25
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 2, last, 0.03), 2);                // at rest before onset
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.3), s.offset);
+  std::vector<double> ten_fps(s.traj.frames);
+  for (int t = 0; t < s.traj.frames; ++t) ten_fps[t] = t / 10.0;
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.3, ten_fps), 15);       // too slow at 10 fps
+  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.1, ten_fps), s.offset);
+  EXPECT_THROW(LastMovingFrame(s.traj, r.segment, 15, last, 0.03, {0.0, 0.1}), std::invalid_argument);
   ExtendObjectMotion(s.traj, s.onset, s.offset, ObjectMotionOptions{}, 11, &r);
   ASSERT_EQ(r.residual_rms.size(), r.motion.size());
   ExpectPoses(s, r, 1e-3, 1e-5);
-  EXPECT_THROW(LastMovingFrame(s.traj, r.segment, 15, last + 1, 0.001), std::invalid_argument);
+  EXPECT_THROW(LastMovingFrame(s.traj, r.segment, 15, last + 1, 0.03), std::invalid_argument);
 }
 
 TEST(ObjectMotion, ConsistentInliersRule) {

@@ -37,20 +37,24 @@ void ObjectMotionOptions::Check() const {
   CheckPositive("refine_max_correction", refine_max_correction);
   CheckRange("refine_min_constraint", refine_min_constraint, 0.0, 1.0);
   CheckRange("refine_max_color_difference", refine_max_color_difference, 0.0, 2.0);
-  CheckPositive("extend_min_step", extend_min_step);
+  CheckPositive("extend_min_speed", extend_min_speed);
 }
 
 int LastMovingFrame(const PointTrajectories& traj, const std::vector<int>& segment, int offset, int last,
-                    double min_step) {
+                    double min_speed, const std::vector<double>& timestamps) {
   if (offset < 0 || offset >= traj.frames || last >= traj.frames)
     throw std::invalid_argument("LastMovingFrame: frames " + std::to_string(offset) + ".." + std::to_string(last) +
                                 " outside the " + std::to_string(traj.frames) + " trajectory frames");
+  if (!timestamps.empty() && static_cast<int>(timestamps.size()) != traj.frames)
+    throw std::invalid_argument("LastMovingFrame: " + std::to_string(timestamps.size()) + " timestamps for " +
+                                std::to_string(traj.frames) + " trajectory frames");
   if (segment.empty()) return offset;
   int end = offset;
   for (int t = offset + 1; t <= last; ++t) {
+    const double dt = timestamps.empty() ? 1.0 / 30.0 : timestamps[t] - timestamps[t - 1];
     double step = 0;
     for (int i : segment) step += (traj.at(t, i) - traj.at(t - 1, i)).norm();
-    if (step / static_cast<double>(segment.size()) < min_step) break;
+    if (step / static_cast<double>(segment.size()) < min_speed * dt) break;
     end = t;
   }
   return end;

@@ -67,7 +67,7 @@ struct ObjectMotionOptions {
   /// (before the next interaction), with poses by RANSAC + Umeyama on the segment and the
   /// contact point carried along with the object.
   bool extend_while_moving = false;
-  double extend_min_step = 0.001;      ///< the segment moves while its mean step between frames is at least this [m per frame]
+  double extend_min_speed = 0.03;      ///< the segment moves while its mean speed between frames is at least this [m/s]
 
   template <class F>
   void ForEachField(F&& f) {
@@ -95,7 +95,7 @@ struct ObjectMotionOptions {
     f("refine_max_correction", refine_max_correction, "pose refinement: largest accepted change of a segment point [m]");
     f("refine_max_color_difference", refine_max_color_difference, "pose refinement: reject pairs whose chromaticity differs by more (0 = off)");
     f("extend_while_moving", extend_while_moving, "the interaction lasts while the object keeps moving after the contact's end");
-    f("extend_min_step", extend_min_step, "the object moves while its mean step between frames is at least this [m per frame]");
+    f("extend_min_speed", extend_min_speed, "the object moves while its mean speed between frames is at least this [m/s]");
     f("refine_min_constraint", refine_min_constraint, "pose refinement: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
   }
   void Check() const;
@@ -147,10 +147,11 @@ struct ObjectMotionResult {
 ObjectMotionResult SegmentObject(const ObjectMotionInput& input, const ObjectMotionOptions& options = {});
 
 /// The last frame in (offset, last] through which the segment has kept moving since `offset`:
-/// every step from frame t - 1 to t (the mean displacement of its points) at least `min_step`;
-/// `offset` when the first step after it is smaller.
+/// every step from frame t - 1 to t (the mean displacement of its points) at least `min_speed`
+/// times the time between the frames (`timestamps`, one per trajectory frame [s]; empty: 30
+/// fps); `offset` when the first step after it is smaller.
 int LastMovingFrame(const PointTrajectories& trajectories, const std::vector<int>& segment, int offset, int last,
-                    double min_step);
+                    double min_speed, const std::vector<double>& timestamps = {});
 
 /// Appends to `result`'s per-frame arrays (motion, inlier counts, residuals) the frames after
 /// its last one through `new_offset`: seeded RANSAC + Umeyama on the segment, onset -> t (the
