@@ -121,7 +121,8 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
       out.static_contacts.push_back(static_cast<int>(c));
       continue;
     }
-    if (options.object.extend_while_moving && obj.moved) ExtendWhileObjectMoves(traj, timestamps, c, options, &out.contact, &obj, &s);
+    if (options.object.extend_while_moving && obj.moved)
+      ExtendWhileObjectMoves(traj, timestamps, c, options, &out.contact, &obj, &s);
     LogInfo(s.str());
     out.interactions.push_back(static_cast<int>(c));
     const int k = static_cast<int>(out.objects.size()) + 1;
