@@ -4,6 +4,7 @@
 // (TUM layout) and gives the exact trajectories of any model (points of frame 0 assigned to the
 // box they lie on), so the stages after tracking can be checked end to end.
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -98,6 +99,16 @@ struct BoxScene {
 /// A cabinet with a drawer front pulled out by a thin arm: the arm approaches (frames 0..10),
 /// touches the drawer front at frame 10, pulls it 0.15 m towards the camera (10..18), lets go
 /// and withdraws (18..). Boxes: 0 wall, 1 cabinet, 2 drawer, 3 arm.
+/// The drawer scene's arm at frame t: a smooth 10-frame reach to the drawer front, `pull_z` with
+/// the drawer, then withdrawn towards the camera by `withdraw` per frame after frame `release`.
+inline Eigen::Vector3f ArmOffset(int t, float pull_z, int release, float withdraw) {
+  const float reach = std::clamp(t / 10.0f, 0.f, 1.f);
+  const float s2 = reach * reach * (3 - 2 * reach);  // smooth approach
+  Eigen::Vector3f o(-0.3f * s2, 0, 0.114f * s2 + pull_z);
+  if (t > release) o.z() -= withdraw * (t - release);
+  return o;
+}
+
 inline BoxScene DrawerScene() {
   BoxScene s;
   s.camera.width = 320;
@@ -115,13 +126,7 @@ inline BoxScene DrawerScene() {
   s.boxes.push_back(drawer);
   // The arm: 6 mm thick, its front face visible; back face touches the drawer at frame 10.
   Box arm{{0.32f, -0.03f, 1.10f}, {0.75f, 0.0f, 1.106f}, {0.88f, 0.67f, 0.55f}};
-  arm.offset = [pull](int t) {
-    const float reach = std::clamp(t / 10.0f, 0.f, 1.f);
-    const float s2 = reach * reach * (3 - 2 * reach);  // smooth approach
-    Eigen::Vector3f o(-0.3f * s2, 0, 0.114f * s2 + pull(t));
-    if (t > 18) o.z() -= 0.02f * (t - 18);  // withdraw towards the camera
-    return o;
-  };
+  arm.offset = [pull](int t) { return ArmOffset(t, pull(t), 18, 0.02f); };
   s.boxes.push_back(arm);
   return s;
 }

@@ -237,13 +237,7 @@ TEST(PipelineRunScenes, NoInteractionIsAValidResult) {
 TEST(PipelineRunScenes, TouchingWithoutMovingIsNotAnInteraction) {
   test::BoxScene s = test::DrawerScene();
   s.boxes[2].offset = [](int) { return Eigen::Vector3f::Zero(); };  // the drawer is stuck
-  s.boxes[3].offset = [](int t) {
-    const float reach = std::clamp(t / 10.0f, 0.f, 1.f);
-    const float s2 = reach * reach * (3 - 2 * reach);
-    Eigen::Vector3f o(-0.3f * s2, 0, 0.114f * s2);
-    if (t > 18) o.z() -= 0.02f * (t - 18);
-    return o;
-  };
+  s.boxes[3].offset = [](int t) { return test::ArmOffset(t, 0.f, 18, 0.02f); };
   const std::string seq = TempFolder("stuck");
   s.Write(seq);
   const RgbdSequenceReader reader(seq);
@@ -268,13 +262,7 @@ TEST(PipelineRunScenes, InteractionLastsWhileTheObjectMoves) {
   s.frames = 28;
   auto pull = [](int t) { return -0.15f * std::clamp((t - 10) / 12.0f, 0.f, 1.f); };
   s.boxes[2].offset = [pull](int t) { return Eigen::Vector3f(0, 0, pull(t)); };
-  s.boxes[3].offset = [pull](int t) {
-    const float reach = std::clamp(t / 10.0f, 0.f, 1.f);
-    const float s2 = reach * reach * (3 - 2 * reach);
-    Eigen::Vector3f o(-0.3f * s2, 0, 0.114f * s2 + pull(std::min(t, 15)));
-    if (t > 15) o.z() -= 0.03f * (t - 15);
-    return o;
-  };
+  s.boxes[3].offset = [pull](int t) { return test::ArmOffset(t, pull(std::min(t, 15)), 15, 0.03f); };
   const std::string seq = TempFolder("coasting");
   s.Write(seq);
   const RgbdSequenceReader reader(seq);

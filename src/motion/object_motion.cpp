@@ -40,6 +40,21 @@ void ObjectMotionOptions::Check() const {
   CheckPositive("extend_min_speed", extend_min_speed);
 }
 
+namespace {
+
+// One frame's motion (onset -> frame) by RANSAC with the stage's budget and threshold, seeded
+// per frame, so that frames run in any order on any thread count.
+RansacRigidResult FrameMotionRansac(const std::vector<Eigen::Vector3f>& src, const std::vector<Eigen::Vector3f>& dst,
+                                    const ObjectMotionOptions& options, unsigned long seed, int frame) {
+  RigidRansacOptions ro;
+  ro.max_iterations = options.ransac_iterations;
+  ro.inlier_threshold = options.ransac_threshold;
+  ro.seed = seed + 0x9E3779B97F4A7C15ull * static_cast<unsigned long>(frame);
+  return EstimateRigidRansac(src, dst, ro);
+}
+
+}  // namespace
+
 int LastMovingFrame(const PointTrajectories& traj, const std::vector<int>& segment, int offset, int last,
                     double min_speed, const std::vector<double>& timestamps) {
   if (offset < 0 || offset >= traj.frames || last >= traj.frames)
@@ -75,11 +90,7 @@ void ExtendObjectMotion(const PointTrajectories& traj, int onset, int new_offset
   for (int f = 0; f < added; ++f) {
     std::vector<Eigen::Vector3f> dst(src.size());
     for (size_t k = 0; k < src.size(); ++k) dst[k] = traj.at(first + f, res->segment[k]);
-    RigidRansacOptions ro;
-    ro.max_iterations = options.ransac_iterations;
-    ro.inlier_threshold = options.ransac_threshold;
-    ro.seed = seed + 0x9E3779B97F4A7C15ull * static_cast<unsigned long>(first + f);  // per frame: thread-count invariant
-    fits[f] = EstimateRigidRansac(src, dst, ro);
+    fits[f] = FrameMotionRansac(src, dst, options, seed, first + f);
   }
   for (int f = 0; f < added; ++f) {
     const int t = first + f;
@@ -414,11 +425,7 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     const int t = on + f;
     std::vector<Eigen::Vector3f> dst(res.cluster.size());
     for (size_t k = 0; k < res.cluster.size(); ++k) dst[k] = traj.at(t, res.cluster[k]);
-    RigidRansacOptions ro;
-    ro.max_iterations = options.ransac_iterations;
-    ro.inlier_threshold = options.ransac_threshold;
-    ro.seed = frame_seed + 0x9E3779B97F4A7C15ull * static_cast<unsigned long>(f);
-    const RansacRigidResult rr = EstimateRigidRansac(src, dst, ro);
+    const RansacRigidResult rr = FrameMotionRansac(src, dst, options, frame_seed, f);
     if (!rr.success) failed[f] = 1;
     const Eigen::Isometry3f T = rr.T_dst_src.cast<float>();
     res.motion[f] = rr.T_dst_src;

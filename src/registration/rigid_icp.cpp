@@ -9,6 +9,7 @@
 #include "registration/nonrigid_icp.h"
 
 namespace cmx {
+
 void RigidIcpOptions::Check() const {
   CheckRange("rigid_icp.max_iterations", max_iterations, 1, 10000);
   CheckNonNegative("rigid_icp.point_to_point_weight", point_to_point_weight);
