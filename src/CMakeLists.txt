@@ -28,6 +28,7 @@ set(CMX_CONTACT_SOURCES
 )
 set(CMX_MOTION_SOURCES
   motion/object_motion.cpp
+  motion/object_tracking.cpp
 )
 set(CMX_ROBOT_SOURCES
   robot/articulation.cpp

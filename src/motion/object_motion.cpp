@@ -36,6 +36,12 @@ void ObjectMotionOptions::Check() const {
   CheckRange("refine_min_pairs", refine_min_pairs, 0.0, 1.0);
   CheckPositive("refine_max_correction", refine_max_correction);
   CheckRange("refine_min_constraint", refine_min_constraint, 0.0, 1.0);
+  CheckPositive("track_grow_spacing", track_grow_spacing);
+  CheckNonNegative("track_grow_distance", track_grow_distance);
+  CheckNonNegative("track_clear_distance", track_clear_distance);
+  CheckRange("track_min_constraint", track_min_constraint, 0.0, 1.0);
+  CheckRange("track_min_pairs", track_min_pairs, 6, 100000000);
+  CheckRange("track_max_points", track_max_points, 10, 100000000);
   CheckRange("refine_max_color_difference", refine_max_color_difference, 0.0, 2.0);
   CheckPositive("extend_min_speed", extend_min_speed);
 }
@@ -488,7 +494,9 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   }
 
   // 6. Optional pose refinement on the frames.
-  if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
+  if (options.track_on_frames)
+    TrackObjectOnFrames(in, options, &res);
+  else if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
     RefinePosesOnFrames(in, options, rng, &res);
 
   // Residuals and displacement of the segment under the final motions.

@@ -68,6 +68,23 @@ struct ObjectMotionOptions {
   /// contact point carried along with the object.
   bool extend_while_moving = false;
   double extend_min_speed = 0.03;      ///< the segment moves while its mean speed between frames is at least this [m/s]
+  /// Object tracking on the frames (needs the frames' clouds; replaces the refinement): per
+  /// frame, rigid point-to-plane ICP of an object model to the frame, from the trajectories'
+  /// pose and from the previous frame's; the start with more pairs wins (the refine_* ICP
+  /// settings). The model starts as the segment and grows by the frame surface the object
+  /// turns into view (next to the posed model, its colour, clear of everything else tracked),
+  /// so a pitcher turned over is still tracked by the side the frame-0 model never saw.
+  bool track_on_frames = false;
+  double track_grow_spacing = 0.005;   ///< the model gains at most one point per cell of this size [m]
+  double track_grow_distance = 0.01;   ///< a frame point within this of the posed model may join it [m]
+  double track_clear_distance = 0.015; ///< ... unless a tracked point not in the segment is within this [m]
+  /// Update only the pose directions the pairs constrain (eigenvalue ratio, as
+  /// refine_min_constraint): a pitcher's spin about its own axis is fixed by its handle alone.
+  /// Pitcher 320x240, median rotation error: 0 -> 0.68 deg but turned 160 deg wrong in its
+  /// last 20 frames; 0.02 -> 1.05 deg; 0.15 -> 1.92 deg (the trajectories' 1.87).
+  double track_min_constraint = 0.02;
+  int track_min_pairs = 30;            ///< fewer ICP pairs: the trajectories' pose stands for that frame
+  int track_max_points = 20000;        ///< the model grows to at most this many points
 
   template <class F>
   void ForEachField(F&& f) {
@@ -96,6 +113,13 @@ struct ObjectMotionOptions {
     f("refine_max_color_difference", refine_max_color_difference, "pose refinement: reject pairs whose chromaticity differs by more (0 = off)");
     f("extend_while_moving", extend_while_moving, "the interaction lasts while the object keeps moving after the contact's end");
     f("extend_min_speed", extend_min_speed, "the object moves while its mean speed between frames is at least this [m/s]");
+    f("track_on_frames", track_on_frames, "track the object by rigid ICP of a growing object model to each frame");
+    f("track_grow_spacing", track_grow_spacing, "object tracking: model cell size [m]");
+    f("track_grow_distance", track_grow_distance, "object tracking: frame points within this of the posed model may join it [m]");
+    f("track_clear_distance", track_clear_distance, "object tracking: ... unless another tracked point is within this [m]");
+    f("track_min_constraint", track_min_constraint, "object tracking: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
+    f("track_min_pairs", track_min_pairs, "object tracking: least ICP pairs for a tracked pose");
+    f("track_max_points", track_max_points, "object tracking: largest model");
     f("refine_min_constraint", refine_min_constraint, "pose refinement: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
   }
   void Check() const;
@@ -130,6 +154,8 @@ struct ObjectMotionResult {
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
   int refined_frames = 0;                        ///< frames whose pose the frames refined
   int extended_frames = 0;                       ///< frames added after the contact's end by ExtendObjectMotion
+  int tracked_frames = 0;                        ///< frames whose pose the object tracking set (track_on_frames)
+  int grown_points = 0;                          ///< points the object tracking added to its model
   /// Per frame onset..offset: the object's motion relative to onset in the camera frame,
   /// p_t = motion[t - onset] * p_onset (identity at onset).
   std::vector<Eigen::Isometry3d> motion;
@@ -158,6 +184,11 @@ int LastMovingFrame(const PointTrajectories& trajectories, const std::vector<int
 /// inlier counts are then the segment's, not the background's).
 void ExtendObjectMotion(const PointTrajectories& trajectories, int onset, int new_offset,
                         const ObjectMotionOptions& options, unsigned long seed, ObjectMotionResult* result);
+
+/// options.track_on_frames (step 6 of SegmentObject): replaces result->motion[1..] by the poses
+/// of a rigid ICP of a growing object model to each frame (in.frame_cloud), frame by frame.
+/// Needs in.frame_cloud and in.normals and a segment of 10 points or more; otherwise nothing.
+void TrackObjectOnFrames(const ObjectMotionInput& input, const ObjectMotionOptions& options, ObjectMotionResult* result);
 
 /// Intersection rule on a per-frame inlier table: item i is kept when inlier[t][i] holds in at
 /// least ceil(fraction * frames) of the frames (fraction 1: all). Returns kept items, ascending.

@@ -1,0 +1,156 @@
+// object.track_on_frames: the object's poses by rigid ICP of a growing object model to each
+// frame (see TrackObjectOnFrames in object_motion.h).
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <unordered_set>
+#include <vector>
+
+#include "core/log.h"
+#include "motion/object_motion.h"
+#include "registration/kdtree.h"
+#include "registration/nonrigid_icp.h"
+#include "registration/rigid_icp.h"
+
+namespace cmx {
+namespace {
+
+// Occupancy of cubic cells of the object model (object coordinates): where the model already
+// has a point, a frame point adds nothing.
+class VoxelSet {
+ public:
+  explicit VoxelSet(double size) : inv_(1.0 / size) {}
+  // True when the cell was empty (it is now taken).
+  bool Insert(const Eigen::Vector3f& p) { return cells_.insert(Key(p)).second; }
+  bool Contains(const Eigen::Vector3f& p) const { return cells_.count(Key(p)) > 0; }
+
+ private:
+  int64_t Key(const Eigen::Vector3f& p) const {
+    // 21 bits per axis: +-1 km at 1 mm cells, far beyond any scene.
+    auto c = [&](float v) { return (static_cast<int64_t>(std::floor(v * inv_)) + (1 << 20)) & ((1 << 21) - 1); };
+    return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+  }
+  double inv_;
+  std::unordered_set<int64_t> cells_;
+};
+
+}  // namespace
+
+void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions& options, ObjectMotionResult* res) {
+  const PointTrajectories& traj = *in.trajectories;
+  const int on = in.onset, frames = static_cast<int>(res->motion.size());
+  if (!in.frame_cloud || !in.normals || res->segment.size() < 10 || frames < 2) return;
+  const bool with_colors = in.colors && in.colors->size() == static_cast<size_t>(traj.points);
+  // The object model in object coordinates (the camera frame at onset): the segment, then the
+  // frames' new surface.
+  PointCloud model;
+  VoxelSet occupied(options.track_grow_spacing);
+  for (int i : res->segment) {
+    const Eigen::Vector3f p = traj.at(on, i);
+    occupied.Insert(p);
+    model.points.push_back(p);
+    model.normals.push_back((*in.normals)[i]);
+    if (with_colors) model.colors.push_back((*in.colors)[i]);
+  }
+  // Everything tracked that is not the object (actor, other background): frame points near it
+  // are not the object's new surface.
+  std::vector<uint8_t> in_segment(traj.points, 0);
+  for (int i : res->segment) in_segment[i] = 1;
+  std::vector<int> others;
+  for (int i = 0; i < traj.points; ++i)
+    if (!in_segment[i]) others.push_back(i);
+
+  RigidIcpOptions ro;
+  ro.max_iterations = options.refine_iterations;
+  ro.max_distance = options.refine_max_distance;
+  ro.point_to_point_weight = 0;  // as the refinement: pure point-to-plane
+  ro.min_constraint_ratio = options.track_min_constraint;
+  ro.max_chromaticity_difference = options.refine_max_color_difference;
+  const float grow2 = static_cast<float>(options.track_grow_distance * options.track_grow_distance);
+  const float clear2 = static_cast<float>(options.track_clear_distance * options.track_clear_distance);
+  const float max_c2 = static_cast<float>(options.refine_max_color_difference * options.refine_max_color_difference);
+  const float min_cos = 0.5f;  // the ICP's 60 degree normal test
+  Eigen::Isometry3d previous = Eigen::Isometry3d::Identity(), before_previous = previous;
+  for (int f = 1; f < frames; ++f) {
+    const int t = on + f;
+    const PointCloud target = in.frame_cloud(t);
+    // Starts: the previous frame's pose, and the previous frame's moved on by the last step
+    // (constant velocity: a pitcher turns a few degrees per frame). The trajectories' pose only
+    // where it agrees with them within refine_max_correction: on a box or a cylinder a pose
+    // turned far away can fit more pairs (its top face fits at any turn), so the tracker keeps
+    // its own identity, as the refinement does.
+    const Eigen::Isometry3d ahead = previous * before_previous.inverse() * previous;
+    std::vector<Eigen::Isometry3d> starts = {previous, ahead};
+    double apart = 0;
+    for (int i : res->segment) {
+      const Eigen::Vector3d x = traj.at(on, i).cast<double>();
+      apart = std::max(apart, (res->motion[f] * x - ahead * x).norm());
+    }
+    if (apart <= options.refine_max_correction) starts.push_back(res->motion[f]);
+    std::vector<RigidIcpResult> tried;
+    for (const Eigen::Isometry3d& start : starts) {
+      try {
+        tried.push_back(RegisterRigidIcp(model, target, ro, start));
+      } catch (const std::invalid_argument& e) {
+        LogWarning("object tracking: no pose at frame " + std::to_string(t) + ": " + e.what());
+        break;
+      }
+    }
+    // Among the results with nearly the most pairs (a lagging pose keeps almost as many), the
+    // closest fit.
+    RigidIcpResult best;
+    best.correspondences = -1;
+    int most = 0;
+    for (const RigidIcpResult& r : tried) most = std::max(most, r.correspondences);
+    for (const RigidIcpResult& r : tried)
+      if (r.correspondences >= 0.9 * most && (best.correspondences < 0 || r.rmse < best.rmse)) best = r;
+    // Too few pairs (the object hidden, out of view): the trajectories' pose stands.
+    before_previous = previous;
+    if (best.correspondences < options.track_min_pairs) {
+      previous = res->motion[f];
+      continue;
+    }
+    // Re-orthonormalized: the constant-velocity start multiplies three poses per frame, so
+    // rounding in the rotations would grow geometrically over a long interaction.
+    Eigen::Isometry3d T = best.T_target_source;
+    T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+    res->motion[f] = T;
+    previous = T;
+    ++res->tracked_frames;
+    if (static_cast<int>(model.size()) >= options.track_max_points) continue;
+
+    // Growth: frame points next to the posed model (within track_grow_distance), in an empty
+    // cell, with the nearest model point's colour and facing, and clear of everything else
+    // tracked. Serial and in frame order: the same model on any thread count.
+    std::vector<Eigen::Vector3f> posed(model.size()), other_pts(others.size());
+    const Eigen::Isometry3f Tf = T.cast<float>();
+    for (size_t k = 0; k < model.size(); ++k) posed[k] = Tf * model.points[k];
+    for (size_t k = 0; k < others.size(); ++k) other_pts[k] = traj.at(t, others[k]);
+    const PointKdTree model_tree(posed);
+    std::unique_ptr<PointKdTree> other_tree;
+    if (!other_pts.empty()) other_tree = std::make_unique<PointKdTree>(other_pts);
+    const Eigen::Isometry3f Tinv = Tf.inverse();
+    const Eigen::Matrix3f R = Tf.linear();
+    const bool colors = with_colors && target.colors.size() == target.size();
+    const size_t before = model.size();
+    for (size_t k = 0; k < target.size() && static_cast<int>(model.size()) < options.track_max_points; ++k) {
+      const Eigen::Vector3f& y = target.points[k];
+      const int m = model_tree.Nearest(y, grow2);
+      if (m < 0) continue;
+      const Eigen::Vector3f local = Tinv * y;
+      if (occupied.Contains(local)) continue;
+      if ((R * model.normals[m]).dot(target.normals[k]) < min_cos) continue;
+      if (colors && (Chromaticity(target.colors[k]) - Chromaticity(model.colors[m])).squaredNorm() > max_c2) continue;
+      if (other_tree && other_tree->Nearest(y, clear2) >= 0) continue;
+      occupied.Insert(local);
+      model.points.push_back(local);
+      model.normals.push_back(R.transpose() * target.normals[k]);
+      if (with_colors) model.colors.push_back(colors ? target.colors[k] : model.colors[m]);
+    }
+    res->grown_points += static_cast<int>(model.size() - before);
+  }
+}
+
+}  // namespace cmx

@@ -1,0 +1,143 @@
+// object.track_on_frames: a box turned 120 degrees about its vertical axis, whose frame-0
+// faces turn out of view, tracked by rigid ICP of a growing model to ray-cast frames while the
+// trajectories' poses are lost (they never move).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "motion/object_motion.h"
+#include "registration_test_scene.h"
+
+namespace cmx {
+namespace {
+
+using testscene::Rect;
+
+constexpr int kFrames = 61;  // 3 degrees per frame
+constexpr double kTurnDeg = 180.0;
+const Eigen::Vector3d kBoxCentre(0.0, 0.12, 1.0);  // below the optical axis: its top is seen
+
+// The box's motion at frame t: a turn about the vertical (camera y) axis through its centre.
+Eigen::Isometry3d BoxMotion(int t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(kTurnDeg * M_PI / 180.0 * t / (kFrames - 1), Eigen::Vector3d::UnitY()).toRotationMatrix();
+  T.translation() = kBoxCentre - T.linear() * kBoxCentre;
+  return T;
+}
+
+// The six faces of a box with half sizes h, placed by T (id 1).
+void AddBox(const Eigen::Vector3d& h, const Eigen::Isometry3d& T, const Eigen::Vector3f& color, std::vector<Rect>* rects) {
+  const Eigen::Vector3d ex(2 * h.x(), 0, 0), ey(0, 2 * h.y(), 0), ez(0, 0, 2 * h.z()), lo = -h;
+  const std::vector<Rect> faces = {
+      {lo, ex, ey, color, 1}, {lo + ez, ex, ey, color, 1},  // front, back
+      {lo, ez, ey, color, 1}, {lo + ex, ez, ey, color, 1},  // left, right
+      {lo, ex, ez, color, 1}, {lo + ey, ex, ez, color, 1},  // top (y down), bottom
+  };
+  for (const Rect& f : faces) rects->push_back(testscene::Transformed(f, T));
+}
+
+// A 0.2 x 0.1 x 0.16 m box with a smaller box on its top, turned 45 degrees against it (so at
+// any turn two non-parallel vertical faces are in view: a single face seen head-on would leave
+// a slide along it unobserved), in one colour, the whole turned 25 degrees at frame 0 and moved
+// by BoxMotion(t); a static back wall (id 2) behind.
+std::vector<Rect> BoxScene(int t) {
+  const Eigen::Vector3f color(0.80f, 0.35f, 0.20f);
+  auto yaw = [](double deg, const Eigen::Vector3d& at) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    T.translation() = at;
+    return T;
+  };
+  const Eigen::Isometry3d body = BoxMotion(t) * yaw(25.0, kBoxCentre);
+  std::vector<Rect> rects;
+  AddBox({0.10, 0.05, 0.08}, body, color, &rects);
+  AddBox({0.04, 0.03, 0.04}, body * yaw(45.0, {0.04, -0.08, 0.0}), color, &rects);
+  rects.push_back({{-1.5, -1.2, 1.6}, {3.0, 0, 0}, {0, 2.4, 0}, {0.6f, 0.6f, 0.55f}, 2});
+  return rects;
+}
+
+// Per frame: the estimated pose's rotation error [deg] and the box centre's error [mm].
+struct Tracked {
+  ObjectMotionResult result;
+  std::vector<double> rotation_deg, centre_mm;
+};
+
+Tracked Track(int max_points) {
+  Camera cam = testscene::SmallCamera();  // at half its resolution, 160 x 120: a short test
+  cam.width /= 2;
+  cam.height /= 2;
+  cam.fx /= 2;
+  cam.fy /= 2;
+  cam.cx = (cam.width - 1) / 2.0;
+  cam.cy = (cam.height - 1) / 2.0;
+  const testscene::Rendered first = testscene::Render(BoxScene(0), cam);
+  const int n = static_cast<int>(first.cloud.size());
+  // Trajectories lost from the start: every model point stays where frame 0 saw it.
+  PointTrajectories traj(kFrames, n);
+  for (int t = 0; t < kFrames; ++t)
+    for (int i = 0; i < n; ++i) traj.at(t, i) = first.cloud.points[i];
+  const std::vector<uint8_t> is_actor(n, 0);
+  ObjectMotionInput in;
+  in.trajectories = &traj;
+  in.is_actor = &is_actor;
+  in.onset = 0;
+  in.offset = kFrames - 1;
+  in.normals = &first.cloud.normals;
+  in.colors = &first.cloud.colors;
+  in.frame_cloud = [&](int t) { return testscene::Render(BoxScene(t), cam).cloud; };
+  Tracked out;
+  ObjectMotionResult& r = out.result;
+  for (int i = 0; i < n; ++i)
+    if (first.ids[i] == 1) r.segment.push_back(i);
+  r.motion.assign(kFrames, Eigen::Isometry3d::Identity());
+  ObjectMotionOptions o;
+  o.track_on_frames = true;
+  o.track_max_points = max_points;
+  TrackObjectOnFrames(in, o, &r);
+  for (int t = 0; t < kFrames; ++t) {
+    const Eigen::Isometry3d error = r.motion[t] * BoxMotion(t).inverse();
+    out.rotation_deg.push_back(Eigen::AngleAxisd(error.linear()).angle() * 180.0 / M_PI);
+    out.centre_mm.push_back(1e3 * (r.motion[t] * kBoxCentre - kBoxCentre).norm());  // the turn keeps it
+  }
+  return out;
+}
+
+double Worst(const std::vector<double>& v, int last) { return *std::max_element(v.begin(), v.begin() + last + 1); }
+
+TEST(ObjectTracking, GrowingModelFollowsSurfaceTheFirstFrameNeverSaw) {
+  const Tracked grown = Track(20000);
+  const Tracked fixed = Track(10);  // the model never grows beyond the segment
+  // Through 144 degrees (frame 48). Beyond, at this resolution, the growing model stalls too
+  // (the two boxes' back faces come into view edge-on, a few pixels wide).
+  const int last = 48;
+  std::printf("box turned to %.0f deg: worst rotation / centre error %.2f deg / %.2f mm with the growing model "
+              "(+%d points), %.2f deg / %.2f mm with the frame-0 model\n",
+              kTurnDeg * last / (kFrames - 1), Worst(grown.rotation_deg, last), Worst(grown.centre_mm, last),
+              grown.result.grown_points, Worst(fixed.rotation_deg, last), Worst(fixed.centre_mm, last));
+  EXPECT_EQ(grown.result.tracked_frames, kFrames - 1);
+  EXPECT_GT(grown.result.grown_points, 500);
+  EXPECT_EQ(fixed.result.grown_points, 0);
+  EXPECT_LT(Worst(grown.rotation_deg, last), 0.5);
+  EXPECT_LT(Worst(grown.centre_mm, last), 6.0);
+  EXPECT_GT(Worst(fixed.centre_mm, last), 15.0);
+  // Rotations stay rotations over the 60 frames (the constant-velocity start multiplies poses).
+  for (const Eigen::Isometry3d& T : grown.result.motion)
+    EXPECT_LT((T.linear().transpose() * T.linear() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+}
+
+TEST(ObjectTracking, BadOptionsAreRejected) {
+  ObjectMotionOptions o;
+  o.track_grow_spacing = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = ObjectMotionOptions{};
+  o.track_min_pairs = 2;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = ObjectMotionOptions{};
+  o.track_min_constraint = 1.5;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cmx
