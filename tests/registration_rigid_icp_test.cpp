@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "registration/kdtree.h"
 #include "registration/rigid_icp.h"
 #include "tests/registration_test_scene.h"
 
@@ -29,6 +30,12 @@ TEST(RigidIcp, RecoversARigidMotion) {
   EXPECT_TRUE(r.converged);
   EXPECT_LT(rot_err, 0.05);
   EXPECT_LT(worst, 0.5e-3);
+  // A shared kd-tree over the target gives the same answer; one over another cloud is an error.
+  const PointKdTree tree(frame.cloud.points);
+  const RigidIcpResult shared = RegisterRigidIcp(model.cloud, frame.cloud, o, Eigen::Isometry3d::Identity(), &tree);
+  EXPECT_TRUE(shared.T_target_source.isApprox(r.T_target_source, 1e-12));
+  const PointKdTree other(model.cloud.points);
+  EXPECT_THROW(RegisterRigidIcp(model.cloud, frame.cloud, o, Eigen::Isometry3d::Identity(), &other), std::invalid_argument);
 }
 
 TEST(RigidIcp, IdentityStaysOnAConvergedInput) {

@@ -78,9 +78,9 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     const PointCloud target = in.frame_cloud(t);
     // Starts: the previous frame's pose, and the previous frame's moved on by the last step
     // (constant velocity: a pitcher turns a few degrees per frame). The trajectories' pose only
-    // where it agrees with them within refine_max_correction: on a box or a cylinder a pose
-    // turned far away can fit more pairs (its top face fits at any turn), so the tracker keeps
-    // its own identity, as the refinement does.
+    // where it agrees with the latter within refine_max_correction: on a box or a cylinder a
+    // pose turned far away can fit more pairs (its top face fits at any turn), so the tracker
+    // keeps its own identity, as the refinement does.
     const Eigen::Isometry3d ahead = previous * before_previous.inverse() * previous;
     std::vector<Eigen::Isometry3d> starts = {previous, ahead};
     double apart = 0;
@@ -88,15 +88,14 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
       const Eigen::Vector3d x = traj.at(on, i).cast<double>();
       apart = std::max(apart, (res->motion[f] * x - ahead * x).norm());
     }
-    if (apart <= options.refine_max_correction) starts.push_back(res->motion[f]);
+    const bool from_trajectories = apart <= options.refine_max_correction;
+    if (from_trajectories) starts.push_back(res->motion[f]);
     std::vector<RigidIcpResult> tried;
-    for (const Eigen::Isometry3d& start : starts) {
-      try {
-        tried.push_back(RegisterRigidIcp(model, target, ro, start));
-      } catch (const std::invalid_argument& e) {
-        LogWarning("object tracking: no pose at frame " + std::to_string(t) + ": " + e.what());
-        break;
-      }
+    try {
+      const PointKdTree target_tree(target.points);  // one for all starts
+      for (const Eigen::Isometry3d& start : starts) tried.push_back(RegisterRigidIcp(model, target, ro, start, &target_tree));
+    } catch (const std::invalid_argument& e) {
+      LogWarning("object tracking: no pose at frame " + std::to_string(t) + ": " + e.what());
     }
     // Among the results with nearly the most pairs (a lagging pose keeps almost as many), the
     // closest fit.
@@ -106,6 +105,14 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     for (const RigidIcpResult& r : tried) most = std::max(most, r.correspondences);
     for (const RigidIcpResult& r : tried)
       if (r.correspondences >= 0.9 * most && (best.correspondences < 0 || r.rmse < best.rmse)) best = r;
+    // The trajectories' start when it fits as well (rmse within 10 % + 0.1 mm): the directions
+    // the frame leaves free (a panel's slide in its plane) then keep the trajectories' values
+    // instead of the tracker's accumulated ones. Without this (the closest fit only): door
+    // 320x240 mean ADD 4.5 -> 8.3 mm.
+    if (from_trajectories && tried.size() == 3) {
+      const RigidIcpResult& r = tried[2];
+      if (r.correspondences >= 0.9 * most && r.rmse <= 1.1 * best.rmse + 1e-4) best = r;
+    }
     // Too few pairs (the object hidden, out of view): the trajectories' pose stands.
     before_previous = previous;
     if (best.correspondences < options.track_min_pairs) {

@@ -3,6 +3,9 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
 
 #include "core/check.h"
 #include "registration/kdtree.h"
@@ -22,12 +25,17 @@ void RigidIcpOptions::Check() const {
 }
 
 RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
-                                const Eigen::Isometry3d& initial) {
+                                const Eigen::Isometry3d& initial, const PointKdTree* target_tree) {
   options.Check();
   CheckRegistrationCloud(source, "rigid ICP source");
   CheckRegistrationCloud(target, "rigid ICP target");
   const int n = static_cast<int>(source.size());
-  PointKdTree tree(target.points);
+  std::unique_ptr<PointKdTree> own;
+  if (!target_tree) own = std::make_unique<PointKdTree>(target.points);
+  const PointKdTree& tree = target_tree ? *target_tree : *own;
+  if (tree.size() != static_cast<int>(target.size()))
+    throw std::invalid_argument("rigid ICP: the target's kd-tree has " + std::to_string(tree.size()) + " points, the target " +
+                                std::to_string(target.size()));
   // Linearize about the source centroid (small lever arms keep the 6x6 system well scaled).
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& p : source.points) c += p.cast<double>();

@@ -46,9 +46,13 @@ struct RigidIcpResult {
   double rmse = 0;          ///< point-to-plane RMS of the last iteration's pairs [m]
 };
 
+class PointKdTree;
+
 /// Point-to-plane ICP of `source` to `target` (target normals), from `initial`. Throws
-/// std::invalid_argument on degenerate clouds (see CheckRegistrationCloud).
+/// std::invalid_argument on degenerate clouds (see CheckRegistrationCloud). `target_tree`:
+/// a kd-tree over target.points, to share one between several starts (null: built here).
 RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options = {},
-                                const Eigen::Isometry3d& initial = Eigen::Isometry3d::Identity());
+                                const Eigen::Isometry3d& initial = Eigen::Isometry3d::Identity(),
+                                const PointKdTree* target_tree = nullptr);
 
 }  // namespace cmx
