@@ -383,9 +383,9 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["frame_evidence_added"] = o.evidence_added;
     e["frame_evidence_removed"] = o.evidence_removed;
     e["poses_refined_frames"] = o.refined_frames;
-    e["extended_frames"] = o.extended_frames;
-    e["tracked_frames"] = o.tracked_frames;  // object.track_on_frames
-    e["tracked_model_grown_points"] = o.grown_points;  // object.extend_while_moving: frames after the contact's end
+    e["extended_frames"] = o.extended_frames;  // object.extend_while_moving: frames after the contact's end
+    e["tracked_frames"] = o.tracked_frames;    // object.track_on_frames: frames it posed
+    e["tracked_model_grown_points"] = o.grown_points;
     e["contact_point_onset"] = Vec3(ci.points.front());
     e["T_cam_local"] = Pose16(o.T_cam_local);
     e["residual_rms"] = o.residual_rms;

@@ -412,6 +412,8 @@ TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {
   in.normals = &normals;
   ObjectMotionOptions plain, refined;
   plain.refine_poses_on_frames = false;
+  plain.track_on_frames = false;  // the refinement runs only without the object tracking
+  refined = plain;
   refined.refine_poses_on_frames = true;
   const ObjectMotionResult a = SegmentObject(in, plain), b = SegmentObject(in, refined);
   EXPECT_EQ(a.refined_frames, 0);

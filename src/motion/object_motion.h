@@ -52,7 +52,7 @@ struct ObjectMotionOptions {
   /// Pose refinement on the frames (needs the frames' clouds): per frame, rigid point-to-plane
   /// ICP of the segment (at onset) to the frame, from the trajectory-based pose and from the
   /// previous frame's refined pose; the start with more pairs wins. The poses then follow the
-  /// frames instead of the tracker's lag.
+  /// frames instead of the tracker's lag. Not with track_on_frames, which replaces it.
   bool refine_poses_on_frames = false;
   int refine_max_points = 3000;        ///< segment points used (seeded subsample beyond)
   int refine_iterations = 10;          ///< ICP iterations per start
@@ -69,11 +69,13 @@ struct ObjectMotionOptions {
   bool extend_while_moving = false;
   double extend_min_speed = 0.03;      ///< the segment moves while its mean speed between frames is at least this [m/s]
   /// Object tracking on the frames (needs the frames' clouds; replaces the refinement): per
-  /// frame, rigid point-to-plane ICP of an object model to the frame, from the trajectories'
-  /// pose and from the previous frame's; the start with more pairs wins (the refine_* ICP
-  /// settings). The model starts as the segment and grows by the frame surface the object
-  /// turns into view (next to the posed model, its colour, clear of everything else tracked),
-  /// so a pitcher turned over is still tracked by the side the frame-0 model never saw.
+  /// frame, rigid point-to-plane ICP of an object model to the frame, from the previous frame's
+  /// pose, from it moved on at constant velocity, and from the trajectories' pose where that
+  /// agrees (refine_max_correction); among the fits with nearly the most pairs the closest, the
+  /// trajectories' on a near tie (the refine_* ICP settings otherwise). The model starts as the
+  /// segment and grows by the frame surface the object turns into view (next to the posed
+  /// model, its colour and facing, clear of everything else tracked), so a pitcher turned over
+  /// is still tracked by the side and bottom the frame-0 model never saw. docs/pipeline.md.
   bool track_on_frames = false;
   double track_grow_spacing = 0.005;   ///< the model gains at most one point per cell of this size [m]
   double track_grow_distance = 0.01;   ///< a frame point within this of the posed model may join it [m]
