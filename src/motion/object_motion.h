@@ -81,10 +81,11 @@ struct ObjectMotionOptions {
   double track_grow_distance = 0.01;   ///< a frame point within this of the posed model may join it [m]
   double track_clear_distance = 0.015; ///< ... unless a tracked point not in the segment is within this [m]
   /// Update only the pose directions the pairs constrain (eigenvalue ratio, as
-  /// refine_min_constraint): a pitcher's spin about its own axis is fixed by its handle alone.
-  /// Pitcher 320x240, median rotation error: 0 -> 0.68 deg but turned 160 deg wrong in its
-  /// last 20 frames; 0.02 -> 1.05 deg; 0.15 -> 1.92 deg (the trajectories' 1.87).
-  double track_min_constraint = 0.02;
+  /// refine_min_constraint). A turning pitcher's tilt is weakly constrained while it shows the
+  /// camera little more than its bottom: median rotation error at 320x240 0.70 deg at 0.005,
+  /// 1.58 at 0.02, 1.92 at 0.15; at 0 it jumps by up to 53 deg a frame (99-102). A textureless
+  /// box's in-plane slides are fixed only by its outline: 1 mm at 0.02, 7 mm at 0.005.
+  double track_min_constraint = 0.005;
   int track_min_pairs = 30;            ///< fewer ICP pairs: the trajectories' pose stands for that frame
   int track_max_points = 20000;        ///< the model grows to at most this many points
 
