@@ -7,6 +7,8 @@
 //    interaction (optionally: inlier in at least a fraction of the frames); points it rejects
 //    that follow the motion far more closely than they stay put are added back;
 // 3. optionally the frames' depth decides where the two hypotheses differ (frame evidence).
+// 4. optionally the poses come from the frames: a rigid refinement of the segment, or the
+//    object tracked by a rigid model grown from the frames (object_tracking.cpp).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
