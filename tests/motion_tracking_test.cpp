@@ -64,7 +64,8 @@ struct Tracked {
   std::vector<double> rotation_deg, centre_mm;
 };
 
-Tracked Track(int max_points) {
+// max_points: the model's cap (10: no growth); dropouts: frames whose cloud is empty.
+Tracked Track(int max_points, const std::vector<int>& dropouts = {}) {
   Camera cam = testscene::SmallCamera();  // at half its resolution, 160 x 120: a short test
   cam.width /= 2;
   cam.height /= 2;
@@ -86,7 +87,10 @@ Tracked Track(int max_points) {
   in.offset = kFrames - 1;
   in.normals = &first.cloud.normals;
   in.colors = &first.cloud.colors;
-  in.frame_cloud = [&](int t) { return testscene::Render(BoxScene(t), cam).cloud; };
+  in.frame_cloud = [&](int t) {
+    if (std::find(dropouts.begin(), dropouts.end(), t) != dropouts.end()) return PointCloud{};
+    return testscene::Render(BoxScene(t), cam).cloud;
+  };
   Tracked out;
   ObjectMotionResult& r = out.result;
   for (int i = 0; i < n; ++i)
@@ -127,6 +131,19 @@ TEST(ObjectTracking, GrowingModelFollowsSurfaceTheFirstFrameNeverSaw) {
   // Rotations stay rotations over the 60 frames (the constant-velocity start multiplies poses).
   for (const Eigen::Isometry3d& T : grown.result.motion)
     EXPECT_LT((T.linear().transpose() * T.linear() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+}
+
+// Frames without depth (a dropout) keep the trajectories' pose; the tracker goes on from its
+// last pose at its velocity and picks the box up again.
+TEST(ObjectTracking, FramesWithoutDepthKeepTheTrajectoriesPose) {
+  const std::vector<int> dropouts = {20, 21};
+  const Tracked r = Track(20000, dropouts);
+  EXPECT_EQ(r.result.tracked_frames, kFrames - 1 - static_cast<int>(dropouts.size()));
+  for (int t : dropouts) EXPECT_TRUE(r.result.motion[t].isApprox(Eigen::Isometry3d::Identity()));  // the trajectories'
+  double worst_after = 0;
+  for (int t = 22; t <= 48; ++t) worst_after = std::max(worst_after, r.rotation_deg[t]);
+  std::printf("dropout at frames 20-21: worst rotation error over frames 22-48 %.2f deg\n", worst_after);
+  EXPECT_LT(worst_after, 0.5);
 }
 
 TEST(ObjectTracking, BadOptionsAreRejected) {

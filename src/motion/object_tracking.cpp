@@ -72,16 +72,19 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
   const float clear2 = static_cast<float>(options.track_clear_distance * options.track_clear_distance);
   const float max_c2 = static_cast<float>(options.refine_max_color_difference * options.refine_max_color_difference);
   const float min_cos = 0.5f;  // the ICP's 60 degree normal test
-  Eigen::Isometry3d previous = Eigen::Isometry3d::Identity(), before_previous = previous;
+  // The last tracked pose, the motion per frame before it, and the frames since.
+  Eigen::Isometry3d previous = Eigen::Isometry3d::Identity(), velocity = previous;
+  int since = 1;
   for (int f = 1; f < frames; ++f) {
     const int t = on + f;
     const PointCloud target = in.frame_cloud(t);
-    // Starts: the previous frame's pose, and the previous frame's moved on by the last step
-    // (constant velocity: a pitcher turns a few degrees per frame). The trajectories' pose only
-    // where it agrees with the latter within refine_max_correction: on a box or a cylinder a
-    // pose turned far away can fit more pairs (its top face fits at any turn), so the tracker
-    // keeps its own identity, as the refinement does.
-    const Eigen::Isometry3d ahead = previous * before_previous.inverse() * previous;
+    // Starts: the last tracked pose, and it moved on at its velocity (a pitcher turns a few
+    // degrees per frame) over the frames since. The trajectories' pose only where it agrees
+    // with the latter within refine_max_correction: on a box or a cylinder a pose turned far
+    // away can fit more pairs (its top face fits at any turn), so the tracker keeps its own
+    // identity, as the refinement does.
+    Eigen::Isometry3d ahead = previous;
+    for (int k = 0; k < since; ++k) ahead = velocity * ahead;
     std::vector<Eigen::Isometry3d> starts = {previous, ahead};
     double apart = 0;
     for (int i : res->segment) {
@@ -113,18 +116,20 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
       const RigidIcpResult& r = tried[2];
       if (r.correspondences >= 0.9 * most && r.rmse <= 1.1 * best.rmse + 1e-4) best = r;
     }
-    // Too few pairs (the object hidden, out of view): the trajectories' pose stands.
-    before_previous = previous;
+    // Too few pairs (the object hidden, out of view, a frame without depth): the trajectories'
+    // pose stands for this frame; the tracker goes on from its last pose.
     if (best.correspondences < options.track_min_pairs) {
-      previous = res->motion[f];
+      ++since;
       continue;
     }
-    // Re-orthonormalized: the constant-velocity start multiplies three poses per frame, so
+    // Re-orthonormalized: the constant-velocity start multiplies poses every frame, so
     // rounding in the rotations would grow geometrically over a long interaction.
     Eigen::Isometry3d T = best.T_target_source;
     T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
     res->motion[f] = T;
+    if (since == 1) velocity = T * previous.inverse();  // after a gap the old one stays
     previous = T;
+    since = 1;
     ++res->tracked_frames;
     if (static_cast<int>(model.size()) >= options.track_max_points) continue;
 
