@@ -22,8 +22,7 @@ namespace {
 class VoxelSet {
  public:
   explicit VoxelSet(double size) : inv_(1.0 / size) {}
-  // True when the cell was empty (it is now taken).
-  bool Insert(const Eigen::Vector3f& p) { return cells_.insert(Key(p)).second; }
+  void Insert(const Eigen::Vector3f& p) { cells_.insert(Key(p)); }
   bool Contains(const Eigen::Vector3f& p) const { return cells_.count(Key(p)) > 0; }
 
  private:
@@ -112,8 +111,8 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     // the frame leaves free (a panel's slide in its plane) then keep the trajectories' values
     // instead of the tracker's accumulated ones. Without this (the closest fit only): door
     // 320x240 mean ADD 4.5 -> 8.3 mm.
-    if (from_trajectories && tried.size() == 3) {
-      const RigidIcpResult& r = tried[2];
+    if (from_trajectories && tried.size() == starts.size()) {
+      const RigidIcpResult& r = tried.back();  // the trajectories' start is the last
       if (r.correspondences >= 0.9 * most && r.rmse <= 1.1 * best.rmse + 1e-4) best = r;
     }
     // Too few pairs (the object hidden, out of view, a frame without depth): the trajectories'
