@@ -1,6 +1,7 @@
 // Contact intervals from scripted distance curves (exact onsets/offsets, flicker ignored), and
 // distances / contact points from constructed trajectories.
 #include <gtest/gtest.h>
+#include <limits>
 
 #include "contact/contact_detection.h"
 
@@ -63,9 +64,43 @@ TEST(ContactIntervals, SeveralInteractionsAndEdges) {
   EXPECT_EQ(ContactIntervals(d, o), (Intervals{{15, 20}}));
 }
 
+// A hand's tracked distance: an approach at 5 mm a frame that crosses the generous enter
+// threshold before it arrives, a hold at 16-18 mm (the back of the hand), a retreat.
+std::vector<float> ApproachHoldRetreat() {
+  std::vector<float> d(40, 0.1f);
+  for (int t = 0; t <= 10; ++t) d[t] = 0.066f - 0.005f * t;   // frame 10: 16 mm, first held
+  for (int t = 11; t <= 25; ++t) d[t] = (t % 2) ? 0.018f : 0.016f;
+  for (int t = 26; t <= 39; ++t) d[t] = 0.018f + 0.005f * (t - 25);  // frame 26: 23 mm
+  return d;
+}
+
+TEST(ContactIntervals, EndsRefinedToTheDistanceHeldInContact) {
+  ContactOptions o;  // defaults: enter 3 cm, exit 3.5 cm, hold margin 6 mm
+  const std::vector<float> d = ApproachHoldRetreat();
+  // The hysteresis alone: from the first frame under 30 mm (8: 26 mm) to the last under 35 (28).
+  o.refine_ends = false;
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{8, 28}}));
+  // Refined: within 6 mm of the median held distance (18 mm): frames 9 (21 mm) to 26 (23 mm).
+  o.refine_ends = true;
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{9, 26}}));
+  o.hold_margin = 0.002;  // only the hold itself
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{10, 25}}));
+}
+
+TEST(ContactIntervals, RefinedEndsIgnoreFramesWithoutDistance) {
+  ContactOptions o;
+  std::vector<float> d = ApproachHoldRetreat();
+  d[9] = std::numeric_limits<float>::quiet_NaN();  // a frame the tracker could not measure
+  d[26] = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{10, 25}}));
+}
+
 TEST(ContactIntervals, RejectsBadOptions) {
   ContactOptions o = Thresholds();
   o.exit_threshold = 0.005;  // below enter
+  EXPECT_THROW(ContactIntervals({0.1f}, o), std::invalid_argument);
+  o = Thresholds();
+  o.hold_margin = 0;
   EXPECT_THROW(ContactIntervals({0.1f}, o), std::invalid_argument);
 }
 

@@ -17,6 +17,7 @@ void ContactOptions::Check() const {
                                 ", got " + std::to_string(exit_threshold) + ")");
   CheckPositive("min_frames", min_frames);
   CheckNonNegative("max_gap_frames", max_gap_frames);
+  CheckPositive("hold_margin", hold_margin);
   CheckOneOf("point", point, {"centroid", "closest_pair"});
   CheckNonNegative("point_band", point_band);
 }
@@ -45,7 +46,24 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
     else
       merged.push_back(r);
   }
-  // 3. Minimum duration (a one-frame touch is noise).
+  // 3. The ends where the distance comes within hold_margin of the one held in contact (the
+  // interval's median). Why: the tracked hand points are the back of the hand, so the distance
+  // that means "touching" depends on the hand, the view and the tracker's lag (15-25 mm measured);
+  // a fixed threshold generous enough to fire everywhere fires 1-3 frames early on the approach.
+  // The approach's last few millimetres, relative to the grasp, do not depend on those.
+  if (options.refine_ends)
+    for (auto& m : merged) {
+      std::vector<double> held;
+      for (int t = m.first; t <= m.second; ++t)
+        if (std::isfinite(distance[t])) held.push_back(distance[t]);
+      if (held.empty()) continue;
+      std::nth_element(held.begin(), held.begin() + held.size() / 2, held.end());
+      const double limit = held[held.size() / 2] + options.hold_margin;
+      auto within = [&](int t) { return std::isfinite(distance[t]) && distance[t] <= limit; };
+      while (!within(m.first)) ++m.first;  // stops at the median frame at the latest
+      while (!within(m.second)) --m.second;
+    }
+  // 4. Minimum duration (a one-frame touch is noise).
   std::vector<std::pair<int, int>> out;
   for (const auto& m : merged)
     if (m.second - m.first + 1 >= options.min_frames) out.push_back(m);

@@ -16,6 +16,8 @@ struct ContactOptions {
   double exit_threshold = 0.035;   ///< and ends when it rises above [m] (>= enter_threshold)
   int min_frames = 3;              ///< intervals shorter than this are dropped [frames]
   int max_gap_frames = 1;          ///< intervals separated by at most this many frames are merged [frames]
+  bool refine_ends = true;         ///< move each interval's ends to where the hand reaches (leaves) the distance it holds
+  double hold_margin = 0.006;      ///< refine_ends: in contact while within this of the interval's median distance [m]
   std::string point = "closest_pair";  ///< contact point: "closest_pair" midpoint | "centroid" of the closest background points
   double point_band = 0.005;       ///< centroid: background points within (min distance + band) of the actor [m]
 
@@ -25,6 +27,8 @@ struct ContactOptions {
     f("exit_threshold", exit_threshold, "contact ends above this distance [m] (>= enter_threshold)");
     f("min_frames", min_frames, "shortest interval kept [frames]");
     f("max_gap_frames", max_gap_frames, "gaps up to this long are merged [frames]");
+    f("refine_ends", refine_ends, "ends at the first/last frame within hold_margin of the interval's median distance");
+    f("hold_margin", hold_margin, "refine_ends: margin above the median distance held in contact [m]");
     f("point", point, "contact point: centroid | closest_pair");
     f("point_band", point_band, "centroid: band above the minimum distance [m]");
   }
@@ -52,8 +56,9 @@ struct ContactResult {
   std::vector<ContactInterval> interactions;  ///< in time order
 };
 
-/// The interval logic alone, on a per-frame distance curve: hysteresis, gap merging, then the
-/// minimum duration. Returns inclusive [onset, offset] pairs in time order.
+/// The interval logic alone, on a per-frame distance curve: hysteresis, gap merging, the ends
+/// refined to the distance held in contact (refine_ends), then the minimum duration. Returns
+/// inclusive [onset, offset] pairs in time order.
 std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& distance, const ContactOptions& options = {});
 
 /// Per frame distances and contact points (kd-tree over the actor's points at frame t, queried
