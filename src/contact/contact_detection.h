@@ -2,7 +2,9 @@
 // Contact detection (paper §3.4): actor and background are in contact when the minimum distance
 // between their tracked points falls below a threshold. A hysteresis (enter below one
 // threshold, leave above a larger one), a minimum duration and the merging of short gaps keep
-// noise from flickering the state. Gives when (intervals) and where (a 3D point per frame).
+// noise from flickering the state; each interval's ends then move to where the distance comes
+// within a margin of the one held in contact. Gives when (intervals) and where (a 3D point per
+// frame).
 #include <Eigen/Core>
 #include <string>
 #include <vector>
