@@ -77,7 +77,9 @@ std::string* PipelineRun::seq_ = nullptr;
 
 TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
   const RgbdSequenceReader reader(*seq_);
-  const PipelineResult r = RunPipeline(reader, TestOptions(), ExactTracking(*scene_));
+  PipelineOptions from_trajectories = TestOptions();
+  from_trajectories.object.track_on_frames = false;  // the poses from the trajectories alone
+  const PipelineResult r = RunPipeline(reader, from_trajectories, ExactTracking(*scene_));
   const InteractionAnalysis& a = r.analysis;
   // Actor: exactly the arm's points, found by motion.
   EXPECT_EQ(a.actor.rule, "motion");
@@ -96,25 +98,34 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
   // exact trajectories.
   const ObjectMotionResult& o = a.objects[0];
   EXPECT_GE(IoU(o.segment, PointsOnBox(*scene_, r.model, 2)), 0.95);
-  auto expect_poses = [&](const ObjectMotionResult& obj, float max_translation_error) {
+  auto expect_poses = [&](const ObjectMotionResult& obj, float max_translation_error, double max_angle) {
     ASSERT_EQ(obj.motion.size(), 10u);
     for (int t = ci.onset; t <= ci.offset; ++t) {
       const Eigen::Vector3f truth = scene_->boxes[2].offset(t) - scene_->boxes[2].offset(ci.onset);
       const Eigen::Isometry3d& m = obj.motion[t - ci.onset];
       EXPECT_LT((m.translation().cast<float>() - truth).norm(), max_translation_error) << "frame " << t;
-      EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), 1e-3) << "frame " << t;
+      EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), max_angle) << "frame " << t;
     }
   };
   EXPECT_EQ(o.refined_frames, 0);
-  expect_poses(o, 1e-3f);
+  EXPECT_EQ(o.tracked_frames, 0);
+  expect_poses(o, 1e-3f, 1e-3);
   // Refined on the frames (object.refine_poses_on_frames): within 1.5 mm; the frame where the
   // arm lands on the front is 1.2 mm off (docs/pipeline.md).
-  PipelineOptions refined = TestOptions();
+  PipelineOptions refined = from_trajectories;
   refined.object.refine_poses_on_frames = true;
   const PipelineResult rr = RunPipeline(reader, refined, ExactTracking(*scene_));
   ASSERT_EQ(rr.analysis.objects.size(), 1u);
   EXPECT_GT(rr.analysis.objects[0].refined_frames, 0);
-  expect_poses(rr.analysis.objects[0], 1.5e-3f);
+  expect_poses(rr.analysis.objects[0], 1.5e-3f, 1e-3);
+  // Tracked on the frames (object.track_on_frames, the default): this flat, one-colour front
+  // is pinned in its plane only by its outline, whose normals the frames estimate across the
+  // 3 cm step to the cabinet: the frame where the arm lands slides 3.8 mm, 0.06 deg; the
+  // others keep the trajectories' pose (docs/pipeline.md). Lost tracking is centimetres off.
+  const PipelineResult rt = RunPipeline(reader, TestOptions(), ExactTracking(*scene_));
+  ASSERT_EQ(rt.analysis.objects.size(), 1u);
+  EXPECT_GT(rt.analysis.objects[0].tracked_frames, 0);
+  expect_poses(rt.analysis.objects[0], 5e-3f, 2e-3);
   // Labels: actor 1, object 2, the rest 0.
   for (int i : a.actor.actor_indices) EXPECT_EQ(a.labels[i], 1);
   for (int i : o.segment) EXPECT_EQ(a.labels[i], 2);
@@ -267,6 +278,9 @@ TEST(PipelineRunScenes, InteractionLastsWhileTheObjectMoves) {
   s.Write(seq);
   const RgbdSequenceReader reader(seq);
   PipelineOptions opt = TestOptions();
+  // The extension's poses come from the (exact) trajectories; the object tracking would set
+  // the interval's own poses from the frames (its slide on this flat front: DrawerInteraction...).
+  opt.object.track_on_frames = false;
   const PipelineResult plain = RunPipeline(reader, opt, ExactTracking(s));
   ASSERT_EQ(plain.analysis.interactions.size(), 1u);
   const ContactInterval& cp = plain.analysis.contact.interactions[plain.analysis.interactions[0]];

@@ -77,8 +77,10 @@ struct ObjectMotionOptions {
   /// trajectories' on a near tie (the refine_* ICP settings otherwise). The model starts as the
   /// segment and grows by the frame surface the object turns into view (next to the posed
   /// model, its colour and facing, clear of everything else tracked), so a pitcher turned over
-  /// is still tracked by the side and bottom the frame-0 model never saw. docs/pipeline.md.
-  bool track_on_frames = false;
+  /// is still tracked by the side and bottom the frame-0 model never saw. On by default: mean
+  /// ADD lower in 12 of 13 measured cells (pitcher 320x240 26 -> 3 mm); its weakness, a flat
+  /// textureless front sliding a few mm in its plane, is in docs/pipeline.md.
+  bool track_on_frames = true;
   double track_grow_spacing = 0.005;   ///< the model gains at most one point per cell of this size [m]
   double track_grow_distance = 0.01;   ///< a frame point within this of the posed model may join it [m]
   double track_clear_distance = 0.015; ///< ... unless a tracked point not in the segment is within this [m]
