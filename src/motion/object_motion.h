@@ -54,7 +54,7 @@ struct ObjectMotionOptions {
   /// Pose refinement on the frames (needs the frames' clouds): per frame, rigid point-to-plane
   /// ICP of the segment (at onset) to the frame, from the trajectory-based pose and from the
   /// previous frame's refined pose; the start with more pairs wins. The poses then follow the
-  /// frames instead of the tracker's lag. Not with track_on_frames, which replaces it.
+  /// frames instead of the tracker's lag. Only with track_on_frames off (the tracking replaces it).
   bool refine_poses_on_frames = false;
   int refine_max_points = 3000;        ///< segment points used (seeded subsample beyond)
   int refine_iterations = 10;          ///< ICP iterations per start
