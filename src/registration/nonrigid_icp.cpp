@@ -316,7 +316,7 @@ struct NonRigidIcp::Impl {
   std::vector<EulerRotation> rot;  // R and its derivatives at theta, per point
   std::vector<Matrix3d> M;        // data block m m^T + w_point I (zero without a pair)
   std::vector<Matrix6d> Pinv;     // block-Jacobi preconditioner: inverse of the diagonal block
-  std::vector<Vector6d> Lambda;   // per point: diagonal damping (damping + LM lambda)
+  double diag_damping = 0;        // added to every diagonal entry: damping + LM lambda
   std::vector<Vector6d> theta_saved;
   std::vector<Matrix3d> Rbuf;     // rotations for energy evaluation
   double lm = 0;                  // current Levenberg-Marquardt factor
@@ -354,6 +354,7 @@ struct NonRigidIcp::Impl {
   std::vector<int> cpair_a, cpair_b, cpair_offsets, cpair_edges;
   std::vector<int> agg_pair_offsets, agg_pairs;
   std::vector<Vector3d> agg_centre;
+  std::vector<Vector3d> lever;     // per point: x_i - c_a, the arm of its aggregate's rotation
   Eigen::SparseMatrix<double> Ac;  // lower triangle
   std::vector<int> diag_index;     // 21 per aggregate (r >= c)
   std::vector<int> off_index;      // 36 per coarse pair: block (b, a), b > a
@@ -385,7 +386,6 @@ struct NonRigidIcp::Impl {
     rot.resize(n);
     M.resize(n);
     Pinv.resize(n);
-    Lambda.resize(n);
     theta_saved.resize(n);
     Rbuf.resize(n);
     s.resize(E);
@@ -536,6 +536,7 @@ struct NonRigidIcp::Impl {
     pair_bb.resize(np);
     pair_ba.resize(np);
     agg_centre.resize(na);
+    lever.resize(n);
     llt.analyzePattern(Ac);
     rc.setZero(6 * na);
     uc.setZero(6 * na);
@@ -581,6 +582,10 @@ struct NonRigidIcp::Impl {
       Vector3d c = Vector3d::Zero();
       for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) c += state.points[agg_members[k]].cast<double>();
       agg_centre[a] = c / static_cast<double>(agg_offsets[a + 1] - agg_offsets[a]);
+      for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) {
+        const int i = agg_members[k];
+        lever[i] = state.points[i].cast<double>() - agg_centre[a];
+      }
     }
   }
 
@@ -783,17 +788,21 @@ struct NonRigidIcp::Impl {
     for (int ch = 0; ch < echunks; ++ch) energy += partial_a[ch];
 
     // Stiffness into each point's gradient and diagonal block; block-Jacobi preconditioner.
-    const double lambda = opt.damping;
+    diag_damping = opt.damping + lm;
 #pragma omp parallel for schedule(static)
     for (int k = 0; k < n; ++k) {
-      Matrix6d H = Matrix6d::Zero();
-      H.bottomRightCorner<3, 3>() = M[k];
       Vector6d grad = Vector6d::Zero();
       const EulerRotation& er = rot[k];
       // Exact gradient: J_k^T S D = (sg sd_rot + G_k^T sd_t, sg sd_t), where
       // (G_k^T sd_t)_a = sd_t . (dR/da h) = <dR/da, sd_t h^T>: the outer products summed over the
       // point's edges first, the three derivatives applied once.
       Matrix3d outer = Matrix3d::Zero();
+      // Gauss-Newton block J0^T S J0 = [[S_r + G0^T S_t G0, sg G0^T S_t], [sg S_t G0, S_t]] with
+      // G0 v = v x h, i.e. G0 = [[0, hz, -hy], [-hz, 0, hx], [hy, -hx, 0]], summed entry by entry:
+      // G0^T S_t G0 is symmetric with 6 distinct entries, S_t G0 has a zero diagonal.
+      double t00 = 0, t11 = 0, t22 = 0, t01 = 0, t02 = 0, t12 = 0;  // sum of G0^T S_t G0
+      double c01 = 0, c02 = 0, c10 = 0, c12 = 0, c20 = 0, c21 = 0;  // sum of sg S_t G0
+      Vector6d sdiag = Vector6d::Zero();                             // sum of (S_r, S_t)
       for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
         const int e = graph.adjacent_edge[a];
         const double sg = graph.edge_i[e] == k ? 1.0 : -1.0;
@@ -802,24 +811,33 @@ struct NonRigidIcp::Impl {
         outer.noalias() += sde.tail<3>() * he.transpose();
         grad.head<3>() += sg * sde.head<3>();
         grad.tail<3>() += sg * sde.tail<3>();
-        // Gauss-Newton block J0^T S J0 = [[S_r + G0^T S_t G0, sg G0^T S_t], [sg S_t G0, S_t]].
-        Matrix3d G0;
-        G0 << 0, he.z(), -he.y(), -he.z(), 0, he.x(), he.y(), -he.x(), 0;  // G0 v = v x h
         const Vector6d& se = s[e];
-        const Eigen::DiagonalMatrix<double, 3> St(se[3], se[4], se[5]);
-        const Matrix3d StG0 = St * G0;
-        H.topLeftCorner<3, 3>() += G0.transpose() * StG0;
-        H.topLeftCorner<3, 3>().diagonal() += se.head<3>();
-        H.bottomLeftCorner<3, 3>() += sg * StG0;
-        H.topRightCorner<3, 3>() += sg * StG0.transpose();
-        H.bottomRightCorner<3, 3>().diagonal() += se.tail<3>();
+        sdiag += se;
+        const double hx = he.x(), hy = he.y(), hz = he.z(), s0 = se[3], s1 = se[4], s2 = se[5];
+        t00 += s1 * hz * hz + s2 * hy * hy;
+        t11 += s0 * hz * hz + s2 * hx * hx;
+        t22 += s0 * hy * hy + s1 * hx * hx;
+        t01 -= s2 * hx * hy;
+        t02 -= s1 * hx * hz;
+        t12 -= s0 * hy * hz;
+        c01 += sg * s0 * hz;
+        c02 -= sg * s0 * hy;
+        c10 -= sg * s1 * hz;
+        c12 += sg * s1 * hx;
+        c20 += sg * s2 * hy;
+        c21 -= sg * s2 * hx;
       }
+      Matrix6d H;
+      H.topLeftCorner<3, 3>() << t00, t01, t02, t01, t11, t12, t02, t12, t22;
+      H.bottomLeftCorner<3, 3>() << 0, c01, c02, c10, 0, c12, c20, c21, 0;
+      H.topRightCorner<3, 3>() = H.bottomLeftCorner<3, 3>().transpose();
+      H.bottomRightCorner<3, 3>() = M[k];
+      H.diagonal() += sdiag;
       grad[0] += er.dA.cwiseProduct(outer).sum();
       grad[1] += er.dB.cwiseProduct(outer).sum();
       grad[2] += er.dG.cwiseProduct(outer).sum();
       g.segment<6>(6 * k) += grad;
-      Lambda[k].setConstant(lambda + lm);
-      H.diagonal() += Lambda[k];
+      H.diagonal().array() += diag_damping;
       if (!InverseSpd6(H, &Pinv[k])) Pinv[k] = H.diagonal().cwiseMax(1e-12).cwiseInverse().asDiagonal();
     }
     return energy;
@@ -828,7 +846,7 @@ struct NonRigidIcp::Impl {
   // Matrix-free q = H v in two passes: per edge e = (i, j) the linearized residual change
   // w = J0_i v_i + J0_j v_j = (v_i,r - v_j,r, (v_i,r + v_j,r) x h + v_i,t - v_j,t), weighted by S_e
   // (computed once per edge, not once per end); then per point k
-  // (H v)_k = Lambda_k v_k + (0, M_k v_k,t) + sum_e J0_k^T S_e w_e, J0_k^T u = (sg u_r + h x u_t, sg u_t).
+  // (H v)_k = lambda v_k + (0, M_k v_k,t) + sum_e J0_k^T S_e w_e, J0_k^T u = (sg u_r + h x u_t, sg u_t).
   // The edge pass reads its vector in float (vf, a copy of v): it waits on these scattered loads.
   void EdgeProductsChunk(const Eigen::VectorXf& vf, int begin, int end) {
     for (int e = begin; e < end; ++e) {
@@ -853,7 +871,7 @@ struct NonRigidIcp::Impl {
     double dot = 0;
     for (int k = begin; k < end; ++k) {
       const Vector6d vk = v.segment<6>(6 * k);
-      Vector6d out = Lambda[k].cwiseProduct(vk);
+      Vector6d out = diag_damping * vk;
       out.tail<3>() += M[k] * vk.tail<3>();
       Eigen::Vector3f rot_sum = Eigen::Vector3f::Zero(), t_sum = Eigen::Vector3f::Zero();
       for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
@@ -891,23 +909,26 @@ struct NonRigidIcp::Impl {
   // B_i u = u x (x_i - c_a). Edges inside an aggregate contribute nothing (a rigid increment
   // leaves their linearized residual at zero); an edge between aggregates adds K^T S K with
   // K_k = J0_k P_k = [[sg I, 0], [G0 + sg B_k, sg I]].
-  void FactorCoarse(const PointCloud& state) {
+  void FactorCoarse() {
     coarse_ok = false;
     if (na == 0) return;
     double* val = Ac.valuePtr();
     const int np = static_cast<int>(cpair_a.size());
-    auto K_of = [&](int k, int e, double sg) {
-      const Vector3d& he = h[e];
-      Matrix3d G0;
-      G0 << 0, he.z(), -he.y(), -he.z(), 0, he.x(), he.y(), -he.x(), 0;
-      const Vector3d qv = state.points[k].cast<double>() - agg_centre[agg[k]];
-      Matrix3d B;  // B u = u x q
-      B << 0, qv.z(), -qv.y(), -qv.z(), 0, qv.x(), qv.y(), -qv.x(), 0;
-      Matrix6d K = Matrix6d::Zero();
-      K.topLeftCorner<3, 3>().diagonal().setConstant(sg);
-      K.bottomRightCorner<3, 3>().diagonal().setConstant(sg);
-      K.bottomLeftCorner<3, 3>() = G0 + sg * B;
-      return K;
+    // K_k's lower-left block is C_k v = v x c_k, c_k = h + sg_k (x_k - c_a): with S = diag(S_r, S_t),
+    // K_b^T S K_a = [[sg_a sg_b S_r + C_b^T S_t C_a, sg_a C_b^T S_t], [sg_b S_t C_a, sg_a sg_b S_t]],
+    // formed from 3x3 blocks (the 6x6 products would mostly multiply zeros).
+    auto cross_matrix = [](const Vector3d& c) {  // C v = v x c
+      Matrix3d C;
+      C << 0, c.z(), -c.y(), -c.z(), 0, c.x(), c.y(), -c.x(), 0;
+      return C;
+    };
+    auto add_block = [](const Matrix3d& Cb, const Matrix3d& StCa, const Vector6d& se, double sa, double sb,
+                        Matrix6d* out) {
+      out->topLeftCorner<3, 3>().noalias() += Cb.transpose() * StCa;
+      out->topLeftCorner<3, 3>().diagonal() += (sa * sb) * se.head<3>();
+      out->topRightCorner<3, 3>().noalias() += sa * (Cb.transpose() * se.tail<3>().asDiagonal());
+      out->bottomLeftCorner<3, 3>() += sb * StCa;
+      out->bottomRightCorner<3, 3>().diagonal() += (sa * sb) * se.tail<3>();
     };
 #pragma omp parallel for schedule(static)
     for (int k = 0; k < np; ++k) {
@@ -915,15 +936,15 @@ struct NonRigidIcp::Impl {
       for (int m = cpair_offsets[k]; m < cpair_offsets[k + 1]; ++m) {
         const int e = cpair_edges[m];
         const int i = graph.edge_i[e], j = graph.edge_j[e];
-        const Matrix6d Ki = K_of(i, e, 1.0), Kj = K_of(j, e, -1.0);
-        const Eigen::DiagonalMatrix<double, 6> S(s[e]);
         const bool i_in_a = agg[i] == cpair_a[k];
-        const Matrix6d& Ka = i_in_a ? Ki : Kj;
-        const Matrix6d& Kb = i_in_a ? Kj : Ki;
-        const Matrix6d SKa = S * Ka, SKb = S * Kb;
-        aa += Ka.transpose() * SKa;
-        bb += Kb.transpose() * SKb;
-        ba += Kb.transpose() * SKa;
+        const int ka = i_in_a ? i : j, kb = i_in_a ? j : i;
+        const double sa = i_in_a ? 1.0 : -1.0, sb = -sa;
+        const Vector6d& se = s[e];
+        const Matrix3d Ca = cross_matrix(h[e] + sa * lever[ka]), Cb = cross_matrix(h[e] + sb * lever[kb]);
+        const Matrix3d StCa = se.tail<3>().asDiagonal() * Ca, StCb = se.tail<3>().asDiagonal() * Cb;
+        add_block(Ca, StCa, se, sa, sa, &aa);
+        add_block(Cb, StCb, se, sb, sb, &bb);
+        add_block(Cb, StCa, se, sa, sb, &ba);
       }
       pair_aa[k] = aa;
       pair_bb[k] = bb;
@@ -936,15 +957,15 @@ struct NonRigidIcp::Impl {
       Matrix6d D = Matrix6d::Zero();
       for (int m = agg_offsets[a]; m < agg_offsets[a + 1]; ++m) {
         const int i = agg_members[m];
-        const Vector3d qv = state.points[i].cast<double>() - agg_centre[a];
+        const Vector3d& qv = lever[i];
         Matrix3d B;
         B << 0, qv.z(), -qv.y(), -qv.z(), 0, qv.x(), qv.y(), -qv.x(), 0;
         Matrix3d Mt = M[i];
-        Mt.diagonal() += Lambda[i].tail<3>();
-        // P^T diag(Lambda_rot, M + Lambda_t) P.
+        Mt.diagonal().array() += diag_damping;
+        // P^T diag(lambda I, M + lambda I) P.
         const Matrix3d MB = Mt * B;
         D.topLeftCorner<3, 3>() += B.transpose() * MB;
-        D.topLeftCorner<3, 3>().diagonal() += Lambda[i].head<3>();
+        D.topLeftCorner<3, 3>().diagonal().array() += diag_damping;
         D.topRightCorner<3, 3>() += MB.transpose();
         D.bottomLeftCorner<3, 3>() += MB;
         D.bottomRightCorner<3, 3>() += Mt;
@@ -971,6 +992,7 @@ struct NonRigidIcp::Impl {
         for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) {
           const int i = agg_members[k];
           const Vector3d rt = r.segment<3>(6 * i + 3);
+          // The lever from the state's floats, not from `lever`: the CG is bound by memory traffic.
           const Vector3d qv = state.points[i].cast<double>() - agg_centre[a];
           sum.head<3>() += r.segment<3>(6 * i) + qv.cross(rt);  // B^T r_t = q x r_t
           sum.tail<3>() += rt;
@@ -1149,7 +1171,7 @@ struct NonRigidIcp::Impl {
         it.energy = Assemble(state, frame);
         res.seconds_assembly += sa.seconds();
         Stopwatch sk;
-        FactorCoarse(state);
+        FactorCoarse();
         res.seconds_coarse += sk.seconds();
         Stopwatch sc;
         it.cg_iterations = ConjugateGradient(state, &it.cg_relative_residual);
