@@ -914,21 +914,18 @@ struct NonRigidIcp::Impl {
     if (na == 0) return;
     double* val = Ac.valuePtr();
     const int np = static_cast<int>(cpair_a.size());
-    // K_k's lower-left block is C_k v = v x c_k, c_k = h + sg_k (x_k - c_a): with S = diag(S_r, S_t),
-    // K_b^T S K_a = [[sg_a sg_b S_r + C_b^T S_t C_a, sg_a C_b^T S_t], [sg_b S_t C_a, sg_a sg_b S_t]],
-    // formed from 3x3 blocks (the 6x6 products would mostly multiply zeros).
-    auto cross_matrix = [](const Vector3d& c) {  // C v = v x c
-      Matrix3d C;
-      C << 0, c.z(), -c.y(), -c.z(), 0, c.x(), c.y(), -c.x(), 0;
-      return C;
-    };
-    auto add_block = [](const Matrix3d& Cb, const Matrix3d& StCa, const Vector6d& se, double sa, double sb,
-                        Matrix6d* out) {
-      out->topLeftCorner<3, 3>().noalias() += Cb.transpose() * StCa;
-      out->topLeftCorner<3, 3>().diagonal() += (sa * sb) * se.head<3>();
-      out->topRightCorner<3, 3>().noalias() += sa * (Cb.transpose() * se.tail<3>().asDiagonal());
-      out->bottomLeftCorner<3, 3>() += sb * StCa;
-      out->bottomRightCorner<3, 3>().diagonal() += (sa * sb) * se.tail<3>();
+    auto K_of = [&](int k, int e, double sg) {
+      const Vector3d& he = h[e];
+      Matrix3d G0;
+      G0 << 0, he.z(), -he.y(), -he.z(), 0, he.x(), he.y(), -he.x(), 0;
+      const Vector3d& qv = lever[k];
+      Matrix3d B;  // B u = u x q
+      B << 0, qv.z(), -qv.y(), -qv.z(), 0, qv.x(), qv.y(), -qv.x(), 0;
+      Matrix6d K = Matrix6d::Zero();
+      K.topLeftCorner<3, 3>().diagonal().setConstant(sg);
+      K.bottomRightCorner<3, 3>().diagonal().setConstant(sg);
+      K.bottomLeftCorner<3, 3>() = G0 + sg * B;
+      return K;
     };
 #pragma omp parallel for schedule(static)
     for (int k = 0; k < np; ++k) {
@@ -936,15 +933,15 @@ struct NonRigidIcp::Impl {
       for (int m = cpair_offsets[k]; m < cpair_offsets[k + 1]; ++m) {
         const int e = cpair_edges[m];
         const int i = graph.edge_i[e], j = graph.edge_j[e];
+        const Matrix6d Ki = K_of(i, e, 1.0), Kj = K_of(j, e, -1.0);
+        const Eigen::DiagonalMatrix<double, 6> S(s[e]);
         const bool i_in_a = agg[i] == cpair_a[k];
-        const int ka = i_in_a ? i : j, kb = i_in_a ? j : i;
-        const double sa = i_in_a ? 1.0 : -1.0, sb = -sa;
-        const Vector6d& se = s[e];
-        const Matrix3d Ca = cross_matrix(h[e] + sa * lever[ka]), Cb = cross_matrix(h[e] + sb * lever[kb]);
-        const Matrix3d StCa = se.tail<3>().asDiagonal() * Ca, StCb = se.tail<3>().asDiagonal() * Cb;
-        add_block(Ca, StCa, se, sa, sa, &aa);
-        add_block(Cb, StCb, se, sb, sb, &bb);
-        add_block(Cb, StCa, se, sa, sb, &ba);
+        const Matrix6d& Ka = i_in_a ? Ki : Kj;
+        const Matrix6d& Kb = i_in_a ? Kj : Ki;
+        const Matrix6d SKa = S * Ka, SKb = S * Kb;
+        aa += Ka.transpose() * SKa;
+        bb += Kb.transpose() * SKb;
+        ba += Kb.transpose() * SKa;
       }
       pair_aa[k] = aa;
       pair_bb[k] = bb;
