@@ -798,11 +798,13 @@ struct NonRigidIcp::Impl {
       // point's edges first, the three derivatives applied once.
       Matrix3d outer = Matrix3d::Zero();
       // Gauss-Newton block J0^T S J0 = [[S_r + G0^T S_t G0, sg G0^T S_t], [sg S_t G0, S_t]] with
-      // G0 v = v x h, i.e. G0 = [[0, hz, -hy], [-hz, 0, hx], [hy, -hx, 0]], summed entry by entry:
-      // G0^T S_t G0 is symmetric with 6 distinct entries, S_t G0 has a zero diagonal.
-      double t00 = 0, t11 = 0, t22 = 0, t01 = 0, t02 = 0, t12 = 0;  // sum of G0^T S_t G0
-      double c01 = 0, c02 = 0, c10 = 0, c12 = 0, c20 = 0, c21 = 0;  // sum of sg S_t G0
-      Vector6d sdiag = Vector6d::Zero();                             // sum of (S_r, S_t)
+      // G0 v = v x h, i.e. G0 = [[0, hz, -hy], [-hz, 0, hx], [hy, -hx, 0]], summed entry by entry
+      // instead of through 3x3 products (which mostly multiply zeros). Only the lower triangle,
+      // which InverseSpd6 reads; each entry's terms are those of the 3x3 products, added in
+      // their order, so the block is the same to the last bit.
+      double t00 = 0, t10 = 0, t11 = 0, t20 = 0, t21 = 0, t22 = 0;  // S_r + G0^T S_t G0
+      double c01 = 0, c02 = 0, c10 = 0, c12 = 0, c20 = 0, c21 = 0;  // sg S_t G0
+      double b0 = M[k](0, 0), b1 = M[k](1, 1), b2 = M[k](2, 2);     // M + S_t, diagonal
       for (int a = graph.offsets[k]; a < graph.offsets[k + 1]; ++a) {
         const int e = graph.adjacent_edge[a];
         const double sg = graph.edge_i[e] == k ? 1.0 : -1.0;
@@ -812,27 +814,31 @@ struct NonRigidIcp::Impl {
         grad.head<3>() += sg * sde.head<3>();
         grad.tail<3>() += sg * sde.tail<3>();
         const Vector6d& se = s[e];
-        sdiag += se;
         const double hx = he.x(), hy = he.y(), hz = he.z(), s0 = se[3], s1 = se[4], s2 = se[5];
-        t00 += s1 * hz * hz + s2 * hy * hy;
-        t11 += s0 * hz * hz + s2 * hx * hx;
-        t22 += s0 * hy * hy + s1 * hx * hx;
-        t01 -= s2 * hx * hy;
-        t02 -= s1 * hx * hz;
-        t12 -= s0 * hy * hz;
-        c01 += sg * s0 * hz;
-        c02 -= sg * s0 * hy;
-        c10 -= sg * s1 * hz;
-        c12 += sg * s1 * hx;
-        c20 += sg * s2 * hy;
-        c21 -= sg * s2 * hx;
+        t00 = (t00 + (hz * (s1 * hz) + hy * (s2 * hy))) + se[0];
+        t11 = (t11 + (hz * (s0 * hz) + hx * (s2 * hx))) + se[1];
+        t22 = (t22 + (hy * (s0 * hy) + hx * (s1 * hx))) + se[2];
+        t10 += -hx * (s2 * hy);
+        t20 += hx * (s1 * -hz);
+        t21 += -hy * (s0 * hz);
+        c01 += sg * (s0 * hz);
+        c02 += sg * (s0 * -hy);
+        c10 += sg * (s1 * -hz);
+        c12 += sg * (s1 * hx);
+        c20 += sg * (s2 * hy);
+        c21 += sg * (s2 * -hx);
+        b0 += s0;
+        b1 += s1;
+        b2 += s2;
       }
       Matrix6d H;
-      H.topLeftCorner<3, 3>() << t00, t01, t02, t01, t11, t12, t02, t12, t22;
+      H.topLeftCorner<3, 3>() << t00, t10, t20, t10, t11, t21, t20, t21, t22;
       H.bottomLeftCorner<3, 3>() << 0, c01, c02, c10, 0, c12, c20, c21, 0;
       H.topRightCorner<3, 3>() = H.bottomLeftCorner<3, 3>().transpose();
       H.bottomRightCorner<3, 3>() = M[k];
-      H.diagonal() += sdiag;
+      H(3, 3) = b0;
+      H(4, 4) = b1;
+      H(5, 5) = b2;
       grad[0] += er.dA.cwiseProduct(outer).sum();
       grad[1] += er.dB.cwiseProduct(outer).sum();
       grad[2] += er.dG.cwiseProduct(outer).sum();
