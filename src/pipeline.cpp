@@ -189,6 +189,8 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
     BindOptions(set, copy);
     set.Check();
   }
+  if (options.object.track_on_frames && options.object.refine_poses_on_frames)  // once per run, not per interaction
+    LogWarning("object.refine_poses_on_frames has no effect while object.track_on_frames is on");
   if (options.run.threads > 0) omp_set_num_threads(options.run.threads);
   Stopwatch total;
   PipelineResult res;

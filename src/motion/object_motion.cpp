@@ -495,9 +495,7 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
 
   // 6. The poses on the frames: the object tracking (default) or the refinement.
   if (options.track_on_frames) {
-    if (options.refine_poses_on_frames)
-      LogWarning("object.refine_poses_on_frames has no effect while object.track_on_frames is on");
-    TrackObjectOnFrames(in, options, &res);
+    TrackObjectOnFrames(in, options, &res);  // refine_poses_on_frames has no effect (RunPipeline warns)
   } else if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
     RefinePosesOnFrames(in, options, rng, &res);
 
