@@ -64,6 +64,36 @@ void ExtendWhileObjectMoves(const PointTrajectories& traj, const std::vector<dou
   ci.offset = end;
 }
 
+// object.hold_contact_on_pose: interval c of `contact` lasts while the actor stays on its (moved)
+// object as the object tracking (through `obj`'s last pose) places it; the object's per-frame
+// arrays are then cut back to the interval.
+void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& actor, size_t c,
+                         const PipelineOptions& options, ContactResult* contact, ObjectMotionResult* obj,
+                         std::ostringstream* log) {
+  ContactInterval& ci = contact->interactions[c];
+  const int last = ci.onset + static_cast<int>(obj->motion.size()) - 1;
+  PosedContact held;
+  held.offset = ci.offset;  // a static contact or nothing tracked after it: the interval as it is
+  if (obj->moved && last > ci.offset && !obj->segment.empty())
+    held = HoldContactOnPosedObject(traj, actor, obj->segment, ci.onset, ci.offset, last, obj->motion, options.contact);
+  const size_t frames = static_cast<size_t>(held.offset - ci.onset + 1);
+  for (int t = ci.offset + 1; t <= held.offset; ++t) {  // residuals under the tracked poses
+    const Eigen::Isometry3f T = obj->motion[t - ci.onset].cast<float>();
+    double s2 = 0;
+    for (int i : obj->segment) s2 += (T * traj.at(ci.onset, i) - traj.at(t, i)).squaredNorm();
+    obj->residual_rms[t - ci.onset] = std::sqrt(s2 / obj->segment.size());
+  }
+  obj->motion.resize(frames);
+  obj->ransac_inliers.resize(frames);
+  obj->motion_inliers.resize(frames);
+  obj->residual_rms.resize(frames);
+  if (held.offset == ci.offset) return;
+  *log << " (held on the posed object: contact " << ci.offset << " -> " << held.offset << ")";
+  obj->extended_frames += held.offset - ci.offset;
+  ci.points.insert(ci.points.end(), held.points.begin(), held.points.end());
+  ci.offset = held.offset;
+}
+
 }  // namespace
 
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
@@ -109,6 +139,9 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     in.frame_cloud = frame_cloud;
     in.normals = &model.normals;
     in.colors = &model.colors;
+    const bool hold = options.object.hold_contact_on_pose && options.object.track_on_frames && frame_cloud;
+    if (hold)  // track on through the frame before the next interval
+      in.track_through = c + 1 < out.contact.interactions.size() ? out.contact.interactions[c + 1].onset - 1 : traj.frames - 1;
     ObjectMotionResult obj = SegmentObject(in, options.object);
     std::ostringstream s;
     s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
@@ -116,6 +149,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     if (options.object.closer_to_motion_ratio > 0) s << " (closer to the motion: +" << obj.closer_added << ")";
     if (options.object.frame_evidence && depth)
       s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
+    if (hold) HoldContactOnObject(traj, out.actor.actor_indices, c, options, &out.contact, &obj, &s);
     if (!obj.moved && !options.run.keep_static_contacts) {
       LogInfo(s.str() + " -> nothing moved, not an interaction");
       out.static_contacts.push_back(static_cast<int>(c));

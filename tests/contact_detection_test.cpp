@@ -1,5 +1,5 @@
-// Contact intervals from scripted distance curves (exact onsets/offsets, flicker ignored), and
-// distances / contact points from constructed trajectories.
+// Contact intervals from scripted distance curves (exact onsets/offsets, flicker ignored),
+// distances / contact points from constructed trajectories, and the contact held on a posed object.
 #include <gtest/gtest.h>
 #include <limits>
 
@@ -143,6 +143,91 @@ TEST(DetectContacts, NoActorIsAnError) {
   PointTrajectories traj(3, 2);
   std::vector<uint8_t> none = {0, 0};
   EXPECT_THROW(DetectContacts({&traj, &none}), std::invalid_argument);
+}
+
+// A 3-point object slides 5 mm per frame along x (its poses, relative to onset 5) while its own
+// trajectories are lost: they stay where they were at onset. The actor holds on to it `hold`
+// metres from its first point until frame `release`, then leaves along y at 20 mm per frame.
+struct PosedScene {
+  static constexpr int kFrames = 30, kOnset = 5;
+  PointTrajectories traj{kFrames, 4};
+  std::vector<int> actor = {3}, segment = {0, 1, 2};
+  std::vector<Eigen::Isometry3d> motion;  // frames kOnset..kFrames-1
+  PosedScene(float hold, int release) {
+    const Eigen::Vector3f object[3] = {{0, 0, 1}, {0.02f, 0, 1}, {0, 0.02f, 1}};
+    for (int t = 0; t < kFrames; ++t) {
+      const float slide = 0.005f * std::max(0, t - kOnset);
+      for (int i = 0; i < 3; ++i) traj.at(t, i) = object[i];  // lost: never moves
+      const float away = 0.02f * std::max(0, t - release);
+      traj.at(t, 3) = object[0] + Eigen::Vector3f(slide, -hold - away, 0);
+      if (t >= kOnset) {
+        Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+        T.translation() = Eigen::Vector3d(slide, 0, 0);
+        motion.push_back(T);
+      }
+    }
+  }
+};
+
+TEST(HoldContactOnPosedObject, LastsWhileTheActorStaysOnThePosedObject) {
+  PosedScene s(0.008f, 20);
+  // The trajectories' contact ended at frame 10 (the lost object points fell behind the hand).
+  const PosedContact r = HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10,
+                                                  PosedScene::kFrames - 1, s.motion, Thresholds());
+  ASSERT_EQ(r.distance.size(), static_cast<size_t>(PosedScene::kFrames - PosedScene::kOnset));
+  EXPECT_NEAR(r.distance[0], 0.008f, 1e-6);
+  EXPECT_NEAR(r.distance[20 - PosedScene::kOnset], 0.008f, 1e-6);  // held on the posed object
+  EXPECT_EQ(r.offset, 20);                                          // 21: 28 mm away
+  ASSERT_EQ(r.points.size(), 10u);                                  // frames 11..20
+  // Frame 15: the object's first point at x = 0.05, the actor 8 mm below it.
+  EXPECT_TRUE(r.points[15 - 11].isApprox(Eigen::Vector3f(0.05f, -0.004f, 1), 1e-5f));
+}
+
+TEST(HoldContactOnPosedObject, NeverShortensNorPassesTheLastFrame) {
+  PosedScene held(0.008f, 100);  // never released
+  EXPECT_EQ(HoldContactOnPosedObject(held.traj, held.actor, held.segment, PosedScene::kOnset, 10, 24, 
+                                     std::vector<Eigen::Isometry3d>(held.motion.begin(), held.motion.begin() + 20),
+                                     Thresholds()).offset, 24);
+  PosedScene gone(0.008f, 9);  // released before the given offset 12: the interval stays
+  EXPECT_EQ(HoldContactOnPosedObject(gone.traj, gone.actor, gone.segment, PosedScene::kOnset, 12,
+                                     PosedScene::kFrames - 1, gone.motion, Thresholds()).offset, 12);
+}
+
+TEST(HoldContactOnPosedObject, HeldDistanceBoundsTheExtension) {
+  // Held at 4 mm over the interval 5..10, then at 12 mm from frame 11 (within the exit
+  // threshold, 15 mm, but 8 mm above the held distance).
+  PosedScene s(0.004f, 100);
+  for (int t = 11; t < PosedScene::kFrames; ++t) s.traj.at(t, 3).y() = -0.012f;
+  ContactOptions o = Thresholds();
+  o.hold_margin = 0.006;
+  EXPECT_EQ(HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
+                                     s.motion, o).offset, 10);
+  o.refine_ends = false;  // the exit threshold alone
+  EXPECT_EQ(HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
+                                     s.motion, o).offset, PosedScene::kFrames - 1);
+  // A single frame above the limit is a gap (max_gap_frames 1), two end the contact.
+  PosedScene g(0.008f, 100);
+  g.traj.at(15, 3).y() = -0.05f;
+  EXPECT_EQ(HoldContactOnPosedObject(g.traj, g.actor, g.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
+                                     g.motion, Thresholds()).offset, PosedScene::kFrames - 1);
+  g.traj.at(16, 3).y() = -0.05f;
+  EXPECT_EQ(HoldContactOnPosedObject(g.traj, g.actor, g.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
+                                     g.motion, Thresholds()).offset, 14);
+}
+
+TEST(HoldContactOnPosedObject, InconsistentInputIsAnError) {
+  PosedScene s(0.008f, 20);
+  const int last = PosedScene::kFrames - 1;
+  auto call = [&](int onset, int offset, int end, size_t poses, std::vector<int> actor, std::vector<int> segment) {
+    return HoldContactOnPosedObject(s.traj, actor, segment, onset, offset, end,
+                                    std::vector<Eigen::Isometry3d>(poses, Eigen::Isometry3d::Identity()), Thresholds());
+  };
+  EXPECT_THROW(call(5, 10, last, 3, {3}, {0}), std::invalid_argument);         // pose count
+  EXPECT_THROW(call(5, 4, last, 25, {3}, {0}), std::invalid_argument);         // offset before onset
+  EXPECT_THROW(call(5, 10, last + 1, 26, {3}, {0}), std::invalid_argument);    // beyond the frames
+  EXPECT_THROW(call(5, 10, last, 25, {}, {0}), std::invalid_argument);         // no actor
+  EXPECT_THROW(call(5, 10, last, 25, {3}, {7}), std::invalid_argument);        // no such point
+  EXPECT_NO_THROW(call(5, 10, last, 25, {3}, {0}));
 }
 
 }  // namespace

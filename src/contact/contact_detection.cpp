@@ -148,4 +148,68 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
   return res;
 }
 
+PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::vector<int>& actor,
+                                      const std::vector<int>& segment, int onset, int offset, int last,
+                                      const std::vector<Eigen::Isometry3d>& motion, const ContactOptions& options) {
+  options.Check();
+  if (!(0 <= onset && onset <= offset && offset <= last && last < traj.frames))
+    throw std::invalid_argument("HoldContactOnPosedObject: frames " + std::to_string(onset) + " <= " +
+                                std::to_string(offset) + " <= " + std::to_string(last) + " not within the " +
+                                std::to_string(traj.frames) + " trajectory frames");
+  if (static_cast<int>(motion.size()) != last - onset + 1)
+    throw std::invalid_argument("HoldContactOnPosedObject: " + std::to_string(motion.size()) + " poses for frames " +
+                                std::to_string(onset) + ".." + std::to_string(last));
+  if (actor.empty() || segment.empty()) throw std::invalid_argument("HoldContactOnPosedObject: no actor or no segment points");
+  for (const std::vector<int>* ids : {&actor, &segment})
+    for (int i : *ids)
+      if (i < 0 || i >= traj.points)
+        throw std::invalid_argument("HoldContactOnPosedObject: point " + std::to_string(i) + " outside the " +
+                                    std::to_string(traj.points) + " trajectories");
+  const int frames = last - onset + 1;
+  PosedContact res;
+  res.distance.assign(frames, 0.f);
+  std::vector<Eigen::Vector3f> midpoint(frames);
+  // Frames are independent (each its own tree): the same on any thread count.
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int f = 0; f < frames; ++f) {
+    const int t = onset + f;
+    std::vector<Eigen::Vector3f> a(actor.size());
+    for (size_t k = 0; k < actor.size(); ++k) a[k] = traj.at(t, actor[k]);
+    detail::PointIndex index(a);
+    const Eigen::Isometry3f T = motion[f].cast<float>();
+    float best = std::numeric_limits<float>::infinity();
+    Eigen::Vector3f pb = Eigen::Vector3f::Zero(), pa = pb;
+    for (int i : segment) {
+      const Eigen::Vector3f p = T * traj.at(onset, i);
+      const auto [j, dd] = index.Nearest(p);
+      if (dd < best) {  // strict: the lowest index wins ties
+        best = dd;
+        pb = p;
+        pa = a[j];
+      }
+    }
+    res.distance[f] = std::sqrt(best);
+    midpoint[f] = 0.5f * (pa + pb);
+  }
+  // The limit: the exit threshold, and the distance held over the interval plus the margin.
+  double limit = options.exit_threshold;
+  if (options.refine_ends) {
+    std::vector<float> held(res.distance.begin(), res.distance.begin() + (offset - onset + 1));
+    std::nth_element(held.begin(), held.begin() + held.size() / 2, held.end());
+    limit = std::min(limit, static_cast<double>(held[held.size() / 2]) + options.hold_margin);
+  }
+  res.offset = offset;
+  int gap = 0;
+  for (int t = offset + 1; t <= last; ++t) {
+    if (res.distance[t - onset] <= limit) {
+      res.offset = t;
+      gap = 0;
+    } else if (++gap > options.max_gap_frames) {
+      break;
+    }
+  }
+  for (int t = offset + 1; t <= res.offset; ++t) res.points.push_back(midpoint[t - onset]);
+  return res;
+}
+
 }  // namespace cmx

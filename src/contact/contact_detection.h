@@ -6,6 +6,7 @@
 // within a margin of the one held in contact. Gives when (intervals) and where (a 3D point per
 // frame).
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
@@ -67,5 +68,25 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
 /// with every background point), then ContactIntervals. No actor or no background points is an
 /// error (std::invalid_argument); no contact is an empty interaction list.
 ContactResult DetectContacts(const ContactInput& input, const ContactOptions& options = {});
+
+/// The contact held on the posed object: per frame onset..last, the smallest distance between
+/// the actor's points and the object segment's points at onset moved by the object's motion
+/// (`motion[t - onset]`, relative to onset). Where the segment's own trajectories drift (a
+/// handle dragged off with the hand, a pitcher turning the frame-0 model's side away) its
+/// tracked rigid pose still puts it where the hand is.
+struct PosedContact {
+  int offset = 0;                       ///< the interval's last frame: >= the given offset, <= last
+  std::vector<float> distance;          ///< per frame onset..last [m]
+  std::vector<Eigen::Vector3f> points;  ///< closest-pair midpoints of the frames added after the given offset
+};
+
+/// The interval [onset, offset] goes on after `offset` while that distance is at most
+/// exit_threshold and, with refine_ends, at most hold_margin above its median over
+/// onset..offset (the distance held in contact), across gaps of up to max_gap_frames; it
+/// never ends before `offset` or after `last`. `motion` holds last - onset + 1 poses.
+/// Throws std::invalid_argument on inconsistent input (frames, sizes, empty point sets).
+PosedContact HoldContactOnPosedObject(const PointTrajectories& trajectories, const std::vector<int>& actor,
+                                      const std::vector<int>& segment, int onset, int offset, int last,
+                                      const std::vector<Eigen::Isometry3d>& motion, const ContactOptions& options = {});
 
 }  // namespace cmx

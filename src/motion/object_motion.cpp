@@ -356,6 +356,9 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   if (in.onset < 0 || in.offset >= traj.frames || in.onset > in.offset)
     throw std::invalid_argument("SegmentObject: interaction " + std::to_string(in.onset) + ".." +
                                 std::to_string(in.offset) + " outside frames 0.." + std::to_string(traj.frames - 1));
+  if (in.track_through >= traj.frames)
+    throw std::invalid_argument("SegmentObject: track_through " + std::to_string(in.track_through) +
+                                " outside frames 0.." + std::to_string(traj.frames - 1));
   if (in.normals && in.normals->size() != static_cast<size_t>(traj.points))
     throw std::invalid_argument("SegmentObject: " + std::to_string(in.normals->size()) + " normals for " +
                                 std::to_string(traj.points) + " trajectories");
@@ -495,6 +498,9 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
 
   // 6. The poses on the frames: the object tracking (default) or the refinement.
   if (options.track_on_frames) {
+    // Frames after the interaction: the trajectories' poses as the starts, then tracked like the
+    // others (frame by frame, so the interaction's own poses are the same either way).
+    if (in.track_through > off) ExtendObjectMotion(traj, on, in.track_through, options, in.seed + 7919ul, &res);
     TrackObjectOnFrames(in, options, &res);  // refine_poses_on_frames has no effect (RunPipeline warns)
   } else if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
     RefinePosesOnFrames(in, options, rng, &res);

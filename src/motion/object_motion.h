@@ -81,6 +81,13 @@ struct ObjectMotionOptions {
   /// ADD lower in 12 of 13 measured cells (pitcher 320x240 26 -> 3 mm); its weakness, a flat
   /// textureless front sliding a few mm in its plane, is in docs/pipeline.md.
   bool track_on_frames = true;
+  /// With track_on_frames: the contact lasts while the actor stays on the object as its tracked
+  /// poses place it (HoldContactOnPosedObject: within contact.exit_threshold, and of the distance
+  /// held in contact by contact.hold_margin), the frames after the contact's end tracked through
+  /// the next interval's onset. The segment's own trajectories drift where the pose does not:
+  /// a handle dragged off with the hand ends a contact with kinect noise 28-62 frames early,
+  /// a pitcher turning the frame-0 model's side away 17 frames early (docs/pipeline.md).
+  bool hold_contact_on_pose = true;
   double track_grow_spacing = 0.005;   ///< the model gains at most one point per cell of this size [m]
   double track_grow_distance = 0.01;   ///< a frame point within this of the posed model may join it [m]
   double track_clear_distance = 0.015; ///< ... unless a tracked point not in the segment is within this [m]
@@ -121,6 +128,7 @@ struct ObjectMotionOptions {
     f("extend_while_moving", extend_while_moving, "the interaction lasts while the object keeps moving after the contact's end");
     f("extend_min_speed", extend_min_speed, "the object moves while its mean speed between frames is at least this [m/s]");
     f("track_on_frames", track_on_frames, "track the object by rigid ICP of a growing object model to each frame");
+    f("hold_contact_on_pose", hold_contact_on_pose, "with track_on_frames: the contact lasts while the actor stays on the object as its tracked poses place it");
     f("track_grow_spacing", track_grow_spacing, "object tracking: model cell size [m]");
     f("track_grow_distance", track_grow_distance, "object tracking: frame points within this of the posed model may join it [m]");
     f("track_clear_distance", track_clear_distance, "object tracking: ... unless another tracked point is within this [m]");
@@ -136,6 +144,10 @@ struct ObjectMotionInput {
   const PointTrajectories* trajectories = nullptr;  ///< all model points, camera frame
   const std::vector<uint8_t>* is_actor = nullptr;   ///< per model point: 1 actor, 0 background
   int onset = 0, offset = 0;                        ///< the interaction's frames (inclusive)
+  /// With options.track_on_frames: also track the object on the frames after offset through
+  /// this one (the motion then holds track_through - onset + 1 poses; the segment and `moved`
+  /// are the interaction's); -1 = offset.
+  int track_through = -1;
   Eigen::Vector3f contact_point = Eigen::Vector3f::Zero();  ///< contact point at onset (camera frame) [m]
   unsigned long seed = 1;                           ///< seeds subsampling, k-means++ and RANSAC
   /// For options.frame_evidence: the camera and the depth of a frame (trajectory index, 0 =
@@ -160,10 +172,10 @@ struct ObjectMotionResult {
   int closer_added = 0;                          ///< segment points added by closer_to_motion_ratio
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
   int refined_frames = 0;                        ///< frames whose pose the frames refined
-  int extended_frames = 0;                       ///< frames added after the contact's end by ExtendObjectMotion
+  int extended_frames = 0;                       ///< frames added after the contact's end (hold_contact_on_pose, extend_while_moving)
   int tracked_frames = 0;                        ///< frames whose pose the object tracking set (track_on_frames)
   int grown_points = 0;                          ///< points the object tracking added to its model
-  /// Per frame onset..offset: the object's motion relative to onset in the camera frame,
+  /// Per frame onset..offset (through track_through when set): the object's motion relative to onset in the camera frame,
   /// p_t = motion[t - onset] * p_onset (identity at onset).
   std::vector<Eigen::Isometry3d> motion;
   std::vector<int> ransac_inliers;     ///< per frame: RANSAC inliers in the cluster
