@@ -173,7 +173,7 @@ struct ObjectMotionResult {
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
   int refined_frames = 0;                        ///< frames whose pose the frames refined
   int extended_frames = 0;                       ///< frames added after the contact's end (hold_contact_on_pose, extend_while_moving)
-  int tracked_frames = 0;                        ///< frames whose pose the object tracking set (track_on_frames)
+  int tracked_frames = 0;                        ///< frames whose pose the object tracking set (track_on_frames; with track_through also those after offset, kept or not)
   int grown_points = 0;                          ///< points the object tracking added to its model
   /// Per frame onset..offset (through track_through when set): the object's motion relative to onset in the camera frame,
   /// p_t = motion[t - onset] * p_onset (identity at onset).
