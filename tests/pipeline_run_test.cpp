@@ -310,5 +310,58 @@ TEST(PipelineRunScenes, InteractionLastsWhileTheObjectMoves) {
   fs::remove_all(seq);
 }
 
+// The drawer slides 6 mm per frame (10..34: slow enough for the object tracking's ICP to follow
+// it), held by the arm until 34; its tracked points are lost at frame 20 (they stay where they
+// were). The contact measured on the trajectories ends a frame or two later; held on the
+// drawer as the object tracking poses it (object.hold_contact_on_pose, the default) it lasts
+// to the arm's release, with the tracked poses and a contact point per frame.
+TEST(PipelineRunScenes, ContactHeldOnThePosedObjectWhereItsTrajectoriesAreLost) {
+  test::BoxScene s = test::DrawerScene();
+  s.frames = 40;
+  auto pull = [](int t) { return -0.15f * std::clamp((t - 10) / 24.0f, 0.f, 1.f); };
+  s.boxes[2].offset = [pull](int t) { return Eigen::Vector3f(0, 0, pull(t)); };
+  s.boxes[3].offset = [pull](int t) { return test::ArmOffset(t, pull(t), 34, 0.03f); };
+  const std::string seq = TempFolder("lost");
+  s.Write(seq);
+  const RgbdSequenceReader reader(seq);
+  PipelineHooks lost;
+  lost.track = [s](const PointCloud& model, int first, int last) {
+    PointTrajectories tr = s.Trajectories(model, first, last);
+    for (size_t i = 0; i < model.size(); ++i)
+      if (s.BoxOf(model.pixels[i]) == 2)
+        for (int t = 21; t < tr.frames; ++t) tr.at(t, static_cast<int>(i)) = tr.at(20, static_cast<int>(i));
+    return tr;
+  };
+  PipelineOptions opt = TestOptions();
+  opt.object.hold_contact_on_pose = false;
+  const PipelineResult plain = RunPipeline(reader, opt, lost);
+  ASSERT_EQ(plain.analysis.interactions.size(), 1u);
+  const ContactInterval& cp = plain.analysis.contact.interactions[plain.analysis.interactions[0]];
+  EXPECT_EQ(cp.onset, 9);
+  EXPECT_LE(cp.offset, 23);
+  const PipelineResult r = RunPipeline(reader, TestOptions(), lost);
+  ASSERT_EQ(r.analysis.interactions.size(), 1u);
+  const ContactInterval& ci = r.analysis.contact.interactions[r.analysis.interactions[0]];
+  const ObjectMotionResult& o = r.analysis.objects[0];
+  EXPECT_EQ(ci.onset, cp.onset);
+  EXPECT_EQ(ci.offset, 34);
+  EXPECT_EQ(o.extended_frames, 34 - cp.offset);
+  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
+  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
+  EXPECT_EQ(o.residual_rms.size(), o.motion.size());
+  EXPECT_EQ(o.ransac_inliers.size(), o.motion.size());
+  for (int t = ci.onset; t <= ci.offset; ++t) {
+    // The tracked poses: within the flat front's slide (DrawerInteractionSegmentAndPoses).
+    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
+    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 5e-3f) << "frame " << t;
+    // The contact point on the drawer front where the arm holds it, moving with it.
+    const Eigen::Vector3f& p = ci.points[t - ci.onset];
+    EXPECT_GT(p.x(), -0.01f) << "frame " << t;
+    EXPECT_LT(p.x(), 0.21f) << "frame " << t;
+    EXPECT_NEAR(p.z(), 1.22f + s.boxes[2].offset(t).z(), 0.01f) << "frame " << t;
+  }
+  fs::remove_all(seq);
+}
+
 }  // namespace
 }  // namespace cmx

@@ -500,7 +500,10 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   if (options.track_on_frames) {
     // Frames after the interaction: the trajectories' poses as the starts, then tracked like the
     // others (frame by frame, so the interaction's own poses are the same either way).
-    if (in.track_through > off) ExtendObjectMotion(traj, on, in.track_through, options, in.seed + 7919ul, &res);
+    if (in.track_through > off) {
+      ExtendObjectMotion(traj, on, in.track_through, options, in.seed + 7919ul, &res);
+      res.extended_frames = 0;  // starts for the tracking, not frames added to the interaction
+    }
     TrackObjectOnFrames(in, options, &res);  // refine_poses_on_frames has no effect (RunPipeline warns)
   } else if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
     RefinePosesOnFrames(in, options, rng, &res);
