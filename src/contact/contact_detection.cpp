@@ -191,10 +191,12 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
     res.distance[f] = std::sqrt(best);
     midpoint[f] = 0.5f * (pa + pb);
   }
-  // The limit: the exit threshold, and the distance held over the interval plus the margin.
+  // The limit: the exit threshold, and the distance held over the interval's second half (the
+  // hold it continues; a grasp closes while the interval goes on) plus the margin.
   double limit = options.exit_threshold;
   if (options.refine_ends) {
-    std::vector<float> held(res.distance.begin(), res.distance.begin() + (offset - onset + 1));
+    const int mid = (offset - onset) / 2;
+    std::vector<float> held(res.distance.begin() + mid, res.distance.begin() + (offset - onset + 1));
     std::nth_element(held.begin(), held.begin() + held.size() / 2, held.end());
     limit = std::min(limit, static_cast<double>(held[held.size() / 2]) + options.hold_margin);
   }

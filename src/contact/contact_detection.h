@@ -81,8 +81,8 @@ struct PosedContact {
 };
 
 /// The interval [onset, offset] goes on after `offset` while that distance is at most
-/// exit_threshold and, with refine_ends, at most hold_margin above its median over
-/// onset..offset (the distance held in contact), across gaps of up to max_gap_frames; it
+/// exit_threshold and, with refine_ends, at most hold_margin above its median over the
+/// interval's second half (the distance held in contact at its end), across gaps of up to max_gap_frames; it
 /// never ends before `offset` or after `last`. `motion` holds last - onset + 1 poses.
 /// Throws std::invalid_argument on inconsistent input (frames, sizes, empty point sets).
 PosedContact HoldContactOnPosedObject(const PointTrajectories& trajectories, const std::vector<int>& actor,
