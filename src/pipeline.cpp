@@ -77,12 +77,6 @@ void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& 
   if (obj->moved && last > ci.offset && !obj->segment.empty())
     held = HoldContactOnPosedObject(traj, actor, obj->segment, ci.onset, ci.offset, last, obj->motion, options.contact);
   const size_t frames = static_cast<size_t>(held.offset - ci.onset + 1);
-  for (int t = ci.offset + 1; t <= held.offset; ++t) {  // residuals under the tracked poses
-    const Eigen::Isometry3f T = obj->motion[t - ci.onset].cast<float>();
-    double s2 = 0;
-    for (int i : obj->segment) s2 += (T * traj.at(ci.onset, i) - traj.at(t, i)).squaredNorm();
-    obj->residual_rms[t - ci.onset] = std::sqrt(s2 / obj->segment.size());
-  }
   obj->motion.resize(frames);
   obj->ransac_inliers.resize(frames);
   obj->motion_inliers.resize(frames);

@@ -185,7 +185,7 @@ TEST(HoldContactOnPosedObject, LastsWhileTheActorStaysOnThePosedObject) {
 
 TEST(HoldContactOnPosedObject, NeverShortensNorPassesTheLastFrame) {
   PosedScene held(0.008f, 100);  // never released
-  EXPECT_EQ(HoldContactOnPosedObject(held.traj, held.actor, held.segment, PosedScene::kOnset, 10, 24, 
+  EXPECT_EQ(HoldContactOnPosedObject(held.traj, held.actor, held.segment, PosedScene::kOnset, 10, 24,
                                      std::vector<Eigen::Isometry3d>(held.motion.begin(), held.motion.begin() + 20),
                                      Thresholds()).offset, 24);
   PosedScene gone(0.008f, 9);  // released before the given offset 12: the interval stays

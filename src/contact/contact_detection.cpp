@@ -4,11 +4,23 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 #include "core/check.h"
 #include "segmentation/point_index.h"
 
 namespace cmx {
+
+namespace {
+
+// The distance held in contact: the upper median (for an even count the larger middle value).
+template <class T>
+T UpperMedian(std::vector<T> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
 
 void ContactOptions::Check() const {
   CheckPositive("enter_threshold", enter_threshold);
@@ -57,8 +69,7 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
       for (int t = m.first; t <= m.second; ++t)
         if (std::isfinite(distance[t])) held.push_back(distance[t]);
       if (held.empty()) continue;
-      std::nth_element(held.begin(), held.begin() + held.size() / 2, held.end());
-      const double limit = held[held.size() / 2] + options.hold_margin;
+      const double limit = UpperMedian(std::move(held)) + options.hold_margin;
       auto within = [&](int t) { return std::isfinite(distance[t]) && distance[t] <= limit; };
       while (!within(m.first)) ++m.first;  // stops at the median frame at the latest
       while (!within(m.second)) --m.second;
@@ -197,8 +208,7 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
   if (options.refine_ends) {
     const int mid = (offset - onset) / 2;
     std::vector<float> held(res.distance.begin() + mid, res.distance.begin() + (offset - onset + 1));
-    std::nth_element(held.begin(), held.begin() + held.size() / 2, held.end());
-    limit = std::min(limit, static_cast<double>(held[held.size() / 2]) + options.hold_margin);
+    limit = std::min(limit, static_cast<double>(UpperMedian(std::move(held))) + options.hold_margin);
   }
   res.offset = offset;
   int gap = 0;

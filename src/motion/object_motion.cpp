@@ -508,8 +508,10 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   } else if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
     RefinePosesOnFrames(in, options, rng, &res);
 
-  // Residuals and displacement of the segment under the final motions.
-  for (int f = 0; f < frames && !res.segment.empty(); ++f) {
+  // Residuals of the segment under the final motions (the frames tracked after the interaction
+  // too); its displacement, and so `moved`, over the interaction's frames only.
+  const int posed = static_cast<int>(res.motion.size());
+  for (int f = 0; f < posed && !res.segment.empty(); ++f) {
     double s2 = 0, disp = 0;
     const Eigen::Isometry3f T = res.motion[f].cast<float>();
     for (int i : res.segment) {
@@ -517,7 +519,7 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
       disp += (traj.at(on + f, i) - traj.at(on, i)).norm();
     }
     res.residual_rms[f] = std::sqrt(s2 / res.segment.size());
-    res.max_displacement = std::max(res.max_displacement, disp / res.segment.size());
+    if (f < frames) res.max_displacement = std::max(res.max_displacement, disp / res.segment.size());
   }
   res.moved = !res.segment.empty() && res.max_displacement >= options.min_motion;
 
