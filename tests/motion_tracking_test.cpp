@@ -1,6 +1,6 @@
-// object.track_on_frames: a box turned 120 degrees about its vertical axis, whose frame-0
-// faces turn out of view, tracked by rigid ICP of a growing model to ray-cast frames while the
-// trajectories' poses are lost (they never move).
+// object.track_on_frames: a box turned about its vertical axis, whose frame-0 faces turn out
+// of view, tracked by rigid ICP of a growing model to ray-cast frames while the trajectories'
+// poses are lost (they never move).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -15,14 +15,19 @@ namespace {
 
 using testscene::Rect;
 
-constexpr int kFrames = 61;  // 3 degrees per frame
+constexpr int kFrames = 61;
 constexpr double kTurnDeg = 180.0;
 const Eigen::Vector3d kBoxCentre(0.0, 0.12, 1.0);  // below the optical axis: its top is seen
+
+// The turn at frame t [deg]: eased in and out (up to 4.7 degrees per frame), as a hand turns
+// an object; at a constant rate the tracker's constant-velocity start would follow even a
+// model that sees nothing.
+double TurnDeg(int t) { return kTurnDeg * 0.5 * (1 - std::cos(M_PI * t / (kFrames - 1))); }
 
 // The box's motion at frame t: a turn about the vertical (camera y) axis through its centre.
 Eigen::Isometry3d BoxMotion(int t) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(kTurnDeg * M_PI / 180.0 * t / (kFrames - 1), Eigen::Vector3d::UnitY()).toRotationMatrix();
+  T.linear() = Eigen::AngleAxisd(TurnDeg(t) * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
   T.translation() = kBoxCentre - T.linear() * kBoxCentre;
   return T;
 }
@@ -38,10 +43,11 @@ void AddBox(const Eigen::Vector3d& h, const Eigen::Isometry3d& T, const Eigen::V
   for (const Rect& f : faces) rects->push_back(testscene::Transformed(f, T));
 }
 
-// A 0.2 x 0.1 x 0.16 m box with a smaller box on its top, turned 45 degrees against it (so at
-// any turn two non-parallel vertical faces are in view: a single face seen head-on would leave
-// a slide along it unobserved), in one colour, the whole turned 25 degrees at frame 0 and moved
-// by BoxMotion(t); a static back wall (id 2) behind.
+// A 0.2 x 0.1 x 0.16 m box with a 12-sided prism on its top (radius 4.5 cm, 6 cm high: at any
+// turn its facets face every horizontal direction in view, so no slide goes unobserved; with
+// a second box there, one horizontal slide had no constraint at all from 105 degrees on), in
+// one colour, the whole turned 25 degrees at frame 0 and moved by BoxMotion(t); a static back
+// wall (id 2) behind.
 std::vector<Rect> BoxScene(int t) {
   const Eigen::Vector3f color(0.80f, 0.35f, 0.20f);
   auto yaw = [](double deg, const Eigen::Vector3d& at) {
@@ -53,7 +59,15 @@ std::vector<Rect> BoxScene(int t) {
   const Eigen::Isometry3d body = BoxMotion(t) * yaw(25.0, kBoxCentre);
   std::vector<Rect> rects;
   AddBox({0.10, 0.05, 0.08}, body, color, &rects);
-  AddBox({0.04, 0.03, 0.04}, body * yaw(45.0, {0.04, -0.08, 0.0}), color, &rects);
+  const Eigen::Isometry3d prism = body * yaw(0.0, {0.04, -0.05, 0.0});  // on the box's top (y down)
+  const double r = 0.045, h = 0.06;
+  for (int k = 0; k < 12; ++k) {
+    const double a0 = M_PI * k / 6, a1 = M_PI * (k + 1) / 6;
+    const Eigen::Vector3d p0(r * std::cos(a0), 0, r * std::sin(a0)), p1(r * std::cos(a1), 0, r * std::sin(a1));
+    rects.push_back(testscene::Transformed({p0, p1 - p0, {0, -h, 0}, color, 1}, prism));
+  }
+  const double q = r / std::sqrt(2.0);  // its top: the inscribed square
+  rects.push_back(testscene::Transformed({{-q, -h, -q}, {2 * q, 0, 0}, {0, 0, 2 * q}, color, 1}, prism));
   rects.push_back({{-1.5, -1.2, 1.6}, {3.0, 0, 0}, {0, 2.4, 0}, {0.6f, 0.6f, 0.55f}, 2});
   return rects;
 }
@@ -110,24 +124,26 @@ Tracked Track(int max_points, const std::vector<int>& dropouts = {}) {
 
 double Worst(const std::vector<double>& v, int last) { return *std::max_element(v.begin(), v.begin() + last + 1); }
 
+// Scored through 143 degrees (frame 42). Beyond, at this resolution, the growing model falls
+// behind too: the box's back faces come into view edge-on, a few pixels wide, and the pairs
+// halve (822 at frame 40, 419 at 44) until the turn itself is below track_min_constraint.
+constexpr int kLastScored = 42;
+
 TEST(ObjectTracking, GrowingModelFollowsSurfaceTheFirstFrameNeverSaw) {
   const Tracked grown = Track(20000);
   const Tracked fixed = Track(10);  // the model never grows beyond the segment
-  // Through 144 degrees (frame 48). Beyond, at this resolution, the growing model stalls too
-  // (the two boxes' back faces come into view edge-on, a few pixels wide).
-  const int last = 48;
+  const int last = kLastScored;
   std::printf("box turned to %.0f deg: worst rotation / centre error %.2f deg / %.2f mm with the growing model "
               "(+%d points), %.2f deg / %.2f mm with the frame-0 model\n",
-              kTurnDeg * last / (kFrames - 1), Worst(grown.rotation_deg, last), Worst(grown.centre_mm, last),
+              TurnDeg(last), Worst(grown.rotation_deg, last), Worst(grown.centre_mm, last),
               grown.result.grown_points, Worst(fixed.rotation_deg, last), Worst(fixed.centre_mm, last));
   EXPECT_EQ(grown.result.tracked_frames, kFrames - 1);
   EXPECT_GT(grown.result.grown_points, 500);
   EXPECT_EQ(fixed.result.grown_points, 0);
   EXPECT_LT(Worst(grown.rotation_deg, last), 0.5);
-  // One colour, no texture: the faces' slides are fixed by their outlines only, which the
-  // default track_min_constraint (0.005, set for curved objects) lets the ICP follow.
-  EXPECT_LT(Worst(grown.centre_mm, last), 10.0);
-  EXPECT_GT(Worst(fixed.centre_mm, last), 15.0);
+  EXPECT_LT(Worst(grown.centre_mm, last), 2.0);
+  // The frame-0 model loses the turn once its faces leave the view.
+  EXPECT_GT(Worst(fixed.rotation_deg, last), 2.0);
   // Rotations stay rotations over the 60 frames (the constant-velocity start multiplies poses).
   for (const Eigen::Isometry3d& T : grown.result.motion)
     EXPECT_LT((T.linear().transpose() * T.linear() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
@@ -141,8 +157,8 @@ TEST(ObjectTracking, FramesWithoutDepthKeepTheTrajectoriesPose) {
   EXPECT_EQ(r.result.tracked_frames, kFrames - 1 - static_cast<int>(dropouts.size()));
   for (int t : dropouts) EXPECT_TRUE(r.result.motion[t].isApprox(Eigen::Isometry3d::Identity()));  // the trajectories'
   double worst_after = 0;
-  for (int t = 22; t <= 48; ++t) worst_after = std::max(worst_after, r.rotation_deg[t]);
-  std::printf("dropout at frames 20-21: worst rotation error over frames 22-48 %.2f deg\n", worst_after);
+  for (int t = 22; t <= kLastScored; ++t) worst_after = std::max(worst_after, r.rotation_deg[t]);
+  std::printf("dropout at frames 20-21: worst rotation error over frames 22-%d %.2f deg\n", kLastScored, worst_after);
   EXPECT_LT(worst_after, 0.5);
 }
 

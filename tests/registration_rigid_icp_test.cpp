@@ -116,6 +116,67 @@ TEST(RigidIcp, ColourTestIgnoresAnOccluder) {
   EXPECT_LT(colour.correspondences, plain.correspondences);
 }
 
+// A closed cup: cylinder side (radius 7 cm, height 20 cm, axis z) and bottom disk around
+// `centre`, sampled on a grid shifted by `phase` (0..1) so that two samples share no point.
+PointCloud Cup(const Eigen::Vector3f& centre, float phase) {
+  PointCloud c;
+  const float r = 0.07f, h = 0.2f;
+  for (int a = 0; a < 90; ++a)
+    for (int k = 0; k < 40; ++k) {
+      const float phi = 2.0f * static_cast<float>(M_PI) * (a + phase) / 90, z = -h / 2 + h * (k + phase) / 40;
+      c.points.push_back(centre + Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi), z));
+      c.normals.emplace_back(std::cos(phi), std::sin(phi), 0);
+    }
+  for (int a = 0; a < 24; ++a)
+    for (int b = 0; b < 24; ++b) {
+      const Eigen::Vector3f q(-r + 2 * r * (a + phase) / 24, -r + 2 * r * (b + phase) / 24, -h / 2);
+      if (q.head<2>().norm() >= r) continue;
+      c.points.push_back(centre + q);
+      c.normals.emplace_back(0, 0, -1);
+    }
+  return c;
+}
+
+TEST(RigidIcp, ConvergesFromAStartFarFromTheSourceFrame) {
+  // The object tracker's case: a cup turned over and carried 35 cm since its model was made, the
+  // start 3 degrees off in tilt. The spin about the cup's axis is unconstrained, so the
+  // degeneracy test must find it, wherever the source's coordinates lie. Linearized about the
+  // source's unposed centroid, the lever arms mixed spin and tilt: the tilt was frozen with the
+  // spin and ICP stopped 0.53 degrees and 1 mm short.
+  const Eigen::Vector3f centre(0.1f, -0.05f, 0.9f);
+  const PointCloud source = Cup(centre, 0.0f);
+  Eigen::Isometry3d G = Eigen::Isometry3d::Identity();  // the object's motion since the model
+  G.linear() = Eigen::AngleAxisd(150 * M_PI / 180, Eigen::Vector3d(1, 0.2, 0).normalized()).toRotationMatrix();
+  const Eigen::Vector3d c = centre.cast<double>();
+  G.translation() = c - G.linear() * c + Eigen::Vector3d(0.3, 0.15, -0.1);
+  const PointCloud target = [&] {
+    PointCloud t = Cup(centre, 0.5f);
+    for (size_t i = 0; i < t.size(); ++i) {
+      t.points[i] = (G * t.points[i].cast<double>()).cast<float>();
+      t.normals[i] = (G.linear() * t.normals[i].cast<double>()).cast<float>();
+    }
+    return t;
+  }();
+  // The start: 3 degrees of tilt about the cup's centre (x in the cup's frame) and 2 mm off.
+  Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
+  off.linear() = Eigen::AngleAxisd(3 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  off.translation() = c - off.linear() * c + Eigen::Vector3d(0.002, 0, 0.001);
+  RigidIcpOptions o;
+  o.point_to_point_weight = 0;
+  o.max_distance = 0.01;
+  o.min_constraint_ratio = 0.005;  // the object tracker's track_min_constraint
+  const RigidIcpResult r = RegisterRigidIcp(source, target, o, G * off);
+  // The cup's axis and bottom centre, posed by the estimate and by the truth.
+  const Eigen::Vector3d axis = r.T_target_source.linear() * Eigen::Vector3d::UnitZ(), true_axis = G.linear() * Eigen::Vector3d::UnitZ();
+  const double tilt_deg = std::acos(std::min(1.0, axis.dot(true_axis))) * 180 / M_PI;
+  const Eigen::Vector3d bottom = c - Eigen::Vector3d(0, 0, 0.1);
+  const double bottom_mm = 1e3 * (r.T_target_source * bottom - G * bottom).norm();
+  std::printf("cup far from its model: tilt error %.4f deg, bottom centre %.3f mm, %d iterations\n", tilt_deg, bottom_mm,
+              r.iterations);
+  EXPECT_LT(tilt_deg, 0.1);
+  EXPECT_LT(bottom_mm, 0.3);
+}
+
 TEST(RigidIcp, DegenerateInputGetsAClearError) {
   PointCloud empty;
   const auto frame = testscene::Render(testscene::DoorScene(0.0), testscene::SmallCamera(), 4);

@@ -36,14 +36,19 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
   if (tree.size() != static_cast<int>(target.size()))
     throw std::invalid_argument("rigid ICP: the target's kd-tree has " + std::to_string(tree.size()) + " points, the target " +
                                 std::to_string(target.size()));
-  // Linearize about the source centroid (small lever arms keep the 6x6 system well scaled).
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& p : source.points) c += p.cast<double>();
-  c /= n;
+  // Linearized about the posed source centroid, recomputed every iteration: small lever arms
+  // keep the 6x6 system well scaled, and its eigenvectors separate rotations of the object
+  // about itself from translations. About the unposed centroid, a source posed far from its
+  // own frame (an object tracked since its model was made) had levers of the whole motion; the
+  // degeneracy test then froze a tumbling cup's tilt with its free spin (the pitcher's put-down
+  // drifted 26 degrees).
+  Eigen::Vector3d source_centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : source.points) source_centroid += p.cast<double>();
+  source_centroid /= n;
   // Rotations scaled by the cloud's RMS radius: both halves of the update in metres, so the
   // eigenvalues of the normal equations compare (min_constraint_ratio).
   double radius_sq = 0;
-  for (const auto& p : source.points) radius_sq += (p.cast<double>() - c).squaredNorm();
+  for (const auto& p : source.points) radius_sq += (p.cast<double>() - source_centroid).squaredNorm();
   const double radius = std::max(std::sqrt(radius_sq / n), 1e-6);
   const float max_d2 = static_cast<float>(options.max_distance * options.max_distance);
   const double min_cos = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
@@ -60,6 +65,7 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
   using Vector6d = Eigen::Matrix<double, 6, 1>;
   for (int it = 0; it < options.max_iterations; ++it) {
     const Eigen::Isometry3d T = res.T_target_source;
+    const Eigen::Vector3d c = T * source_centroid;
     const Eigen::Matrix3d R = T.linear();
     // Sums per fixed chunk, added in chunk order: the same result on any thread count.
     Matrix6d H = Matrix6d::Zero();
