@@ -195,7 +195,7 @@ TEST(HoldContactOnPosedObject, NeverShortensNorPassesTheLastFrame) {
 
 TEST(HoldContactOnPosedObject, HeldDistanceBoundsTheExtension) {
   // Held at 4 mm over the interval 5..10, then at 12 mm from frame 11 (within the exit
-  // threshold, 15 mm, but 8 mm above the held distance).
+  // threshold, 15 mm, but 8 mm above the held distance and the frames' before).
   PosedScene s(0.004f, 100);
   for (int t = 11; t < PosedScene::kFrames; ++t) s.traj.at(t, 3).y() = -0.012f;
   ContactOptions o = Thresholds();
@@ -213,6 +213,29 @@ TEST(HoldContactOnPosedObject, HeldDistanceBoundsTheExtension) {
   g.traj.at(16, 3).y() = -0.05f;
   EXPECT_EQ(HoldContactOnPosedObject(g.traj, g.actor, g.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
                                      g.motion, Thresholds()).offset, 14);
+}
+
+TEST(HoldContactOnPosedObject, AGraspCreepingIsHeldADepartureIsNot) {
+  // Held at 4 mm to frame 10, then the measured distance creeps 1.3 mm per frame (a pose error
+  // growing at the grasp, as the pitcher's spin in its put-down) to 14.4 mm at frame 18, still
+  // within the exit threshold (15 mm); at 19 the actor leaves at 20 mm per frame.
+  PosedScene s(0.004f, 18);
+  for (int t = 11; t < PosedScene::kFrames; ++t) s.traj.at(t, 3).y() -= 0.0013f * std::min(t - 10, 8);
+  ContactOptions o = Thresholds();
+  o.hold_margin = 0.006;
+  const PosedContact r = HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10,
+                                                  PosedScene::kFrames - 1, s.motion, o);
+  EXPECT_NEAR(r.distance[18 - PosedScene::kOnset], 0.0144f, 1e-5);
+  EXPECT_EQ(r.offset, 18);  // never more than 6 mm above the distance of the 3 frames before
+  // Bounded by the held distance alone, it ends where the creep passes 4 + 6 mm (frame 15 at
+  // 10.5 mm is a gap, 16 ends it).
+  o.release_window_frames = 0;
+  EXPECT_EQ(HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
+                                     s.motion, o).offset, 14);
+  // A window too long to tell a creep from a departure: 8 frames make 10.4 mm of creep.
+  o.release_window_frames = 8;
+  EXPECT_EQ(HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
+                                     s.motion, o).offset, 14);
 }
 
 TEST(HoldContactOnPosedObject, InconsistentInputIsAnError) {

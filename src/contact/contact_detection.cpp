@@ -30,6 +30,7 @@ void ContactOptions::Check() const {
   CheckPositive("min_frames", min_frames);
   CheckNonNegative("max_gap_frames", max_gap_frames);
   CheckPositive("hold_margin", hold_margin);
+  CheckNonNegative("release_window_frames", release_window_frames);
   CheckOneOf("point", point, {"centroid", "closest_pair"});
   CheckNonNegative("point_band", point_band);
 }
@@ -213,7 +214,14 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
   res.offset = offset;
   int gap = 0;
   for (int t = offset + 1; t <= last; ++t) {
-    if (res.distance[t - onset] <= limit) {
+    double bound = limit;
+    if (options.refine_ends && options.release_window_frames > 0) {
+      // Not departing: within the margin of the distance a few frames before.
+      float recent = std::numeric_limits<float>::infinity();
+      for (int k = std::max(onset, t - options.release_window_frames); k < t; ++k) recent = std::min(recent, res.distance[k - onset]);
+      bound = std::max(bound, std::min(options.exit_threshold, static_cast<double>(recent) + options.hold_margin));
+    }
+    if (res.distance[t - onset] <= bound) {
       res.offset = t;
       gap = 0;
     } else if (++gap > options.max_gap_frames) {

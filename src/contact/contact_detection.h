@@ -21,6 +21,7 @@ struct ContactOptions {
   int max_gap_frames = 1;          ///< intervals separated by at most this many frames are merged [frames]
   bool refine_ends = true;         ///< move each interval's ends to where the hand reaches (leaves) the distance it holds
   double hold_margin = 0.006;      ///< refine_ends: in contact while within this of the interval's median distance [m]
+  int release_window_frames = 3;   ///< posed hold: a release rises more than hold_margin above the distance of this many frames before [frames]
   std::string point = "closest_pair";  ///< contact point: "closest_pair" midpoint | "centroid" of the closest background points
   double point_band = 0.005;       ///< centroid: background points within (min distance + band) of the actor [m]
 
@@ -32,6 +33,7 @@ struct ContactOptions {
     f("max_gap_frames", max_gap_frames, "gaps up to this long are merged [frames]");
     f("refine_ends", refine_ends, "ends at the first/last frame within hold_margin of the interval's median distance");
     f("hold_margin", hold_margin, "refine_ends: margin above the median distance held in contact [m]");
+    f("release_window_frames", release_window_frames, "contact held on the posed object: ends where the distance rises more than hold_margin above its minimum over this many frames before, and above the held one (0 = the held one only) [frames]");
     f("point", point, "contact point: centroid | closest_pair");
     f("point_band", point_band, "centroid: band above the minimum distance [m]");
   }
@@ -82,7 +84,9 @@ struct PosedContact {
 
 /// The interval [onset, offset] goes on after `offset` while that distance is at most
 /// exit_threshold and, with refine_ends, at most hold_margin above its median over the
-/// interval's second half (the distance held in contact at its end), across gaps of up to max_gap_frames; it
+/// interval's second half (the distance held in contact at its end) or above its minimum over
+/// the release_window_frames before (a release departs: a slow creep of the measured
+/// distance, a pose error growing, is not one), across gaps of up to max_gap_frames; it
 /// never ends before `offset` or after `last`. `motion` holds last - onset + 1 poses.
 /// Throws std::invalid_argument on inconsistent input (frames, sizes, empty point sets).
 PosedContact HoldContactOnPosedObject(const PointTrajectories& trajectories, const std::vector<int>& actor,
