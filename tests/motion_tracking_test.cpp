@@ -142,7 +142,8 @@ TEST(ObjectTracking, GrowingModelFollowsSurfaceTheFirstFrameNeverSaw) {
   EXPECT_EQ(fixed.result.grown_points, 0);
   EXPECT_LT(Worst(grown.rotation_deg, last), 0.5);
   EXPECT_LT(Worst(grown.centre_mm, last), 2.0);
-  // The frame-0 model loses the turn once its faces leave the view.
+  // The frame-0 model falls behind once its faces leave the view (3.8 deg; from frame 44 it is
+  // 150 deg off).
   EXPECT_GT(Worst(fixed.rotation_deg, last), 2.0);
   // Rotations stay rotations over the 60 frames (the constant-velocity start multiplies poses).
   for (const Eigen::Isometry3d& T : grown.result.motion)

@@ -116,7 +116,7 @@ TEST(RigidIcp, ColourTestIgnoresAnOccluder) {
   EXPECT_LT(colour.correspondences, plain.correspondences);
 }
 
-// A closed cup: cylinder side (radius 7 cm, height 20 cm, axis z) and bottom disk around
+// A cup: cylinder side (radius 7 cm, height 20 cm, axis z) and bottom disk around
 // `centre`, sampled on a grid shifted by `phase` (0..1) so that two samples share no point.
 PointCloud Cup(const Eigen::Vector3f& centre, float phase) {
   PointCloud c;
