@@ -82,8 +82,9 @@ struct ObjectMotionOptions {
   /// textureless front sliding a few mm in its plane, is in docs/pipeline.md.
   bool track_on_frames = true;
   /// With track_on_frames: the contact lasts while the actor stays on the object as its tracked
-  /// poses place it (HoldContactOnPosedObject: within contact.exit_threshold, and of the distance
-  /// held in contact by contact.hold_margin), the frames after the contact's end tracked through
+  /// poses place it (HoldContactOnPosedObject: within contact.exit_threshold, and by
+  /// contact.hold_margin of the distance held in contact or of its minimum over the
+  /// contact.release_window_frames before), the frames after the contact's end tracked through
   /// the next interval's onset. The segment's own trajectories drift where the pose does not:
   /// a handle dragged off with the hand ends a contact with kinect noise 28-62 frames early,
   /// a pitcher turning the frame-0 model's side away 17 frames early (docs/pipeline.md).
