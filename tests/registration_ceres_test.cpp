@@ -84,6 +84,7 @@ TEST(NonRigidCeres, GaussNewtonCgReachesTheCeresMinimum) {
   o.max_cg_iterations = 3000;
   o.cg_tolerance = 1e-12;
   o.convergence_threshold = 1e-10;
+  o.convergence_energy_ratio = 0;  // to the minimum, not to the tracking's stopping point
   NonRigidIcp icp(model.cloud, o);
   const NonRigidIcpResult mine = icp.Solve(model.cloud, frame.cloud, corr);
   const StiffnessGraph& g = icp.graph();

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <limits>
 #include <map>
+#include <random>
 
 #include "core/options.h"
 #include "registration/nonrigid_icp.h"
@@ -154,6 +155,71 @@ TEST(NonRigidIcp, DoorOpeningTenDegreesKeepsTheHingeDiscontinuity) {
   std::printf("rigid: door median %.3f mm; wall median %.3f mm\n", er.door_median_mm, er.wall_median_mm);
   EXPECT_GT(er.door_median_mm, 5.0 * e.door_median_mm);
   EXPECT_GT(er.door_median_mm, 10.0);
+}
+
+// Kinect-like noise on model and frame: depth along the ray (sigma 3 mm) and normals
+// (sigma about 8 degrees), seeded.
+testscene::Rendered Noisy(testscene::Rendered r, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> depth(0.0f, 0.003f), tilt(0.0f, 0.14f);
+  for (size_t i = 0; i < r.cloud.size(); ++i) {
+    Eigen::Vector3f& p = r.cloud.points[i];
+    p *= 1.0f + depth(rng) / p.z();
+    Eigen::Vector3f& n = r.cloud.normals[i];
+    n = (n + Eigen::Vector3f(tilt(rng), tilt(rng), tilt(rng))).normalized();
+  }
+  return r;
+}
+
+// On noisy depth some point always moves more than convergence_threshold in a step (its pair
+// flips between noisy neighbours), so only the energy test can say the step changed nothing;
+// and points that few graph edges constrain must not take the large turns the zero-angle
+// linearization gets wrong, which raise E and get the whole step undone.
+TEST(NonRigidIcp, NoisyDepthConvergesWithinTheRotationTrustRegion) {
+  const Camera cam = testscene::SmallCamera();
+  const double angle = 1.5 * M_PI / 180.0;
+  const auto model = Noisy(testscene::Render(testscene::DoorScene(0.0), cam, 4), 1);
+  const auto frame = Noisy(testscene::Render(testscene::DoorScene(angle), cam, 1), 2);
+  struct Run {
+    NonRigidIcpResult r;
+    int rejected = 0;
+    double max_turn_deg = 0;
+  };
+  auto run = [&](NonRigidIcpOptions o) {
+    o.max_icp_iterations = 20;
+    Run out;
+    out.r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), [&](const NonRigidIteration& it) {
+      if (!it.accepted) ++out.rejected;
+      out.max_turn_deg = std::max(out.max_turn_deg, it.max_step_rotation_deg);
+      if (Trace()) Trace()(it);
+    });
+    return out;
+  };
+  const Run now = run({});
+  NonRigidIcpOptions old;
+  old.convergence_energy_ratio = 0;
+  old.max_step_rotation_deg = 0;
+  const Run before = run(old);
+  const DoorErrors e_now = DoorErrorsOf(model, now.r.warped_points, angle);
+  const DoorErrors e_before = DoorErrorsOf(model, before.r.warped_points, angle);
+  std::printf("defaults: %d ICP, converged %d, %d rejected, largest turn %.2f deg, door median %.2f mm, wall %.2f mm\n",
+              now.r.icp_iterations, now.r.converged, now.rejected, now.max_turn_deg, e_now.door_median_mm, e_now.wall_median_mm);
+  std::printf("no energy test, no trust region: %d ICP, converged %d, %d rejected, largest turn %.2f deg, door median %.2f mm, wall %.2f mm\n",
+              before.r.icp_iterations, before.r.converged, before.rejected, before.max_turn_deg, e_before.door_median_mm,
+              e_before.wall_median_mm);
+  // The scene has the trouble: the old solver runs to the cap, undoing steps that turn points by tens of degrees.
+  EXPECT_FALSE(before.r.converged);
+  EXPECT_GE(before.rejected, 3);
+  EXPECT_GT(before.max_turn_deg, 30.0);
+  // Now: converged well before the cap, no turn beyond the trust region, no step undone more
+  // than once, and nothing lost by stopping.
+  EXPECT_TRUE(now.r.converged);
+  EXPECT_LE(now.r.icp_iterations, 12);
+  EXPECT_LE(now.rejected, 1);
+  EXPECT_LE(now.max_turn_deg, 5.0 + 1e-9);
+  EXPECT_LT(e_now.door_median_mm, 2.0);
+  EXPECT_LT(e_now.wall_median_mm, 1.0);
+  EXPECT_LT(e_now.door_median_mm, e_before.door_median_mm + 0.1);
 }
 
 TEST(StiffnessGraph, ConcaveCreasesAreCutConvexOnesKept) {

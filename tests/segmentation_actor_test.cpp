@@ -112,6 +112,35 @@ TEST(ActorSegmentation, MotionRuleIgnoresLaterLargerMotion) {
   EXPECT_EQ(r.is_actor[2400], 0);
 }
 
+TEST(ActorSegmentation, MotionRuleLetsTheActorOvertakeADriftingFragment) {
+  // Noisy tracking: a 60-point fragment of the wall drifts 12 mm at frame 1 and stays there;
+  // the actor starts its reach at frame 3 (1.5 cm a frame), the object moves from frame 5.
+  Scene s = MakeScene();
+  AddGrid(&s, 5, {-0.25f, -0.15f, 1.0f}, 10, 6, 0.01f, Eigen::Vector3f(0.45f, 0.5f, 0.6f));
+  const int n = static_cast<int>(s.model.size());
+  s.traj = PointTrajectories(10, n);
+  for (int t = 0; t < 10; ++t)
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector3f p = s.model.points[i];
+      if ((s.part[i] == 2 || s.part[i] == 4) && t >= 3) p.x() -= 0.015f * (t - 2);
+      if (s.part[i] == 1 && t >= 5) p.z() -= 0.05f * (t - 4);
+      if (s.part[i] == 5 && t >= 1) p.y() += 0.012f;
+      s.traj.at(t, i) = p;
+    }
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  const ActorSegmentationResult r = SegmentActor({&s.model, &s.traj, 640, 480}, o);
+  EXPECT_EQ(r.rule, "motion");
+  EXPECT_EQ(r.is_actor[2400 + 100], 1);
+  const int fragment = n - 1;
+  EXPECT_EQ(r.is_actor[fragment], 0);
+  EXPECT_EQ(r.component_motion_onset[r.component[fragment]], 1);
+  EXPECT_EQ(r.component_motion_onset[r.actor_component], 3);
+  // The first mover alone is the fragment.
+  o.motion_window_frames = 0;
+  EXPECT_EQ(SegmentActor({&s.model, &s.traj, 640, 480}, o).is_actor[fragment], 1);
+}
+
 TEST(ActorSegmentation, SkinRuleWithoutTrajectories) {
   const Scene s = MakeScene();
   ActorSegmentationOptions o;

@@ -18,7 +18,11 @@ struct ContactOptions {
   double enter_threshold = 0.03;   ///< contact begins when the actor-background distance falls below [m] (the frame-0 model sees the back of the hand: touching reads 15-25 mm)
   double exit_threshold = 0.035;   ///< and ends when it rises above [m] (>= enter_threshold)
   int min_frames = 3;              ///< intervals shorter than this are dropped [frames]
-  int max_gap_frames = 1;          ///< intervals separated by at most this many frames are merged [frames]
+  /// Intervals separated by at most this many frames are merged [frames]. With kinect noise the
+  /// tracked hand's distance rises past the exit threshold for 2-3 frames in the middle of a
+  /// grasp (door, seeds 1 and 2), which split one interaction in two; a real release and
+  /// re-grasp takes longer than 0.1 s.
+  int max_gap_frames = 3;
   bool refine_ends = true;         ///< move each interval's ends to where the hand reaches (leaves) the distance it holds
   double hold_margin = 0.006;      ///< refine_ends: in contact while within this of the interval's median distance [m]
   int release_window_frames = 3;   ///< posed hold: a release rises more than hold_margin above the distance of this many frames before [frames]

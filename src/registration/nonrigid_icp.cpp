@@ -42,6 +42,8 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.max_cg_iterations", max_cg_iterations, 1, 100000);
   CheckRange("nonrigid.cg_tolerance", cg_tolerance, 1e-12, 1.0);
   CheckNonNegative("nonrigid.convergence_threshold", convergence_threshold);
+  CheckRange("nonrigid.convergence_energy_ratio", convergence_energy_ratio, 0.0, 1.0);
+  CheckRange("nonrigid.max_step_rotation_deg", max_step_rotation_deg, 0.0, 180.0);
   CheckNonNegative("nonrigid.damping", damping);
   CheckRange("nonrigid.lm_lambda", lm_lambda, 0.0, 1e6);
   CheckRange("nonrigid.coarse_cluster_size", coarse_cluster_size, 0, 1000000);
@@ -1091,22 +1093,35 @@ struct NonRigidIcp::Impl {
     return it;
   }
 
-  // theta += x; returns the largest displacement change of a point in the step.
-  double ApplyStep() {
+  // theta += x, each point's step scaled down to the rotation trust region. Returns the largest
+  // displacement change of a point in the step; *max_turn_out its largest rotation [rad].
+  double ApplyStep(double* max_turn_out) {
     const int chunks = Chunks(n);
+    const double max_turn = opt.max_step_rotation_deg * M_PI / 180.0;
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
-      double mx = 0;
+      double mx = 0, mt = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
       for (int i = ch * kChunk; i < end; ++i) {
-        const Vector6d dx = x.segment<6>(6 * i);
+        Vector6d dx = x.segment<6>(6 * i);
+        double turn = dx.head<3>().norm();
+        if (max_turn > 0 && turn > max_turn) {
+          dx *= max_turn / turn;
+          turn = max_turn;
+        }
         theta[i] += dx;
         mx = std::max(mx, dx.tail<3>().norm());
+        mt = std::max(mt, turn);
       }
       partial_a[ch] = mx;
+      partial_b[ch] = mt;
     }
-    double mx = 0;
-    for (int ch = 0; ch < chunks; ++ch) mx = std::max(mx, partial_a[ch]);
+    double mx = 0, mt = 0;
+    for (int ch = 0; ch < chunks; ++ch) {
+      mx = std::max(mx, partial_a[ch]);
+      mt = std::max(mt, partial_b[ch]);
+    }
+    *max_turn_out = mt;
     return mx;
   }
 
@@ -1182,7 +1197,9 @@ struct NonRigidIcp::Impl {
         res.seconds_cg += sc.seconds();
         Stopwatch se;
         theta_saved = theta;
-        it.max_step = ApplyStep();
+        double max_turn = 0;
+        it.max_step = ApplyStep(&max_turn);
+        it.max_step_rotation_deg = max_turn * 180.0 / M_PI;
         it.energy_after = EnergyOf(state, frame, corr, theta);
         res.seconds_assembly += se.seconds();
         if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
@@ -1199,12 +1216,11 @@ struct NonRigidIcp::Impl {
         res.cg_relative_residual = it.cg_relative_residual;
         res.gauss_newton_iterations = step;
         if (callback) callback(it);
-        if (it.accepted && it.max_step < opt.convergence_threshold) {
+        // Converged: no point moves (accepted, or even tiny steps raise E: at the minimum
+        // within rounding), or the step changes E by a negligible fraction, either way.
+        const bool negligible_change = std::abs(it.energy - it.energy_after) < opt.convergence_energy_ratio * it.energy;
+        if (it.max_step < opt.convergence_threshold || negligible_change) {
           res.converged = true;
-          break;
-        }
-        if (!it.accepted && it.max_step < opt.convergence_threshold) {
-          res.converged = true;  // even tiny steps raise E: at the minimum within rounding
           break;
         }
         if (lm > 1e8) break;  // no descent found

@@ -74,6 +74,15 @@ struct NonRigidIcpOptions {
   int max_cg_iterations = 10;        ///< conjugate-gradient iterations per Gauss-Newton step
   double cg_tolerance = 1e-3;        ///< CG stops at this residual relative to the right-hand side
   double convergence_threshold = 1e-4;  ///< stop when no point moves more than this in a step [m]
+  /// Also stop when a step changes E by less than this fraction of E (0 = off). On noisy depth
+  /// some point always moves more than convergence_threshold (its pair flips between noisy
+  /// neighbours), so that test alone never holds; the energy says when the rest is noise.
+  double convergence_energy_ratio = 1e-3;
+  /// Trust region per point: a step that turns a point by more than this is scaled down to it
+  /// (0 = off) [deg]. The Gauss-Newton matrix is linearized at zero angle; points that only a
+  /// few graph edges constrain (no pair, at a silhouette) took 30-330 deg steps there, which
+  /// raised E and got the whole step undone.
+  double max_step_rotation_deg = 5;
   double damping = 1e-6;             ///< added to the diagonal of the normal equations (keeps them definite)
   /// Levenberg-Marquardt: lambda * I is added to the Gauss-Newton matrix; a step that raises E
   /// is undone and lambda multiplied by 5, an accepted one divides lambda by 3.
@@ -109,6 +118,8 @@ struct NonRigidIcpOptions {
     f("max_cg_iterations", max_cg_iterations, "conjugate-gradient iterations per Gauss-Newton step");
     f("cg_tolerance", cg_tolerance, "CG relative residual at which it stops");
     f("convergence_threshold", convergence_threshold, "stop when no point moves more than this in a step [m]");
+    f("convergence_energy_ratio", convergence_energy_ratio, "also stop when a step changes E by less than this fraction of E (0 = off)");
+    f("max_step_rotation_deg", max_step_rotation_deg, "per point, a step turning it by more is scaled down to this (0 = off) [deg]");
     f("damping", damping, "diagonal added to the normal equations");
     f("lm_lambda", lm_lambda, "initial Levenberg-Marquardt damping added to the diagonal (0 = plain Gauss-Newton until a step fails)");
     f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");
@@ -155,6 +166,7 @@ struct NonRigidIteration {
   int cg_iterations = 0;
   double cg_relative_residual = 0;  ///< |H dx + g| / |g| at CG exit
   double max_step = 0;              ///< largest point displacement of the step [m]
+  double max_step_rotation_deg = 0; ///< largest point rotation of the step, after the trust region [deg]
   double energy_after = 0;          ///< E after the step (same correspondences)
   double lm_lambda = 0;             ///< damping used
   bool accepted = true;             ///< false: E rose, the step was undone and lambda raised
@@ -172,7 +184,7 @@ struct NonRigidIcpResult {
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;                 ///< total over all steps
   double cg_relative_residual = 0;       ///< at exit of the last step's CG
-  bool converged = false;                ///< stopped by convergence_threshold, not the iteration cap
+  bool converged = false;                ///< stopped by a convergence test, not the iteration cap
   int correspondences = 0;               ///< pairs used in the last step
   std::vector<double> energy;            ///< before each step, then after the last one
   std::vector<NonRigidIteration> iterations;

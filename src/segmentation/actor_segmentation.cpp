@@ -23,6 +23,7 @@ void ActorSegmentationOptions::Check() const {
                                 std::to_string(seed_pixel.size()) + " values)");
   CheckNonNegative("seed_max_pixel_distance", seed_max_pixel_distance);
   CheckPositive("motion_threshold", motion_threshold);
+  CheckRange("motion_window_frames", motion_window_frames, 0, 1000);
   CheckRange("min_skin_fraction", min_skin_fraction, 0.0, 1.0);
   CheckRange("merge_frames", merge_frames, -1, 1000);
   CheckNonNegative("merge_radius", merge_radius);
@@ -174,33 +175,38 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
       res.component_skin_fraction[c] = members[c].empty() ? 0.0 : static_cast<double>(k) / members[c].size();
     }
 
-  // Motion per component: the median displacement from frame 0, frame by frame, until the first
-  // frame where a qualifying component moves. Nothing but the actor moves before a contact (the
-  // object moves only when touched, and the actor has to move to touch it), so the first
-  // component to move is the actor's.
+  // Motion per component: the median displacement from frame 0, frame by frame. Nothing but the
+  // actor moves before a contact (the object moves only when touched, and the actor has to move
+  // to touch it), so the actor is the first component to move; it is chosen motion_window_frames
+  // after the first one moves, as the one moved most by then, because a drifting fragment of a
+  // noisy surface may cross the threshold a few frames before the reaching arm does.
   const double inf = std::numeric_limits<double>::infinity();
   res.component_motion_onset.assign(nc, -1);
   res.component_motion.assign(nc, 0.0);
   int motion_choice = -1;
   if (traj && traj->frames >= 2) {
     std::vector<float> d;
-    for (int t = 1; t < traj->frames && motion_choice < 0; ++t) {
-      double best = 0;
+    std::vector<double> med(nc, 0.0);
+    int first = -1;  // the first frame a component moves
+    for (int t = 1; t < traj->frames; ++t) {
       for (int c = 0; c < nc; ++c) {
         if (static_cast<int>(members[c].size()) < std::max(1, options.min_component_points)) continue;
         d.clear();
         for (int i : members[c]) d.push_back((traj->at(t, i) - traj->at(0, i)).norm());
         std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-        const double med = d[d.size() / 2];
-        if (med > options.motion_threshold) {
+        med[c] = d[d.size() / 2];
+        if (med[c] > options.motion_threshold && res.component_motion_onset[c] < 0) {
           res.component_motion_onset[c] = t;
-          res.component_motion[c] = med;
-          if (med > best) {
-            best = med;
-            motion_choice = c;
-          }
+          if (first < 0) first = t;
         }
       }
+      if (first < 0 || (t < first + options.motion_window_frames && t + 1 < traj->frames)) continue;
+      for (int c = 0; c < nc; ++c) {
+        if (res.component_motion_onset[c] < 0) continue;
+        res.component_motion[c] = med[c];
+        if (motion_choice < 0 || med[c] > med[motion_choice]) motion_choice = c;
+      }
+      break;
     }
   }
 
