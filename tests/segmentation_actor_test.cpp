@@ -113,7 +113,7 @@ TEST(ActorSegmentation, MotionRuleIgnoresLaterLargerMotion) {
 }
 
 TEST(ActorSegmentation, MotionRuleLetsTheActorOvertakeADriftingFragment) {
-  // Noisy tracking: a 60-point fragment of the wall drifts 12 mm at frame 1 and stays there;
+  // Noisy tracking: a 60-point piece of a surface drifts 12 mm at frame 1 and stays there;
   // the actor starts its reach at frame 3 (1.5 cm a frame), the object moves from frame 5.
   Scene s = MakeScene();
   AddGrid(&s, 5, {-0.25f, -0.15f, 1.0f}, 10, 6, 0.01f, Eigen::Vector3f(0.45f, 0.5f, 0.6f));

@@ -58,7 +58,7 @@ struct ActorSegmentationResult {
   std::vector<int> actor_indices;       ///< model indices of the actor (chosen + merged components), ascending
   std::string rule;                     ///< how the actor was chosen: "seed_pixel" | "motion" | "skin"
   int seed_point = -1;                  ///< model index of the seed (seed pixel / strongest skin response), -1 if none
-  std::vector<int> component_motion_onset;     ///< per component: first frame it moves (-1 = not before the actor / never)
+  std::vector<int> component_motion_onset;     ///< per component: first frame it moves (-1 = not by the frame the motion rule decided on)
   std::vector<double> component_motion;        ///< per component: median displacement at the frame the motion rule decided on [m] (0 = not moving by then)
   std::vector<double> component_skin_fraction; ///< per component: fraction of skin-coloured points
 };
