@@ -141,6 +141,34 @@ TEST(ActorSegmentation, MotionRuleLetsTheActorOvertakeADriftingFragment) {
   EXPECT_EQ(SegmentActor({&s.model, &s.traj, 640, 480}, o).is_actor[fragment], 1);
 }
 
+TEST(ActorSegmentation, MotionRuleIsNotFooledByAFragmentHoveringAtTheThreshold) {
+  // A 60-point piece of a surface jumps to 11 mm at frame 1 and hovers there (11, 9, 11, 9 mm),
+  // never above 1 cm for long; the actor reaches from frame 5, the object moves from frame 10.
+  Scene s = MakeScene();
+  AddGrid(&s, 5, {-0.25f, -0.15f, 1.0f}, 10, 6, 0.01f, Eigen::Vector3f(0.45f, 0.5f, 0.6f));
+  const int n = static_cast<int>(s.model.size()), frames = 12;
+  s.traj = PointTrajectories(frames, n);
+  for (int t = 0; t < frames; ++t)
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector3f p = s.model.points[i];
+      if ((s.part[i] == 2 || s.part[i] == 4) && t >= 5) p.x() -= 0.015f * (t - 4);
+      if (s.part[i] == 1 && t >= 10) p.z() -= 0.05f * (t - 9);
+      if (s.part[i] == 5 && t >= 1) p.y() += t % 2 ? 0.011f : 0.009f;
+      s.traj.at(t, i) = p;
+    }
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  const ActorSegmentationResult r = SegmentActor({&s.model, &s.traj, 640, 480}, o);
+  const int fragment = n - 1;
+  EXPECT_EQ(r.is_actor[2400 + 100], 1);
+  EXPECT_EQ(r.is_actor[fragment], 0);
+  EXPECT_EQ(r.component_motion_onset[r.component[fragment]], 1);
+  EXPECT_EQ(r.component_motion_onset[r.actor_component], 5);
+  EXPECT_EQ(r.is_actor[2400], 0);  // nor the object, which moves more but later
+  o.motion_window_frames = 0;
+  EXPECT_EQ(SegmentActor({&s.model, &s.traj, 640, 480}, o).is_actor[fragment], 1);
+}
+
 TEST(ActorSegmentation, SkinRuleWithoutTrajectories) {
   const Scene s = MakeScene();
   ActorSegmentationOptions o;

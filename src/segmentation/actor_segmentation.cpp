@@ -177,9 +177,11 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
 
   // Motion per component: the median displacement from frame 0, frame by frame. Nothing but the
   // actor moves before a contact (the object moves only when touched, and the actor has to move
-  // to touch it), so the actor is the first component to move; it is chosen motion_window_frames
-  // after the first one moves, as the one moved most by then, because a drifting fragment of a
-  // noisy surface may cross the threshold a few frames before the reaching arm does.
+  // to touch it), so the actor is the first component to move. On noisy depth a small tracked
+  // fragment of a surface can drift past the threshold before the reaching arm does, hovering
+  // there or staying; so the choice is made once some component has stayed above the
+  // threshold for motion_window_frames frames after crossing it, and it is the component moved
+  // most at that frame (the arm overtakes a fragment that stays).
   const double inf = std::numeric_limits<double>::infinity();
   res.component_motion_onset.assign(nc, -1);
   res.component_motion.assign(nc, 0.0);
@@ -187,26 +189,29 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
   if (traj && traj->frames >= 2) {
     std::vector<float> d;
     std::vector<double> med(nc, 0.0);
-    int first = -1;  // the first frame a component moves
-    for (int t = 1; t < traj->frames; ++t) {
+    std::vector<int> above_since(nc, -1);  // first frame of the current run above the threshold
+    for (int t = 1; t < traj->frames && motion_choice < 0; ++t) {
+      bool decide = t + 1 == traj->frames;  // at the last frame, whatever has moved
       for (int c = 0; c < nc; ++c) {
         if (static_cast<int>(members[c].size()) < std::max(1, options.min_component_points)) continue;
         d.clear();
         for (int i : members[c]) d.push_back((traj->at(t, i) - traj->at(0, i)).norm());
         std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
         med[c] = d[d.size() / 2];
-        if (med[c] > options.motion_threshold && res.component_motion_onset[c] < 0) {
-          res.component_motion_onset[c] = t;
-          if (first < 0) first = t;
+        if (med[c] > options.motion_threshold) {
+          if (res.component_motion_onset[c] < 0) res.component_motion_onset[c] = t;
+          if (above_since[c] < 0) above_since[c] = t;
+          if (t - above_since[c] >= options.motion_window_frames) decide = true;
+        } else {
+          above_since[c] = -1;
         }
       }
-      if (first < 0 || (t < first + options.motion_window_frames && t + 1 < traj->frames)) continue;
+      if (!decide) continue;
       for (int c = 0; c < nc; ++c) {
-        if (res.component_motion_onset[c] < 0) continue;
+        if (above_since[c] < 0) continue;  // not moving now
         res.component_motion[c] = med[c];
         if (motion_choice < 0 || med[c] > med[motion_choice]) motion_choice = c;
       }
-      break;
     }
   }
 

@@ -18,10 +18,11 @@ struct ActorSegmentationOptions {
   std::vector<int> seed_pixel;        ///< manual seed "u,v" in frame-0 pixels (empty = automatic)
   double seed_max_pixel_distance = 8; ///< the seed's model point must lie this close to the seed pixel [px]
   double motion_threshold = 0.01;     ///< motion rule: a component moves once its median displacement exceeds [m]
-  /// Motion rule: the actor is the component that has moved most this many frames after the
-  /// first one moved. On noisy depth a small tracked fragment of a surface can drift past the
-  /// threshold first (a drawer's piece 12 mm at frame 10, the arm 6 mm then and 25 mm three
-  /// frames on); the reaching actor overtakes it. 0 = the first to move.
+  /// Motion rule: the choice is made once a component has stayed above motion_threshold for
+  /// this many frames after crossing it, and it is the component moved most at that frame. On
+  /// noisy depth a small tracked fragment of a surface can drift past the threshold first and
+  /// hover there (a drawer's piece at 11, 9, 9, ... mm from frame 1) or stay (12 mm at frame 10,
+  /// the arm 6 mm then and 25 mm three frames on). 0 = the first to move.
   int motion_window_frames = 3;
   double min_skin_fraction = 0.3;     ///< skin rule: least fraction of skin-coloured points in the actor's component
   int merge_frames = 3;               ///< components starting to move within this many frames of the actor join it [frames]
@@ -35,7 +36,7 @@ struct ActorSegmentationOptions {
     f("seed_pixel", seed_pixel, "manual actor seed u,v in frame-0 pixels (empty = automatic)");
     f("seed_max_pixel_distance", seed_max_pixel_distance, "seed pixel to nearest model point [px]");
     f("motion_threshold", motion_threshold, "motion rule: median displacement that counts as moving [m]");
-    f("motion_window_frames", motion_window_frames, "motion rule: the actor is the component moved most this many frames after the first moved [frames]");
+    f("motion_window_frames", motion_window_frames, "motion rule: decide once a component has stayed moving this many frames; the one moved most then [frames]");
     f("min_skin_fraction", min_skin_fraction, "skin rule: least skin-coloured fraction of the actor component");
     f("merge_frames", merge_frames, "components moving within this many frames of the actor join it (-1 = never)");
     f("merge_radius", merge_radius, "... when this close to the actor at frame 0 [m]");
@@ -58,8 +59,8 @@ struct ActorSegmentationResult {
   std::vector<int> actor_indices;       ///< model indices of the actor (chosen + merged components), ascending
   std::string rule;                     ///< how the actor was chosen: "seed_pixel" | "motion" | "skin"
   int seed_point = -1;                  ///< model index of the seed (seed pixel / strongest skin response), -1 if none
-  std::vector<int> component_motion_onset;     ///< per component: first frame it moves (-1 = not by the frame the motion rule decided on)
-  std::vector<double> component_motion;        ///< per component: median displacement at the frame the motion rule decided on [m] (0 = not moving by then)
+  std::vector<int> component_motion_onset;     ///< per component: first frame its median exceeds motion_threshold (-1 = not by the frame the motion rule decided on)
+  std::vector<double> component_motion;        ///< per component: median displacement at the frame the motion rule decided on [m] (0 = not moving then)
   std::vector<double> component_skin_fraction; ///< per component: fraction of skin-coloured points
 };
 
