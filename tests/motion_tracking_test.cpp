@@ -59,7 +59,7 @@ std::vector<Rect> BoxScene(int t) {
   const Eigen::Isometry3d body = BoxMotion(t) * yaw(25.0, kBoxCentre);
   std::vector<Rect> rects;
   AddBox({0.10, 0.05, 0.08}, body, color, &rects);
-  const Eigen::Isometry3d prism = body * yaw(0.0, {0.04, -0.05, 0.0});  // on the box's top (y down)
+  const Eigen::Isometry3d prism = body * Eigen::Translation3d(0.04, -0.05, 0.0);  // on the box's top (y down)
   const double r = 0.045, h = 0.06;
   for (int k = 0; k < 12; ++k) {
     const double a0 = M_PI * k / 6, a1 = M_PI * (k + 1) / 6;

@@ -185,13 +185,14 @@ TEST(NonRigidIcp, NoisyDepthConvergesWithinTheRotationTrustRegion) {
     int rejected = 0;
     double max_turn_deg = 0;
   };
+  const NonRigidCallback trace = Trace();
   auto run = [&](NonRigidIcpOptions o) {
     o.max_icp_iterations = 20;
     Run out;
     out.r = RegisterNonRigid(model.cloud, frame.cloud, Env(o), [&](const NonRigidIteration& it) {
       if (!it.accepted) ++out.rejected;
       out.max_turn_deg = std::max(out.max_turn_deg, it.max_step_rotation_deg);
-      if (Trace()) Trace()(it);
+      if (trace) trace(it);
     });
     return out;
   };

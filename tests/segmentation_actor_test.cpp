@@ -3,6 +3,8 @@
 // manual seed pixel overrides).
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "core/camera.h"
 #include "segmentation/actor_segmentation.h"
 
@@ -112,27 +114,34 @@ TEST(ActorSegmentation, MotionRuleIgnoresLaterLargerMotion) {
   EXPECT_EQ(r.is_actor[2400], 0);
 }
 
-TEST(ActorSegmentation, MotionRuleLetsTheActorOvertakeADriftingFragment) {
-  // Noisy tracking: a 60-point piece of a surface drifts 12 mm at frame 1 and stays there;
-  // the actor starts its reach at frame 3 (1.5 cm a frame), the object moves from frame 5.
+// MakeScene's parts plus a 60-point piece of a noisy surface (part 5, the model's last points),
+// moved fragment_y(t) in y, as tracking on noisy depth drifts one; the actor reaches from
+// frame actor_from (1.5 cm a frame), the object moves from frame object_from (5 cm a frame).
+Scene SceneWithFragment(int frames, int actor_from, int object_from, const std::function<float(int)>& fragment_y) {
   Scene s = MakeScene();
   AddGrid(&s, 5, {-0.25f, -0.15f, 1.0f}, 10, 6, 0.01f, Eigen::Vector3f(0.45f, 0.5f, 0.6f));
   const int n = static_cast<int>(s.model.size());
-  s.traj = PointTrajectories(10, n);
-  for (int t = 0; t < 10; ++t)
+  s.traj = PointTrajectories(frames, n);
+  for (int t = 0; t < frames; ++t)
     for (int i = 0; i < n; ++i) {
       Eigen::Vector3f p = s.model.points[i];
-      if ((s.part[i] == 2 || s.part[i] == 4) && t >= 3) p.x() -= 0.015f * (t - 2);
-      if (s.part[i] == 1 && t >= 5) p.z() -= 0.05f * (t - 4);
-      if (s.part[i] == 5 && t >= 1) p.y() += 0.012f;
+      if ((s.part[i] == 2 || s.part[i] == 4) && t >= actor_from) p.x() -= 0.015f * (t - actor_from + 1);
+      if (s.part[i] == 1 && t >= object_from) p.z() -= 0.05f * (t - object_from + 1);
+      if (s.part[i] == 5) p.y() += fragment_y(t);
       s.traj.at(t, i) = p;
     }
+  return s;
+}
+
+TEST(ActorSegmentation, MotionRuleLetsTheActorOvertakeADriftingFragment) {
+  // The piece drifts 12 mm at frame 1 and stays there; the actor reaches from frame 3.
+  const Scene s = SceneWithFragment(10, 3, 5, [](int t) { return t >= 1 ? 0.012f : 0.0f; });
   ActorSegmentationOptions o;
   o.proximity_threshold = 0.015;
   const ActorSegmentationResult r = SegmentActor({&s.model, &s.traj, 640, 480}, o);
   EXPECT_EQ(r.rule, "motion");
   EXPECT_EQ(r.is_actor[2400 + 100], 1);
-  const int fragment = n - 1;
+  const int fragment = static_cast<int>(s.model.size()) - 1;
   EXPECT_EQ(r.is_actor[fragment], 0);
   EXPECT_EQ(r.component_motion_onset[r.component[fragment]], 1);
   EXPECT_EQ(r.component_motion_onset[r.actor_component], 3);
@@ -142,24 +151,13 @@ TEST(ActorSegmentation, MotionRuleLetsTheActorOvertakeADriftingFragment) {
 }
 
 TEST(ActorSegmentation, MotionRuleIsNotFooledByAFragmentHoveringAtTheThreshold) {
-  // A 60-point piece of a surface jumps to 11 mm at frame 1 and hovers there (11, 9, 11, 9 mm),
-  // never above 1 cm for long; the actor reaches from frame 5, the object moves from frame 10.
-  Scene s = MakeScene();
-  AddGrid(&s, 5, {-0.25f, -0.15f, 1.0f}, 10, 6, 0.01f, Eigen::Vector3f(0.45f, 0.5f, 0.6f));
-  const int n = static_cast<int>(s.model.size()), frames = 12;
-  s.traj = PointTrajectories(frames, n);
-  for (int t = 0; t < frames; ++t)
-    for (int i = 0; i < n; ++i) {
-      Eigen::Vector3f p = s.model.points[i];
-      if ((s.part[i] == 2 || s.part[i] == 4) && t >= 5) p.x() -= 0.015f * (t - 4);
-      if (s.part[i] == 1 && t >= 10) p.z() -= 0.05f * (t - 9);
-      if (s.part[i] == 5 && t >= 1) p.y() += t % 2 ? 0.011f : 0.009f;
-      s.traj.at(t, i) = p;
-    }
+  // The piece jumps to 11 mm at frame 1 and hovers there (11, 9, 11, 9 mm), never above 1 cm
+  // for long; the actor reaches from frame 5, the object moves from frame 10.
+  const Scene s = SceneWithFragment(12, 5, 10, [](int t) { return t >= 1 ? (t % 2 ? 0.011f : 0.009f) : 0.0f; });
   ActorSegmentationOptions o;
   o.proximity_threshold = 0.015;
   const ActorSegmentationResult r = SegmentActor({&s.model, &s.traj, 640, 480}, o);
-  const int fragment = n - 1;
+  const int fragment = static_cast<int>(s.model.size()) - 1;
   EXPECT_EQ(r.is_actor[2400 + 100], 1);
   EXPECT_EQ(r.is_actor[fragment], 0);
   EXPECT_EQ(r.component_motion_onset[r.component[fragment]], 1);
