@@ -44,6 +44,9 @@ void NonRigidIcpOptions::Check() const {
   CheckNonNegative("nonrigid.convergence_threshold", convergence_threshold);
   CheckRange("nonrigid.convergence_energy_ratio", convergence_energy_ratio, 0.0, 1.0);
   CheckRange("nonrigid.max_step_rotation_deg", max_step_rotation_deg, 0.0, 180.0);
+  CheckRange("nonrigid.catch_up_icp_iterations", catch_up_icp_iterations, 0, 1000);
+  CheckPositive("nonrigid.catch_up_step", catch_up_step);
+  CheckRange("nonrigid.catch_up_fraction", catch_up_fraction, 0.0, 1.0);
   CheckNonNegative("nonrigid.damping", damping);
   CheckRange("nonrigid.lm_lambda", lm_lambda, 0.0, 1e6);
   CheckRange("nonrigid.coarse_cluster_size", coarse_cluster_size, 0, 1000000);
@@ -343,6 +346,7 @@ struct NonRigidIcp::Impl {
   Eigen::VectorXd g, x, r, z, p, q;  // 6n each
   Eigen::VectorXf pf;                // p in float, for the edge pass
   std::vector<double> partial_a, partial_b;
+  std::vector<int> partial_count;
   std::vector<int> corr;
   std::vector<Vector3f> warped, warped_n;
 
@@ -405,6 +409,7 @@ struct NonRigidIcp::Impl {
     pf.setZero(6 * static_cast<Eigen::Index>(n));
     partial_a.resize(std::max(Chunks(n), Chunks(E)));
     partial_b.resize(partial_a.size());
+    partial_count.resize(partial_a.size());
     corr.assign(n, -1);
     warped.resize(n);
     warped_n.resize(n);
@@ -1094,13 +1099,16 @@ struct NonRigidIcp::Impl {
   }
 
   // theta += x, each point's step scaled down to the rotation trust region. Returns the largest
-  // displacement change of a point in the step; *max_turn_out its largest rotation [rad].
-  double ApplyStep(double* max_turn_out) {
+  // displacement change of a point in the step; *max_turn_out its largest rotation [rad],
+  // *moving_out the number of points displaced by more than catch_up_step.
+  double ApplyStep(double* max_turn_out, int* moving_out) {
     const int chunks = Chunks(n);
     const double max_turn = opt.max_step_rotation_deg * M_PI / 180.0;
+    const double moving_step = opt.catch_up_step;
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double mx = 0, mt = 0;
+      int moving = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
       for (int i = ch * kChunk; i < end; ++i) {
         Vector6d dx = x.segment<6>(6 * i);
@@ -1110,18 +1118,24 @@ struct NonRigidIcp::Impl {
           turn = max_turn;
         }
         theta[i] += dx;
-        mx = std::max(mx, dx.tail<3>().norm());
+        const double step = dx.tail<3>().norm();
+        mx = std::max(mx, step);
         mt = std::max(mt, turn);
+        moving += step > moving_step ? 1 : 0;
       }
       partial_a[ch] = mx;
       partial_b[ch] = mt;
+      partial_count[ch] = moving;
     }
     double mx = 0, mt = 0;
+    int moving = 0;
     for (int ch = 0; ch < chunks; ++ch) {
       mx = std::max(mx, partial_a[ch]);
       mt = std::max(mt, partial_b[ch]);
+      moving += partial_count[ch];
     }
     *max_turn_out = mt;
+    *moving_out = moving;
     return mx;
   }
 
@@ -1171,7 +1185,16 @@ struct NonRigidIcp::Impl {
     lm = opt.lm_lambda;
     int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
     int step = 0;
-    for (int icp = 0; icp < opt.max_icp_iterations && !res.converged; ++icp) {
+    // Catch-up: past the cap, more correspondence updates while the last step still moved a
+    // share of the points by more than catch_up_step (a reaching hand behind its frame), up to
+    // catch_up_icp_iterations more. Not with fixed correspondences (Solve runs a fixed budget).
+    const int catch_up_points = static_cast<int>(std::ceil(opt.catch_up_fraction * n));
+    bool catching_up = false;
+    for (int icp = 0; !res.converged; ++icp) {
+      if (icp >= opt.max_icp_iterations) {
+        if (fixed_corr || !catching_up || icp >= opt.max_icp_iterations + opt.catch_up_icp_iterations) break;
+        ++res.catch_up_iterations;
+      }
       if (!fixed_corr) {
         Stopwatch sw;
         ComputeWarp(state);
@@ -1198,8 +1221,9 @@ struct NonRigidIcp::Impl {
         Stopwatch se;
         theta_saved = theta;
         double max_turn = 0;
-        it.max_step = ApplyStep(&max_turn);
+        it.max_step = ApplyStep(&max_turn, &it.points_moving);
         it.max_step_rotation_deg = max_turn * 180.0 / M_PI;
+        catching_up = it.points_moving >= catch_up_points;
         it.energy_after = EnergyOf(state, frame, corr, theta);
         res.seconds_assembly += se.seconds();
         if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {

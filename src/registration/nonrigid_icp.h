@@ -83,6 +83,14 @@ struct NonRigidIcpOptions {
   /// few graph edges constrain (no pair, at a silhouette) took 30-330 deg steps there, which
   /// raised E and got the whole step undone.
   double max_step_rotation_deg = 5;
+  /// Catch-up: once max_icp_iterations updates are spent, up to this many more while the last
+  /// step displaced at least catch_up_fraction of the points by more than catch_up_step (0 =
+  /// off). Noise-free, the creep of textureless surfaces that more updates cause everywhere
+  /// moves points by far less, so it rarely triggers; with kinect noise it tracks hands the
+  /// cap loses, but moves the pipeline's cells both ways (docs/nonrigid.md): off by default.
+  int catch_up_icp_iterations = 0;
+  double catch_up_step = 0.002;     ///< [m]
+  double catch_up_fraction = 0.005; ///< of the model's points
   double damping = 1e-6;             ///< added to the diagonal of the normal equations (keeps them definite)
   /// Levenberg-Marquardt: lambda * I is added to the Gauss-Newton matrix; a step that raises E
   /// is undone and lambda multiplied by 5, an accepted one divides lambda by 3.
@@ -120,6 +128,9 @@ struct NonRigidIcpOptions {
     f("convergence_threshold", convergence_threshold, "stop when no point moves more than this in a step [m]");
     f("convergence_energy_ratio", convergence_energy_ratio, "also stop when a step changes E by less than this fraction of E (0 = off)");
     f("max_step_rotation_deg", max_step_rotation_deg, "per point, a step turning it by more is scaled down to this (0 = off) [deg]");
+    f("catch_up_icp_iterations", catch_up_icp_iterations, "more correspondence updates past the cap while points still catch up (0 = off)");
+    f("catch_up_step", catch_up_step, "catch-up: a point displaced by more than this in a step is still catching up [m]");
+    f("catch_up_fraction", catch_up_fraction, "catch-up: go on while at least this fraction of the points is catching up");
     f("damping", damping, "diagonal added to the normal equations");
     f("lm_lambda", lm_lambda, "initial Levenberg-Marquardt damping added to the diagonal (0 = plain Gauss-Newton until a step fails)");
     f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");
@@ -167,6 +178,7 @@ struct NonRigidIteration {
   double cg_relative_residual = 0;  ///< |H dx + g| / |g| at CG exit
   double max_step = 0;              ///< largest point displacement of the step [m]
   double max_step_rotation_deg = 0; ///< largest point rotation of the step, after the trust region [deg]
+  int points_moving = 0;            ///< points displaced by more than catch_up_step in the step
   double energy_after = 0;          ///< E after the step (same correspondences)
   double lm_lambda = 0;             ///< damping used
   bool accepted = true;             ///< false: E rose, the step was undone and lambda raised
@@ -181,6 +193,7 @@ struct NonRigidIcpResult {
   std::vector<Eigen::Vector3f> warped_normals;
   std::vector<int> correspondence;  ///< frame point of each model point in the last step, -1 = none
   int icp_iterations = 0;
+  int catch_up_iterations = 0;           ///< of these, updates past max_icp_iterations (catch-up)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;                 ///< total over all steps
   double cg_relative_residual = 0;       ///< at exit of the last step's CG

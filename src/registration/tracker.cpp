@@ -79,6 +79,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
     }
     d.correspondences = r.correspondences;
     d.icp_iterations = r.icp_iterations;
+    d.catch_up_iterations = r.catch_up_iterations;
     d.gauss_newton_iterations = r.gauss_newton_iterations;
     d.cg_iterations = r.cg_iterations;
     for (const auto& it : r.iterations) d.max_cg_iterations_step = std::max(d.max_cg_iterations_step, it.cg_iterations);

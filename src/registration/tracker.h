@@ -20,6 +20,7 @@ struct FrameDiagnostics {
   int frame_points = 0;     ///< points of the frame cloud
   int correspondences = 0;  ///< in the last step
   int icp_iterations = 0;
+  int catch_up_iterations = 0;      ///< of these, past the cap (NonRigidIcpOptions::catch_up_icp_iterations)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
