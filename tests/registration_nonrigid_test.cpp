@@ -251,9 +251,9 @@ TEST(NonRigidIcp, CatchUpGoesOnWhilePointsStillMove) {
   EXPECT_EQ(without.catch_up_iterations, 0);
   EXPECT_EQ(without.icp_iterations, 2);
   EXPECT_GT(with.catch_up_iterations, 0);
-  EXPECT_LE(with.catch_up_iterations, o.catch_up_icp_iterations);
+  EXPECT_LT(with.catch_up_iterations, o.catch_up_icp_iterations);  // stopped before its own cap
   EXPECT_EQ(with.icp_iterations, 2 + with.catch_up_iterations);
-  // It stopped because the last step moved too few points (or the frame converged), not at its cap.
+  // It stopped because the last step moved too few points (or the frame converged).
   const NonRigidIteration& last = with.iterations.back();
   EXPECT_TRUE(with.converged || last.points_moving < std::ceil(o.catch_up_fraction * model.cloud.size()));
   // Measured 1.3 mm with, 5.2 mm without: it stops within about a catch-up step of the truth.
