@@ -312,4 +312,55 @@ MeshDistance MinDistance(const TriMesh& a, const Eigen::Isometry3d& T_a, const T
   return out;
 }
 
+bool ContactPatchCentre(const TriMesh& a, const Eigen::Isometry3d& T_a, const TriMesh& b, const Eigen::Isometry3d& T_b,
+                        double limit, double spacing, Eigen::Vector3d* centre) {
+  const WorldTris A = Place(a, T_a), B = Place(b, T_b);
+  Eigen::AlignedBox3d box_b;
+  for (const auto& tb : B.tri)
+    for (const auto& q : tb) box_b.extend(q);
+  const double limit2 = limit * limit;
+  V3 sum = V3::Zero();
+  double weight = 0;
+  for (size_t i = 0; i < A.tri.size(); ++i) {
+    if (std::sqrt(box_b.squaredExteriorDistance(A.center[i])) - A.radius[i] > limit) continue;
+    const auto& t = A.tri[i];
+    const V3 e1 = t[1] - t[0], e2 = t[2] - t[0];
+    const double area = 0.5 * e1.cross(e2).norm();
+    if (!(area > 0)) continue;
+    const double longest = std::max({e1.norm(), e2.norm(), (t[2] - t[1]).norm()});
+    const int n = std::max(1, static_cast<int>(std::ceil(longest / spacing)));
+    const double w = area / (static_cast<double>(n) * n);
+    // The centroids of the triangle's n^2 congruent sub-triangles (n(n+1)/2 upright, the rest inverted).
+    auto sample = [&](double u, double v) {
+      const V3 p = t[0] + u * e1 + v * e2;
+      if (box_b.squaredExteriorDistance(p) > limit2) return;
+      double best2 = limit2;
+      V3 q;
+      bool found = false;
+      for (size_t j = 0; j < B.tri.size(); ++j) {
+        const double lower = (p - B.center[j]).norm() - B.radius[j];
+        if (lower > 0 && lower * lower > best2) continue;
+        const V3 c = ClosestPointTriangle(p, B.tri[j][0], B.tri[j][1], B.tri[j][2]);
+        const double d2 = (p - c).squaredNorm();
+        if (d2 <= best2) {
+          best2 = d2;
+          q = c;
+          found = true;
+        }
+      }
+      if (!found) return;
+      sum += w * 0.5 * (p + q);
+      weight += w;
+    };
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; r + c < n; ++c) {
+        sample((r + 1.0 / 3) / n, (c + 1.0 / 3) / n);
+        if (r + c + 1 < n) sample((r + 2.0 / 3) / n, (c + 2.0 / 3) / n);
+      }
+  }
+  if (!(weight > 0)) return false;
+  *centre = sum / weight;
+  return true;
+}
+
 }  // namespace cmx::synth

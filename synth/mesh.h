@@ -43,4 +43,12 @@ struct MeshDistance {
 MeshDistance MinDistance(const TriMesh& a, const Eigen::Isometry3d& T_a, const TriMesh& b, const Eigen::Isometry3d& T_b,
                          double cutoff = std::numeric_limits<double>::infinity());
 
+/// Centre of the contact patch: mesh a's surface, sampled every `spacing` (area-weighted), where
+/// it is within `limit` of mesh b; the mean of those samples' midpoints with their closest
+/// points on b. A palm flat against a bar is equally close all along it, so the single closest
+/// pair of MinDistance lands anywhere on the grip; this centre does not. False when no sample
+/// is within the limit. Deterministic.
+bool ContactPatchCentre(const TriMesh& a, const Eigen::Isometry3d& T_a, const TriMesh& b, const Eigen::Isometry3d& T_b,
+                        double limit, double spacing, Eigen::Vector3d* centre);
+
 }  // namespace cmx::synth

@@ -780,13 +780,25 @@ SceneModel BuildScene(const Json& scene, const std::string& source) {
   for (int i = 0; i < m.frames; ++i) {
     MeshDistance best;
     best.distance = std::numeric_limits<double>::infinity();
+    int best_k = -1;
     for (int k : obj.handles) {
       // Exact below 5 cm (all that onset/offset need), a lower bound beyond.
       const MeshDistance md = MinDistance(m.parts[hand_part].mesh, m.T_world_part[i][hand_part], m.parts[k].mesh, m.T_world_part[i][k], 0.05);
-      if (md.distance < best.distance) best = md;
+      if (md.distance < best.distance) {
+        best = md;
+        best_k = k;
+      }
     }
     it.hand_distance[i] = best.distance;
     it.contact_points[i] = 0.5 * (best.point_a + best.point_b);
+    // In contact, the centre of the patch of hand within 5 mm of the closest distance: the palm
+    // lies flat along the bar, so the closest pair alone jumps along the grip (up to 10 cm
+    // between frames on the door).
+    Vector3d centre;
+    if (best.distance < m.contact_threshold &&
+        ContactPatchCentre(m.parts[hand_part].mesh, m.T_world_part[i][hand_part], m.parts[best_k].mesh,
+                           m.T_world_part[i][best_k], best.distance + 0.005, 0.002, &centre))
+      it.contact_points[i] = centre;
   }
   for (int i = 0; i < m.frames; ++i)
     if (it.hand_distance[i] < m.contact_threshold) {

@@ -184,5 +184,33 @@ TEST(SynthMesh, BoxToBoxAndRodDistances) {
   EXPECT_GT(far.distance, 1.0);
 }
 
+// A palm (box) flat against a bar 4 mm away: every point of the palm's face over the bar is
+// equally close, so the closest pair can be anywhere along it; the patch centre is the middle
+// of the overlap, and follows the palm when it slides along the bar.
+TEST(SynthMesh, ContactPatchCentreIsTheMiddleOfAFlatGrip) {
+  const TriMesh palm = MakeBox(Eigen::Vector3f(0.09f, 0.08f, 0.025f));  // face at z = 0.0125
+  const float r = 0.01f;
+  const TriMesh bar = MakeRod(Eigen::Vector3f(0, -0.1f, 0), Eigen::Vector3f(0, 0.1f, 0), r, 20, true);
+  Eigen::Isometry3d T_bar = Eigen::Isometry3d::Identity();
+  T_bar.translation() = Eigen::Vector3d(0.01, 0, 0.0125 + 0.004 + r);
+  for (const double slide : {0.0, 0.02}) {
+    Eigen::Isometry3d T_palm = Eigen::Isometry3d::Identity();
+    T_palm.translation() = Eigen::Vector3d(0, slide, 0);
+    const MeshDistance d = MinDistance(palm, T_palm, bar, T_bar);
+    ASSERT_NEAR(d.distance, 0.004, 2e-4);  // the rod's facets: slightly under the round bar
+    Eigen::Vector3d c;
+    ASSERT_TRUE(ContactPatchCentre(palm, T_palm, bar, T_bar, d.distance + 0.005, 0.002, &c));
+    std::printf("slide %.0f mm: closest pair midpoint y %.1f mm, patch centre (%.1f, %.1f, %.1f) mm\n", 1e3 * slide,
+                1e3 * 0.5 * (d.point_a.y() + d.point_b.y()), 1e3 * c.x(), 1e3 * c.y(), 1e3 * c.z());
+    EXPECT_NEAR(c.y(), slide, 0.001);  // the middle of the palm's 8 cm across the bar
+    EXPECT_NEAR(c.x(), 0.01, 0.002);   // under the bar's axis
+    EXPECT_GT(c.z(), 0.0125);          // between the palm's face and the bar
+    EXPECT_LT(c.z(), 0.0125 + 0.004);
+  }
+  // Nothing within the limit: no patch.
+  Eigen::Vector3d c;
+  EXPECT_FALSE(ContactPatchCentre(palm, Eigen::Isometry3d::Identity(), bar, T_bar, 0.002, 0.002, &c));
+}
+
 }  // namespace
 }  // namespace cmx::synth
