@@ -172,8 +172,10 @@ struct PosedScene {
 TEST(HoldContactOnPosedObject, LastsWhileTheActorStaysOnThePosedObject) {
   PosedScene s(0.008f, 20);
   // The trajectories' contact ended at frame 10 (the lost object points fell behind the hand).
+  ContactOptions o = Thresholds();
+  o.point = "closest_pair";
   const PosedContact r = HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10,
-                                                  PosedScene::kFrames - 1, s.motion, Thresholds());
+                                                  PosedScene::kFrames - 1, s.motion, o);
   ASSERT_EQ(r.distance.size(), static_cast<size_t>(PosedScene::kFrames - PosedScene::kOnset));
   EXPECT_NEAR(r.distance[0], 0.008f, 1e-6);
   EXPECT_NEAR(r.distance[20 - PosedScene::kOnset], 0.008f, 1e-6);  // held on the posed object
@@ -181,6 +183,14 @@ TEST(HoldContactOnPosedObject, LastsWhileTheActorStaysOnThePosedObject) {
   ASSERT_EQ(r.points.size(), 10u);                                  // frames 11..20
   // Frame 15: the object's first point at x = 0.05, the actor 8 mm below it.
   EXPECT_TRUE(r.points[15 - 11].isApprox(Eigen::Vector3f(0.05f, -0.004f, 1), 1e-5f));
+  // Centroid: the posed points within the band above the closest distance, 8 mm. A 14 mm band
+  // takes the first two (8 and 21.5 mm away), not the third (28 mm).
+  o.point = "centroid";
+  o.point_band = 0.014;
+  const PosedContact c = HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10,
+                                                  PosedScene::kFrames - 1, s.motion, o);
+  ASSERT_EQ(c.points.size(), 10u);
+  EXPECT_TRUE(c.points[15 - 11].isApprox(Eigen::Vector3f(0.06f, 0, 1), 1e-5f));
 }
 
 TEST(HoldContactOnPosedObject, NeverShortensNorPassesTheLastFrame) {

@@ -20,6 +20,22 @@ T UpperMedian(std::vector<T> v) {
   return v[v.size() / 2];
 }
 
+// The centroid of the points (squared distances d2 to the actor) within `limit` of the actor:
+// where the actor touches, rather than the one sample that happens to be nearest (a hand round
+// a bar is nearly equally close along the grip). `fallback` when none is.
+Eigen::Vector3f BandCentroid(const std::vector<Eigen::Vector3f>& points, const std::vector<float>& d2, double limit,
+                             const Eigen::Vector3f& fallback) {
+  const float lim2 = static_cast<float>(limit * limit);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (size_t k = 0; k < points.size(); ++k)
+    if (d2[k] <= lim2) {
+      sum += points[k].cast<double>();
+      ++count;
+    }
+  return count ? Eigen::Vector3f((sum / count).cast<float>()) : fallback;
+}
+
 }  // namespace
 
 void ContactOptions::Check() const {
@@ -131,18 +147,9 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
     if (!centroid) {
       res.point[t] = 0.5f * (pa + pb);
     } else {
-      // The centroid of the background points nearly as close as the closest one: where the
-      // actor touches, less sensitive to which single sample happens to be nearest.
-      const double lim = dmin + options.point_band;
-      const float lim2 = static_cast<float>(lim * lim);
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      int count = 0;
-      for (size_t k = 0; k < background.size(); ++k)
-        if (d2[k] <= lim2) {
-          sum += traj.at(t, background[k]).cast<double>();
-          ++count;
-        }
-      res.point[t] = count ? Eigen::Vector3f((sum / count).cast<float>()) : pb;
+      std::vector<Eigen::Vector3f> b(background.size());
+      for (size_t k = 0; k < background.size(); ++k) b[k] = traj.at(t, background[k]);
+      res.point[t] = BandCentroid(b, d2, dmin + options.point_band, pb);
     }
   }
 
@@ -191,17 +198,21 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
     const Eigen::Isometry3f T = motion[f].cast<float>();
     float best = std::numeric_limits<float>::infinity();
     Eigen::Vector3f pb = Eigen::Vector3f::Zero(), pa = pb;
-    for (int i : segment) {
-      const Eigen::Vector3f p = T * traj.at(onset, i);
-      const auto [j, dd] = index.Nearest(p);
+    std::vector<Eigen::Vector3f> posed(segment.size());
+    std::vector<float> d2(segment.size());
+    for (size_t k = 0; k < segment.size(); ++k) {
+      posed[k] = T * traj.at(onset, segment[k]);
+      const auto [j, dd] = index.Nearest(posed[k]);
+      d2[k] = dd;
       if (dd < best) {  // strict: the lowest index wins ties
         best = dd;
-        pb = p;
+        pb = posed[k];
         pa = a[j];
       }
     }
     res.distance[f] = std::sqrt(best);
-    midpoint[f] = 0.5f * (pa + pb);
+    midpoint[f] = options.point == "centroid" ? BandCentroid(posed, d2, res.distance[f] + options.point_band, pb)
+                                              : Eigen::Vector3f(0.5f * (pa + pb));
   }
   // The limit: the exit threshold, and the distance held over the interval's second half (the
   // hold it continues; a grasp closes while the interval goes on) plus the margin.

@@ -26,8 +26,14 @@ struct ContactOptions {
   bool refine_ends = true;         ///< move each interval's ends to where the hand reaches (leaves) the distance it holds
   double hold_margin = 0.006;      ///< refine_ends: in contact while within this of the interval's median distance [m]
   int release_window_frames = 3;   ///< posed hold: a release rises more than hold_margin above the distance of this many frames before [frames]
-  std::string point = "closest_pair";  ///< contact point: "closest_pair" midpoint | "centroid" of the closest background points
-  double point_band = 0.005;       ///< centroid: background points within (min distance + band) of the actor [m]
+  /// Contact point: "centroid" of the background points within point_band of the closest
+  /// distance, or the "closest_pair"'s midpoint. A grasping hand is nearly equally close along
+  /// the handle, so the closest pair lands anywhere on it (docs/pipeline.md: 2-6 cm off the
+  /// true patch centre; the centroid 1-4 cm, noise-free).
+  std::string point = "centroid";
+  /// centroid: background points within (min distance + band) of the actor [m]. The tracked hand
+  /// points are its outside, 1.5-2.5 cm from what it touches, so the band spans about that.
+  double point_band = 0.02;
 
   template <class F>
   void ForEachField(F&& f) {
