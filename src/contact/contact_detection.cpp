@@ -125,32 +125,27 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
     std::vector<Eigen::Vector3f> a(actor.size());
     for (size_t k = 0; k < actor.size(); ++k) a[k] = traj.at(t, actor[k]);
     detail::PointIndex index(a);
+    std::vector<Eigen::Vector3f> b(background.size());
     std::vector<float> d2(background.size());
-    std::vector<int> nn(background.size());
     float best = std::numeric_limits<float>::infinity();
     size_t best_k = 0;
+    int best_j = 0;
     for (size_t k = 0; k < background.size(); ++k) {
-      const auto [j, dd] = index.Nearest(traj.at(t, background[k]));
-      nn[k] = j;
+      b[k] = traj.at(t, background[k]);
+      const auto [j, dd] = index.Nearest(b[k]);
       d2[k] = dd;
       if (dd < best) {  // strict: the lowest index wins ties
         best = dd;
         best_k = k;
+        best_j = j;
       }
     }
     const float dmin = std::sqrt(best);
     res.distance[t] = dmin;
     res.closest_background[t] = background[best_k];
-    res.closest_actor[t] = actor[nn[best_k]];
-    const Eigen::Vector3f pb = traj.at(t, background[best_k]);
-    const Eigen::Vector3f pa = traj.at(t, actor[nn[best_k]]);
-    if (!centroid) {
-      res.point[t] = 0.5f * (pa + pb);
-    } else {
-      std::vector<Eigen::Vector3f> b(background.size());
-      for (size_t k = 0; k < background.size(); ++k) b[k] = traj.at(t, background[k]);
-      res.point[t] = BandCentroid(b, d2, dmin + options.point_band, pb);
-    }
+    res.closest_actor[t] = actor[best_j];
+    const Eigen::Vector3f& pb = b[best_k];
+    res.point[t] = centroid ? BandCentroid(b, d2, dmin + options.point_band, pb) : Eigen::Vector3f(0.5f * (a[best_j] + pb));
   }
 
   for (const auto& [on, off] : ContactIntervals(res.distance, options)) {
