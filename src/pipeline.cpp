@@ -140,6 +140,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     std::ostringstream s;
     s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
       << " points, moved " << obj.max_displacement << " m";
+    if (!obj.fragments.empty()) s << " (fragments set aside: " << obj.fragments.size() << " points)";
     if (options.object.closer_to_motion_ratio > 0) s << " (closer to the motion: +" << obj.closer_added << ")";
     if (options.object.frame_evidence && depth)
       s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
@@ -412,6 +413,7 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["cluster_size"] = o.cluster.size();
     e["cluster_motion"] = o.cluster_motion;
     e["other_cluster_motion"] = o.other_motion;
+    e["fragment_points"] = o.fragments.size();  // object.min_cluster_fraction: set aside before the final split
     e["closer_to_motion_added"] = o.closer_added;
     e["frame_evidence_added"] = o.evidence_added;
     e["frame_evidence_removed"] = o.evidence_removed;

@@ -270,6 +270,57 @@ TEST(ObjectMotion, PointsCloserToTheMotionJoinTheSegment) {
   EXPECT_THROW(SegmentObject(InputOf(s), bad_ratio), std::invalid_argument);
 }
 
+TEST(ObjectMotion, AFragmentTornOffWithTheHandIsNotTheObject) {
+  // A door turning 10 degrees whose handle (the ~10 points nearest the contact) the tracker
+  // tore off and pulled 6 cm towards the camera with the hand: the single split of the paper
+  // cuts off that isolated group, while the door is still joined to the wall along its hinge,
+  // and takes the handle for the object (as in kinect door_open runs).
+  Scene s = MakeScene([](double a) { return Door(0.2 * a); }, 0.001f, 2);
+  std::vector<int> handle;
+  for (int i : s.moving)
+    if ((s.traj.at(0, i) - s.contact).norm() < 0.022f) handle.push_back(i);
+  ASSERT_GE(handle.size(), 8u);
+  for (int t = s.onset + 1; t < s.traj.frames; ++t)
+    for (int i : handle) s.traj.at(t, i) += Eigen::Vector3f(0, 0, -0.06f * static_cast<float>(InteractionFraction(s, t)));
+  std::vector<int> door;
+  std::set_difference(s.moving.begin(), s.moving.end(), handle.begin(), handle.end(), std::back_inserter(door));
+  ObjectMotionOptions single;
+  single.min_cluster_fraction = 0;
+  const ObjectMotionResult paper = SegmentObject(InputOf(s), single);
+  EXPECT_LE(paper.cluster.size(), handle.size());
+  for (int i : paper.cluster) EXPECT_TRUE(std::binary_search(handle.begin(), handle.end(), i)) << i;
+  EXPECT_LT(IoU(paper.segment, door), 0.1);
+  EXPECT_TRUE(paper.fragments.empty());
+  // Set aside, the rest splits into door and wall.
+  const ObjectMotionResult r = SegmentObject(InputOf(s));
+  EXPECT_EQ(r.fragments, paper.cluster);
+  for (int i : r.cluster) EXPECT_TRUE(std::binary_search(door.begin(), door.end(), i)) << i;
+  std::vector<int> found, extra;
+  std::set_intersection(r.segment.begin(), r.segment.end(), door.begin(), door.end(), std::back_inserter(found));
+  std::set_difference(r.segment.begin(), r.segment.end(), s.moving.begin(), s.moving.end(), std::back_inserter(extra));
+  EXPECT_GE(found.size(), 0.95 * door.size());
+  // Static points join only near the hinge, where a 10 degree turn moves them little: 1 cm /
+  // sin(10 deg) = 5.8 cm for the inlier threshold, a little more with the closer-to-motion
+  // rule and 1 mm of noise.
+  for (int i : extra) {
+    const Eigen::Vector3f p = s.traj.at(0, i);
+    EXPECT_LT(std::hypot(p.x() + 0.15f, p.z() - 1.19f), 0.08f) << "point " << i;
+  }
+  ExpectPoses(s, r, 0.5, 0.002);
+  // A small object on a still scene is not a fragment: nothing else moves.
+  const Scene drawer = MakeScene(Drawer, 0.0f, 1);
+  ObjectMotionOptions large;
+  large.min_cluster_fraction = 0.5;
+  large.neighbourhood_radius = 0.3;  // the drawer a quarter of it
+  const ObjectMotionResult d = SegmentObject(InputOf(drawer), large);
+  EXPECT_TRUE(d.fragments.empty());
+  EXPECT_EQ(d.segment, drawer.moving);
+  // (It is small enough to be tested: without the motion tests the still cabinet replaces it.)
+  large.fragment_motion_ratio = 0;
+  large.min_motion = 0;
+  EXPECT_FALSE(SegmentObject(InputOf(drawer), large).fragments.empty());
+}
+
 // A flat rectangle for the ray caster below: centre, two half-axes (their cross product is the
 // normal).
 struct Rect {

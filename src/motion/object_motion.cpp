@@ -7,6 +7,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 
 #include "core/check.h"
 #include "core/log.h"
@@ -21,6 +22,9 @@ void ObjectMotionOptions::Check() const {
   CheckRange("max_cluster_points", max_cluster_points, 10, 20000);
   CheckPositive("similarity_sigma", similarity_sigma);
   CheckPositive("kmeans_restarts", kmeans_restarts);
+  CheckRange("min_cluster_fraction", min_cluster_fraction, 0.0, 0.5);
+  CheckRange("fragment_motion_ratio", fragment_motion_ratio, 0.0, 1.0);
+  CheckRange("max_fragment_splits", max_fragment_splits, 0, 100);
   CheckPositive("ransac_iterations", ransac_iterations);
   CheckPositive("ransac_threshold", ransac_threshold);
   CheckPositive("inlier_threshold", inlier_threshold);
@@ -398,21 +402,41 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   };
 
   // 2. Spectral clustering into two groups by rigidity over the interaction; the cluster that
-  //    moves most is the object candidate.
+  //    moves most is the object candidate. A tiny moving cluster may be a fragment the tracker
+  //    tore off with the hand (a handle's few points), split off before object from scene: then
+  //    the rest is split again, and its moving cluster is the object if it moves at least
+  //    fragment_motion_ratio times as much, and min_motion (a small object on a still scene
+  //    keeps its cluster).
   if (frames >= 2) {
-    const Eigen::MatrixXd S = TrajectorySimilarity(traj, res.neighbourhood, on, off, options.similarity_sigma);
-    SpectralClusteringOptions sc;
-    sc.clusters = 2;
-    sc.kmeans_restarts = options.kmeans_restarts;
-    sc.seed = rng();
-    const SpectralClusteringResult cl = SpectralCluster(S, sc);
-    std::vector<int> groups[2];
-    for (int k = 0; k < n; ++k) groups[cl.labels[k] == 0 ? 0 : 1].push_back(res.neighbourhood[k]);
-    const double m0 = mean_motion(groups[0]), m1 = mean_motion(groups[1]);
-    const int pick = (groups[1].size() >= 3 && (m1 > m0 || groups[0].size() < 3)) ? 1 : 0;
-    res.cluster = groups[pick];
-    res.cluster_motion = pick ? m1 : m0;
-    res.other_motion = pick ? m0 : m1;
+    auto split = [&](const std::vector<int>& pool, std::vector<int>* moving, std::vector<int>* other) {
+      const Eigen::MatrixXd S = TrajectorySimilarity(traj, pool, on, off, options.similarity_sigma);
+      SpectralClusteringOptions sc;
+      sc.clusters = 2;
+      sc.kmeans_restarts = options.kmeans_restarts;
+      sc.seed = rng();
+      const SpectralClusteringResult cl = SpectralCluster(S, sc);
+      std::vector<int> groups[2];
+      for (size_t k = 0; k < pool.size(); ++k) groups[cl.labels[k] == 0 ? 0 : 1].push_back(pool[k]);
+      const double m0 = mean_motion(groups[0]), m1 = mean_motion(groups[1]);
+      const int pick = (groups[1].size() >= 3 && (m1 > m0 || groups[0].size() < 3)) ? 1 : 0;
+      *moving = std::move(groups[pick]);
+      *other = std::move(groups[1 - pick]);
+      return std::make_pair(pick ? m1 : m0, pick ? m0 : m1);
+    };
+    std::vector<int> rest;
+    std::tie(res.cluster_motion, res.other_motion) = split(res.neighbourhood, &res.cluster, &rest);
+    for (int k = 0; k < options.max_fragment_splits; ++k) {
+      if (!(static_cast<double>(res.cluster.size()) < options.min_cluster_fraction * n) || rest.size() < 6) break;
+      std::vector<int> moving, other;
+      const auto [m, o] = split(rest, &moving, &other);
+      if (m < options.fragment_motion_ratio * res.cluster_motion || m < options.min_motion) break;
+      res.fragments.insert(res.fragments.end(), res.cluster.begin(), res.cluster.end());
+      res.cluster = std::move(moving);
+      rest = std::move(other);
+      res.cluster_motion = m;
+      res.other_motion = o;
+    }
+    std::sort(res.fragments.begin(), res.fragments.end());
   } else {
     res.cluster = res.neighbourhood;
   }

@@ -27,6 +27,13 @@ struct ObjectMotionOptions {
   int max_cluster_points = 1200;       ///< larger neighbourhoods are subsampled (seeded) for the O(n^2) similarity
   double similarity_sigma = 0.01;      ///< sigma of s_ij = exp(-(d_max - d_min)^2 / (2 sigma^2)) [m]
   int kmeans_restarts = 10;            ///< k-means++ restarts of the spectral clustering
+  /// A moving cluster smaller than this share of the neighbourhood may be a fragment (a few
+  /// points the tracker tore off with the hand): the rest is split again, and its moving
+  /// cluster replaces it when that moves at least fragment_motion_ratio times as much (and at
+  /// least min_motion); up to max_fragment_splits times. 0 = off (the paper's single split).
+  double min_cluster_fraction = 0.05;
+  double fragment_motion_ratio = 0.25;
+  int max_fragment_splits = 3;
   int ransac_iterations = 500;         ///< RANSAC hypotheses per frame at most
   double ransac_threshold = 0.005;     ///< RANSAC inlier distance on the cluster [m]
   double inlier_threshold = 0.01;      ///< motion inlier distance over all background points [m]
@@ -107,6 +114,9 @@ struct ObjectMotionOptions {
     f("max_cluster_points", max_cluster_points, "subsample the neighbourhood to at most this many points");
     f("similarity_sigma", similarity_sigma, "sigma of the trajectory similarity [m]");
     f("kmeans_restarts", kmeans_restarts, "k-means++ restarts");
+    f("min_cluster_fraction", min_cluster_fraction, "a smaller moving cluster may be a fragment: split the rest again (0 = off)");
+    f("fragment_motion_ratio", fragment_motion_ratio, "fragment test: the rest's moving cluster replaces it when it moves at least this times as much");
+    f("max_fragment_splits", max_fragment_splits, "fragment test: at most this many further splits");
     f("ransac_iterations", ransac_iterations, "RANSAC hypotheses per frame");
     f("ransac_threshold", ransac_threshold, "RANSAC inlier distance on the motion cluster [m]");
     f("inlier_threshold", inlier_threshold, "motion inlier distance over the background [m]");
@@ -169,6 +179,7 @@ struct ObjectMotionResult {
   std::vector<int> cluster;        ///< the moving cluster (model indices), ascending
   double cluster_motion = 0;       ///< its mean displacement from onset over the interaction [m]
   double other_motion = 0;         ///< the other cluster's [m]
+  std::vector<int> fragments;      ///< points set aside as fragments (min_cluster_fraction), ascending
   std::vector<int> segment;        ///< the final object segment (model indices), ascending
   int closer_added = 0;                          ///< segment points added by closer_to_motion_ratio
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
