@@ -87,6 +87,25 @@ TEST(ContactIntervals, EndsRefinedToTheDistanceHeldInContact) {
   EXPECT_EQ(ContactIntervals(d, o), (Intervals{{10, 25}}));
 }
 
+TEST(ContactIntervals, RefinedOffsetHoldsWhileTheTrackedHandDriftsNotWhenItDeparts) {
+  // Held at 16-18 mm (11..25), the tracked hand drifts 1 mm a frame (26..35) to 28-29 mm and
+  // holds there (36..45), below the exit threshold, then departs 10 mm a frame (46: 39 mm).
+  std::vector<float> d = ApproachHoldRetreat();
+  d.resize(50);
+  for (int t = 26; t <= 35; ++t) d[t] = 0.018f + 0.001f * (t - 25);
+  for (int t = 36; t <= 45; ++t) d[t] = (t % 2) ? 0.029f : 0.028f;
+  for (int t = 46; t < 50; ++t) d[t] = 0.029f + 0.01f * (t - 45);
+  ContactOptions o;
+  // Within 6 mm of the whole interval's median (21 mm): frames 8 (26 mm) to 34 (27 mm).
+  o.offset_to_release = false;
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{8, 34}}));
+  // On until the departure.
+  o.offset_to_release = true;
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{8, 45}}));
+  // A release at 5 mm a frame still ends it where the refinement did.
+  EXPECT_EQ(ContactIntervals(ApproachHoldRetreat(), o), (Intervals{{9, 26}}));
+}
+
 TEST(ContactIntervals, RefinedEndsIgnoreFramesWithoutDistance) {
   ContactOptions o;
   std::vector<float> d = ApproachHoldRetreat();

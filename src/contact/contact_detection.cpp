@@ -20,6 +20,38 @@ T UpperMedian(std::vector<T> v) {
   return v[v.size() / 2];
 }
 
+// The last frame in [offset, last] the hand still holds, on distances d[t - onset] of frames
+// onset..last: while within hold_margin of the distance held over [onset, offset]'s second
+// half (a grasp closes or drifts while the interval goes on), or, with a release window, of the
+// lowest distance of the frames just before (a release departs: every measured one rises 6-13
+// mm a frame; a creep is not one); never above exit_threshold; gaps of max_gap_frames allowed.
+// Without refine_ends only the exit threshold bounds it.
+int LastHeldFrame(const float* d, int onset, int offset, int last, const ContactOptions& options) {
+  double limit = options.exit_threshold;
+  if (options.refine_ends) {
+    std::vector<float> held;
+    for (int t = onset + (offset - onset) / 2; t <= offset; ++t)
+      if (std::isfinite(d[t - onset])) held.push_back(d[t - onset]);
+    if (!held.empty()) limit = std::min(limit, static_cast<double>(UpperMedian(std::move(held))) + options.hold_margin);
+  }
+  int end = offset, gap = 0;
+  for (int t = offset + 1; t <= last; ++t) {
+    double bound = limit;
+    if (options.refine_ends && options.release_window_frames > 0) {
+      float recent = std::numeric_limits<float>::infinity();
+      for (int k = std::max(onset, t - options.release_window_frames); k < t; ++k) recent = std::min(recent, d[k - onset]);
+      bound = std::max(bound, std::min(options.exit_threshold, static_cast<double>(recent) + options.hold_margin));
+    }
+    if (d[t - onset] <= bound) {
+      end = t;
+      gap = 0;
+    } else if (++gap > options.max_gap_frames) {
+      break;
+    }
+  }
+  return end;
+}
+
 // The centroid of the points (squared distances d2 to the actor) within `limit` of the actor:
 // where the actor touches, rather than the one sample that happens to be nearest (a hand round
 // a bar is nearly equally close along the grip). `fallback` when none is.
@@ -80,16 +112,21 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
   // that means "touching" depends on the hand, the view and the tracker's lag (15-25 mm measured);
   // a fixed threshold generous enough to fire everywhere fires 1-3 frames early on the approach.
   // The approach's last few millimetres, relative to the grasp, do not depend on those.
+  // With offset_to_release the offset then goes on through the hysteresis interval while the
+  // hand does not depart, as on the posed object: with kinect noise the tracked hand can drift
+  // 10 mm off the distance it held while it still holds (door, seed 3: 12 frames).
   if (options.refine_ends)
     for (auto& m : merged) {
       std::vector<double> held;
       for (int t = m.first; t <= m.second; ++t)
         if (std::isfinite(distance[t])) held.push_back(distance[t]);
       if (held.empty()) continue;
+      const int raw_end = m.second;
       const double limit = UpperMedian(std::move(held)) + options.hold_margin;
       auto within = [&](int t) { return std::isfinite(distance[t]) && distance[t] <= limit; };
       while (!within(m.first)) ++m.first;  // stops at the median frame at the latest
       while (!within(m.second)) --m.second;
+      if (options.offset_to_release) m.second = LastHeldFrame(distance.data() + m.first, m.first, m.second, raw_end, options);
     }
   // 4. Minimum duration (a one-frame touch is noise).
   std::vector<std::pair<int, int>> out;
@@ -209,31 +246,7 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
     midpoint[f] = options.point == "centroid" ? BandCentroid(posed, d2, res.distance[f] + options.point_band, pb)
                                               : Eigen::Vector3f(0.5f * (pa + pb));
   }
-  // The limit: the exit threshold, and the distance held over the interval's second half (the
-  // hold it continues; a grasp closes while the interval goes on) plus the margin.
-  double limit = options.exit_threshold;
-  if (options.refine_ends) {
-    const int mid = (offset - onset) / 2;
-    std::vector<float> held(res.distance.begin() + mid, res.distance.begin() + (offset - onset + 1));
-    limit = std::min(limit, static_cast<double>(UpperMedian(std::move(held))) + options.hold_margin);
-  }
-  res.offset = offset;
-  int gap = 0;
-  for (int t = offset + 1; t <= last; ++t) {
-    double bound = limit;
-    if (options.refine_ends && options.release_window_frames > 0) {
-      // Not departing: within the margin of the distance a few frames before.
-      float recent = std::numeric_limits<float>::infinity();
-      for (int k = std::max(onset, t - options.release_window_frames); k < t; ++k) recent = std::min(recent, res.distance[k - onset]);
-      bound = std::max(bound, std::min(options.exit_threshold, static_cast<double>(recent) + options.hold_margin));
-    }
-    if (res.distance[t - onset] <= bound) {
-      res.offset = t;
-      gap = 0;
-    } else if (++gap > options.max_gap_frames) {
-      break;
-    }
-  }
+  res.offset = LastHeldFrame(res.distance.data(), onset, offset, last, options);
   for (int t = offset + 1; t <= res.offset; ++t) res.points.push_back(midpoint[t - onset]);
   return res;
 }
