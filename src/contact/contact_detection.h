@@ -25,7 +25,7 @@ struct ContactOptions {
   int max_gap_frames = 3;
   bool refine_ends = true;         ///< move each interval's ends to where the hand reaches (leaves) the distance it holds
   double hold_margin = 0.006;      ///< refine_ends: in contact while within this of the interval's median distance [m]
-  int release_window_frames = 3;   ///< posed hold: a release rises more than hold_margin above the distance of this many frames before [frames]
+  int release_window_frames = 3;   ///< posed hold and offset_to_release: a release rises more than hold_margin above the distance of this many frames before [frames]
   /// refine_ends: the offset then goes on through the hysteresis interval by the posed hold's
   /// rule (within hold_margin of the distance held over the interval's second half, or of the
   /// release window's), on the trajectories' own distances.
@@ -47,7 +47,7 @@ struct ContactOptions {
     f("max_gap_frames", max_gap_frames, "gaps up to this long are merged [frames]");
     f("refine_ends", refine_ends, "ends at the first/last frame within hold_margin of the interval's median distance");
     f("hold_margin", hold_margin, "refine_ends: margin above the median distance held in contact [m]");
-    f("release_window_frames", release_window_frames, "contact held on the posed object: ends where the distance rises more than hold_margin above its minimum over this many frames before, and above the held one (0 = the held one only) [frames]");
+    f("release_window_frames", release_window_frames, "contact held on the posed object, and offset_to_release: ends where the distance rises more than hold_margin above its minimum over this many frames before, and above the held one (0 = the held one only) [frames]");
     f("offset_to_release", offset_to_release, "refine_ends: the offset goes on through the hysteresis interval until the hand departs (the posed hold's rule)");
     f("point", point, "contact point: centroid | closest_pair");
     f("point_band", point_band, "centroid: band above the minimum distance [m]");
