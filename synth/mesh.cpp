@@ -330,6 +330,11 @@ bool ContactPatchCentre(const TriMesh& a, const Eigen::Isometry3d& T_a, const Tr
     const double longest = std::max({e1.norm(), e2.norm(), (t[2] - t[1]).norm()});
     const int n = std::max(1, static_cast<int>(std::ceil(longest / spacing)));
     const double w = area / (static_cast<double>(n) * n);
+    // Triangles of b that some point of this one could be within the limit of (bounding spheres).
+    std::vector<size_t> near;
+    for (size_t j = 0; j < B.tri.size(); ++j)
+      if ((A.center[i] - B.center[j]).norm() - A.radius[i] - B.radius[j] <= limit) near.push_back(j);
+    if (near.empty()) continue;
     // The centroids of the triangle's n^2 congruent sub-triangles (n(n+1)/2 upright, the rest inverted).
     auto sample = [&](double u, double v) {
       const V3 p = t[0] + u * e1 + v * e2;
@@ -337,7 +342,7 @@ bool ContactPatchCentre(const TriMesh& a, const Eigen::Isometry3d& T_a, const Tr
       double best2 = limit2;
       V3 q;
       bool found = false;
-      for (size_t j = 0; j < B.tri.size(); ++j) {
+      for (size_t j : near) {
         const double lower = (p - B.center[j]).norm() - B.radius[j];
         if (lower > 0 && lower * lower > best2) continue;
         const V3 c = ClosestPointTriangle(p, B.tri[j][0], B.tri[j][1], B.tri[j][2]);

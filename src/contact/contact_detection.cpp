@@ -243,6 +243,7 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
       }
     }
     res.distance[f] = std::sqrt(best);
+    if (t <= offset) continue;  // only frames after the offset can be added
     midpoint[f] = options.point == "centroid" ? BandCentroid(posed, d2, res.distance[f] + options.point_band, pb)
                                               : Eigen::Vector3f(0.5f * (pa + pb));
   }
