@@ -383,6 +383,7 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
   auto time_of = [&](int t) { return r.timestamps.at(t); };
   Json contact;
   contact["min_distance"] = a.contact.distance;
+  contact["actor_points_left_out"] = a.contact.actor_points_left_out;
   Json intervals = Json::array();
   for (const ContactInterval& ci : a.contact.interactions)
     intervals.push_back({{"onset_frame", frame_of(ci.onset)}, {"offset_frame", frame_of(ci.offset)},

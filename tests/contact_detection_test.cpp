@@ -1,6 +1,8 @@
 // Contact intervals from scripted distance curves (exact onsets/offsets, flicker ignored),
 // distances / contact points from constructed trajectories, and the contact held on a posed object.
 #include <gtest/gtest.h>
+#include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "contact/contact_detection.h"
@@ -162,6 +164,38 @@ TEST(DetectContacts, NoActorIsAnError) {
   PointTrajectories traj(3, 2);
   std::vector<uint8_t> none = {0, 0};
   EXPECT_THROW(DetectContacts({&traj, &none}), std::invalid_argument);
+}
+
+// A hand of 16 points (a 4 x 4 grid, 1 cm apart) comes to 20 mm of a background row, holds
+// from frame 8 to 25 and leaves at 4 cm per frame; one of its points, touching the row's side
+// of the grid, stays behind where it held (as the tracker left a point on a drawer's handle).
+TEST(DetectContacts, AnActorPointLeftBehindDoesNotHoldTheContact) {
+  const int frames = 40, background = 21, release = 25;
+  PointTrajectories traj(frames, background + 17);
+  std::vector<uint8_t> is_actor(traj.points, 1);
+  for (int t = 0; t < frames; ++t) {
+    for (int i = 0; i < background; ++i) traj.at(t, i) = Eigen::Vector3f(0, 0.01f * (i - 10), 1);
+    const float x = t <= release ? std::max(0.02f, 0.1f - 0.01f * t) : 0.02f + 0.04f * (t - release);
+    for (int k = 0; k < 16; ++k)
+      traj.at(t, background + k) = Eigen::Vector3f(x + 0.01f * (k % 4), 0.01f * (k / 4) - 0.015f, 1);
+    traj.at(t, background + 16) = Eigen::Vector3f(t <= release ? x : 0.02f, 0.005f, 1.005f);
+  }
+  for (int i = 0; i < background; ++i) is_actor[i] = 0;
+  ContactOptions o;  // the defaults: 30 / 35 mm, refined ends, at least 2 points per component
+  const ContactResult r = DetectContacts({&traj, &is_actor}, o);
+  ASSERT_EQ(r.interactions.size(), 1u);
+  EXPECT_EQ(r.interactions[0].onset, 8);
+  EXPECT_EQ(r.interactions[0].offset, release);
+  EXPECT_EQ(r.actor_points_left_out[release], 0);
+  EXPECT_EQ(r.actor_points_left_out[release + 1], 1);  // 4 cm from the grid: alone
+  EXPECT_GT(r.distance[release + 1], 0.05f);
+  // Counting every actor point (the paper's minimum distance), the point left behind holds it.
+  o.min_actor_component = 1;
+  const ContactResult all = DetectContacts({&traj, &is_actor}, o);
+  ASSERT_EQ(all.interactions.size(), 1u);
+  EXPECT_EQ(all.interactions[0].offset, frames - 1);
+  EXPECT_EQ(all.actor_points_left_out[release + 1], 0);
+  EXPECT_NEAR(all.distance[release + 1], std::sqrt(0.02f * 0.02f + 2 * 0.005f * 0.005f), 1e-6);  // the point left behind
 }
 
 // A 3-point object slides 5 mm per frame along x (its poses, relative to onset 5) while its own

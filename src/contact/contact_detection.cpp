@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "core/check.h"
+#include "segmentation/actor_segmentation.h"
 #include "segmentation/point_index.h"
 
 namespace cmx {
@@ -68,6 +69,33 @@ Eigen::Vector3f BandCentroid(const std::vector<Eigen::Vector3f>& points, const s
   return count ? Eigen::Vector3f((sum / count).cast<float>()) : fallback;
 }
 
+// The actor's points at frame t (*points) and their positions in `actor` (returned), less the
+// points in proximity components of fewer than min_actor_component points, unless that leaves
+// none. *left_out: how many were left out.
+std::vector<int> ActorPointsAt(const PointTrajectories& traj, const std::vector<int>& actor, int t,
+                               const ContactOptions& options, std::vector<Eigen::Vector3f>* points, int* left_out) {
+  std::vector<Eigen::Vector3f> all(actor.size());
+  for (size_t k = 0; k < actor.size(); ++k) all[k] = traj.at(t, actor[k]);
+  std::vector<int> kept;
+  *left_out = 0;
+  if (options.min_actor_component > 1) {
+    std::vector<int> sizes;
+    const std::vector<int> comp = ProximityComponents(all, options.actor_proximity, &sizes);
+    for (size_t k = 0; k < all.size(); ++k)
+      if (sizes[comp[k]] >= options.min_actor_component) kept.push_back(static_cast<int>(k));
+  }
+  if (kept.empty() || kept.size() == all.size()) {
+    kept.resize(all.size());
+    for (size_t k = 0; k < all.size(); ++k) kept[k] = static_cast<int>(k);
+    *points = std::move(all);
+    return kept;
+  }
+  *left_out = static_cast<int>(all.size() - kept.size());
+  points->resize(kept.size());
+  for (size_t k = 0; k < kept.size(); ++k) (*points)[k] = all[kept[k]];
+  return kept;
+}
+
 }  // namespace
 
 void ContactOptions::Check() const {
@@ -81,6 +109,8 @@ void ContactOptions::Check() const {
   CheckNonNegative("release_window_frames", release_window_frames);
   CheckOneOf("point", point, {"centroid", "closest_pair"});
   CheckNonNegative("point_band", point_band);
+  CheckPositive("min_actor_component", min_actor_component);
+  CheckPositive("actor_proximity", actor_proximity);
 }
 
 std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& distance, const ContactOptions& options) {
@@ -154,13 +184,14 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
   res.closest_actor.assign(frames, -1);
   res.closest_background.assign(frames, -1);
   res.point.assign(frames, Eigen::Vector3f::Zero());
+  res.actor_points_left_out.assign(frames, 0);
   const bool centroid = options.point == "centroid";
 
   // Frames are independent: each builds its own tree, so the result does not depend on threads.
 #pragma omp parallel for schedule(dynamic, 1)
   for (int t = 0; t < frames; ++t) {
-    std::vector<Eigen::Vector3f> a(actor.size());
-    for (size_t k = 0; k < actor.size(); ++k) a[k] = traj.at(t, actor[k]);
+    std::vector<Eigen::Vector3f> a;
+    const std::vector<int> kept = ActorPointsAt(traj, actor, t, options, &a, &res.actor_points_left_out[t]);
     detail::PointIndex index(a);
     std::vector<Eigen::Vector3f> b(background.size());
     std::vector<float> d2(background.size());
@@ -180,7 +211,7 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
     const float dmin = std::sqrt(best);
     res.distance[t] = dmin;
     res.closest_background[t] = background[best_k];
-    res.closest_actor[t] = actor[best_j];
+    res.closest_actor[t] = actor[kept[best_j]];
     const Eigen::Vector3f& pb = b[best_k];
     res.point[t] = centroid ? BandCentroid(b, d2, dmin + options.point_band, pb) : Eigen::Vector3f(0.5f * (a[best_j] + pb));
   }
@@ -224,8 +255,9 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
 #pragma omp parallel for schedule(dynamic, 1)
   for (int f = 0; f < frames; ++f) {
     const int t = onset + f;
-    std::vector<Eigen::Vector3f> a(actor.size());
-    for (size_t k = 0; k < actor.size(); ++k) a[k] = traj.at(t, actor[k]);
+    std::vector<Eigen::Vector3f> a;
+    int left_out = 0;
+    ActorPointsAt(traj, actor, t, options, &a, &left_out);
     detail::PointIndex index(a);
     const Eigen::Isometry3f T = motion[f].cast<float>();
     float best = std::numeric_limits<float>::infinity();

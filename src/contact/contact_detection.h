@@ -38,6 +38,13 @@ struct ContactOptions {
   /// centroid: background points within (min distance + band) of the actor [m]. The tracked hand
   /// points are its outside, 1.5-2.5 cm from what it touches, so the band spans about that.
   double point_band = 0.02;
+  /// Per frame, actor points in a proximity component (edges shorter than actor_proximity at
+  /// that frame) of fewer than this many points are not the hand: the tracker tore them off it.
+  /// With kinect noise a single hand point stayed on a drawer's handle 27 mm away after the
+  /// release while the hand left (all other points > 72 mm), and held the contact 21 frames
+  /// past it (docs/pipeline.md). 1 = every actor point counts (the paper's minimum distance).
+  int min_actor_component = 2;
+  double actor_proximity = 0.03;  ///< [m], as actor.proximity_threshold: the frame-0 actor is one such component
 
   template <class F>
   void ForEachField(F&& f) {
@@ -51,6 +58,8 @@ struct ContactOptions {
     f("offset_to_release", offset_to_release, "refine_ends: the offset goes on through the hysteresis interval until the hand departs (the posed hold's rule)");
     f("point", point, "contact point: centroid | closest_pair");
     f("point_band", point_band, "centroid: band above the minimum distance [m]");
+    f("min_actor_component", min_actor_component, "per frame, actor points in proximity components smaller than this are left out (torn off the hand; 1 = all count)");
+    f("actor_proximity", actor_proximity, "min_actor_component: proximity graph edge length at each frame [m]");
   }
   void Check() const;
 };
@@ -73,6 +82,7 @@ struct ContactResult {
   std::vector<int> closest_actor;           ///< per frame: model index of the closest actor point
   std::vector<int> closest_background;      ///< per frame: model index of the closest background point
   std::vector<Eigen::Vector3f> point;       ///< per frame: contact point as if in contact [m]
+  std::vector<int> actor_points_left_out;   ///< per frame: actor points in components below min_actor_component
   std::vector<ContactInterval> interactions;  ///< in time order
 };
 
@@ -81,13 +91,14 @@ struct ContactResult {
 /// inclusive [onset, offset] pairs in time order.
 std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& distance, const ContactOptions& options = {});
 
-/// Per frame distances and contact points (kd-tree over the actor's points at frame t, queried
-/// with every background point), then ContactIntervals. No actor or no background points is an
+/// Per frame distances and contact points (kd-tree over the actor's points at frame t, less
+/// those torn off the hand (min_actor_component), queried with every background point), then
+/// ContactIntervals. No actor or no background points is an
 /// error (std::invalid_argument); no contact is an empty interaction list.
 ContactResult DetectContacts(const ContactInput& input, const ContactOptions& options = {});
 
 /// The contact held on the posed object: per frame onset..last, the smallest distance between
-/// the actor's points and the object segment's points at onset moved by the object's motion
+/// the actor's points (less those torn off the hand, as in DetectContacts) and the object segment's points at onset moved by the object's motion
 /// (`motion[t - onset]`, relative to onset). Where the segment's own trajectories drift (a
 /// handle dragged off with the hand, a pitcher turning the frame-0 model's side away) its
 /// tracked rigid pose still puts it where the hand is.
