@@ -93,15 +93,16 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
 
 /// Per frame distances and contact points (kd-tree over the actor's points at frame t, less
 /// those torn off the hand (min_actor_component), queried with every background point), then
-/// ContactIntervals. No actor or no background points is an
-/// error (std::invalid_argument); no contact is an empty interaction list.
+/// ContactIntervals. No actor or no background points is an error (std::invalid_argument); no
+/// contact is an empty interaction list.
 ContactResult DetectContacts(const ContactInput& input, const ContactOptions& options = {});
 
 /// The contact held on the posed object: per frame onset..last, the smallest distance between
-/// the actor's points (less those torn off the hand, as in DetectContacts) and the object segment's points at onset moved by the object's motion
-/// (`motion[t - onset]`, relative to onset). Where the segment's own trajectories drift (a
-/// handle dragged off with the hand, a pitcher turning the frame-0 model's side away) its
-/// tracked rigid pose still puts it where the hand is.
+/// the actor's points (less those torn off the hand, as in DetectContacts) and the object
+/// segment's points at onset moved by the object's motion (`motion[t - onset]`, relative to
+/// onset). Where the segment's own trajectories drift (a handle dragged off with the hand, a
+/// pitcher turning the frame-0 model's side away) its tracked rigid pose still puts it where
+/// the hand is.
 struct PosedContact {
   int offset = 0;                       ///< the interval's last frame: >= the given offset, <= last
   std::vector<float> distance;          ///< per frame onset..last [m]
