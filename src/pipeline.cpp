@@ -120,7 +120,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
   out.labels.assign(model.size(), 0);
   for (int i : out.actor.actor_indices) out.labels[i] = 1;
   for (size_t c = 0; c < out.contact.interactions.size(); ++c) {
-    const ContactInterval& ci = out.contact.interactions[c];
+    ContactInterval& ci = out.contact.interactions[c];
     ObjectMotionInput in;
     in.trajectories = &traj;
     in.is_actor = &out.actor.is_actor;
@@ -134,17 +134,37 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     in.normals = &model.normals;
     in.colors = &model.colors;
     const bool hold = options.object.hold_contact_on_pose && options.object.track_on_frames && frame_cloud;
-    if (hold)  // track on through the frame before the next interval
-      in.track_through = c + 1 < out.contact.interactions.size() ? out.contact.interactions[c + 1].onset - 1 : traj.frames - 1;
-    ObjectMotionResult obj = SegmentObject(in, options.object);
+    ObjectMotionResult obj;
     std::ostringstream s;
-    s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
-      << " points, moved " << obj.max_displacement << " m";
-    if (!obj.fragments.empty()) s << " (fragments set aside: " << obj.fragments.size() << " points)";
-    if (options.object.closer_to_motion_ratio > 0) s << " (closer to the motion: +" << obj.closer_added << ")";
-    if (options.object.frame_evidence && depth)
-      s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
-    if (hold) HoldContactOnObject(traj, out.actor.actor_indices, c, options, &out.contact, &obj, &s);
+    for (;;) {
+      if (hold)  // track on through the frame before the next interval
+        in.track_through = c + 1 < out.contact.interactions.size() ? out.contact.interactions[c + 1].onset - 1 : traj.frames - 1;
+      obj = SegmentObject(in, options.object);
+      s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
+        << " points, moved " << obj.max_displacement << " m";
+      if (!obj.fragments.empty()) s << " (fragments set aside: " << obj.fragments.size() << " points)";
+      if (options.object.closer_to_motion_ratio > 0) s << " (closer to the motion: +" << obj.closer_added << ")";
+      if (options.object.frame_evidence && depth)
+        s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
+      if (!hold) break;
+      const int trajectories_offset = ci.offset;
+      HoldContactOnObject(traj, out.actor.actor_indices, c, options, &out.contact, &obj, &s);
+      // Held on the posed object to within the gap merge's reach of the next interval: one
+      // contact, as the gap merge would have made it had the trajectories shown the hold
+      // (kinect drawer seed 4: held to 84, the hand's trajectories back at 85-90, taken for a
+      // second, false interaction). The object stage runs again on the joined interval.
+      if (ci.offset == trajectories_offset || c + 1 >= out.contact.interactions.size() ||
+          out.contact.interactions[c + 1].onset - ci.offset - 1 > options.contact.max_gap_frames)
+        break;
+      const ContactInterval next = out.contact.interactions[c + 1];
+      out.contact.interactions.erase(out.contact.interactions.begin() + static_cast<std::ptrdiff_t>(c + 1));
+      for (int t = ci.offset + 1; t < next.onset; ++t) ci.points.push_back(out.contact.point[t]);
+      ci.points.insert(ci.points.end(), next.points.begin(), next.points.end());
+      ci.offset = next.offset;
+      ci.min_distance = std::min(ci.min_distance, next.min_distance);
+      in.offset = ci.offset;
+      s << " (joined with contact " << next.onset << ".." << next.offset << "); ";
+    }
     if (!obj.moved && !options.run.keep_static_contacts) {
       LogInfo(s.str() + " -> nothing moved, not an interaction");
       out.static_contacts.push_back(static_cast<int>(c));

@@ -363,5 +363,47 @@ TEST(PipelineRunScenes, ContactHeldOnThePosedObjectWhereItsTrajectoriesAreLost) 
   fs::remove_all(seq);
 }
 
+// As above, and the arm's tracked points also jump back to where they held the drawer at frame
+// 20 for frames 29..33, next to its lost points: the trajectories show a second contact from
+// 29. Held on the posed drawer, the first contact reaches frame 28, so the two are one; the
+// interval is the arm's hold, 9..34, not a contact to 28 and a second one.
+TEST(PipelineRunScenes, AContactHeldOnThePosedObjectUpToTheNextIsJoinedWithIt) {
+  test::BoxScene s = test::DrawerScene();
+  s.frames = 40;
+  auto pull = [](int t) { return -0.15f * std::clamp((t - 10) / 24.0f, 0.f, 1.f); };
+  s.boxes[2].offset = [pull](int t) { return Eigen::Vector3f(0, 0, pull(t)); };
+  s.boxes[3].offset = [pull](int t) { return test::ArmOffset(t, pull(t), 34, 0.03f); };
+  const std::string seq = TempFolder("rejoined");
+  s.Write(seq);
+  const RgbdSequenceReader reader(seq);
+  PipelineHooks hooks;
+  hooks.track = [s](const PointCloud& model, int first, int last) {
+    PointTrajectories tr = s.Trajectories(model, first, last);
+    for (size_t i = 0; i < model.size(); ++i) {
+      const int box = s.BoxOf(model.pixels[i]);
+      const int k = static_cast<int>(i);
+      if (box == 2)
+        for (int t = 21; t < tr.frames; ++t) tr.at(t, k) = tr.at(20, k);
+      if (box == 3)
+        for (int t = 29; t <= 33 && t < tr.frames; ++t) tr.at(t, k) = tr.at(20, k);
+    }
+    return tr;
+  };
+  const PipelineResult r = RunPipeline(reader, TestOptions(), hooks);
+  ASSERT_EQ(r.analysis.contact.interactions.size(), 1u);
+  ASSERT_EQ(r.analysis.interactions.size(), 1u);
+  const ContactInterval& ci = r.analysis.contact.interactions[0];
+  EXPECT_EQ(ci.onset, 9);
+  EXPECT_EQ(ci.offset, 34);
+  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
+  const ObjectMotionResult& o = r.analysis.objects[0];
+  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
+  for (int t = ci.onset; t <= ci.offset; ++t) {
+    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
+    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 5e-3f) << "frame " << t;
+  }
+  fs::remove_all(seq);
+}
+
 }  // namespace
 }  // namespace cmx
