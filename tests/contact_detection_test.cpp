@@ -108,6 +108,24 @@ TEST(ContactIntervals, RefinedOffsetHoldsWhileTheTrackedHandDriftsNotWhenItDepar
   EXPECT_EQ(ContactIntervals(ApproachHoldRetreat(), o), (Intervals{{9, 26}}));
 }
 
+TEST(ContactIntervals, RefinedOffsetEndsTheHoldItFollows) {
+  // The grasp closes during the interaction: held at 16 mm (10..39), then at 3 mm (40..64), then
+  // the hand departs slowly, 9 mm and then 3 mm a frame (65: 12 mm ... 72: 33 mm, 73: 36 mm).
+  std::vector<float> d(80, 0.1f);
+  for (int t = 0; t <= 9; ++t) d[t] = 0.061f - 0.005f * t;
+  for (int t = 10; t <= 39; ++t) d[t] = 0.016f;
+  for (int t = 40; t <= 64; ++t) d[t] = 0.003f;
+  for (int t = 65; t <= 73; ++t) d[t] = 0.012f + 0.003f * (t - 65);
+  ContactOptions o;
+  // Against the whole interval's median (16 mm): from 8 (21 mm), and the departure passes for a
+  // hold to 68 (21 mm).
+  o.offset_from_second_half = false;
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{8, 68}}));
+  // Against the second half's (3 mm) it ends with the hold.
+  o.offset_from_second_half = true;
+  EXPECT_EQ(ContactIntervals(d, o), (Intervals{{8, 64}}));
+}
+
 TEST(ContactIntervals, RefinedEndsIgnoreFramesWithoutDistance) {
   ContactOptions o;
   std::vector<float> d = ApproachHoldRetreat();

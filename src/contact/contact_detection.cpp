@@ -153,9 +153,19 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
       if (held.empty()) continue;
       const int raw_end = m.second;
       const double limit = UpperMedian(std::move(held)) + options.hold_margin;
-      auto within = [&](int t) { return std::isfinite(distance[t]) && distance[t] <= limit; };
-      while (!within(m.first)) ++m.first;  // stops at the median frame at the latest
-      while (!within(m.second)) --m.second;
+      auto within = [&](int t, double l) { return std::isfinite(distance[t]) && distance[t] <= l; };
+      while (!within(m.first, limit)) ++m.first;  // stops at the median frame at the latest
+      // The offset against the hold it ends: where the grasp closed during the interaction
+      // (kinect pitcher seed 2: 16 mm, then 2-5 mm), the whole interval's median lets a slow
+      // departure pass for a hold. Never looser than the whole interval's.
+      double offset_limit = limit;
+      if (options.offset_from_second_half) {
+        std::vector<double> late;
+        for (int t = m.first + (raw_end - m.first) / 2; t <= raw_end; ++t)
+          if (std::isfinite(distance[t])) late.push_back(distance[t]);
+        if (!late.empty()) offset_limit = std::min(limit, UpperMedian(std::move(late)) + options.hold_margin);
+      }
+      while (m.second > m.first && !within(m.second, offset_limit)) --m.second;
       if (options.offset_to_release) m.second = LastHeldFrame(distance.data() + m.first, m.first, m.second, raw_end, options);
     }
   // 4. Minimum duration (a one-frame touch is noise).

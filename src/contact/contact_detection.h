@@ -30,6 +30,9 @@ struct ContactOptions {
   /// rule (within hold_margin of the distance held over the interval's second half, or of the
   /// release window's), on the trajectories' own distances.
   bool offset_to_release = true;
+  /// refine_ends: the offset within hold_margin of the median over the interval's second half
+  /// where that is lower than the whole interval's (the hold the offset ends).
+  bool offset_from_second_half = true;
   /// Contact point: "centroid" of the background points within point_band of the closest
   /// distance, or the "closest_pair"'s midpoint. A grasping hand is nearly equally close along
   /// the handle, so the closest pair lands anywhere on it (docs/pipeline.md: 2-6 cm off the
@@ -55,6 +58,7 @@ struct ContactOptions {
     f("refine_ends", refine_ends, "ends at the first/last frame within hold_margin of the interval's median distance");
     f("hold_margin", hold_margin, "refine_ends: margin above the median distance held in contact [m]");
     f("release_window_frames", release_window_frames, "contact held on the posed object, and offset_to_release: ends where the distance rises more than hold_margin above its minimum over this many frames before, and above the held one (0 = the held one only) [frames]");
+    f("offset_from_second_half", offset_from_second_half, "refine_ends: the offset against the second half's median distance where lower than the whole interval's");
     f("offset_to_release", offset_to_release, "refine_ends: the offset goes on through the hysteresis interval until the hand departs (the posed hold's rule)");
     f("point", point, "contact point: centroid | closest_pair");
     f("point_band", point_band, "centroid: band above the minimum distance [m]");
