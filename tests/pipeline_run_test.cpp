@@ -311,27 +311,44 @@ TEST(PipelineRunScenes, InteractionLastsWhileTheObjectMoves) {
 }
 
 // The drawer slides 6 mm per frame (10..34: slow enough for the object tracking's ICP to follow
-// it), held by the arm until 34; its tracked points are lost at frame 20 (they stay where they
-// were). The contact measured on the trajectories ends a frame or two later; held on the
-// drawer as the object tracking poses it (object.hold_contact_on_pose, the default) it lasts
-// to the arm's release, with the tracked poses and a contact point per frame.
-TEST(PipelineRunScenes, ContactHeldOnThePosedObjectWhereItsTrajectoriesAreLost) {
+// it), held by the arm until 34.
+test::BoxScene SlowlyPulledDrawer() {
   test::BoxScene s = test::DrawerScene();
   s.frames = 40;
   auto pull = [](int t) { return -0.15f * std::clamp((t - 10) / 24.0f, 0.f, 1.f); };
   s.boxes[2].offset = [pull](int t) { return Eigen::Vector3f(0, 0, pull(t)); };
   s.boxes[3].offset = [pull](int t) { return test::ArmOffset(t, pull(t), 34, 0.03f); };
+  return s;
+}
+
+// The scene's exact trajectories, but the drawer's points lost at frame 20 (they stay where
+// they were), and the arm's points back where they were at frame 20 for `arm_back` frames.
+PipelineHooks DrawerLostAtFrame20(const test::BoxScene& s, std::pair<int, int> arm_back = {1, 0}) {
+  PipelineHooks hooks;
+  hooks.track = [s, arm_back](const PointCloud& model, int first, int last) {
+    PointTrajectories tr = s.Trajectories(model, first, last);
+    for (size_t i = 0; i < model.size(); ++i) {
+      const int box = s.BoxOf(model.pixels[i]);
+      const int k = static_cast<int>(i);
+      if (box == 2)
+        for (int t = 21; t < tr.frames; ++t) tr.at(t, k) = tr.at(20, k);
+      if (box == 3)
+        for (int t = arm_back.first; t <= arm_back.second && t < tr.frames; ++t) tr.at(t, k) = tr.at(20, k);
+    }
+    return tr;
+  };
+  return hooks;
+}
+
+// The slowly pulled drawer with its tracked points lost at frame 20. The contact measured on the trajectories ends a frame or two later; held on the
+// drawer as the object tracking poses it (object.hold_contact_on_pose, the default) it lasts
+// to the arm's release, with the tracked poses and a contact point per frame.
+TEST(PipelineRunScenes, ContactHeldOnThePosedObjectWhereItsTrajectoriesAreLost) {
+  const test::BoxScene s = SlowlyPulledDrawer();
   const std::string seq = TempFolder("lost");
   s.Write(seq);
   const RgbdSequenceReader reader(seq);
-  PipelineHooks lost;
-  lost.track = [s](const PointCloud& model, int first, int last) {
-    PointTrajectories tr = s.Trajectories(model, first, last);
-    for (size_t i = 0; i < model.size(); ++i)
-      if (s.BoxOf(model.pixels[i]) == 2)
-        for (int t = 21; t < tr.frames; ++t) tr.at(t, static_cast<int>(i)) = tr.at(20, static_cast<int>(i));
-    return tr;
-  };
+  const PipelineHooks lost = DrawerLostAtFrame20(s);
   PipelineOptions opt = TestOptions();
   opt.object.hold_contact_on_pose = false;
   const PipelineResult plain = RunPipeline(reader, opt, lost);
@@ -368,28 +385,11 @@ TEST(PipelineRunScenes, ContactHeldOnThePosedObjectWhereItsTrajectoriesAreLost) 
 // 29. Held on the posed drawer, the first contact reaches frame 28, so the two are one; the
 // interval is the arm's hold, 9..34, not a contact to 28 and a second one.
 TEST(PipelineRunScenes, AContactHeldOnThePosedObjectUpToTheNextIsJoinedWithIt) {
-  test::BoxScene s = test::DrawerScene();
-  s.frames = 40;
-  auto pull = [](int t) { return -0.15f * std::clamp((t - 10) / 24.0f, 0.f, 1.f); };
-  s.boxes[2].offset = [pull](int t) { return Eigen::Vector3f(0, 0, pull(t)); };
-  s.boxes[3].offset = [pull](int t) { return test::ArmOffset(t, pull(t), 34, 0.03f); };
+  const test::BoxScene s = SlowlyPulledDrawer();
   const std::string seq = TempFolder("rejoined");
   s.Write(seq);
   const RgbdSequenceReader reader(seq);
-  PipelineHooks hooks;
-  hooks.track = [s](const PointCloud& model, int first, int last) {
-    PointTrajectories tr = s.Trajectories(model, first, last);
-    for (size_t i = 0; i < model.size(); ++i) {
-      const int box = s.BoxOf(model.pixels[i]);
-      const int k = static_cast<int>(i);
-      if (box == 2)
-        for (int t = 21; t < tr.frames; ++t) tr.at(t, k) = tr.at(20, k);
-      if (box == 3)
-        for (int t = 29; t <= 33 && t < tr.frames; ++t) tr.at(t, k) = tr.at(20, k);
-    }
-    return tr;
-  };
-  const PipelineResult r = RunPipeline(reader, TestOptions(), hooks);
+  const PipelineResult r = RunPipeline(reader, TestOptions(), DrawerLostAtFrame20(s, {29, 33}));
   ASSERT_EQ(r.analysis.contact.interactions.size(), 1u);
   ASSERT_EQ(r.analysis.interactions.size(), 1u);
   const ContactInterval& ci = r.analysis.contact.interactions[0];

@@ -14,11 +14,14 @@ namespace cmx {
 
 namespace {
 
-// The distance held in contact: the upper median (for an even count the larger middle value).
-template <class T>
-T UpperMedian(std::vector<T> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
+// The distance held: the upper median of the finite d[from..to] (NaN when there is none).
+double HeldDistance(const float* d, int from, int to) {
+  std::vector<float> held;
+  for (int t = from; t <= to; ++t)
+    if (std::isfinite(d[t])) held.push_back(d[t]);
+  if (held.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::nth_element(held.begin(), held.begin() + held.size() / 2, held.end());  // for an even count the larger middle value
+  return held[held.size() / 2];
 }
 
 // The last frame in [offset, last] the hand still holds, on distances d[t - onset] of frames
@@ -30,10 +33,8 @@ T UpperMedian(std::vector<T> v) {
 int LastHeldFrame(const float* d, int onset, int offset, int last, const ContactOptions& options) {
   double limit = options.exit_threshold;
   if (options.refine_ends) {
-    std::vector<float> held;
-    for (int t = onset + (offset - onset) / 2; t <= offset; ++t)
-      if (std::isfinite(d[t - onset])) held.push_back(d[t - onset]);
-    if (!held.empty()) limit = std::min(limit, static_cast<double>(UpperMedian(std::move(held))) + options.hold_margin);
+    const double held = HeldDistance(d, (offset - onset) / 2, offset - onset);
+    if (std::isfinite(held)) limit = std::min(limit, held + options.hold_margin);
   }
   int end = offset, gap = 0;
   for (int t = offset + 1; t <= last; ++t) {
@@ -71,13 +72,13 @@ Eigen::Vector3f BandCentroid(const std::vector<Eigen::Vector3f>& points, const s
 
 // The actor's points at frame t (*points) and their positions in `actor` (returned), less the
 // points in proximity components of fewer than min_actor_component points, unless that leaves
-// none. *left_out: how many were left out.
+// none. *left_out (if given): how many were left out.
 std::vector<int> ActorPointsAt(const PointTrajectories& traj, const std::vector<int>& actor, int t,
                                const ContactOptions& options, std::vector<Eigen::Vector3f>* points, int* left_out) {
   std::vector<Eigen::Vector3f> all(actor.size());
   for (size_t k = 0; k < actor.size(); ++k) all[k] = traj.at(t, actor[k]);
   std::vector<int> kept;
-  *left_out = 0;
+  if (left_out) *left_out = 0;
   if (options.min_actor_component > 1) {
     std::vector<int> sizes;
     const std::vector<int> comp = ProximityComponents(all, options.actor_proximity, &sizes);
@@ -90,7 +91,7 @@ std::vector<int> ActorPointsAt(const PointTrajectories& traj, const std::vector<
     *points = std::move(all);
     return kept;
   }
-  *left_out = static_cast<int>(all.size() - kept.size());
+  if (left_out) *left_out = static_cast<int>(all.size() - kept.size());
   points->resize(kept.size());
   for (size_t k = 0; k < kept.size(); ++k) (*points)[k] = all[kept[k]];
   return kept;
@@ -147,12 +148,10 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
   // 10 mm off the distance it held while it still holds (door, seed 3: 12 frames).
   if (options.refine_ends)
     for (auto& m : merged) {
-      std::vector<double> held;
-      for (int t = m.first; t <= m.second; ++t)
-        if (std::isfinite(distance[t])) held.push_back(distance[t]);
-      if (held.empty()) continue;
+      const double held = HeldDistance(distance.data(), m.first, m.second);
+      if (!std::isfinite(held)) continue;
       const int raw_end = m.second;
-      const double limit = UpperMedian(std::move(held)) + options.hold_margin;
+      const double limit = held + options.hold_margin;
       auto within = [&](int t, double l) { return std::isfinite(distance[t]) && distance[t] <= l; };
       while (!within(m.first, limit)) ++m.first;  // stops at the median frame at the latest
       // The offset against the hold it ends: where the grasp closed during the interaction
@@ -160,10 +159,8 @@ std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& dist
       // departure pass for a hold. Never looser than the whole interval's.
       double offset_limit = limit;
       if (options.offset_from_second_half) {
-        std::vector<double> late;
-        for (int t = m.first + (raw_end - m.first) / 2; t <= raw_end; ++t)
-          if (std::isfinite(distance[t])) late.push_back(distance[t]);
-        if (!late.empty()) offset_limit = std::min(limit, UpperMedian(std::move(late)) + options.hold_margin);
+        const double late = HeldDistance(distance.data(), m.first + (raw_end - m.first) / 2, raw_end);
+        if (std::isfinite(late)) offset_limit = std::min(limit, late + options.hold_margin);
       }
       while (m.second > m.first && !within(m.second, offset_limit)) --m.second;
       if (options.offset_to_release) m.second = LastHeldFrame(distance.data() + m.first, m.first, m.second, raw_end, options);
@@ -266,8 +263,7 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
   for (int f = 0; f < frames; ++f) {
     const int t = onset + f;
     std::vector<Eigen::Vector3f> a;
-    int left_out = 0;
-    ActorPointsAt(traj, actor, t, options, &a, &left_out);
+    ActorPointsAt(traj, actor, t, options, &a, nullptr);
     detail::PointIndex index(a);
     const Eigen::Isometry3f T = motion[f].cast<float>();
     float best = std::numeric_limits<float>::infinity();
