@@ -319,6 +319,25 @@ TEST(HoldContactOnPosedObject, AGraspCreepingIsHeldADepartureIsNot) {
                                      s.motion, o).offset, 14);
 }
 
+TEST(HoldContactOnPosedObject, HeldBeyondTheExitThresholdIsJudgedByTheHeldDistance) {
+  // The posed segment lacks the part the actor holds: it stays 25 mm from it (above the exit
+  // threshold, 15 mm) from the onset to the release at frame 20, then leaves at 20 mm a frame.
+  PosedScene s(0.025f, 20);
+  ContactOptions o = Thresholds();
+  const PosedContact r = HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10,
+                                                  PosedScene::kFrames - 1, s.motion, o);
+  EXPECT_EQ(r.offset, 20);
+  o.posed_hold_beyond_exit = false;  // bounded by the exit threshold: nothing is held
+  EXPECT_EQ(HoldContactOnPosedObject(s.traj, s.actor, s.segment, PosedScene::kOnset, 10, PosedScene::kFrames - 1,
+                                     s.motion, o).offset, 10);
+  // Held within the exit threshold the option changes nothing (the bound stays the smaller).
+  PosedScene near(0.004f, 100);
+  for (int t = 11; t < PosedScene::kFrames; ++t) near.traj.at(t, 3).y() = -0.012f;
+  o = Thresholds();
+  EXPECT_EQ(HoldContactOnPosedObject(near.traj, near.actor, near.segment, PosedScene::kOnset, 10,
+                                     PosedScene::kFrames - 1, near.motion, o).offset, 10);
+}
+
 TEST(HoldContactOnPosedObject, InconsistentInputIsAnError) {
   PosedScene s(0.008f, 20);
   const int last = PosedScene::kFrames - 1;

@@ -30,11 +30,15 @@ double HeldDistance(const float* d, int from, int to) {
 // lowest distance of the frames just before (a release departs: every measured one rises 6-13
 // mm a frame; a creep is not one); never above exit_threshold; gaps of max_gap_frames allowed.
 // Without refine_ends only the exit threshold bounds it.
-int LastHeldFrame(const float* d, int onset, int offset, int last, const ContactOptions& options) {
-  double limit = options.exit_threshold;
+int LastHeldFrame(const float* d, int onset, int offset, int last, const ContactOptions& options,
+                  bool relative_beyond_exit = false) {
+  double limit = options.exit_threshold, cap = options.exit_threshold;
   if (options.refine_ends) {
     const double held = HeldDistance(d, (offset - onset) / 2, offset - onset);
-    if (std::isfinite(held)) limit = std::min(limit, held + options.hold_margin);
+    // Held farther than the exit threshold (the posed segment lacks the part the hand holds):
+    // that threshold says nothing about this distance; the hold is judged by the held one.
+    if (relative_beyond_exit && held > options.exit_threshold) cap = held + options.hold_margin;
+    if (std::isfinite(held)) limit = std::min(cap, held + options.hold_margin);
   }
   int end = offset, gap = 0;
   for (int t = offset + 1; t <= last; ++t) {
@@ -42,7 +46,7 @@ int LastHeldFrame(const float* d, int onset, int offset, int last, const Contact
     if (options.refine_ends && options.release_window_frames > 0) {
       float recent = std::numeric_limits<float>::infinity();
       for (int k = std::max(onset, t - options.release_window_frames); k < t; ++k) recent = std::min(recent, d[k - onset]);
-      bound = std::max(bound, std::min(options.exit_threshold, static_cast<double>(recent) + options.hold_margin));
+      bound = std::max(bound, std::min(cap, static_cast<double>(recent) + options.hold_margin));
     }
     if (d[t - onset] <= bound) {
       end = t;
@@ -285,7 +289,7 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
     midpoint[f] = options.point == "centroid" ? BandCentroid(posed, d2, res.distance[f] + options.point_band, pb)
                                               : Eigen::Vector3f(0.5f * (pa + pb));
   }
-  res.offset = LastHeldFrame(res.distance.data(), onset, offset, last, options);
+  res.offset = LastHeldFrame(res.distance.data(), onset, offset, last, options, options.posed_hold_beyond_exit);
   for (int t = offset + 1; t <= res.offset; ++t) res.points.push_back(midpoint[t - onset]);
   return res;
 }

@@ -33,6 +33,10 @@ struct ContactOptions {
   /// refine_ends: the offset within hold_margin of the median over the interval's second half
   /// where that is lower than the whole interval's (the hold the offset ends).
   bool offset_from_second_half = true;
+  /// Posed hold: where the distance held on the posed object over the interval's second half is
+  /// above exit_threshold (the segment lacks the part the hand holds: a handle the tracker
+  /// dragged off its door), the hold goes on while within hold_margin of that distance.
+  bool posed_hold_beyond_exit = true;
   /// Contact point: "centroid" of the background points within point_band of the closest
   /// distance, or the "closest_pair"'s midpoint. A grasping hand is nearly equally close along
   /// the handle, so the closest pair lands anywhere on it (docs/pipeline.md: 2-6 cm off the
@@ -59,6 +63,7 @@ struct ContactOptions {
     f("hold_margin", hold_margin, "refine_ends: margin above the median distance held in contact [m]");
     f("release_window_frames", release_window_frames, "contact held on the posed object, and offset_to_release: ends where the distance rises more than hold_margin above its minimum over this many frames before, and above the held one (0 = the held one only) [frames]");
     f("offset_from_second_half", offset_from_second_half, "refine_ends: the offset against the second half's median distance where lower than the whole interval's");
+    f("posed_hold_beyond_exit", posed_hold_beyond_exit, "posed hold: held farther than exit_threshold, it goes on within hold_margin of that distance");
     f("offset_to_release", offset_to_release, "refine_ends: the offset goes on through the hysteresis interval until the hand departs (the posed hold's rule)");
     f("point", point, "contact point: centroid | closest_pair");
     f("point_band", point_band, "centroid: band above the minimum distance [m]");
@@ -114,7 +119,8 @@ struct PosedContact {
 };
 
 /// The interval [onset, offset] goes on after `offset` while that distance is at most
-/// exit_threshold and, with refine_ends, at most hold_margin above its median over the
+/// exit_threshold (with posed_hold_beyond_exit, or the held distance plus hold_margin where that
+/// is more) and, with refine_ends, at most hold_margin above its median over the
 /// interval's second half (the distance held in contact at its end) or above its minimum over
 /// the release_window_frames before (a release departs: a slow creep of the measured
 /// distance, a pose error growing, is not one), across gaps of up to max_gap_frames; it
