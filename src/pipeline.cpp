@@ -193,7 +193,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   double total = 0, frame = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
   std::vector<int> icp, gauss_newton, cg, correspondences, converged;
-  int caught_up = 0;
+  int caught_up = 0, rigid_started = 0;
   for (const FrameDiagnostics& d : frames) {
     total += d.seconds_total;
     frame += d.seconds_frame;
@@ -212,6 +212,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
     correspondences.push_back(d.correspondences);
     converged.push_back(d.converged ? 1 : 0);
     caught_up += d.catch_up_iterations > 0 ? 1 : 0;
+    rigid_started += d.rigid_starts > 0 ? 1 : 0;
   }
   j["seconds_total"] = total;
   j["seconds_per_frame"] = frames.empty() ? 0.0 : total / frames.size();
@@ -220,6 +221,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
                            {"assembly", assembly}, {"coarse", coarse}, {"cg", cg_s}};
   j["converged_frames"] = std::count(converged.begin(), converged.end(), 1);
   j["catch_up_frames"] = caught_up;  // frames that took updates past nonrigid.max_icp_iterations
+  j["rigid_start_frames"] = rigid_started;  // frames where a component started from its rigid motion
   j["seconds"] = seconds;
   j["icp_iterations"] = icp;
   j["gauss_newton_iterations"] = gauss_newton;

@@ -122,6 +122,72 @@ TEST(Tracker, BoxLiftedOffTheFloorLeavesIt) {
   EXPECT_GT(box_tied, 3.0 * box);
 }
 
+// A box floating in front of a wall, moving sideways by kSlideStep a frame: faster than the
+// non-rigid ICP's updates follow its textureless faces, which slide along themselves.
+constexpr double kSlideStep = 0.02;
+constexpr int kSlideFrames = 6;
+
+std::vector<testscene::Rect> FloatingBox(double shift) {
+  const Eigen::Vector3f box_color(0.85f, 0.55f, 0.40f);
+  // A 20 cm cube turned to show the camera three faces at about 45 degrees.
+  const Eigen::Isometry3d T = Eigen::Translation3d(shift, 0.05, 1.5) * Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitY()) *
+                              Eigen::AngleAxisd(-M_PI / 5, Eigen::Vector3d::UnitX());
+  const Eigen::Vector3d c(-0.1, -0.1, -0.1);
+  std::vector<testscene::Rect> rects = {
+      {{-2.0, -1.5, 2.8}, {4.0, 0, 0}, {0, 2.2, 0}, {0.60f, 0.60f, 0.55f}, testscene::kBackground}};
+  for (const testscene::Rect& face : {testscene::Rect{c, {0.2, 0, 0}, {0, 0.2, 0}, box_color, kBox},
+                                      testscene::Rect{c, {0, 0, 0.2}, {0, 0.2, 0}, box_color, kBox + 1},
+                                      testscene::Rect{c, {0.2, 0, 0}, {0, 0, 0.2}, box_color, kBox + 2}})
+    rects.push_back(testscene::Transformed(face, T));
+  return rects;
+}
+
+struct SlideErrors {
+  double box_mm = 0, wall_max_mm = 0;  // median box error, largest wall drift at the last frame
+  int rigid_start_frames = 0;
+};
+
+SlideErrors TrackSlidingBox(const NonRigidIcpOptions& o, double step) {
+  const Camera cam = testscene::SmallCamera();
+  const testscene::Rendered model = testscene::Render(FloatingBox(0), cam, 2);
+  auto frame = [&](int f) { return testscene::Render(FloatingBox(f * step), cam, 1).cloud; };
+  const TrackingResult r = TrackSequence(frame, 0, kSlideFrames, model.cloud, o);
+  std::vector<double> box, wall;
+  const Eigen::Vector3f shift(static_cast<float>(kSlideFrames * step), 0, 0);
+  for (size_t i = 0; i < model.cloud.size(); ++i) {
+    const Eigen::Vector3f q = r.trajectories.at(kSlideFrames, static_cast<int>(i));
+    if (model.ids[i] >= kBox) box.push_back(1e3 * (q - model.cloud.points[i] - shift).norm());
+    if (model.ids[i] == testscene::kBackground) wall.push_back(1e3 * (q - model.cloud.points[i]).norm());
+  }
+  SlideErrors e{Median(box), Percentile(wall, 1.0), 0};
+  for (const FrameDiagnostics& d : r.frames) e.rigid_start_frames += d.rigid_starts > 0 ? 1 : 0;
+  return e;
+}
+
+TEST(Tracker, RigidStartCatchesAComponentTheUpdatesLeaveBehind) {
+  NonRigidIcpOptions with, without;
+  with.rigid_start = true;
+  const SlideErrors on = TrackSlidingBox(with, kSlideStep), off = TrackSlidingBox(without, kSlideStep);
+  std::printf("box slid %.0f mm: median error %.2f mm with the rigid start (%d frames), %.2f mm without; wall max "
+              "%.2f / %.2f mm\n", 1e3 * kSlideFrames * kSlideStep, on.box_mm, on.rigid_start_frames, off.box_mm,
+              on.wall_max_mm, off.wall_max_mm);
+  EXPECT_EQ(on.rigid_start_frames, kSlideFrames);
+  EXPECT_LT(on.box_mm, 1.0);
+  EXPECT_GT(off.box_mm, 3.0 * on.box_mm);
+  EXPECT_LT(on.wall_max_mm, 1.0);  // the wall, the largest component, is never started rigidly
+  // At rest the rigid fit lowers no residual: nothing is started from it.
+  const SlideErrors still = TrackSlidingBox(with, 0.0);
+  EXPECT_EQ(still.rigid_start_frames, 0);
+  EXPECT_LT(still.box_mm, 0.5);
+  // A component nearer another surface than the clearance (the box is 1.2-1.5 m from the wall)
+  // is left to the non-rigid ICP.
+  NonRigidIcpOptions near = with;
+  near.rigid_start_clearance = 1.6;
+  const SlideErrors held = TrackSlidingBox(near, kSlideStep);
+  EXPECT_EQ(held.rigid_start_frames, 0);
+  EXPECT_NEAR(held.box_mm, off.box_mm, 0.5);
+}
+
 TEST(Tracker, WarmStartSavesIterations) {
   NonRigidIcpOptions warm_o, cold;
   warm_o.warm_start = true;

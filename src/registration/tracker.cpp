@@ -4,9 +4,81 @@
 #include <string>
 
 #include "core/log.h"
+#include "registration/kdtree.h"
+#include "registration/rigid_icp.h"
+#include "segmentation/actor_segmentation.h"
 
 namespace cmx {
 namespace {
+
+// Rigid start groups: the frame-0 model's proximity components but the largest (the scene the
+// others stand apart from: the hand and arm start clear of everything), by decreasing size.
+std::vector<std::vector<int>> RigidStartGroups(const PointCloud& model, const NonRigidIcpOptions& o) {
+  std::vector<std::vector<int>> groups;
+  if (!o.rigid_start) return groups;
+  std::vector<int> sizes;
+  const std::vector<int> component = ProximityComponents(model.points, o.rigid_start_proximity, &sizes);
+  for (size_t c = 1; c < sizes.size() && sizes[c] >= o.rigid_start_min_points; ++c) groups.emplace_back();
+  for (int i = 0; i < static_cast<int>(model.size()); ++i)
+    if (component[i] >= 1 && component[i] <= static_cast<int>(groups.size())) groups[component[i] - 1].push_back(i);
+  return groups;
+}
+
+// Registers each group clear of the rest of the model (rigid_start_clearance) rigidly from its
+// state to the frame and, where that lowers the group's truncated point-to-point residual (each
+// point's squared distance to the nearest frame point, at most max_distance^2) by at least
+// rigid_start_gain, starts the group's points from it in `initial` (sized to the model when
+// first needed). Returns the groups started so.
+int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vector<std::vector<int>>& groups,
+               const NonRigidIcpOptions& o, std::vector<Vector6d>* initial) {
+  if (groups.empty() || frame.size() < 3) return 0;
+  const PointKdTree tree(frame.points);
+  RigidIcpOptions ro;
+  ro.max_iterations = o.rigid_start_iterations;
+  ro.point_to_point_weight = o.point_to_point_weight;
+  ro.max_distance = o.max_distance;
+  ro.max_normal_angle_deg = o.max_normal_angle_deg;
+  if (o.color_space == "chromaticity" && o.max_color_difference < 1.8) ro.max_chromaticity_difference = o.max_color_difference;
+  const float tau_sq = static_cast<float>(o.max_distance * o.max_distance);
+  auto residual = [&](const std::vector<int>& g, const Eigen::Isometry3d& T) {
+    double sum = 0;
+    for (int i : g) {
+      float d_sq = tau_sq;
+      if (tree.Nearest((T * state.points[i].cast<double>()).cast<float>(), tau_sq, &d_sq) < 0) d_sq = tau_sq;
+      sum += d_sq;
+    }
+    return sum;
+  };
+  int started = 0;
+  std::vector<char> in_group(state.size(), 0);
+  for (const std::vector<int>& g : groups) {
+    if (o.rigid_start_clearance > 0) {
+      // Clear of the rest of the model? The nearest point outside the group, per group point.
+      std::vector<Eigen::Vector3f> others;
+      for (int i : g) in_group[i] = 1;
+      for (size_t i = 0; i < state.size(); ++i)
+        if (!in_group[i]) others.push_back(state.points[i]);
+      for (int i : g) in_group[i] = 0;
+      const PointKdTree others_tree(others);
+      const float clearance_sq = static_cast<float>(o.rigid_start_clearance * o.rigid_start_clearance);
+      bool clear = true;
+      for (size_t k = 0; k < g.size() && clear; ++k) clear = others_tree.Nearest(state.points[g[k]], clearance_sq) < 0;
+      if (!clear) continue;
+    }
+    RigidIcpResult fit;
+    try {
+      fit = RegisterRigidIcp(state.Select(g), frame, ro, Eigen::Isometry3d::Identity(), &tree);
+    } catch (const std::invalid_argument&) {
+      continue;  // a degenerate group (collinear in this state): the non-rigid ICP alone moves it
+    }
+    const double before = residual(g, Eigen::Isometry3d::Identity()), after = residual(g, fit.T_target_source);
+    if (!(after < (1 - o.rigid_start_gain) * before)) continue;
+    if (initial->empty()) initial->assign(state.size(), Vector6d::Zero());
+    for (int i : g) (*initial)[i] = IsometryToWarpParams(fit.T_target_source, state.points[i].cast<double>());
+    ++started;
+  }
+  return started;
+}
 
 TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& next, int first_frame, int last_frame,
                      const PointCloud& model, const NonRigidIcpOptions& options, const TrackingCallback& callback,
@@ -32,6 +104,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
   std::vector<Vector6d> initial;
   std::vector<Vector6d> last_params;
   std::vector<char> edge_cut(icp.graph().edges(), 0);
+  const std::vector<std::vector<int>> rigid_start_groups = RigidStartGroups(model, options);
   for (int f = first_frame + 1; f <= last_frame; ++f) {
     FrameDiagnostics d;
     d.frame = f;
@@ -50,6 +123,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
         initial[i].tail<3>() = R * last_params[i].tail<3>();
       }
     }
+    d.rigid_starts = RigidStart(state, frame, rigid_start_groups, options, &initial);
     NonRigidIcpResult r;
     try {
       r = icp.Register(state, frame, initial);

@@ -21,6 +21,7 @@ struct FrameDiagnostics {
   int correspondences = 0;  ///< in the last step
   int icp_iterations = 0;
   int catch_up_iterations = 0;      ///< of these, past the cap (NonRigidIcpOptions::catch_up_icp_iterations)
+  int rigid_starts = 0;             ///< components started from their rigid motion (NonRigidIcpOptions::rigid_start)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
