@@ -67,9 +67,9 @@ void ExtendWhileObjectMoves(const PointTrajectories& traj, const std::vector<dou
 // object.hold_contact_on_pose: interval c of `contact` lasts while the actor stays on its (moved)
 // object as the object tracking (through `obj`'s last pose) places it; the object's per-frame
 // arrays are then cut back to the interval.
-void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& actor, size_t c,
-                         const PipelineOptions& options, ContactResult* contact, ObjectMotionResult* obj,
-                         std::ostringstream* log) {
+void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& actor,
+                         const std::vector<uint8_t>& is_actor, size_t c, const PipelineOptions& options,
+                         ContactResult* contact, ObjectMotionResult* obj, std::ostringstream* log) {
   ContactInterval& ci = contact->interactions[c];
   const int last = ci.onset + static_cast<int>(obj->motion.size()) - 1;
   PosedContact held;
@@ -84,6 +84,10 @@ void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& 
   if (held.offset == ci.offset) return;
   *log << " (held on the posed object: contact " << ci.offset << " -> " << held.offset << ")";
   obj->extended_frames += held.offset - ci.offset;
+  if (options.object.closer_to_motion_on_hold) {
+    const int added = AddPointsCloserToTheHeldMotion(traj, is_actor, ci.onset, options.object, obj);
+    *log << " (closer to the held motion: +" << added << ")";
+  }
   ci.points.insert(ci.points.end(), held.points.begin(), held.points.end());
   ci.offset = held.offset;
 }
@@ -148,7 +152,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
         s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
       if (!hold) break;
       const int trajectories_offset = ci.offset;
-      HoldContactOnObject(traj, out.actor.actor_indices, c, options, &out.contact, &obj, &s);
+      HoldContactOnObject(traj, out.actor.actor_indices, out.actor.is_actor, c, options, &out.contact, &obj, &s);
       // Held on the posed object to within the gap merge's reach of the next interval: one
       // contact, as the gap merge would have made it had the trajectories shown the hold
       // (kinect drawer seed 4: held to 84, the hand's trajectories back at 85-90, taken for a
@@ -438,6 +442,7 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["other_cluster_motion"] = o.other_motion;
     e["fragment_points"] = o.fragments.size();  // object.min_cluster_fraction: set aside before the final split
     e["closer_to_motion_added"] = o.closer_added;
+    e["closer_to_motion_added_on_hold"] = o.closer_added_on_hold;  // of these, over the frames held on the posed object
     e["frame_evidence_added"] = o.evidence_added;
     e["frame_evidence_removed"] = o.evidence_removed;
     e["poses_refined_frames"] = o.refined_frames;

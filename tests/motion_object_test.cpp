@@ -270,6 +270,60 @@ TEST(ObjectMotion, PointsCloserToTheMotionJoinTheSegment) {
   EXPECT_THROW(SegmentObject(InputOf(s), bad_ratio), std::invalid_argument);
 }
 
+constexpr int kHeldOffset = 12;
+
+TEST(ObjectMotion, PointsFollowingTheHeldMotionJoinTheSegment) {
+  // The trajectories' contact ended at frame 12, a third into a 50 degree door opening that
+  // goes on to 25 (the pipeline holds the contact on the posed door meanwhile). The door's
+  // points 2.5-6 cm from its hinge lag 15 mm at frame 11 (the wall's stiffness held them), so
+  // the intersection drops them, and by frame 12 they have moved too little for the
+  // closer-to-motion rule to tell them from the wall.
+  Scene s = MakeScene(Door, 0.001f, 5);
+  std::vector<int> lagging;
+  for (int i : s.moving) {
+    const Eigen::Vector3f p = s.traj.at(0, i);
+    if (p.x() > -0.125f && p.x() < -0.09f) lagging.push_back(i);
+  }
+  for (int i : lagging) s.traj.at(11, i) += Eigen::Vector3f(0, 0, -0.015f);
+  ObjectMotionInput in = InputOf(s);
+  in.offset = kHeldOffset;
+  ObjectMotionResult r = SegmentObject(in, {});
+  const std::vector<int> segment_before = r.segment;
+  // The held frames' poses (the truth here, as the object tracking would give them).
+  r.motion.clear();
+  for (int t = s.onset; t <= s.offset; ++t) r.motion.push_back(s.truth[t] * s.truth[s.onset].inverse());
+  const int closer_before = r.closer_added;
+  const int added = AddPointsCloserToTheHeldMotion(s.traj, s.is_actor, s.onset, {}, &r);
+  std::printf("segment IoU %.3f over frames %d..%d, %.3f with the held motion to %d (+%d points)\n",
+              IoU(segment_before, s.moving), s.onset, kHeldOffset, IoU(r.segment, s.moving), s.offset, added);
+  EXPECT_EQ(r.closer_added_on_hold, added);
+  EXPECT_EQ(r.closer_added, closer_before + added);
+  EXPECT_TRUE(std::is_sorted(r.segment.begin(), r.segment.end()));
+  int lagging_before = 0, lagging_after = 0;
+  for (int i : lagging) {
+    lagging_before += std::binary_search(segment_before.begin(), segment_before.end(), i);
+    lagging_after += std::binary_search(r.segment.begin(), r.segment.end(), i);
+  }
+  std::printf("lagging points in the segment: %d -> %d of %zu\n", lagging_before, lagging_after, lagging.size());
+  EXPECT_LT(lagging_before, static_cast<int>(lagging.size()) / 2);
+  EXPECT_EQ(lagging_after, static_cast<int>(lagging.size()));
+  EXPECT_GT(IoU(r.segment, s.moving), IoU(segment_before, s.moving) + 0.03);
+  // The points added are the door's, but on the hinge line, where nothing tells them apart.
+  int static_added = 0;
+  for (int i : r.segment)
+    if (!std::binary_search(segment_before.begin(), segment_before.end(), i) &&
+        !std::binary_search(s.moving.begin(), s.moving.end(), i)) {
+      const Eigen::Vector3f p = s.traj.at(0, i);
+      static_added += std::hypot(p.x() + 0.15f, p.z() - 1.19f) > 0.015f;
+    }
+  EXPECT_EQ(static_added, 0);
+  // Off with the ratio: nothing is added.
+  ObjectMotionOptions off;
+  off.closer_to_motion_ratio = 0;
+  EXPECT_EQ(AddPointsCloserToTheHeldMotion(s.traj, s.is_actor, s.onset, off, &r), 0);
+  EXPECT_THROW(AddPointsCloserToTheHeldMotion(s.traj, s.is_actor, s.traj.frames - 2, {}, &r), std::invalid_argument);
+}
+
 TEST(ObjectMotion, AFragmentTornOffWithTheHandIsNotTheObject) {
   // A door turning 10 degrees whose handle (the ~10 points nearest the contact) the tracker
   // tore off and pulled 6 cm towards the camera with the hand: the single split of the paper

@@ -349,6 +349,26 @@ void RefinePosesOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
 
 }  // namespace
 
+int AddPointsCloserToTheHeldMotion(const PointTrajectories& traj, const std::vector<uint8_t>& is_actor, int onset,
+                                   const ObjectMotionOptions& options, ObjectMotionResult* res) {
+  options.Check();
+  const int frames = static_cast<int>(res->motion.size());
+  if (static_cast<int>(is_actor.size()) != traj.points || onset < 0 || onset + frames > traj.frames)
+    throw std::invalid_argument("AddPointsCloserToTheHeldMotion: " + std::to_string(frames) + " poses from frame " +
+                                std::to_string(onset) + " and " + std::to_string(is_actor.size()) +
+                                " labels for trajectories of " + std::to_string(traj.frames) + " frames, " +
+                                std::to_string(traj.points) + " points");
+  if (options.closer_to_motion_ratio <= 0 || frames < 2) return 0;
+  std::vector<int> background;
+  for (int i = 0; i < traj.points; ++i)
+    if (!is_actor[i]) background.push_back(i);
+  const int before = res->closer_added;
+  AddPointsCloserToTheMotion(traj, onset, background, std::vector<int>(frames, 0), options, res);
+  const int added = res->closer_added - before;
+  res->closer_added_on_hold += added;
+  return added;
+}
+
 ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotionOptions& options) {
   options.Check();
   if (!in.trajectories || !in.is_actor) throw std::invalid_argument("SegmentObject: missing input");

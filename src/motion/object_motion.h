@@ -45,6 +45,11 @@ struct ObjectMotionOptions {
   /// Near a hinge both hypotheses keep a point within inlier_threshold, and a few mm of lag
   /// in one frame reject it; 0 = off.
   double closer_to_motion_ratio = 0.5;
+  /// Where the contact is held on the posed object past the trajectories' contact (the
+  /// pipeline's hold_contact_on_pose), the closer-to-motion rule runs again over the whole held
+  /// interaction with the tracked poses: near a hinge the frames up to the trajectories' end
+  /// moved the panel too little to tell it from the wall.
+  bool closer_to_motion_on_hold = true;
   bool refit_poses = true;             ///< re-estimate each frame's motion on the final segment (least squares on its inliers)
   double min_motion = 0.005;           ///< the object counts as moved when its mean displacement reaches this [m]
   /// Frame evidence (needs the frames' depth): a background point whose tracked trajectory was
@@ -122,6 +127,7 @@ struct ObjectMotionOptions {
     f("inlier_threshold", inlier_threshold, "motion inlier distance over the background [m]");
     f("min_inlier_fraction", min_inlier_fraction, "fraction of frames a segment point must be an inlier (1 = intersection)");
     f("closer_to_motion_ratio", closer_to_motion_ratio, "add rejected points whose RMS distance to the motion is below this times that to staying put (0 = off)");
+    f("closer_to_motion_on_hold", closer_to_motion_on_hold, "with hold_contact_on_pose: the closer-to-motion rule again over the whole held interaction");
     f("refit_poses", refit_poses, "refit the per-frame motion on the final segment");
     f("min_motion", min_motion, "least mean displacement of a moved object [m]");
     f("frame_evidence", frame_evidence, "decide segment membership from the frames' depth where the two hypotheses differ");
@@ -182,6 +188,7 @@ struct ObjectMotionResult {
   std::vector<int> fragments;      ///< points set aside as fragments (min_cluster_fraction), ascending
   std::vector<int> segment;        ///< the final object segment (model indices), ascending
   int closer_added = 0;                          ///< segment points added by closer_to_motion_ratio
+  int closer_added_on_hold = 0;                  ///< of these, added over the frames held on the posed object (closer_to_motion_on_hold)
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
   int refined_frames = 0;                        ///< frames whose pose the frames refined
   int extended_frames = 0;                       ///< frames added after the contact's end (hold_contact_on_pose, extend_while_moving)
@@ -199,6 +206,14 @@ struct ObjectMotionResult {
   double max_displacement = 0;  ///< the segment's largest mean displacement from onset [m]
   bool moved = false;           ///< max_displacement >= min_motion
 };
+
+/// The closer-to-motion rule (options.closer_to_motion_ratio) over all of res->motion, which
+/// holds the poses onset..onset + size - 1: background points outside the segment whose
+/// trajectories follow it join the segment. Returns how many (also counted in closer_added and
+/// closer_added_on_hold). For a contact held on the posed object past the interaction the
+/// segment was made on.
+int AddPointsCloserToTheHeldMotion(const PointTrajectories& trajectories, const std::vector<uint8_t>& is_actor,
+                                   int onset, const ObjectMotionOptions& options, ObjectMotionResult* res);
 
 /// Throws std::invalid_argument on inconsistent input (sizes, frames out of range).
 ObjectMotionResult SegmentObject(const ObjectMotionInput& input, const ObjectMotionOptions& options = {});
