@@ -233,18 +233,25 @@ TEST(ObjectMotion, FrameEvidenceMendsTheSegmentWhereTrajectoriesErr) {
   EXPECT_THROW(SegmentObject(in, intersection), std::runtime_error);
 }
 
+// The door's points 2.5-6 cm from its hinge (x = -0.15) lag 15 mm at `frame`, as the wall's
+// stiffness holds them in the tracker; returns them.
+std::vector<int> LagNearTheHinge(Scene* s, int frame) {
+  std::vector<int> lagging;
+  for (int i : s->moving) {
+    const Eigen::Vector3f p = s->traj.at(0, i);
+    if (p.x() > -0.125f && p.x() < -0.09f) lagging.push_back(i);
+  }
+  for (int i : lagging) s->traj.at(frame, i) += Eigen::Vector3f(0, 0, -0.015f);
+  return lagging;
+}
+
 TEST(ObjectMotion, PointsCloserToTheMotionJoinTheSegment) {
   // The door's points 2.5-6 cm from its hinge lag 15 mm in one frame (the wall's stiffness held
   // them): beyond the inlier threshold once, so the intersection drops them, though they follow
   // the door everywhere else and move 2-5 cm.
   Scene s = MakeScene(Door, 0.001f, 2);
-  std::vector<int> lagging;
-  for (int i : s.moving) {
-    const Eigen::Vector3f p = s.traj.at(0, i);
-    if (p.x() > -0.125f && p.x() < -0.09f) lagging.push_back(i);
-  }
+  const std::vector<int> lagging = LagNearTheHinge(&s, 18);
   ASSERT_GT(lagging.size(), 40u);
-  for (int i : lagging) s.traj.at(18, i) += Eigen::Vector3f(0, 0, -0.015f);
   ObjectMotionOptions intersection;
   intersection.closer_to_motion_ratio = 0;
   const ObjectMotionResult before = SegmentObject(InputOf(s), intersection);
@@ -279,12 +286,7 @@ TEST(ObjectMotion, PointsFollowingTheHeldMotionJoinTheSegment) {
   // the intersection drops them, and by frame 12 they have moved too little for the
   // closer-to-motion rule to tell them from the wall.
   Scene s = MakeScene(Door, 0.001f, 5);
-  std::vector<int> lagging;
-  for (int i : s.moving) {
-    const Eigen::Vector3f p = s.traj.at(0, i);
-    if (p.x() > -0.125f && p.x() < -0.09f) lagging.push_back(i);
-  }
-  for (int i : lagging) s.traj.at(11, i) += Eigen::Vector3f(0, 0, -0.015f);
+  const std::vector<int> lagging = LagNearTheHinge(&s, 11);
   ObjectMotionInput in = InputOf(s);
   in.offset = kHeldOffset;
   ObjectMotionResult r = SegmentObject(in, {});

@@ -246,6 +246,14 @@ void ApplyFrameEvidence(const ObjectMotionInput& in, const ObjectMotionOptions& 
     if (in_segment[i]) res->segment.push_back(i);
 }
 
+// The model indices that are not the actor's, ascending.
+std::vector<int> BackgroundPoints(const std::vector<uint8_t>& is_actor) {
+  std::vector<int> background;
+  for (int i = 0; i < static_cast<int>(is_actor.size()); ++i)
+    if (!is_actor[i]) background.push_back(i);
+  return background;
+}
+
 // Step 4a of SegmentObject: background points outside the segment whose trajectory stays close
 // to the object's motion and much closer to it than to their onset position join it.
 void AddPointsCloserToTheMotion(const PointTrajectories& traj, int on, const std::vector<int>& background,
@@ -359,9 +367,7 @@ int AddPointsCloserToTheHeldMotion(const PointTrajectories& traj, const std::vec
                                 " labels for trajectories of " + std::to_string(traj.frames) + " frames, " +
                                 std::to_string(traj.points) + " points");
   if (options.closer_to_motion_ratio <= 0 || frames < 2) return 0;
-  std::vector<int> background;
-  for (int i = 0; i < traj.points; ++i)
-    if (!is_actor[i]) background.push_back(i);
+  const std::vector<int> background = BackgroundPoints(is_actor);
   const int before = res->closer_added;
   AddPointsCloserToTheMotion(traj, onset, background, std::vector<int>(frames, 0), options, res);
   const int added = res->closer_added - before;
@@ -387,9 +393,7 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     throw std::invalid_argument("SegmentObject: " + std::to_string(in.normals->size()) + " normals for " +
                                 std::to_string(traj.points) + " trajectories");
   const int on = in.onset, off = in.offset, frames = off - on + 1;
-  std::vector<int> background;
-  for (int i = 0; i < traj.points; ++i)
-    if (!is_actor[i]) background.push_back(i);
+  const std::vector<int> background = BackgroundPoints(is_actor);
 
   ObjectMotionResult res;
   // 1. Neighbourhood of the contact point at onset, subsampled (seeded) when large.
