@@ -137,6 +137,10 @@ BENCHMARK(BM_NonRigidFrame)
     ->Args({4, 2, 1, 3, 2, 10, 0, 3})
     ->Args({4, 2, 1, 3, 3, 10, 1, 2})
     ->Args({4, 2, 1, 3, 3, 10, 0, 2})
+    ->Args({4, 2, 1, 3, 2, 6, 1, 3})
+    ->Args({4, 2, 1, 3, 2, 7, 1, 3})
+    ->Args({4, 2, 1, 3, 2, 8, 1, 3})
+    ->Args({4, 2, 1, 3, 2, 9, 1, 3})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -190,16 +190,22 @@ void CheckRegistrationCloud(const PointCloud& cloud, const char* what) {
     throw std::invalid_argument(std::string(what) + " has " + std::to_string(cloud.colors.size()) +
                                 " colors for " + std::to_string(n) + " points");
   }
-  // In parallel over fixed chunks (a frame has up to 307k points, checked every frame): the
-  // first bad point of each chunk, then the chunks' sums in chunk order.
+  // In one parallel pass over fixed chunks (a frame has up to 307k points, checked every frame):
+  // the first bad point of each chunk and its sums of d and d d^T, d = p - p_0 (about a point
+  // of the cloud, so that the covariance S/n - m m^T loses nothing to cancellation in double),
+  // then the chunks' results in chunk order.
   constexpr int kCheckChunk = 4096;
   const int chunks = static_cast<int>((n + kCheckChunk - 1) / kCheckChunk);
   std::vector<long long> bad(chunks, -1);
   std::vector<char> bad_normal(chunks, 0);
   std::vector<Eigen::Vector3d> sums(chunks, Eigen::Vector3d::Zero());
+  std::vector<Eigen::Matrix3d> outer(chunks, Eigen::Matrix3d::Zero());
+  const Eigen::Vector3d p0 = cloud.points[0].cast<double>();
 #pragma omp parallel for schedule(static)
   for (int ch = 0; ch < chunks; ++ch) {
     const size_t end = std::min(n, static_cast<size_t>(ch + 1) * kCheckChunk);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d out = Eigen::Matrix3d::Zero();
     for (size_t i = static_cast<size_t>(ch) * kCheckChunk; i < end; ++i) {
       const bool finite = cloud.points[i].allFinite() && cloud.normals[i].allFinite();
       if (!finite || !(cloud.normals[i].squaredNorm() > 0.25f)) {
@@ -207,30 +213,25 @@ void CheckRegistrationCloud(const PointCloud& cloud, const char* what) {
         bad_normal[ch] = finite;
         break;
       }
-      sums[ch] += cloud.points[i].cast<double>();
+      const Eigen::Vector3d d = cloud.points[i].cast<double>() - p0;
+      sum += d;
+      out.noalias() += d * d.transpose();
     }
+    sums[ch] = sum;
+    outer[ch] = out;
   }
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   for (int ch = 0; ch < chunks; ++ch) {
     if (bad[ch] >= 0) {
       throw std::invalid_argument(std::string(what) + (bad_normal[ch] ? ": normal " : ": point ") +
                                   std::to_string(bad[ch]) + (bad_normal[ch] ? " is not a unit vector" : " is not finite"));
     }
     mean += sums[ch];
+    cov += outer[ch];
   }
   mean /= static_cast<double>(n);
-  std::vector<Eigen::Matrix3d> covs(chunks, Eigen::Matrix3d::Zero());
-#pragma omp parallel for schedule(static)
-  for (int ch = 0; ch < chunks; ++ch) {
-    const size_t end = std::min(n, static_cast<size_t>(ch + 1) * kCheckChunk);
-    for (size_t i = static_cast<size_t>(ch) * kCheckChunk; i < end; ++i) {
-      const Eigen::Vector3d d = cloud.points[i].cast<double>() - mean;
-      covs[ch] += d * d.transpose();
-    }
-  }
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const Eigen::Matrix3d& c : covs) cov += c;
-  cov /= static_cast<double>(n);
+  cov = cov / static_cast<double>(n) - mean * mean.transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov, Eigen::EigenvaluesOnly);
   const Eigen::Vector3d ev = es.eigenvalues();  // ascending
   // Spread across the line below ~1 um (or 1e-6 of the extent): the points are collinear and
@@ -329,6 +330,7 @@ struct NonRigidIcp::Impl {
   double diag_damping = 0;        // added to every diagonal entry: damping + LM lambda
   std::vector<Vector6d> theta_saved;
   std::vector<Matrix3d> Rbuf;     // rotations for energy evaluation
+  bool rbuf_at_theta = false;     // Rbuf holds theta's rotations (the warp reuses them)
   double lm = 0;                  // current Levenberg-Marquardt factor
   std::vector<Vector6d> s;        // per edge: IRLS stiffness weight of each component
   std::vector<Vector6d> sd;       // per edge: s (.) residual
@@ -350,7 +352,7 @@ struct NonRigidIcp::Impl {
   std::vector<int> adj_edge;
   Eigen::VectorXd g, x, r, z, p, q;  // 6n each
   Eigen::VectorXf pf;                // p in float, for the edge pass
-  std::vector<double> partial_a, partial_b;
+  std::vector<double> partial_a, partial_b, partial_c;
   std::vector<int> partial_count;
   std::vector<int> corr;
   std::vector<Vector3f> warped, warped_n;
@@ -414,6 +416,7 @@ struct NonRigidIcp::Impl {
     pf.setZero(6 * static_cast<Eigen::Index>(n));
     partial_a.resize(std::max(Chunks(n), Chunks(E)));
     partial_b.resize(partial_a.size());
+    partial_c.resize(partial_a.size());
     partial_count.resize(partial_a.size());
     corr.assign(n, -1);
     warped.resize(n);
@@ -564,6 +567,7 @@ struct NonRigidIcp::Impl {
   }
 
   void SetInitial(const std::vector<Vector6d>& initial) {
+    rbuf_at_theta = false;
     if (initial.empty()) {
       std::fill(theta.begin(), theta.end(), Vector6d::Zero());
       return;
@@ -602,34 +606,49 @@ struct NonRigidIcp::Impl {
   }
 
   void ComputeWarp(const PointCloud& state) {
+    const bool reuse = rbuf_at_theta;
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; ++i) {
-      const Matrix3d R = EulerToRotation(theta[i][0], theta[i][1], theta[i][2]);
+      if (!reuse) Rbuf[i] = EulerToRotation(theta[i][0], theta[i][1], theta[i][2]);
+      const Matrix3d& R = Rbuf[i];
       warped[i] = (state.points[i].cast<double>() + theta[i].tail<3>()).cast<float>();
       warped_n[i] = (R * state.normals[i].cast<double>()).cast<float>();
     }
+    rbuf_at_theta = true;
   }
 
   static void ToChromaticity(const std::vector<Eigen::Vector3f>& rgb, std::vector<Eigen::Vector3f>* out) {
     out->resize(rgb.size());
-    for (size_t k = 0; k < rgb.size(); ++k) (*out)[k] = Chromaticity(rgb[k]);
+    const long long count = static_cast<long long>(rgb.size());
+#pragma omp parallel for schedule(static)
+    for (long long k = 0; k < count; ++k) (*out)[k] = Chromaticity(rgb[k]);
   }
 
-  // Frame depth and point per grid cell (the nearest where several share one), for the
-  // visibility test and the projective search.
+  // Frame depth and point per grid cell (the nearest, the first of equals, where several share
+  // one), for the visibility test and the projective search. Each thread fills its own band of
+  // grid rows, in point order: the same cells as one pass, without atomics.
   void BuildFrameGrid(const PointCloud& frame) {
     grid_w = (camera.width + cell - 1) / cell;
     grid_h = (camera.height + cell - 1) / cell;
     grid_z.assign(static_cast<size_t>(grid_w) * grid_h, 0.f);
     grid_index.assign(grid_z.size(), -1);
     if (frame.pixels.size() != frame.size()) return;  // no pixels: every point counts as visible
-    for (size_t k = 0; k < frame.size(); ++k) {
-      const int gu = frame.pixels[k].x() / cell, gv = frame.pixels[k].y() / cell;
-      if (gu < 0 || gv < 0 || gu >= grid_w || gv >= grid_h) continue;
-      const size_t c = static_cast<size_t>(gv) * grid_w + gu;
-      if (grid_z[c] == 0.f || frame.points[k].z() < grid_z[c]) {
-        grid_z[c] = frame.points[k].z();
-        grid_index[c] = static_cast<int>(k);
+    const size_t count = frame.size();
+#pragma omp parallel
+    {
+      const int t = omp_get_thread_num(), threads = omp_get_num_threads();
+      const int v_begin = static_cast<int>(static_cast<long long>(grid_h) * t / threads);
+      const int v_end = static_cast<int>(static_cast<long long>(grid_h) * (t + 1) / threads);
+      for (size_t k = 0; k < count; ++k) {
+        const int gv = frame.pixels[k].y() / cell;
+        if (gv < v_begin || gv >= v_end) continue;
+        const int gu = frame.pixels[k].x() / cell;
+        if (gu < 0 || gu >= grid_w) continue;
+        const size_t c = static_cast<size_t>(gv) * grid_w + gu;
+        if (grid_z[c] == 0.f || frame.points[k].z() < grid_z[c]) {
+          grid_z[c] = frame.points[k].z();
+          grid_index[c] = static_cast<int>(k);
+        }
       }
     }
   }
@@ -747,8 +766,14 @@ struct NonRigidIcp::Impl {
   // the matrix stays SPD and cheap to apply: only s and h per edge).
   double Assemble(const PointCloud& state, const PointCloud& frame) {
     const double wpt = opt.point_to_point_weight;
-    const int chunks = Chunks(n);
-#pragma omp parallel for schedule(static)
+    const int chunks = Chunks(n), echunks = Chunks(E);
+    const double delta = opt.huber_delta, ws = opt.stiffness_weight;
+    diag_damping = opt.damping + lm;
+    // One parallel region, three passes (points, edges, points again); the energy's chunk sums
+    // (data into partial_a, stiffness into partial_b) are added after it, in chunk order.
+#pragma omp parallel
+    {
+#pragma omp for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
@@ -772,12 +797,8 @@ struct NonRigidIcp::Impl {
       }
       partial_a[ch] = e_sum;
     }
-    double energy = 0;
-    for (int ch = 0; ch < chunks; ++ch) energy += partial_a[ch];
 
-    const int echunks = Chunks(E);
-    const double delta = opt.huber_delta, ws = opt.stiffness_weight;
-#pragma omp parallel for schedule(static)
+#pragma omp for schedule(static)
     for (int ch = 0; ch < echunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(E, (ch + 1) * kChunk);
@@ -795,13 +816,11 @@ struct NonRigidIcp::Impl {
         for (int k = 0; k < 3; ++k) ec.h[k] = static_cast<float>(h[e][k]);
         e_sum += W * L;
       }
-      partial_a[ch] = e_sum;
+      partial_b[ch] = e_sum;
     }
-    for (int ch = 0; ch < echunks; ++ch) energy += partial_a[ch];
 
     // Stiffness into each point's gradient and diagonal block; block-Jacobi preconditioner.
-    diag_damping = opt.damping + lm;
-#pragma omp parallel for schedule(static)
+#pragma omp for schedule(static)
     for (int k = 0; k < n; ++k) {
       Vector6d grad = Vector6d::Zero();
       const EulerRotation& er = rot[k];
@@ -858,6 +877,10 @@ struct NonRigidIcp::Impl {
       H.diagonal().array() += diag_damping;
       if (!InverseSpd6(H, &Pinv[k])) Pinv[k] = H.diagonal().cwiseMax(1e-12).cwiseInverse().asDiagonal();
     }
+    }
+    double energy = 0;
+    for (int ch = 0; ch < chunks; ++ch) energy += partial_a[ch];
+    for (int ch = 0; ch < echunks; ++ch) energy += partial_b[ch];
     return energy;
   }
 
@@ -908,19 +931,23 @@ struct NonRigidIcp::Impl {
     return dot;
   }
 
-  // q = H v (vf: v in float); returns v . q (chunk sums in chunk order: the same on any thread count).
+  // The CG's steps below run inside its one parallel region (orphaned worksharing: a fork and a
+  // join per step cost more than the steps' barriers). Each thread sums the chunks' partials
+  // itself, in chunk order, after the barrier: all get the same value, on any thread count.
+  static double SumOf(const std::vector<double>& partial, int chunks) {
+    double sum = 0;
+    for (int ch = 0; ch < chunks; ++ch) sum += partial[ch];
+    return sum;
+  }
+
+  // q = H v (vf: v in float); returns v . q.
   double Apply(const Eigen::VectorXd& v, const Eigen::VectorXf& vf) {
     const int echunks = Chunks(E), chunks = Chunks(n);
-#pragma omp parallel
-    {
 #pragma omp for schedule(static)
-      for (int ch = 0; ch < echunks; ++ch) EdgeProductsChunk(vf, ch * kChunk, std::min(E, (ch + 1) * kChunk));
+    for (int ch = 0; ch < echunks; ++ch) EdgeProductsChunk(vf, ch * kChunk, std::min(E, (ch + 1) * kChunk));
 #pragma omp for schedule(static)
-      for (int ch = 0; ch < chunks; ++ch) partial_a[ch] = GatherChunk(v, ch * kChunk, std::min(n, (ch + 1) * kChunk));
-    }
-    double pq = 0;
-    for (int ch = 0; ch < chunks; ++ch) pq += partial_a[ch];
-    return pq;
+    for (int ch = 0; ch < chunks; ++ch) partial_c[ch] = GatherChunk(v, ch * kChunk, std::min(n, (ch + 1) * kChunk));
+    return SumOf(partial_c, chunks);
   }
 
   // Fills A_c = P^T H P from the current weights and factorizes it. P_i = [[I, 0], [B_i, I]],
@@ -997,11 +1024,11 @@ struct NonRigidIcp::Impl {
     coarse_ok = llt.info() == Eigen::Success;
   }
 
-  // z = M^-1 r (block-Jacobi + coarse correction); the chunks' r . z into partial_b.
-  void Precondition(const PointCloud& state) {
+  // z = M^-1 r (block-Jacobi + coarse correction); returns r . z.
+  double Precondition(const PointCloud& state) {
     const int chunks = Chunks(n);
     if (coarse_ok) {
-#pragma omp parallel for schedule(static)
+#pragma omp for schedule(static)
       for (int a = 0; a < na; ++a) {
         Vector6d sum = Vector6d::Zero();
         for (int k = agg_offsets[a]; k < agg_offsets[a + 1]; ++k) {
@@ -1015,9 +1042,10 @@ struct NonRigidIcp::Impl {
         }
         rc.segment<6>(6 * a) = sum;
       }
+#pragma omp single
       uc = llt.solve(rc);
     }
-#pragma omp parallel for schedule(static)
+#pragma omp for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double sz = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
@@ -1034,79 +1062,82 @@ struct NonRigidIcp::Impl {
       }
       partial_b[ch] = sz;
     }
+    return SumOf(partial_b, chunks);
   }
 
   // Preconditioned CG on H x = -g from x = 0. Returns iterations; rel = |r| / |g| at exit.
+  // One parallel region; every thread takes the same branches (the same sums, above).
   int ConjugateGradient(const PointCloud& state, double* rel) {
     const int chunks = Chunks(n);
-#pragma omp parallel for schedule(static)
-    for (int ch = 0; ch < chunks; ++ch) {
-      double sb = 0;
-      const int end = std::min(n, (ch + 1) * kChunk);
-      for (int i = ch * kChunk; i < end; ++i) {
-        x.segment<6>(6 * i).setZero();
-        r.segment<6>(6 * i) = -g.segment<6>(6 * i);
-        sb += r.segment<6>(6 * i).squaredNorm();
-      }
-      partial_a[ch] = sb;
-    }
-    double bb = 0;
-    for (int ch = 0; ch < chunks; ++ch) bb += partial_a[ch];
-    const double bnorm = std::sqrt(bb);
-    if (!(bnorm > 0)) {
-      *rel = 0;
-      return 0;
-    }
-    Precondition(state);
-    double rz = 0;
-    for (int ch = 0; ch < chunks; ++ch) rz += partial_b[ch];
-#pragma omp parallel for schedule(static)
-    for (int i = 0; i < n; ++i) {
-      p.segment<6>(6 * i) = z.segment<6>(6 * i);
-      pf.segment<6>(6 * i) = p.segment<6>(6 * i).cast<float>();
-    }
-    const double tol = opt.cg_tolerance * bnorm;
-    double rnorm = bnorm;
-    int it = 0;
-    while (it < opt.max_cg_iterations) {
-      const double pq = Apply(p, pf);
-      if (!(pq > 0)) break;
-      const double alpha = rz / pq;
-#pragma omp parallel for schedule(static)
+    int iterations = 0;
+    double rel_out = 0;
+#pragma omp parallel
+    {
+#pragma omp for schedule(static)
       for (int ch = 0; ch < chunks; ++ch) {
-        double sr = 0;
+        double sb = 0;
         const int end = std::min(n, (ch + 1) * kChunk);
         for (int i = ch * kChunk; i < end; ++i) {
-          x.segment<6>(6 * i) += alpha * p.segment<6>(6 * i);
-          r.segment<6>(6 * i) -= alpha * q.segment<6>(6 * i);
-          sr += r.segment<6>(6 * i).squaredNorm();
+          x.segment<6>(6 * i).setZero();
+          r.segment<6>(6 * i) = -g.segment<6>(6 * i);
+          sb += r.segment<6>(6 * i).squaredNorm();
         }
-        partial_a[ch] = sr;
+        partial_a[ch] = sb;
       }
-      double rr = 0;
-      for (int ch = 0; ch < chunks; ++ch) rr += partial_a[ch];
-      ++it;
-      rnorm = std::sqrt(rr);
-      if (rnorm <= tol) break;
-      Precondition(state);
-      double rz_new = 0;
-      for (int ch = 0; ch < chunks; ++ch) rz_new += partial_b[ch];
-      const double beta = rz_new / rz;
-      rz = rz_new;
-#pragma omp parallel for schedule(static)
-      for (int i = 0; i < n; ++i) {
-        p.segment<6>(6 * i) = z.segment<6>(6 * i) + beta * p.segment<6>(6 * i);
-        pf.segment<6>(6 * i) = p.segment<6>(6 * i).cast<float>();
+      const double bnorm = std::sqrt(SumOf(partial_a, chunks));
+      if (bnorm > 0) {
+        double rz = Precondition(state);
+#pragma omp for schedule(static)
+        for (int i = 0; i < n; ++i) {
+          p.segment<6>(6 * i) = z.segment<6>(6 * i);
+          pf.segment<6>(6 * i) = p.segment<6>(6 * i).cast<float>();
+        }
+        const double tol = opt.cg_tolerance * bnorm;
+        double rnorm = bnorm;
+        int it = 0;
+        while (it < opt.max_cg_iterations) {
+          const double pq = Apply(p, pf);
+          if (!(pq > 0)) break;
+          const double alpha = rz / pq;
+#pragma omp for schedule(static)
+          for (int ch = 0; ch < chunks; ++ch) {
+            double sr = 0;
+            const int end = std::min(n, (ch + 1) * kChunk);
+            for (int i = ch * kChunk; i < end; ++i) {
+              x.segment<6>(6 * i) += alpha * p.segment<6>(6 * i);
+              r.segment<6>(6 * i) -= alpha * q.segment<6>(6 * i);
+              sr += r.segment<6>(6 * i).squaredNorm();
+            }
+            partial_a[ch] = sr;
+          }
+          ++it;
+          rnorm = std::sqrt(SumOf(partial_a, chunks));
+          if (rnorm <= tol) break;
+          const double rz_new = Precondition(state);
+          const double beta = rz_new / rz;
+          rz = rz_new;
+#pragma omp for schedule(static)
+          for (int i = 0; i < n; ++i) {
+            p.segment<6>(6 * i) = z.segment<6>(6 * i) + beta * p.segment<6>(6 * i);
+            pf.segment<6>(6 * i) = p.segment<6>(6 * i).cast<float>();
+          }
+        }
+#pragma omp master
+        {
+          iterations = it;
+          rel_out = rnorm / bnorm;
+        }
       }
     }
-    *rel = rnorm / bnorm;
-    return it;
+    *rel = rel_out;
+    return iterations;
   }
 
   // theta += x, each point's step scaled down to the rotation trust region. Returns the largest
   // displacement change of a point in the step; *max_turn_out its largest rotation [rad],
   // *moving_out the number of points displaced by more than catch_up_step.
   double ApplyStep(double* max_turn_out, int* moving_out) {
+    rbuf_at_theta = false;  // theta moves
     const int chunks = Chunks(n);
     const double max_turn = opt.max_step_rotation_deg * M_PI / 180.0;
     const double moving_step = opt.catch_up_step;
@@ -1175,6 +1206,7 @@ struct NonRigidIcp::Impl {
       const double limit = 10.0 * opt.huber_delta;
 #pragma omp parallel for schedule(static)
       for (int i = 0; i < n; ++i) Rbuf[i] = EulerToRotation(theta[i][0], theta[i][1], theta[i][2]);
+      rbuf_at_theta = true;
 #pragma omp parallel for schedule(static)
       for (int e = 0; e < E; ++e) {
         const Vector6d d = EdgeResidual(e, theta, Rbuf[graph.edge_i[e]], Rbuf[graph.edge_j[e]]);
@@ -1230,10 +1262,12 @@ struct NonRigidIcp::Impl {
         it.max_step_rotation_deg = max_turn * 180.0 / M_PI;
         catching_up = it.points_moving >= catch_up_points;
         it.energy_after = EnergyOf(state, frame, corr, theta);
+        rbuf_at_theta = true;
         res.seconds_assembly += se.seconds();
         if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
           // The linear model was wrong over this step: undo it, damp harder.
           theta = theta_saved;
+          rbuf_at_theta = false;
           it.accepted = false;
           lm = std::max(lm * 5.0, 1e-6);
         } else {
@@ -1263,6 +1297,7 @@ struct NonRigidIcp::Impl {
     res.warped_points = warped;
     res.warped_normals = warped_n;
     res.transforms.resize(n);
+#pragma omp parallel for schedule(static)
     for (int i = 0; i < n; ++i) res.transforms[i] = WarpParamsToIsometry(theta[i], state.points[i].cast<double>()).cast<float>();
     res.seconds_total = total.seconds();
     return res;
@@ -1286,7 +1321,11 @@ struct NonRigidIcp::Impl {
     const int chunks = Chunks(n);
     std::vector<double>& pa = partial_a;
     std::vector<Matrix3d>& R = Rbuf;
-#pragma omp parallel for schedule(static)
+    const int echunks = Chunks(E);
+    std::vector<double>& pb = partial_b;
+#pragma omp parallel
+    {
+#pragma omp for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
@@ -1300,11 +1339,7 @@ struct NonRigidIcp::Impl {
       }
       pa[ch] = e_sum;
     }
-    double energy = 0;
-    for (int ch = 0; ch < chunks; ++ch) energy += pa[ch];
-    const int echunks = Chunks(E);
-    std::vector<double>& pb = partial_b;
-#pragma omp parallel for schedule(static)
+#pragma omp for schedule(static)
     for (int ch = 0; ch < echunks; ++ch) {
       double e_sum = 0;
       const int end = std::min(E, (ch + 1) * kChunk);
@@ -1316,6 +1351,9 @@ struct NonRigidIcp::Impl {
       }
       pb[ch] = e_sum;
     }
+    }
+    double energy = 0;
+    for (int ch = 0; ch < chunks; ++ch) energy += pa[ch];
     for (int ch = 0; ch < echunks; ++ch) energy += pb[ch];
     return energy;
   }
@@ -1368,6 +1406,7 @@ double NonRigidIcp::Energy(const PointCloud& state, const PointCloud& frame, con
                                 std::to_string(impl_->n) + " points");
   }
   impl_->PrepareState(state);
+  impl_->rbuf_at_theta = false;  // Rbuf gets these parameters' rotations
   return impl_->EnergyOf(state, frame, correspondence, parameters);
 }
 
