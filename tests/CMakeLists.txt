@@ -69,6 +69,9 @@ cmx_add_test(registration_tracker_test)
 cmx_add_test(pipeline_options_test)
 cmx_add_test(eval_sweep_test)
 
+# scripts/bench_ab.sh (the A/B timing of two benchmark builds) on fake benchmark binaries.
+add_test(NAME bench_ab_script COMMAND ${CMAKE_SOURCE_DIR}/tests/bench_ab_test.sh)
+
 # The regression suite: the three standard scenes at reduced resolution, both noise models,
 # synth -> run -> eval, checked against tests/regression_thresholds.json (a failure prints a
 # table of what regressed and by how much).
