@@ -610,6 +610,38 @@ TEST(NonRigidIcp, SameResultOnAnyThreadCount) {
   EXPECT_EQ(a.energy, b.energy);
 }
 
+// With the camera set: the frame's pixel grid (visibility test, projective search), filled by
+// each thread in its own band of rows, and the CG in one parallel region whose threads each
+// add the partial sums: 1, 2 and 3 threads (an odd split of the rows) give the same bits.
+TEST(NonRigidIcp, SameResultOnAnyThreadCountWithTheCameraSet) {
+  const Camera cam = testscene::SmallCamera();
+  // Model rows every 3rd pixel: some fall on the 3-thread split's band edges (rows 79-80, 159-160).
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 3);
+  const auto frame = testscene::Render(testscene::DoorScene(3.0 * M_PI / 180.0), cam, 1);
+  NonRigidIcpOptions o;
+  o.max_icp_iterations = 4;
+  o.projective_search_radius = 2;
+  const int saved = omp_get_max_threads();
+  std::vector<NonRigidIcpResult> runs;
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    NonRigidIcp icp(model.cloud, o);
+    icp.SetCamera(cam, 1);
+    runs.push_back(icp.Register(model.cloud, frame.cloud));
+  }
+  omp_set_num_threads(saved);
+  ASSERT_TRUE(runs[0].projective_search);
+  ASSERT_GT(runs[0].cg_iterations, 0);
+  for (size_t k = 1; k < runs.size(); ++k) {
+    const NonRigidIcpResult &a = runs[0], &b = runs[k];
+    ASSERT_EQ(a.cg_iterations, b.cg_iterations) << k;
+    EXPECT_EQ(a.cg_relative_residual, b.cg_relative_residual) << k;
+    EXPECT_EQ(a.correspondence, b.correspondence) << k;
+    EXPECT_EQ(a.energy, b.energy) << k;
+    for (size_t i = 0; i < a.warped_points.size(); ++i) ASSERT_EQ(a.warped_points[i], b.warped_points[i]) << k << " " << i;
+  }
+}
+
 TEST(NonRigidIcp, ReportsDiagnosticsAndCallsBack) {
   const Camera cam = testscene::SmallCamera();
   const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
