@@ -592,18 +592,31 @@ TEST(NonRigidIcp, PointsWithoutCorrespondencesFollowTheirNeighbours) {
   EXPECT_LT(Percentile(orphan_follow, 1.0), 1.0);
 }
 
-TEST(NonRigidIcp, SameResultOnAnyThreadCount) {
+// The door turned 3 degrees, registered from its frame-0 model (every model_stride-th pixel)
+// once per thread count; with `camera` the camera is set (visibility test, pixel grid) and the
+// correspondences come from the projective search.
+std::vector<NonRigidIcpResult> RegisterDoorOnThreads(int model_stride, const std::vector<int>& threads, bool camera) {
   const Camera cam = testscene::SmallCamera();
-  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 6);
+  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, model_stride);
   const auto frame = testscene::Render(testscene::DoorScene(3.0 * M_PI / 180.0), cam, 1);
   NonRigidIcpOptions o;
   o.max_icp_iterations = 4;
+  if (camera) o.projective_search_radius = 2;
   const int saved = omp_get_max_threads();
-  omp_set_num_threads(1);
-  const NonRigidIcpResult a = RegisterNonRigid(model.cloud, frame.cloud, o);
-  omp_set_num_threads(2);
-  const NonRigidIcpResult b = RegisterNonRigid(model.cloud, frame.cloud, o);
+  std::vector<NonRigidIcpResult> runs;
+  for (int t : threads) {
+    omp_set_num_threads(t);
+    NonRigidIcp icp(model.cloud, o);
+    if (camera) icp.SetCamera(cam, 1);
+    runs.push_back(icp.Register(model.cloud, frame.cloud));
+  }
   omp_set_num_threads(saved);
+  return runs;
+}
+
+TEST(NonRigidIcp, SameResultOnAnyThreadCount) {
+  const std::vector<NonRigidIcpResult> runs = RegisterDoorOnThreads(6, {1, 2}, false);
+  const NonRigidIcpResult &a = runs[0], &b = runs[1];
   ASSERT_EQ(a.gauss_newton_iterations, b.gauss_newton_iterations);
   ASSERT_EQ(a.cg_iterations, b.cg_iterations);
   for (size_t i = 0; i < a.warped_points.size(); ++i) ASSERT_EQ(a.warped_points[i], b.warped_points[i]) << i;
@@ -613,23 +626,9 @@ TEST(NonRigidIcp, SameResultOnAnyThreadCount) {
 // With the camera set: the frame's pixel grid (visibility test, projective search), filled by
 // each thread in its own band of rows, and the CG in one parallel region whose threads each
 // add the partial sums: 1, 2 and 3 threads (an odd split of the rows) give the same bits.
+// Model rows every 3rd pixel: some fall on the 3-thread split's band edges (rows 79-80, 159-160).
 TEST(NonRigidIcp, SameResultOnAnyThreadCountWithTheCameraSet) {
-  const Camera cam = testscene::SmallCamera();
-  // Model rows every 3rd pixel: some fall on the 3-thread split's band edges (rows 79-80, 159-160).
-  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 3);
-  const auto frame = testscene::Render(testscene::DoorScene(3.0 * M_PI / 180.0), cam, 1);
-  NonRigidIcpOptions o;
-  o.max_icp_iterations = 4;
-  o.projective_search_radius = 2;
-  const int saved = omp_get_max_threads();
-  std::vector<NonRigidIcpResult> runs;
-  for (int threads : {1, 2, 3}) {
-    omp_set_num_threads(threads);
-    NonRigidIcp icp(model.cloud, o);
-    icp.SetCamera(cam, 1);
-    runs.push_back(icp.Register(model.cloud, frame.cloud));
-  }
-  omp_set_num_threads(saved);
+  const std::vector<NonRigidIcpResult> runs = RegisterDoorOnThreads(3, {1, 2, 3}, true);
   ASSERT_TRUE(runs[0].projective_search);
   ASSERT_GT(runs[0].cg_iterations, 0);
   for (size_t k = 1; k < runs.size(); ++k) {
