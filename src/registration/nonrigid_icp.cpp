@@ -483,27 +483,40 @@ struct NonRigidIcp::Impl {
       std::vector<int> fill(agg_offsets.begin(), agg_offsets.end() - 1);
       for (int i = 0; i < n; ++i) agg_members[fill[agg[i]]++] = i;
     }
-    // Coarse pairs: aggregates joined by at least one fine edge, with their fine edges.
-    std::vector<std::pair<long long, int>> keyed;
+    // Coarse pairs: aggregates joined by at least one fine edge, with their fine edges, in
+    // order of (lower aggregate, higher aggregate, edge): each edge bucketed by its lower
+    // aggregate in edge order, then each bucket sorted by the higher one.
+    std::vector<int> bucket_offsets(na + 1, 0);
     for (int e = 0; e < E; ++e) {
       const int a = agg[graph.edge_i[e]], b = agg[graph.edge_j[e]];
-      if (a == b) continue;
-      keyed.emplace_back(static_cast<long long>(std::min(a, b)) * na + std::max(a, b), e);
+      if (a != b) ++bucket_offsets[std::min(a, b) + 1];
     }
-    std::sort(keyed.begin(), keyed.end());
+    for (int a = 0; a < na; ++a) bucket_offsets[a + 1] += bucket_offsets[a];
+    std::vector<std::pair<int, int>> bucketed(bucket_offsets[na]);  // (higher aggregate, edge)
+    {
+      std::vector<int> fill(bucket_offsets.begin(), bucket_offsets.end() - 1);
+      for (int e = 0; e < E; ++e) {
+        const int a = agg[graph.edge_i[e]], b = agg[graph.edge_j[e]];
+        if (a != b) bucketed[fill[std::min(a, b)]++] = {std::max(a, b), e};
+      }
+    }
     cpair_a.clear();
     cpair_b.clear();
     cpair_offsets.assign(1, 0);
     cpair_edges.clear();
-    for (size_t k = 0; k < keyed.size(); ++k) {
-      if (k == 0 || keyed[k].first != keyed[k - 1].first) {
-        if (k > 0) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
-        cpair_a.push_back(static_cast<int>(keyed[k].first / na));
-        cpair_b.push_back(static_cast<int>(keyed[k].first % na));
+    for (int a = 0; a < na; ++a) {
+      const auto begin = bucketed.begin() + bucket_offsets[a], end = bucketed.begin() + bucket_offsets[a + 1];
+      std::sort(begin, end);
+      for (auto it = begin; it != end; ++it) {
+        if (it == begin || it->first != (it - 1)->first) {
+          if (!cpair_edges.empty()) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
+          cpair_a.push_back(a);
+          cpair_b.push_back(it->first);
+        }
+        cpair_edges.push_back(it->second);
       }
-      cpair_edges.push_back(keyed[k].second);
     }
-    if (!keyed.empty()) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
+    if (!cpair_edges.empty()) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
     const int np = static_cast<int>(cpair_a.size());
     agg_pair_offsets.assign(na + 1, 0);
     for (int k = 0; k < np; ++k) {
@@ -519,34 +532,36 @@ struct NonRigidIcp::Impl {
         agg_pairs[fill[cpair_b[k]]++] = k;
       }
     }
-    // Sparsity pattern (lower triangle): dense 6x6 blocks on the diagonal and per coarse pair.
-    std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(static_cast<size_t>(na) * 21 + static_cast<size_t>(np) * 36);
-    for (int a = 0; a < na; ++a)
-      for (int rr = 0; rr < 6; ++rr)
-        for (int c = 0; c <= rr; ++c) trip.emplace_back(6 * a + rr, 6 * a + c, 1.0);
-    for (int k = 0; k < np; ++k)
-      for (int rr = 0; rr < 6; ++rr)
-        for (int c = 0; c < 6; ++c) trip.emplace_back(6 * cpair_b[k] + rr, 6 * cpair_a[k] + c, 0.0);
+    // Sparsity pattern (lower triangle), built column by column: column 6a+c holds rows
+    // 6a+c..6a+5 of the diagonal block, then the 6 rows of each pair (b, a), b ascending.
+    std::vector<int> pairs_below(na + 1, 0);  // pairs whose lower aggregate is a, prefix sums
+    for (int k = 0; k < np; ++k) ++pairs_below[cpair_a[k] + 1];
+    for (int a = 0; a < na; ++a) pairs_below[a + 1] += pairs_below[a];
     Ac.resize(6 * na, 6 * na);
-    Ac.setFromTriplets(trip.begin(), trip.end());
-    Ac.makeCompressed();
-    auto index_of = [&](int row, int col) {
-      const int* inner = Ac.innerIndexPtr();
-      const int* begin = inner + Ac.outerIndexPtr()[col];
-      const int* end = inner + Ac.outerIndexPtr()[col + 1];
-      return static_cast<int>(std::lower_bound(begin, end, row) - inner);
-    };
+    Ac.resizeNonZeros(21 * na + 36 * np);
+    int* outer = Ac.outerIndexPtr();
+    int* inner = Ac.innerIndexPtr();
+    double* value = Ac.valuePtr();
     diag_index.resize(static_cast<size_t>(na) * 21);
-    for (int a = 0; a < na; ++a) {
-      int k = 0;
-      for (int rr = 0; rr < 6; ++rr)
-        for (int c = 0; c <= rr; ++c) diag_index[21 * a + k++] = index_of(6 * a + rr, 6 * a + c);
-    }
     off_index.resize(static_cast<size_t>(np) * 36);
-    for (int k = 0; k < np; ++k)
-      for (int rr = 0; rr < 6; ++rr)
-        for (int c = 0; c < 6; ++c) off_index[36 * k + 6 * rr + c] = index_of(6 * cpair_b[k] + rr, 6 * cpair_a[k] + c);
+    int nz = 0;
+    for (int a = 0; a < na; ++a)
+      for (int c = 0; c < 6; ++c) {
+        const int col = 6 * a + c;
+        outer[col] = nz;
+        for (int rr = c; rr < 6; ++rr) {
+          diag_index[21 * a + rr * (rr + 1) / 2 + c] = nz;  // (rr, c) in row-major lower order
+          inner[nz] = 6 * a + rr;
+          value[nz++] = 1.0;
+        }
+        for (int k = pairs_below[a]; k < pairs_below[a + 1]; ++k)
+          for (int rr = 0; rr < 6; ++rr) {
+            off_index[36 * k + 6 * rr + c] = nz;
+            inner[nz] = 6 * cpair_b[k] + rr;
+            value[nz++] = 0.0;
+          }
+      }
+    outer[6 * na] = nz;
     pair_aa.resize(np);
     pair_bb.resize(np);
     pair_ba.resize(np);
