@@ -504,7 +504,9 @@ struct NonRigidIcp::Impl {
     cpair_b.clear();
     cpair_offsets.assign(1, 0);
     cpair_edges.clear();
+    std::vector<int> pairs_below(na + 1, 0);  // pairs [pairs_below[a], pairs_below[a + 1]) have lower aggregate a
     for (int a = 0; a < na; ++a) {
+      pairs_below[a] = static_cast<int>(cpair_a.size());
       const auto begin = bucketed.begin() + bucket_offsets[a], end = bucketed.begin() + bucket_offsets[a + 1];
       std::sort(begin, end);
       for (auto it = begin; it != end; ++it) {
@@ -518,6 +520,7 @@ struct NonRigidIcp::Impl {
     }
     if (!cpair_edges.empty()) cpair_offsets.push_back(static_cast<int>(cpair_edges.size()));
     const int np = static_cast<int>(cpair_a.size());
+    pairs_below[na] = np;
     agg_pair_offsets.assign(na + 1, 0);
     for (int k = 0; k < np; ++k) {
       ++agg_pair_offsets[cpair_a[k] + 1];
@@ -534,9 +537,6 @@ struct NonRigidIcp::Impl {
     }
     // Sparsity pattern (lower triangle), built column by column: column 6a+c holds rows
     // 6a+c..6a+5 of the diagonal block, then the 6 rows of each pair (b, a), b ascending.
-    std::vector<int> pairs_below(na + 1, 0);  // pairs whose lower aggregate is a, prefix sums
-    for (int k = 0; k < np; ++k) ++pairs_below[cpair_a[k] + 1];
-    for (int a = 0; a < na; ++a) pairs_below[a + 1] += pairs_below[a];
     Ac.resize(6 * na, 6 * na);
     Ac.resizeNonZeros(21 * na + 36 * np);
     int* outer = Ac.outerIndexPtr();
@@ -1277,7 +1277,6 @@ struct NonRigidIcp::Impl {
         it.max_step_rotation_deg = max_turn * 180.0 / M_PI;
         catching_up = it.points_moving >= catch_up_points;
         it.energy_after = EnergyOf(state, frame, corr, theta);
-        rbuf_at_theta = true;
         res.seconds_assembly += se.seconds();
         if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
           // The linear model was wrong over this step: undo it, damp harder.
@@ -1330,8 +1329,10 @@ struct NonRigidIcp::Impl {
     }
   }
 
+  // E(th); leaves th's rotations in Rbuf (so rbuf_at_theta says whether th is theta).
   double EnergyOf(const PointCloud& state, const PointCloud& frame, const std::vector<int>& cr,
                   const std::vector<Vector6d>& th) {
+    rbuf_at_theta = &th == &theta;
     const double wpt = opt.point_to_point_weight;
     const int chunks = Chunks(n);
     std::vector<double>& pa = partial_a;
@@ -1421,7 +1422,6 @@ double NonRigidIcp::Energy(const PointCloud& state, const PointCloud& frame, con
                                 std::to_string(impl_->n) + " points");
   }
   impl_->PrepareState(state);
-  impl_->rbuf_at_theta = false;  // Rbuf gets these parameters' rotations
   return impl_->EnergyOf(state, frame, correspondence, parameters);
 }
 
