@@ -6,12 +6,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
+#include <limits>
 #include <nanoflann.hpp>
 #include <sstream>
 #include <stdexcept>
 
 #include "core/check.h"
 #include "core/fs.h"
+#include "core/json_read.h"
 #include "core/log.h"
 #include "core/npy.h"
 #include "core/ply.h"
@@ -101,7 +103,8 @@ RobotTruth RobotTruthOf(const GroundTruth& gt, const Json& interactions_json, co
       k < interactions_json["interactions"].size())
     ij = &interactions_json["interactions"][k];
   if (!ij || !ij->contains("handle_part_ids") || !(*ij)["handle_part_ids"].is_array() || (*ij)["handle_part_ids"].empty()) return t;
-  const GtPart* handle = gt.FindPart((*ij)["handle_part_ids"][0].get<int>());
+  const GtPart* handle = gt.FindPart(static_cast<int>(JsonInteger((*ij)["handle_part_ids"][0], 1, 65535, gt.folder + "/interactions.json",
+                                                                  "interactions[" + std::to_string(k) + "].handle_part_ids[0]")));
   if (!handle || handle->name == "pitcher_handle" || it.onset_frame < 0 ||
       it.onset_frame >= static_cast<int>(handle->T_world_part.size()))
     return t;
@@ -181,20 +184,20 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
 
   if (!result.contains("sequence") || !result["sequence"].is_object()) Fail(result_file, "missing object \"sequence\"");
   const Json& rs = result["sequence"];
-  if (!rs.contains("frames") || !rs["frames"].is_number_integer()) Fail(result_file, "missing integer sequence.frames");
-  const int F = rs["frames"].get<int>();
-  const int f0 = rs.value("first_frame", 0);
-  if (F <= 0) Fail(result_file, "sequence.frames must be > 0");
+  if (!rs.contains("frames")) Fail(result_file, "missing integer sequence.frames");
+  // Range-checked (get<int>() would read 4294967308 as 12); the sum below is taken in 64 bits.
+  const int F = static_cast<int>(JsonInteger(rs["frames"], 1, kMaxFrameCount, result_file, "sequence.frames"));
+  const int f0 = static_cast<int>(JsonIntegerOr(rs, "first_frame", 0, 0, kMaxFrameCount, result_file, "sequence"));
   // Bad pair, first by the frames: the run must lie inside the sequence and share its timestamps.
-  if (f0 < 0 || f0 + F > gt.frames)
-    Fail(result_file, "the run covers frames " + std::to_string(f0) + ".." + std::to_string(f0 + F - 1) + " but " + seq_dir +
-                          " has " + std::to_string(gt.frames) + " frames: a run of another sequence?");
+  if (int64_t{f0} + F > gt.frames)
+    Fail(result_file, "the run covers frames " + std::to_string(f0) + ".." + std::to_string(int64_t{f0} + F - 1) + " but " +
+                          seq_dir + " has " + std::to_string(gt.frames) + " frames: a run of another sequence?");
   if (rs.contains("timestamps")) {
     const Json& ts = rs["timestamps"];
     if (!ts.is_array() || static_cast<int>(ts.size()) != F)
       Fail(result_file, "sequence.timestamps must hold sequence.frames (" + std::to_string(F) + ") numbers");
     for (int i = 0; i < F; ++i) {
-      const double t = ts[static_cast<size_t>(i)].get<double>();
+      const double t = JsonNumber(ts[static_cast<size_t>(i)], result_file, "sequence.timestamps[" + std::to_string(i) + "]");
       if (std::abs(t - gt.timestamps[static_cast<size_t>(f0 + i)]) > options.timestamp_tolerance) {
         std::ostringstream s;
         s << "timestamp of frame " << f0 + i << " is " << std::fixed << std::setprecision(6) << t << " but " << seq_dir
@@ -230,8 +233,11 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   const int P = static_cast<int>(model.size());
   if (P == 0) Fail(model_file, "holds no points");
   if (model.pixels.size() != model.size()) Fail(model_file, "lacks the per-point source pixel (u, v)");
-  if (result.contains("model_points") && result["model_points"].is_number_integer() && result["model_points"].get<int>() != P)
-    Fail(model_file, "holds " + std::to_string(P) + " points but result.json says model_points = " + std::to_string(result["model_points"].get<int>()));
+  if (result.contains("model_points") && result["model_points"].is_number_integer()) {
+    const int64_t stated = JsonInteger(result["model_points"], 0, std::numeric_limits<int>::max(), result_file, "model_points");
+    if (stated != P)
+      Fail(model_file, "holds " + std::to_string(P) + " points but result.json says model_points = " + std::to_string(stated));
+  }
   const NpyArray lab = ReadNpy(labels_file);
   if (lab.dtype != "|u1" || lab.shape.size() != 1 || static_cast<int>(lab.shape[0]) != P)
     Fail(labels_file, "must be uint8 [points] with points = " + std::to_string(P) + " (model.ply)");
@@ -300,19 +306,21 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   // --- scene identity ----------------------------------------------------------------------
   // The effective scene is copied by cmx synth to SEQ/groundtruth/scene.json (or SEQ/scene.json).
   Json scene_json = Json::object();
+  std::string scene_file;
   for (const std::string& f : {seq_dir + "/scene.json", gt.folder + "/scene.json"}) {
     if (!PathExists(f)) continue;
     try {
       scene_json = ReadJsonFile(f);
       if (!scene_json.is_object()) scene_json = Json::object();
+      scene_file = f;
       break;
     } catch (const std::exception& e) {
       LogWarning(std::string("ignoring unreadable scene copy: ") + e.what());
     }
   }
-  std::string scene_name = scene_json.value("name", std::string());
+  std::string scene_name = JsonStringOr(scene_json, "name", std::string(), scene_file);
   if (scene_name.empty()) scene_name = gt.scene;
-  if (scene_name.empty()) scene_name = result.value("scene", std::string());
+  if (scene_name.empty()) scene_name = JsonStringOr(result, "scene", std::string(), result_file);
   if (scene_name.empty()) {
     std::string s = seq_dir;
     while (!s.empty() && s.back() == '/') s.pop_back();
@@ -331,9 +339,11 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   if (!det_list.is_array()) Fail(result_file, "\"interactions\" must be an array");
   for (size_t d = 0; d < det_list.size(); ++d) {
     const Json& di = det_list[d];
-    if (!di.contains("onset_frame") || !di.contains("offset_frame")) Fail(result_file, "interactions[" + std::to_string(d) + "] lacks onset_frame/offset_frame");
-    FrameInterval iv{di["onset_frame"].get<int>(), di["offset_frame"].get<int>()};
-    if (iv.first < f0 || iv.last < iv.first || iv.last >= f0 + F)
+    const std::string where = "interactions[" + std::to_string(d) + "]";
+    if (!di.contains("onset_frame") || !di.contains("offset_frame")) Fail(result_file, where + " lacks onset_frame/offset_frame");
+    FrameInterval iv{static_cast<int>(JsonInteger(di["onset_frame"], 0, kMaxFrameCount, result_file, where + ".onset_frame")),
+                     static_cast<int>(JsonInteger(di["offset_frame"], 0, kMaxFrameCount, result_file, where + ".offset_frame"))};
+    if (iv.first < f0 || iv.last < iv.first || iv.last >= int64_t{f0} + F)
       Fail(result_file, "interactions[" + std::to_string(d) + "]: frames " + std::to_string(iv.first) + ".." + std::to_string(iv.last) +
                             " outside the run's frames " + std::to_string(f0) + ".." + std::to_string(f0 + F - 1));
     det_iv.push_back(iv);
@@ -401,7 +411,8 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     mf["detected_interval"] = {dv.first, dv.last};
 
     // Contact point error, per frame in contact in both.
-    const std::string cfile = di.value("contact_file", "contact_" + std::to_string(d + 1) + ".txt");
+    const std::string where = "interactions[" + std::to_string(d) + "]";
+    const std::string cfile = JsonStringOr(di, "contact_file", "contact_" + std::to_string(d + 1) + ".txt", result_file, where);
     std::vector<double> cerr;
     Json cframes = Json::array(), cerrs = Json::array();
     if (!it.contact_points_world.empty()) {
@@ -421,7 +432,9 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
 
     // Segmentation IoU over model points.
     std::vector<int> pred_seg;
-    const int label = di.contains("label") && di["label"].is_number_integer() ? di["label"].get<int>() : d + 2;  // k + 1, k from 1
+    const int label = di.contains("label") && di["label"].is_number_integer()  // k + 1, k from 1
+                          ? static_cast<int>(JsonInteger(di["label"], 0, 255, result_file, where + ".label"))
+                          : d + 2;
     for (int i = 0; i < P; ++i)
       if (labels[static_cast<size_t>(i)] == label) pred_seg.push_back(i);
     m["segmentation_iou"] = IndexSetIoU(pred_seg, true_seg);
@@ -451,7 +464,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
 
     // Pose error over the frames of the true interval that have an estimate; both motions are
     // taken relative to the first such frame (the run's poses are relative to its own onset).
-    const std::string pfile = di.value("poses_file", "object_" + std::to_string(d + 1) + "_poses.txt");
+    const std::string pfile = JsonStringOr(di, "poses_file", "object_" + std::to_string(d + 1) + "_poses.txt", result_file, where);
     std::vector<std::pair<int, Eigen::Isometry3d>> est;
     for (const auto& fp : ReadFramePoses(RunFile(run_dir, pfile), gt.timestamps, options.timestamp_tolerance))
       if (fp.first >= it.onset_frame && fp.first <= it.offset_frame) est.push_back(fp);
@@ -598,7 +611,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   metrics["truth_points"] = static_cast<int>(std::count_if(cls.begin(), cls.end(), [](uint8_t c) { return c != kNone; }));
   metrics["detected_interactions"] = static_cast<int>(det_iv.size());
   metrics["run_seed"] = result.contains("seed") ? result["seed"] : Json(nullptr);
-  metrics["run_commit"] = result.value("commit", std::string());
+  metrics["run_commit"] = JsonStringOr(result, "commit", std::string(), result_file);
   metrics["eval_commit"] = CmxGitCommit();
   metrics["parameters"] = result.contains("parameters") ? result["parameters"] : Json::object();
   metrics["eval_parameters"] = [&] {

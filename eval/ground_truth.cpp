@@ -2,10 +2,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "core/fs.h"
 #include "core/image_io.h"
+#include "core/json_read.h"
 #include "core/options.h"
 
 namespace cmx {
@@ -28,10 +30,11 @@ double NumberAt(const Json& j, const char* key, const std::string& file, const s
   return d;
 }
 
-int IntAt(const Json& j, const char* key, const std::string& file, const std::string& where = "") {
+// Range-checked: get<int>() would silently truncate 4294967456 to 160.
+int IntAt(const Json& j, const char* key, const std::string& file, const std::string& where = "",
+          int64_t lo = std::numeric_limits<int>::min(), int64_t hi = std::numeric_limits<int>::max()) {
   const Json& v = Need(j, key, file, where);
-  if (!v.is_number_integer()) Fail(file, "\"" + std::string(key) + "\"" + (where.empty() ? "" : " in " + where) + " must be an integer");
-  return v.get<int>();
+  return static_cast<int>(JsonInteger(v, lo, hi, file, where.empty() ? key : where + "." + key));
 }
 
 Eigen::Vector3d Vec3(const Json& v, const std::string& file, const std::string& what) {
@@ -98,15 +101,14 @@ GroundTruth LoadGroundTruth(const std::string& seq_dir) {
   if (!PathExists(parts_file)) Fail(parts_file, "missing");
   const Json pj = ReadJsonFile(parts_file);
   if (pj.contains("scene") && pj["scene"].is_string()) gt.scene = pj["scene"].get<std::string>();
-  gt.frames = IntAt(pj, "frames", parts_file);
-  if (gt.frames <= 0) Fail(parts_file, "\"frames\" must be > 0");
+  gt.frames = IntAt(pj, "frames", parts_file, "", 1, kMaxFrameCount);
   if (pj.contains("fps")) gt.fps = NumberAt(pj, "fps", parts_file);
   const Json& ts = Need(pj, "timestamps", parts_file);
   if (!ts.is_array() || static_cast<int>(ts.size()) != gt.frames)
     Fail(parts_file, "\"timestamps\" must hold one number per frame (" + std::to_string(gt.frames) + ")");
   for (const Json& t : ts) {
     if (!t.is_number()) Fail(parts_file, "\"timestamps\" must hold numbers");
-    gt.timestamps.push_back(t.get<double>());
+    gt.timestamps.push_back(JsonNumber(t, parts_file, "timestamps[]"));
   }
   const Json& parts = Need(pj, "parts", parts_file);
   if (!parts.is_array()) Fail(parts_file, "\"parts\" must be an array");
@@ -117,11 +119,11 @@ GroundTruth LoadGroundTruth(const std::string& seq_dir) {
     part.id = IntAt(p, "id", parts_file, where);
     if (part.id <= 0 || part.id > 65535) Fail(parts_file, where + ": id must be in [1, 65535] (0 means nothing hit)");
     if (gt.FindPart(part.id)) Fail(parts_file, where + ": duplicate part id " + std::to_string(part.id));
-    part.name = p.value("name", "");
-    part.role = Need(p, "role", parts_file, where).get<std::string>();
+    part.name = JsonStringOr(p, "name", "", parts_file, where);
+    part.role = JsonString(Need(p, "role", parts_file, where), parts_file, where + ".role");
     if (part.role != "actor" && part.role != "object" && part.role != "static")
       Fail(parts_file, where + ": role must be actor | object | static (got \"" + part.role + "\")");
-    part.object = p.value("object", "");
+    part.object = JsonStringOr(p, "object", "", parts_file, where);
     const Json& poses = Need(p, "T_world_part", parts_file, where);
     if (!poses.is_array() || static_cast<int>(poses.size()) != gt.frames)
       Fail(parts_file, where + ": T_world_part must hold one pose per frame (" + std::to_string(gt.frames) + ")");
@@ -134,8 +136,8 @@ GroundTruth LoadGroundTruth(const std::string& seq_dir) {
   const std::string cam_file = gt.folder + "/camera.json";
   if (!PathExists(cam_file)) Fail(cam_file, "missing");
   const Json cj = ReadJsonFile(cam_file);
-  gt.camera.width = IntAt(cj, "width", cam_file);
-  gt.camera.height = IntAt(cj, "height", cam_file);
+  gt.camera.width = IntAt(cj, "width", cam_file, "", 1, kMaxImageSide);
+  gt.camera.height = IntAt(cj, "height", cam_file, "", 1, kMaxImageSide);
   gt.camera.fx = NumberAt(cj, "fx", cam_file);
   gt.camera.fy = NumberAt(cj, "fy", cam_file);
   gt.camera.cx = NumberAt(cj, "cx", cam_file);
@@ -156,11 +158,14 @@ GroundTruth LoadGroundTruth(const std::string& seq_dir) {
     const Json& in = ints[k];
     const std::string where = "interactions[" + std::to_string(k) + "]";
     GtInteraction it;
-    it.object = in.value("object", "");
+    it.object = JsonStringOr(in, "object", "", int_file, where);
     const Json& moved = Need(in, "moved_part_ids", int_file, where);
     if (!moved.is_array() || moved.empty()) Fail(int_file, where + ": moved_part_ids must be a non-empty array of part ids");
     for (const Json& id : moved) {
-      if (!id.is_number_integer() || !gt.FindPart(id.get<int>()))
+      // Range-checked before narrowing: get<int>() would turn 4294967297 into part 1.
+      const bool id16 = id.is_number_unsigned() ? id.get<uint64_t>() <= 65535
+                                                : id.is_number_integer() && id.get<int64_t>() >= 0 && id.get<int64_t>() <= 65535;
+      if (!id16 || !gt.FindPart(id.get<int>()))
         Fail(int_file, where + ": moved part id " + id.dump() + " is not in parts.json");
       it.moved_part_ids.push_back(id.get<int>());
     }
@@ -178,12 +183,12 @@ GroundTruth LoadGroundTruth(const std::string& seq_dir) {
     }
     if (in.contains("joint")) {
       const Json& jt = in.at("joint");
-      it.joint.type = jt.value("type", "");
+      it.joint.type = JsonStringOr(jt, "type", "", int_file, where + ".joint");
       if (jt.contains("axis")) it.joint.axis = Vec3(jt.at("axis"), int_file, where + ".joint.axis");
       if (jt.contains("pivot")) it.joint.pivot = Vec3(jt.at("pivot"), int_file, where + ".joint.pivot");
       if (jt.contains("range") && jt.at("range").is_array() && jt.at("range").size() == 2) {
-        it.joint.range_lo = jt.at("range")[0].get<double>();
-        it.joint.range_hi = jt.at("range")[1].get<double>();
+        it.joint.range_lo = JsonNumber(jt.at("range")[0], int_file, where + ".joint.range[0]");
+        it.joint.range_hi = JsonNumber(jt.at("range")[1], int_file, where + ".joint.range[1]");
       }
     }
     gt.interactions.push_back(std::move(it));
@@ -228,7 +233,12 @@ ModelPointTruth ComputeModelPointTruth(const GroundTruth& gt, const std::vector<
   const std::string lp = GtLabelPath(seq_dir, reference_frame), dp = GtDepthPath(seq_dir, reference_frame);
   if (!PathExists(lp)) Fail(lp, "missing (ground-truth labels of the run's reference frame)");
   if (!PathExists(dp)) Fail(dp, "missing (ground-truth depth of the run's reference frame)");
-  return ComputeModelPointTruth(gt, pixels, ReadUint16Png(lp), ReadFloatExr(dp), reference_frame);
+  // The size is checked from the headers, before any pixel buffer is allocated.
+  const std::string cam_file = gt.folder + "/camera.json";
+  // Labels first, then depth (as function arguments their order would be unspecified).
+  const LabelImage labels = ReadUint16Png(lp, {gt.camera.width, gt.camera.height, "ground-truth label image", cam_file});
+  const DepthImage depth = ReadFloatExr(dp, {gt.camera.width, gt.camera.height, "ground-truth depth image", cam_file});
+  return ComputeModelPointTruth(gt, pixels, labels, depth, reference_frame);
 }
 
 Eigen::Vector3d TruePointCam(const GroundTruth& gt, const ModelPointTruth& truth, size_t i, int frame) {

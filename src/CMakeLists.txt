@@ -11,6 +11,9 @@ set(CMX_CORE_SOURCES
   core/ply.cpp
   core/trajectory_io.cpp
   core/fs.cpp
+  core/output_dir.cpp
+  core/threads.cpp
+  core/json_read.cpp
 )
 set(CMX_REGISTRATION_SOURCES
   registration/rigid_estimation.cpp
@@ -41,8 +44,20 @@ set(CMX_PIPELINE_SOURCES
   pipeline.cpp
 )
 
+# core/: cameras, images, sequences, clouds, options and file formats; no stage depends on less.
+# Its own library, so that the readers can be built alone (the fuzz targets, tests/fuzz/).
+add_library(cmx_core STATIC ${CMX_CORE_SOURCES})
+target_include_directories(cmx_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(cmx_core SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
+target_compile_definitions(cmx_core PRIVATE CMX_VERSION="${PROJECT_VERSION}")
+target_include_directories(cmx_core PRIVATE ${CMX_GENERATED_DIR})
+add_dependencies(cmx_core cmx_commit_stamp)
+target_link_libraries(cmx_core
+  PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+  PRIVATE OpenImageIO::OpenImageIO)
+cmx_warnings(cmx_core)
+
 add_library(cmxlib STATIC
-  ${CMX_CORE_SOURCES}
   ${CMX_REGISTRATION_SOURCES}
   ${CMX_SEGMENTATION_SOURCES}
   ${CMX_CONTACT_SOURCES}
@@ -53,10 +68,7 @@ add_library(cmxlib STATIC
 set_target_properties(cmxlib PROPERTIES OUTPUT_NAME cmx)
 target_include_directories(cmxlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(cmxlib SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR} ${SPECTRA_INCLUDE_DIR} ${PCL_INCLUDE_DIRS})
-target_compile_definitions(cmxlib PRIVATE CMX_VERSION="${PROJECT_VERSION}")
-target_include_directories(cmxlib PRIVATE ${CMX_GENERATED_DIR})
-add_dependencies(cmxlib cmx_commit_stamp)
 target_link_libraries(cmxlib
-  PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+  PUBLIC cmx_core Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
   PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres)
 cmx_warnings(cmxlib)

@@ -12,12 +12,13 @@
 #include "core/log.h"
 #include "core/npy.h"
 #include "core/ply.h"
+#include "core/threads.h"
 #include "core/trajectory_io.h"
 
 namespace cmx {
 
 void RunOptions::Check() const {
-  CheckNonNegative("threads", threads);
+  CheckThreadCount("threads", threads, 0);
   CheckNonNegative("first_frame", first_frame);
   if (end_frame != -1 && end_frame <= first_frame)
     throw std::invalid_argument("end_frame must be -1 or > first_frame (" + std::to_string(first_frame) + ", got " +
@@ -489,8 +490,14 @@ RobotInput MakeRobotInput(const PipelineResult& r, size_t k, const PointCloud& d
   return in;
 }
 
+OutputSpec RunOutputSpec(const std::string& seq_folder, bool force) { return {"run", {seq_folder}, {}, force}; }
+
 void WriteRunFolder(const std::string& out_dir, const PipelineResult& r, const PipelineOptions& options) {
-  StagedOutputDir out(out_dir);
+  StagedOutputDir out(out_dir, RunOutputSpec(r.sequence_folder));
+  WriteRunFolder(out, r, options);
+}
+
+void WriteRunFolder(StagedOutputDir& out, const PipelineResult& r, const PipelineOptions& options) {
   const InteractionAnalysis& a = r.analysis;
   WritePly(out.file("model.ply"), r.model, &a.labels);
   {

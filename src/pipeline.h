@@ -27,7 +27,7 @@ namespace cmx {
 /// Options of the run itself (stage "run").
 struct RunOptions {
   unsigned long seed = 1;    ///< seeds every random choice of the run (subsampling, k-means++, RANSAC)
-  int threads = 0;           ///< OpenMP threads (0 = all cores)
+  int threads = 0;           ///< OpenMP threads (0 = all cores, at most the hardware threads)
   int first_frame = 0;       ///< first sequence frame processed (its cloud is the model)
   int end_frame = -1;        ///< one past the last frame processed (-1 = the sequence's end)
   bool keep_static_contacts = false;  ///< report contacts that move nothing as interactions too
@@ -35,7 +35,7 @@ struct RunOptions {
   template <class F>
   void ForEachField(F&& f) {
     f("seed", seed, "random seed of the run");
-    f("threads", threads, "OpenMP threads (0 = all cores)");
+    f("threads", threads, "OpenMP threads, in [0, hardware threads] (0 = all cores)");
     f("first_frame", first_frame, "first frame processed (the model's frame)");
     f("end_frame", end_frame, "one past the last frame processed (-1 = end)");
     f("keep_static_contacts", keep_static_contacts, "keep contacts whose object does not move");
@@ -129,7 +129,12 @@ Json RunResultJson(const PipelineResult& result, const PipelineOptions& options)
 RobotInput MakeRobotInput(const PipelineResult& result, size_t k, const PointCloud& dense);
 
 /// Writes RUN/: result.json, model.ply, trajectories.npy, labels.npy, contact_K.txt,
-/// object_K_poses.txt (K = 1, 2, ...), robot.json and the robot stage's per-K files, into a staging folder renamed into place at the end.
+/// object_K_poses.txt (K = 1, 2, ...), robot.json and the robot stage's per-K files into `out`,
+/// then commits it. Make `out` before the pipeline runs, so that a bad --out fails before the work.
+void WriteRunFolder(StagedOutputDir& out, const PipelineResult& result, const PipelineOptions& options);
+/// The checks of a RUN/ folder written from the sequence `seq_folder` (core/output_dir.h).
+OutputSpec RunOutputSpec(const std::string& seq_folder, bool force = false);
+/// The same into `out_dir`, checked now (for tests and library callers).
 void WriteRunFolder(const std::string& out_dir, const PipelineResult& result, const PipelineOptions& options);
 
 }  // namespace cmx

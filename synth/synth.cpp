@@ -17,37 +17,16 @@
 #include "core/image_io.h"
 #include "core/log.h"
 #include "core/sequence.h"
+#include "core/threads.h"
 #include "synth/noise.h"
 #include "synth/raycaster.h"
 
 namespace cmx::synth {
 
-void SynthOptions::Check() const { CheckRange("threads", threads, 1, 1024); }
+void SynthOptions::Check() const { CheckThreadCount("threads", threads, 0); }
 
 Json LoadSceneFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open scene file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  // Duplicate keys: nlohmann keeps one silently, so track the keys of every open object.
-  std::vector<std::set<std::string>> open;
-  std::string duplicate;
-  Json::parser_callback_t cb = [&](int, Json::parse_event_t event, Json& parsed) {
-    if (event == Json::parse_event_t::object_start) open.emplace_back();
-    if (event == Json::parse_event_t::object_end && !open.empty()) open.pop_back();
-    if (event == Json::parse_event_t::key && !open.empty()) {
-      const std::string k = parsed.get<std::string>();
-      if (!open.back().insert(k).second && duplicate.empty()) duplicate = k;
-    }
-    return true;
-  };
-  Json j;
-  try {
-    j = Json::parse(ss.str(), cb);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": not valid JSON: " + e.what());
-  }
-  if (!duplicate.empty()) throw std::runtime_error(path + ": field '" + duplicate + "' appears more than once in one object");
+  const Json j = ReadJsonFile(path);
   if (!j.is_object()) throw std::runtime_error(path + ": a scene file must be a JSON object");
   return j;
 }
@@ -106,23 +85,6 @@ void ApplySceneOverride(Json& scene, const std::string& assignment) {
 
 namespace {
 
-// Exact depth as float EXR. Written here rather than with core's WriteFloatExr because
-// OpenImageIO stamps EXR files with the current DateTime unless one is given: a fixed stamp keeps
-// two runs byte-identical.
-void WriteDeterministicExr(const std::string& path, const DepthImage& image) {
-  const std::string tmp = path + ".tmp.exr";
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) throw std::runtime_error(path + ": no EXR writer: " + OIIO::geterror());
-  OIIO::ImageSpec spec(image.width, image.height, 1, OIIO::TypeDesc::FLOAT);
-  spec.attribute("compression", "zip");
-  spec.attribute("DateTime", "2000:01:01 00:00:00");
-  if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::FLOAT, image.data.data()))
-    throw std::runtime_error(path + ": cannot write: " + out->geterror());
-  out->close();
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(path + ": cannot move into place: " + ec.message());
-}
 
 Json Pose16(const Eigen::Isometry3d& T) {
   Json a = Json::array();
@@ -204,14 +166,16 @@ void WriteGroundTruthJson(const SceneModel& m, const std::string& gt) {
 }  // namespace
 
 SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads, const std::string& source,
-                             const SynthOptions& options) {
+                             const SynthOptions& options, bool force) {
   Stopwatch total;
   if (threads < 1) throw std::invalid_argument("SynthesizeScene: threads must be >= 1 (got " + std::to_string(threads) + ")");
   const SceneModel m = BuildScene(scene, source);
   LogVerbose(source + ": " + std::to_string(m.parts.size()) + " parts, " + std::to_string(m.frames) + " frames, max step " +
              std::to_string(m.max_step_m * 1000) + " mm/frame, start clearance " + std::to_string(m.start_clearance_m * 1000) + " mm");
   const RayCaster caster(m);
-  RgbdSequenceWriter writer(out_dir, m.camera);
+  // The scene file is an input: the output may not be, contain or lie inside it.
+  const std::vector<std::string> inputs = PathExists(source) ? std::vector<std::string>{source} : std::vector<std::string>{};
+  RgbdSequenceWriter writer(out_dir, m.camera, {"sequence", inputs, {}, force});
   const std::string gt = writer.staging_folder() + "/groundtruth";
   if (options.groundtruth) {
     std::filesystem::create_directories(gt + "/labels");
@@ -253,7 +217,7 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
       writer.Write(*f);
       if (with_gt) {
         WriteUint16Png(gt + "/labels/" + FrameName(i) + ".png", *labels);
-        WriteDeterministicExr(gt + "/depth/" + FrameName(i) + ".exr", *exact);
+        WriteFloatExr(gt + "/depth/" + FrameName(i) + ".exr", *exact);
       }
     });
     progress.Step(i + 1);

@@ -15,12 +15,12 @@ namespace cmx::synth {
 
 /// Options of the generator itself (stage "synth"); the scene is a separate file.
 struct SynthOptions {
-  int threads = 2;              ///< OpenMP threads for rendering
+  int threads = 0;              ///< OpenMP threads for rendering (0 = all cores)
   bool groundtruth = true;      ///< write SEQ/groundtruth/
 
   template <class F>
   void ForEachField(F&& f) {
-    f("threads", threads, "OpenMP threads for rendering (>= 1)");
+    f("threads", threads, "OpenMP threads for rendering, in [0, hardware threads] (0 = all cores)");
     f("groundtruth", groundtruth, "write SEQ/groundtruth/ (labels, exact depth, poses, interactions)");
   }
   void Check() const;
@@ -44,10 +44,11 @@ struct SynthSummary {
   std::vector<std::pair<int, int>> contacts;  ///< [onset, offset] per interaction
 };
 
-/// Builds, renders and writes the scene into out_dir (replaced atomically). Throws naming
-/// `source` on an invalid scene.
+/// Builds, renders and writes the scene into out_dir (core/output_dir.h: checked before the
+/// rendering, swapped in atomically; `force` replaces a folder that is not a cmx sequence).
+/// Throws naming `source` on an invalid scene.
 SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads,
-                             const std::string& source = "scene", const SynthOptions& options = {});
+                             const std::string& source = "scene", const SynthOptions& options = {}, bool force = false);
 
 /// LoadSceneFile(path), then ApplySceneOverride for each override ("frames=40", ...), then
 /// SynthesizeScene. The convenience entry point for tests, `cmx demo` and the pipeline tests.

@@ -4,6 +4,9 @@
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "support/real_data.h"
@@ -16,8 +19,9 @@ struct Output {
   std::string text;  // stdout and stderr
 };
 
-Output RunCmx(const std::string& args) {
-  const std::string cmd = std::string(CMX_BINARY) + " " + args + " 2>&1";
+// Runs a shell command line; stdout and stderr together.
+Output RunShell(const std::string& command) {
+  const std::string cmd = "{ " + command + "; } 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   std::string text;
   std::array<char, 4096> buffer;
@@ -25,6 +29,8 @@ Output RunCmx(const std::string& args) {
   const int status = pclose(pipe);
   return {WEXITSTATUS(status), text};
 }
+
+Output RunCmx(const std::string& args) { return RunShell(std::string(CMX_BINARY) + " " + args); }
 
 TEST(Cli, HelpListsSubcommands) {
   for (const char* h : {"--help", "help"}) {
@@ -70,5 +76,137 @@ TEST(Cli, BadOptionValueFailsNamingTheKey) {
   EXPECT_NE(o.code, 0);
   EXPECT_NE(o.text.find("input.no_such_key"), std::string::npos) << o.text;
 }
+
+
+// --- outputs: checked before any work, never an input, never "." or "/" ----------------------
+
+namespace outputs {
+
+namespace fs = std::filesystem;
+using cmx::testing::TempDir;
+
+// A small synthesized sequence in a fresh folder.
+class CliOutputs : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    seq_ = t_ / "d/seq";
+    const Output o = RunCmx("synth " + std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json --out " + seq_ +
+                            " --threads 1 --set scene.image_scale=0.125 --set scene.frames=3");
+    ASSERT_EQ(o.code, 0) << o.text;
+  }
+  // The sequence is still whole.
+  void ExpectSequenceIntact() const {
+    EXPECT_TRUE(fs::exists(seq_ + "/associations.txt"));
+    EXPECT_TRUE(fs::exists(seq_ + "/camera.json"));
+    EXPECT_EQ(std::distance(fs::directory_iterator(seq_ + "/rgb"), fs::directory_iterator{}), 3);
+  }
+  static void ExpectRefused(const Output& o, const std::string& fragment) {
+    EXPECT_EQ(o.code, 1) << o.text;
+    EXPECT_NE(o.text.find(fragment), std::string::npos) << o.text;
+    EXPECT_EQ(o.text.find("tracking"), std::string::npos) << "refused only after the work: " << o.text;
+  }
+  TempDir t_;
+  std::string seq_;
+};
+
+TEST_F(CliOutputs, RunIntoItsOwnInputIsRefused) {
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + seq_), "is the input");
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + seq_ + " --force"), "is the input");
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + t_ / "d"), "contains the input");
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + seq_ + "/run"), "lies inside the input");
+  ExpectSequenceIntact();
+}
+
+TEST_F(CliOutputs, RunIntoTheCurrentFolderOrRootIsRefused) {
+  std::ofstream(t_ / "keep.txt") << "mine";
+  ExpectRefused(RunCmx("run " + seq_ + " --out . --force"), "current folder");  // the test runs in the build tree
+  const std::string in_w = "cd " + t_.path() + " && " + std::string(CMX_BINARY) + " run " + seq_ + " --out . --force 2>&1";
+  EXPECT_NE(std::system(in_w.c_str()), 0);
+  EXPECT_TRUE(fs::exists(t_ / "keep.txt"));
+  ExpectRefused(RunCmx("run " + seq_ + " --out / --force"), "current folder");
+  ExpectRefused(RunCmx("run " + seq_ + " --out ''"), "empty");
+  ExpectSequenceIntact();
+}
+
+TEST_F(CliOutputs, ExistingFilesAndForeignFoldersAreKept) {
+  std::ofstream(t_ / "file") << "a file";
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + t_ / "file"), "not a folder");
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + t_ / "file/run"), "cannot create its parent folder");
+  fs::create_directories(t_ / "foreign");
+  std::ofstream(t_ / "foreign/notes.txt") << "notes";
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + t_ / "foreign"), "is not a cmx output");
+  // A cmx sequence is not a run folder (nor the other way round).
+  fs::create_directories(t_ / "other");
+  ASSERT_EQ(RunCmx("synth " + std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json --out " + t_ / "other/seq2" +
+                   " --threads 1 --set scene.image_scale=0.125 --set scene.frames=3").code, 0);
+  ExpectRefused(RunCmx("run " + seq_ + " --out " + t_ / "other/seq2"), "holds a cmx sequence output");
+  EXPECT_EQ(std::ifstream(t_ / "file").rdbuf() ? fs::file_size(t_ / "file") : 0u, 6u);
+  EXPECT_TRUE(fs::exists(t_ / "foreign/notes.txt"));
+  EXPECT_TRUE(fs::exists(t_ / "other/seq2/associations.txt"));
+}
+
+TEST_F(CliOutputs, SynthNeverReplacesItsSceneOrAForeignFolder) {
+  const std::string scene = t_ / "scenes/my.json";
+  fs::create_directories(t_ / "scenes");
+  fs::copy_file(std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json", scene);
+  Output o = RunCmx("synth " + scene + " --out " + t_ / "scenes");
+  EXPECT_NE(o.code, 0);
+  EXPECT_NE(o.text.find("contains the input"), std::string::npos) << o.text;
+  EXPECT_TRUE(fs::exists(scene));
+  o = RunCmx("synth " + scene + " --out " + t_ / "d");  // holds the sequence, no marker of its own
+  EXPECT_NE(o.code, 0);
+  EXPECT_NE(o.text.find("is not a cmx output"), std::string::npos) << o.text;
+  ExpectSequenceIntact();
+  // An earlier sequence is replaced.
+  o = RunCmx("synth " + scene + " --out " + seq_ + " --threads 1 --set scene.image_scale=0.125 --set scene.frames=4");
+  EXPECT_EQ(o.code, 0) << o.text;
+  EXPECT_EQ(std::distance(fs::directory_iterator(seq_ + "/rgb"), fs::directory_iterator{}), 4);
+}
+
+TEST_F(CliOutputs, AFailedWriteCommitsNothing) {
+  // Every file over 4 KiB fails to write (EFBIG; the signal is ignored, as on a full disk).
+  const std::string cmd = "trap '' XFSZ; ulimit -f 4; " + std::string(CMX_BINARY) + " synth " + std::string(CMX_SOURCE_DIR) +
+                          "/scenes/drawer_open.json --out " + t_ / "seq_full" +
+                          " --threads 1 --set scene.image_scale=0.25 --set scene.frames=3";
+  const Output o = RunShell("bash -c \"" + cmd + "\"");
+  EXPECT_NE(o.code, 0) << o.text;
+  EXPECT_NE(o.text.find("write failed"), std::string::npos) << o.text;
+  EXPECT_FALSE(fs::exists(t_ / "seq_full"));
+  for (const auto& e : fs::directory_iterator(t_.path()))
+    EXPECT_EQ(e.path().filename().string().find("seq_full"), std::string::npos) << e.path();
+}
+
+TEST_F(CliOutputs, ThreadCountsOutsideTheMachineAreRefused) {
+  for (const char* bad : {"100000", "-5"}) {
+    Output o = RunCmx("run " + seq_ + " --out " + t_ / "run" + " --threads " + bad);
+    EXPECT_EQ(o.code, 1) << o.text;
+    EXPECT_NE(o.text.find("threads must be in [0, "), std::string::npos) << o.text;
+    o = RunCmx("synth " + std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json --out " + t_ / "s" + " --threads " + bad);
+    EXPECT_EQ(o.code, 1) << o.text;
+    EXPECT_NE(o.text.find("threads must be in [0, "), std::string::npos) << o.text;
+    o = RunCmx("synth " + std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json --out " + t_ / "s" + " --set synth.threads=" + bad);
+    EXPECT_EQ(o.code, 1) << o.text;
+    EXPECT_NE(o.text.find("synth.threads must be in [0, "), std::string::npos) << o.text;
+  }
+  EXPECT_FALSE(fs::exists(t_ / "run"));
+  EXPECT_FALSE(fs::exists(t_ / "s"));
+}
+
+TEST_F(CliOutputs, OptionValuesOutsideTheirRangeAreRefused) {
+  for (const char* set : {"model.voxel_size=1e-30", "nonrigid.stiffness_weight=inf", "nonrigid.stiffness_weight=nan",
+                          "model.max_depth=1e300"}) {
+    const Output o = RunCmx("run " + seq_ + " --out " + t_ / "run" + " --set " + set);
+    EXPECT_EQ(o.code, 1) << set << ": " << o.text;
+    const std::string key = std::string(set).substr(0, std::string(set).find('='));
+    EXPECT_NE(o.text.find(key), std::string::npos) << o.text;
+  }
+  std::ofstream(t_ / "dup.json") << R"({"nonrigid": {"stiffness_weight": 100, "stiffness_weight": 200}})";
+  const Output o = RunCmx("run " + seq_ + " --out " + t_ / "run" + " --config " + t_ / "dup.json");
+  EXPECT_EQ(o.code, 1) << o.text;
+  EXPECT_NE(o.text.find("'stiffness_weight' appears more than once"), std::string::npos) << o.text;
+  EXPECT_FALSE(fs::exists(t_ / "run"));
+}
+
+}  // namespace outputs
 
 }  // namespace

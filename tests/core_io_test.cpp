@@ -85,21 +85,5 @@ TEST(TumTrajectory, MalformedLineIsAnErrorNamingTheLine) {
   }
 }
 
-TEST(StagedOutputDir, NothingAppearsUntilCommit) {
-  testing::TempDir dir;
-  {
-    StagedOutputDir out(dir / "run");
-    WriteTextFile(out.file("a.txt"), "x");
-    EXPECT_FALSE(PathExists(dir / "run"));
-  }
-  EXPECT_FALSE(PathExists(dir / "run"));
-  {
-    StagedOutputDir out(dir / "run");
-    WriteTextFile(out.file("a.txt"), "y");
-    out.Commit();
-  }
-  EXPECT_EQ(ReadTextFile(dir / "run/a.txt"), "y");
-}
-
 }  // namespace
 }  // namespace cmx

@@ -220,8 +220,9 @@ TEST(RenderFigures, OutputFolderMustNotReplaceTheInputs) {
   Fixture fx;
   RenderOptions o;
   o.overlay = false;
-  EXPECT_THROW(RenderRun(fx.run, fx.seq, fx.run, o), std::invalid_argument);
-  EXPECT_THROW(RenderRun(fx.run, fx.seq, fx.tmp.path(), o), std::invalid_argument);
+  EXPECT_THROW(RenderRun(fx.run, fx.seq, fx.run, o), std::runtime_error);
+  EXPECT_THROW(RenderRun(fx.run, fx.seq, fx.tmp.path(), o), std::runtime_error);
+  EXPECT_THROW(RenderRun(fx.run, fx.seq, fx.seq + "/figures", o), std::runtime_error);  // inside SEQ
   EXPECT_TRUE(PathExists(fx.run + "/trajectories.npy"));
 }
 

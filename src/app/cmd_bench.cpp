@@ -9,6 +9,7 @@
 #include "app/command.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "eval/sweep.h"
 
 namespace cmx::app {
@@ -39,6 +40,7 @@ void AddBenchCommand(CLI::App& app) {
     }
     SweepOptions o;
     o.out_dir = args->out;
+    CheckThreadCount("--threads", args->threads, 1);
     o.threads = args->threads;
     std::error_code ec;
     o.cmx = args->cmx.empty() ? std::filesystem::read_symlink("/proc/self/exe", ec).string() : args->cmx;

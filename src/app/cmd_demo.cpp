@@ -8,6 +8,7 @@
 #include "app/command.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "eval/evaluate.h"
 #include "eval/report.h"
 #include "pipeline.h"
@@ -24,7 +25,7 @@ void AddDemoCommand(CLI::App& app) {
   struct Args {
     std::string scene = std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json";
     std::string out = "out/demo";
-    int threads = 2;
+    int threads = 0;
     bool render = true;
     ConfigArgs config;
     PipelineOptions options;
@@ -33,7 +34,7 @@ void AddDemoCommand(CLI::App& app) {
   auto* sub = app.add_subcommand("demo", "synthesize the default scene, run the pipeline, score it, render it");
   sub->add_option("--scene", args->scene, "scene file (default: scenes/drawer_open.json)")->capture_default_str();
   sub->add_option("--out", args->out, "output folder (seq/, run/, figures/, report/ inside)")->capture_default_str();
-  sub->add_option("--threads", args->threads, "threads for every stage")->capture_default_str();
+  sub->add_option("--threads", args->threads, "threads for every stage, in [0, hardware threads] (0 = all cores)")->capture_default_str();
   sub->add_flag("!--no-render", args->render, "skip the figures");
   AddConfigArgs(sub, &args->config);
   sub->footer("--set scene.<field>=value edits the scene (as in `cmx synth`); other --set keys are pipeline options.");
@@ -49,13 +50,14 @@ void AddDemoCommand(CLI::App& app) {
     OptionSet set;
     BindOptions(set, args->options);
     ResolveOptions(set, pipeline_config);
+    CheckThreadCount("--threads", args->threads, 0);
     args->options.run.threads = args->threads;
 
     const std::string seq = args->out + "/seq", run = args->out + "/run", figures = args->out + "/figures",
                       report = args->out + "/report";
     Stopwatch total;
     LogInfo("demo 1/5: synthesizing " + args->scene + " -> " + seq);
-    const synth::SynthSummary s = synth::SynthesizeSceneFile(args->scene, seq, args->threads, scene_sets);
+    const synth::SynthSummary s = synth::SynthesizeSceneFile(args->scene, seq, ResolveThreadCount(args->threads), scene_sets);
 
     LogInfo("demo 2/5: running the pipeline -> " + run);
     const RgbdSequenceReader reader(seq, args->options.input.ToOpenOptions());

@@ -11,6 +11,7 @@ namespace cmx::app {
 void AddRenderCommand(CLI::App& app) {
   struct Args {
     std::string run, seq, out;
+    bool force = false;
     ConfigArgs config;
     RenderOptions render;
     SequenceInputOptions input;
@@ -20,6 +21,7 @@ void AddRenderCommand(CLI::App& app) {
   sub->add_option("RUN", args->run, "run folder (written by cmx run)")->required();
   sub->add_option("--seq", args->seq, "the run's sequence folder (default: sequence.folder in RUN/result.json)");
   sub->add_option("--out", args->out, "output folder for the figures (default: RUN/figures)");
+  sub->add_flag("--force", args->force, "replace --out even when it is a non-empty folder that cmx did not write");
   AddConfigArgs(sub, &args->config);
   sub->footer("Options (--set render.KEY=VALUE):\n" + [] {
     OptionSet s;
@@ -42,7 +44,7 @@ void AddRenderCommand(CLI::App& app) {
       seq = j["sequence"]["folder"].get<std::string>();
     }
     const std::string out = args->out.empty() ? args->run + "/figures" : args->out;
-    const RenderRunResult r = RenderRun(args->run, seq, out, args->render, args->input.ToOpenOptions());
+    const RenderRunResult r = RenderRun(args->run, seq, out, args->render, args->input.ToOpenOptions(), args->force);
     LogInfo("render: " + std::to_string(r.files.size()) + " files in " + out + " (" + std::to_string(r.seconds) + " s)");
   });
 }

@@ -39,15 +39,17 @@ void ParseFrames(const std::string& text, RunOptions* run) {
 void AddRunCommand(CLI::App& app) {
   struct Args {
     std::string folder, out, frames;
-    int threads = -1;
+    int threads = -1;  // -1: not given
+    bool force = false;
     ConfigArgs config;
     PipelineOptions options;
   };
   auto args = std::make_shared<Args>();
   auto* sub = app.add_subcommand("run", "run the pipeline on an RGBD sequence: tracking, actor, contact, object poses");
   sub->add_option("SEQ", args->folder, "sequence folder (TUM layout)")->required();
-  sub->add_option("--out", args->out, "output folder RUN/ (replaced when it exists)")->required();
-  sub->add_option("--threads", args->threads, "OpenMP threads (default: run.threads, 0 = all cores)");
+  sub->add_option("--out", args->out, "output folder RUN/ (an earlier cmx run there is replaced atomically)")->required();
+  sub->add_option("--threads", args->threads, "OpenMP threads, in [0, hardware threads] (0 = all cores; default: run.threads)");
+  sub->add_flag("--force", args->force, "replace --out even when it is a non-empty folder that cmx did not write");
   sub->add_option("--frames", args->frames, "frame range A:B (B exclusive; A: to the end)");
   AddConfigArgs(sub, &args->config);
   {
@@ -62,13 +64,15 @@ void AddRunCommand(CLI::App& app) {
     OptionSet set;
     BindOptions(set, args->options);
     ResolveOptions(set, args->config);
-    if (args->threads >= 0) args->options.run.threads = args->threads;
+    if (args->threads != -1) args->options.run.threads = args->threads;
     if (!args->frames.empty()) ParseFrames(args->frames, &args->options.run);
     set.Check();
     const RgbdSequenceReader seq(args->folder, args->options.input.ToOpenOptions());
+    // The output is checked (and locked) before the work, not after it.
+    StagedOutputDir out(args->out, RunOutputSpec(args->folder, args->force));
     LogInfo("run: " + seq.folder() + " (" + std::to_string(seq.size()) + " frames) -> " + args->out);
     const PipelineResult result = RunPipeline(seq, args->options);
-    WriteRunFolder(args->out, result, args->options);
+    WriteRunFolder(out, result, args->options);
     const auto& a = result.analysis;
     if (a.interactions.empty()) {
       LogInfo("run: no interaction found (a valid result); wrote " + args->out);

@@ -8,6 +8,7 @@
 #include "app/command.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "synth/synth.h"
 
 namespace cmx::app {
@@ -15,15 +16,17 @@ namespace cmx::app {
 void AddSynthCommand(CLI::App& app) {
   struct Args {
     std::string scene_file, out;
-    int threads = 0;
+    int threads = -1;  // -1: not given
+    bool force = false;
     ConfigArgs config;
     synth::SynthOptions options;
   };
   auto args = std::make_shared<Args>();
   auto* sub = app.add_subcommand("synth", "ray-cast a scene file (scenes/*.json) into an RGBD sequence with ground truth");
   sub->add_option("SCENE", args->scene_file, "scene file (JSON, see scenes/README.md)")->required()->check(CLI::ExistingFile);
-  sub->add_option("--out", args->out, "output sequence folder (replaced atomically)")->required();
-  sub->add_option("--threads", args->threads, "rendering threads (default: synth.threads)");
+  sub->add_option("--out", args->out, "output sequence folder (an earlier cmx sequence there is replaced atomically)")->required();
+  sub->add_option("--threads", args->threads, "rendering threads, in [0, hardware threads] (0 = all cores; default: synth.threads)");
+  sub->add_flag("--force", args->force, "replace --out even when it is a non-empty folder that cmx did not write");
   AddConfigArgs(sub, &args->config);
   sub->footer("Scene fields can be overridden with --set scene.<field>=<value>, e.g.\n"
               "  --set scene.seed=3 --set scene.noise=kinect --set scene.frames=40 --set scene.image_scale=0.25");
@@ -41,8 +44,12 @@ void AddSynthCommand(CLI::App& app) {
     OptionSet options;
     options.Add("synth", &args->options, "the generator (the scene is its own file)");
     ResolveOptions(options, stage_args);
-    const int threads = args->threads > 0 ? args->threads : args->options.threads;
-    const synth::SynthSummary s = synth::SynthesizeScene(scene, args->out, threads, args->scene_file, args->options);
+    if (args->threads != -1) {
+      CheckThreadCount("--threads", args->threads, 0);
+      args->options.threads = args->threads;
+    }
+    const int threads = ResolveThreadCount(args->options.threads);
+    const synth::SynthSummary s = synth::SynthesizeScene(scene, args->out, threads, args->scene_file, args->options, args->force);
     std::string contacts;
     for (const auto& c : s.contacts) contacts += " [" + std::to_string(c.first) + ", " + std::to_string(c.second) + "]";
     LogInfo("synth: " + std::to_string(s.frames) + " frames in " + std::to_string(s.seconds) + " s -> " + args->out +

@@ -7,8 +7,12 @@
 
 #include "app/command.h"
 #include "core/log.h"
+#include "core/output_dir.h"
+#include "core/threads.h"
 
 int main(int argc, char** argv) {
+  cmx::UsePassiveOpenMpWaitsFor(argc, argv);
+  cmx::InstallInterruptCleanup();
   CLI::App app{"cmx: contact and motion extraction from RGBD manipulation videos"};
   app.require_subcommand(1);
   app.fallthrough();

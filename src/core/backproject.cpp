@@ -11,9 +11,11 @@ namespace cmx {
 
 void BackProjectOptions::Check() const {
   CheckRange("pixel_stride", pixel_stride, 1, 64);
-  CheckNonNegative("voxel_size", voxel_size);
+  // The voxel keys hold 21 bits per axis: 0.1 mm voxels cover +-100 m.
+  if (voxel_size != 0) CheckRange("voxel_size", voxel_size, 1e-4, 1.0);
   CheckNonNegative("min_depth", min_depth);
   if (!(max_depth > min_depth)) throw std::invalid_argument("max_depth must be > min_depth");
+  CheckRange("max_depth", max_depth, 0.0, 100.0);
   CheckOneOf("normals", normals, {"image", "knn"});
   CheckRange("normal_radius_px", normal_radius_px, 1, 20);
   CheckPositive("max_depth_jump", max_depth_jump);

@@ -21,9 +21,9 @@ struct BackProjectOptions {
   template <class F>
   void ForEachField(F&& f) {
     f("pixel_stride", pixel_stride, "take every n-th pixel (>= 1)");
-    f("voxel_size", voxel_size, "voxel downsampling edge [m], 0 = off");
-    f("min_depth", min_depth, "minimum depth [m]");
-    f("max_depth", max_depth, "maximum depth [m]");
+    f("voxel_size", voxel_size, "voxel downsampling edge [m]: 0 = off, else in [1e-4, 1]");
+    f("min_depth", min_depth, "minimum depth [m], >= 0");
+    f("max_depth", max_depth, "maximum depth [m], in (min_depth, 100]");
     f("normals", normals, "normal estimation: image | knn");
     f("normal_radius_px", normal_radius_px, "image normals: neighbourhood half-width [px]");
     f("max_depth_jump", max_depth_jump, "image normals: depth discontinuity [m]");

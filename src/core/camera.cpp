@@ -5,6 +5,8 @@
 #include <string>
 
 #include "core/fs.h"
+#include "core/image_io.h"
+#include "core/json_read.h"
 
 namespace cmx {
 
@@ -24,20 +26,19 @@ void Camera::Check() const {
 Camera ReadCameraJson(const std::string& path) {
   const Json j = ReadJsonFile(path);
   Camera c;
+  auto malformed = [&](const std::string& what) { return std::runtime_error(path + ": malformed camera: " + what); };
+  if (!j.is_object()) throw malformed("expected a JSON object");
+  for (const char* key : {"width", "height", "fx", "fy", "cx", "cy"})
+    if (!j.contains(key)) throw malformed(std::string("missing field \"") + key + "\"");
+  // Range-checked (get<int>() would read 4294967456 as 160); no image beyond the reader's cap
+  // can be read anyway. The error names the file and the field.
+  c.width = static_cast<int>(JsonInteger(j.at("width"), 1, kMaxImageSide, path, "width"));
+  c.height = static_cast<int>(JsonInteger(j.at("height"), 1, kMaxImageSide, path, "height"));
   try {
-    if (!j.is_object()) throw std::invalid_argument("expected a JSON object");
-    for (const char* key : {"width", "height", "fx", "fy", "cx", "cy"})
-      if (!j.contains(key)) throw std::invalid_argument(std::string("missing field \"") + key + "\"");
     auto number = [&](const char* key) {
       if (!j.at(key).is_number()) throw std::invalid_argument(std::string("field \"") + key + "\" must be a number");
       return j.at(key).get<double>();
     };
-    auto integer = [&](const char* key) {
-      if (!j.at(key).is_number_integer()) throw std::invalid_argument(std::string("field \"") + key + "\" must be an integer");
-      return j.at(key).get<int>();
-    };
-    c.width = integer("width");
-    c.height = integer("height");
     c.fx = number("fx");
     c.fy = number("fy");
     c.cx = number("cx");
@@ -45,7 +46,7 @@ Camera ReadCameraJson(const std::string& path) {
     if (j.contains("depth_scale")) c.depth_scale = number("depth_scale");
     c.Check();
   } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": malformed camera: " + e.what());
+    throw malformed(e.what());
   }
   return c;
 }

@@ -1,10 +1,15 @@
 #include "core/image_io.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <unistd.h>
+
+#include "core/fs.h"
 
 namespace cmx {
 namespace {
@@ -16,10 +21,49 @@ using OIIO::TypeDesc;
 
 [[noreturn]] void Fail(const std::string& path, const std::string& what) { throw std::runtime_error(path + ": " + what); }
 
-std::unique_ptr<ImageInput> Open(const std::string& path) {
-  if (!std::filesystem::exists(path)) Fail(path, "file is missing");
-  auto in = ImageInput::open(path);
+// Walks the chunk structure of a PNG (length, type, data, CRC) up to IEND without decoding.
+// libpng prints "libpng error: ..." on stderr itself before OpenImageIO reports a truncated
+// file (OIIO 2.4's error handler returns to libpng's default one); finding the truncation here
+// gives cmx's own message instead. Files that do not start with the PNG signature are left to
+// OpenImageIO.
+void CheckPngChunks(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[8];
+  if (!in.read(reinterpret_cast<char*>(b), 8) || std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) != 0) return;
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return;
+  uintmax_t at = 8;
+  while (true) {
+    if (!in.seekg(static_cast<std::streamoff>(at)) || !in.read(reinterpret_cast<char*>(b), 8))
+      Fail(path, "corrupt or truncated PNG: the file ends at byte " + std::to_string(size) + " before its IEND chunk");
+    const uintmax_t length = (uintmax_t{b[0]} << 24) | (uintmax_t{b[1]} << 16) | (uintmax_t{b[2]} << 8) | b[3];
+    if (length > 0x7fffffffu) Fail(path, "corrupt PNG: chunk at byte " + std::to_string(at) + " has an impossible length");
+    if (at + 12 + length > size)
+      Fail(path, "corrupt or truncated PNG: chunk at byte " + std::to_string(at) + " runs past the end of the file (" +
+                     std::to_string(size) + " bytes)");
+    if (std::memcmp(b + 4, "IEND", 4) == 0) return;
+    at += 12 + length;
+  }
+}
+
+std::unique_ptr<ImageInput> Open(const std::string& path, const ExpectedSize& expected) {
+  RequireRegularFile(path);  // a FIFO would block the decoder forever
+  CheckPngChunks(path);
+  auto in = ImageInput::open(path);  // reads the header only
   if (!in) Fail(path, "cannot read image (corrupt or not an image): " + OIIO::geterror());
+  const ImageSpec& spec = in->spec();
+  if (spec.depth > 1 || spec.deep) Fail(path, "volume and deep images are not supported");
+  const std::string size = std::to_string(spec.width) + "x" + std::to_string(spec.height);
+  if (spec.width <= 0 || spec.height <= 0) Fail(path, "image has no pixels (" + size + ")");
+  // Checked before any buffer is allocated: the header alone can claim any size.
+  if (spec.width > kMaxImageSide || spec.height > kMaxImageSide ||
+      static_cast<long long>(spec.width) * spec.height > kMaxImagePixels)
+    Fail(path, "image header claims " + size + " pixels, more than cmx reads (at most " + std::to_string(kMaxImageSide) +
+                   " per side and " + std::to_string(kMaxImagePixels) + " pixels): corrupt or not a camera image");
+  if (expected.width > 0 && (spec.width != expected.width || spec.height != expected.height))
+    Fail(path, expected.image + " is " + size + " but " + expected.source + " is " + std::to_string(expected.width) + "x" +
+                   std::to_string(expected.height));
   return in;
 }
 
@@ -35,30 +79,30 @@ Image<T, C> ReadPixels(ImageInput& in, const std::string& path, TypeDesc type, i
   return image;
 }
 
-// Writes through a temporary name so a failed write leaves no half image.
+// Encodes in memory, then writes the bytes with a checked write through a temporary name: a
+// full disk or a failed close is an error naming the file, never a short image.
 template <class T>
 void WritePixels(const std::string& path, int width, int height, int channels, TypeDesc type, const T* data) {
   const std::string ext = std::filesystem::path(path).extension().string();
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + ext;
-  auto out = ImageOutput::create(path);
+  std::vector<unsigned char> bytes;
+  OIIO::Filesystem::IOVecOutput proxy(bytes);
+  auto out = ImageOutput::create(path, &proxy);
   if (!out) Fail(path, "no image writer for this file type: " + OIIO::geterror());
   ImageSpec spec(width, height, channels, type);
   if (ext == ".png") spec.attribute("png:compressionLevel", 3);
   if (ext == ".exr") spec.attribute("compression", "zip");
   // A fixed stamp: the same image must give the same bytes (OpenImageIO would write the time).
   spec.attribute("DateTime", "2000:01:01 00:00:00");
-  if (!out->open(tmp, spec)) Fail(path, "cannot open for writing: " + out->geterror());
-  if (!out->write_image(type, data)) Fail(path, "write failed: " + out->geterror());
-  out->close();
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) Fail(path, "cannot move into place: " + ec.message());
+  if (!out->open(path, spec)) Fail(path, "cannot encode: " + out->geterror());
+  if (!out->write_image(type, data)) Fail(path, "cannot encode: " + out->geterror());
+  if (!out->close()) Fail(path, "cannot encode: " + out->geterror());
+  WriteBinaryFile(path, bytes.data(), bytes.size());
 }
 
 }  // namespace
 
-ColorImage ReadColorPng(const std::string& path) {
-  auto in = Open(path);
+ColorImage ReadColorPng(const std::string& path, const ExpectedSize& expected) {
+  auto in = Open(path, expected);
   const ImageSpec& spec = in->spec();
   if (spec.nchannels != 3 && spec.nchannels != 4)
     Fail(path, "color image must have 3 (RGB) or 4 (RGBA) channels, has " + std::to_string(spec.nchannels));
@@ -66,8 +110,8 @@ ColorImage ReadColorPng(const std::string& path) {
   return ReadPixels<uint8_t, 3>(*in, path, TypeDesc::UINT8, spec.nchannels);
 }
 
-Depth16Image ReadUint16Png(const std::string& path) {
-  auto in = Open(path);
+Depth16Image ReadUint16Png(const std::string& path, const ExpectedSize& expected) {
+  auto in = Open(path, expected);
   const ImageSpec& spec = in->spec();
   if (spec.nchannels != 1)
     Fail(path, "depth image must have 1 channel, has " + std::to_string(spec.nchannels));
@@ -76,8 +120,8 @@ Depth16Image ReadUint16Png(const std::string& path) {
   return ReadPixels<uint16_t, 1>(*in, path, TypeDesc::UINT16, 1);
 }
 
-DepthImage ReadFloatExr(const std::string& path) {
-  auto in = Open(path);
+DepthImage ReadFloatExr(const std::string& path, const ExpectedSize& expected) {
+  auto in = Open(path, expected);
   const ImageSpec& spec = in->spec();
   if (spec.nchannels != 1) Fail(path, "depth EXR must have 1 channel, has " + std::to_string(spec.nchannels));
   return ReadPixels<float, 1>(*in, path, TypeDesc::FLOAT, 1);

@@ -2,6 +2,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -64,13 +65,35 @@ NpyArray ReadNpy(const std::string& path) {
   const auto open = header.find('(', header.find("'shape'"));
   const auto close = header.find(')', open);
   if (open == std::string::npos || close == std::string::npos) throw std::runtime_error(path + ": malformed .npy shape");
-  std::stringstream s(header.substr(open + 1, close - open - 1));
+  // Each dimension: decimal digits only (std::stoul would accept "-1" and throw a bare "stoul"
+  // on overflow); an empty item is allowed only after the last comma, as in "(4,)".
+  const std::string dims = header.substr(open + 1, close - open - 1);
+  const std::string shape_text = "(" + dims + ")";
+  std::stringstream s(dims);
   std::string item;
-  while (std::getline(s, item, ','))
-    if (item.find_first_not_of(' ') != std::string::npos) a.shape.push_back(std::stoul(item));
-  const size_t n = Count(a.shape);
+  size_t n = 1;
+  bool ended = false;  // an empty item was seen: nothing may follow it
+  while (std::getline(s, item, ',')) {
+    const size_t b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
+    if (b == std::string::npos) {
+      ended = true;
+      continue;
+    }
+    const std::string digits = item.substr(b, e - b + 1);
+    if (ended || digits.size() > 18 || digits.find_first_not_of("0123456789") != std::string::npos)
+      throw std::runtime_error(path + ": malformed .npy shape " + shape_text + " (dimensions must be non-negative integers)");
+    const size_t d = std::stoull(digits);  // at most 18 digits: no overflow
+    // The product must fit, and so must its byte count (checked against the file size below).
+    if (d != 0 && n > std::numeric_limits<size_t>::max() / 8 / d)
+      throw std::runtime_error(path + ": .npy shape " + shape_text + " is impossibly large");
+    n *= d;
+    a.shape.push_back(d);
+  }
+  if (a.shape.empty() && dims.find(',') != std::string::npos)
+    throw std::runtime_error(path + ": malformed .npy shape " + shape_text);
   const size_t elem = a.dtype == "<f4" ? 4 : 1;
-  if (bytes.size() - 10 - len != n * elem) throw std::runtime_error(path + ": data size does not match the shape (truncated?)");
+  if (bytes.size() - 10 - len != n * elem)
+    throw std::runtime_error(path + ": data size does not match the shape " + shape_text + " (truncated?)");
   if (elem == 4) {
     a.f32.resize(n);
     std::memcpy(a.f32.data(), bytes.data() + 10 + len, n * 4);

@@ -46,8 +46,9 @@ static T IntegerFrom(const Json& j) {
 void FieldFromJson(const Json& j, int& v) { v = IntegerFrom<int>(j); }
 void FieldFromJson(const Json& j, long& v) { v = IntegerFrom<long>(j); }
 void FieldFromJson(const Json& j, unsigned long& v) { v = IntegerFrom<unsigned long>(j); }
+// No option takes inf or nan: they would be written to result.json as null.
 void FieldFromJson(const Json& j, double& v) {
-  if (!j.is_number()) throw std::invalid_argument("expected a number");
+  if (!j.is_number() || !std::isfinite(j.get<double>())) throw std::invalid_argument("expected a finite number");
   v = j.get<double>();
 }
 void FieldFromJson(const Json& j, std::string& v) {
@@ -64,7 +65,7 @@ void FieldFromJson(const Json& j, std::vector<double>& v) {
   if (!j.is_array()) throw std::invalid_argument("expected a list of numbers");
   std::vector<double> out;
   for (const auto& e : j) {
-    if (!e.is_number()) throw std::invalid_argument("expected a list of numbers");
+    if (!e.is_number() || !std::isfinite(e.get<double>())) throw std::invalid_argument("expected a list of finite numbers");
     out.push_back(e.get<double>());
   }
   v = out;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <sstream>
 #include <stdexcept>
 
@@ -39,65 +40,175 @@ void WritePly(const std::string& path, const PointCloud& cloud, const std::vecto
   WriteTextFile(path, out);
 }
 
+namespace {
+
+struct PlyProperty {
+  std::string type, name;  // type normalised: "float", "int", "uchar", ...
+  size_t size = 0, offset = 0;
+};
+
+struct PlyElement {
+  std::string name;
+  uint64_t count = 0;
+  std::vector<PlyProperty> props;
+  bool has_list = false;
+  size_t stride = 0;
+};
+
+// Byte size of a PLY scalar type and its canonical name (aliases such as float32 map to float);
+// 0 for an unknown type.
+size_t PlyTypeSize(std::string& type) {
+  static const std::pair<const char*, const char*> kAlias[] = {
+      {"int8", "char"},   {"uint8", "uchar"}, {"int16", "short"},  {"uint16", "ushort"},
+      {"int32", "int"},   {"uint32", "uint"}, {"float32", "float"}, {"float64", "double"}};
+  for (const auto& [alias, name] : kAlias)
+    if (type == alias) type = name;
+  if (type == "char" || type == "uchar") return 1;
+  if (type == "short" || type == "ushort") return 2;
+  if (type == "int" || type == "uint" || type == "float") return 4;
+  if (type == "double") return 8;
+  return 0;
+}
+
+// A decimal count with no sign, no spaces and no overflow (stream extraction would accept
+// "-1" as 2^64-1 and stop silently at the first non-digit).
+bool ParseCount(const std::string& text, uint64_t& out) {
+  if (text.empty() || text.size() > 19 || text.find_first_not_of("0123456789") != std::string::npos) return false;
+  out = std::stoull(text);
+  return true;
+}
+
+}  // namespace
+
 PointCloud ReadPly(const std::string& path, std::vector<uint8_t>* labels) {
   const std::string bytes = ReadTextFile(path);
-  const auto end = bytes.find("end_header\n");
-  if (bytes.compare(0, 4, "ply\n") != 0 || end == std::string::npos) throw std::runtime_error(path + ": not a PLY file");
-  std::istringstream header(bytes.substr(0, end));
-  std::string line;
-  size_t n = 0;
-  std::vector<std::pair<std::string, std::string>> props;  // type, name
-  while (std::getline(header, line)) {
-    std::istringstream s(line);
-    std::string word;
-    s >> word;
-    if (word == "format" && line.find("binary_little_endian") == std::string::npos)
-      throw std::runtime_error(path + ": only binary little-endian PLY is supported");
-    if (word == "element") {
-      std::string name;
-      s >> name >> n;
+  auto fail = [&](const std::string& what) { return std::runtime_error(path + ": " + what); };
+  if (bytes.compare(0, 4, "ply\n") != 0 && bytes.compare(0, 5, "ply\r\n") != 0) throw fail("not a PLY file");
+
+  // --- header: every line checked, elements with their properties in file order ------------
+  std::vector<PlyElement> elements;
+  bool has_format = false;
+  size_t data = std::string::npos;  // first byte after "end_header\n"
+  for (size_t pos = 0, line_no = 1; pos < bytes.size(); ++line_no) {
+    const size_t eol = bytes.find('\n', pos);
+    if (eol == std::string::npos) break;
+    std::istringstream s(bytes.substr(pos, eol - pos));
+    pos = eol + 1;
+    std::vector<std::string> w;
+    for (std::string t; s >> t;) w.push_back(t);
+    const std::string where = "PLY header line " + std::to_string(line_no);
+    if (w.empty()) continue;
+    if (w[0] == "end_header") {
+      data = pos;
+      break;
     }
-    if (word == "property") {
-      std::string type, name;
-      s >> type >> name;
-      props.emplace_back(type, name);
+    if (line_no == 1 || w[0] == "comment" || w[0] == "obj_info") continue;  // line 1 is "ply"
+    if (w[0] == "format") {
+      if (w.size() < 2 || w[1] != "binary_little_endian") throw fail("only binary little-endian PLY is supported");
+      has_format = true;
+    } else if (w[0] == "element") {
+      PlyElement e;
+      if (w.size() != 3) throw fail(where + ": expected \"element NAME COUNT\"");
+      e.name = w[1];
+      if (!ParseCount(w[2], e.count))
+        throw fail(where + ": element " + e.name + " count \"" + w[2] + "\" is not a non-negative integer");
+      for (const PlyElement& other : elements)
+        if (other.name == e.name) throw fail(where + ": element " + e.name + " appears twice");
+      elements.push_back(e);
+    } else if (w[0] == "property") {
+      if (elements.empty()) throw fail(where + ": property before any element");
+      PlyElement& e = elements.back();
+      if (w.size() >= 2 && w[1] == "list") {
+        e.has_list = true;  // refused below if the element must be read or skipped
+        continue;
+      }
+      if (w.size() != 3) throw fail(where + ": expected \"property TYPE NAME\"");
+      PlyProperty p{w[1], w[2], 0, e.stride};
+      p.size = PlyTypeSize(p.type);
+      if (p.size == 0) throw fail(where + ": unknown property type \"" + w[1] + "\" (property " + w[2] + ")");
+      for (const PlyProperty& other : e.props)
+        if (other.name == p.name) throw fail(where + ": property " + p.name + " appears twice in element " + e.name);
+      e.stride += p.size;
+      e.props.push_back(p);
+    } else {
+      throw fail(where + ": unexpected \"" + w[0] + "\"");
     }
   }
-  size_t stride = 0;
-  std::vector<size_t> offset;
-  for (const auto& [type, name] : props) {
-    offset.push_back(stride);
-    stride += (type == "float" || type == "int") ? 4 : 1;
+  if (data == std::string::npos) throw fail("not a PLY file (no end_header line)");
+  if (!has_format) throw fail("PLY header has no format line");
+
+  // --- the vertex element: where its data starts and what its properties are ---------------
+  // Elements before it are skipped (fixed-size ones only); elements after it are not read.
+  size_t offset = data;
+  const PlyElement* vertex = nullptr;
+  for (const PlyElement& e : elements) {
+    if (e.has_list && (e.name == "vertex" || !vertex))
+      throw fail("element " + e.name + " has a list property: list properties are not supported");
+    if (vertex) break;
+    const size_t available = bytes.size() - offset;
+    if (e.stride > 0 && e.count > available / e.stride)
+      throw fail("truncated PLY data: element " + e.name + " claims " + std::to_string(e.count) + " entries of " +
+                 std::to_string(e.stride) + " bytes, the file holds " + std::to_string(available) + " bytes after the header");
+    if (e.name == "vertex") vertex = &e;
+    else offset += static_cast<size_t>(e.count) * e.stride;
   }
-  const size_t data = end + 11;
-  if (bytes.size() < data + n * stride) throw std::runtime_error(path + ": truncated PLY data");
+  if (!vertex) throw fail("PLY has no vertex element");
+  const std::vector<PlyProperty>& props = vertex->props;
   auto find = [&](const char* name) -> int {
     for (size_t k = 0; k < props.size(); ++k)
-      if (props[k].second == name) return static_cast<int>(k);
+      if (props[k].name == name) return static_cast<int>(k);
     return -1;
   };
-  const int ix = find("x"), inx = find("nx"), ir = find("red"), il = find("label"), iu = find("u");
-  if (ix < 0) throw std::runtime_error(path + ": PLY has no x y z");
+  // Properties read as one block (x y z, nx ny nz, red green blue, u v) must be adjacent and of
+  // the type the copy assumes; otherwise the fixed-size copies below would read past them.
+  auto group = [&](std::initializer_list<const char*> names, const char* type, bool required) -> int {
+    const int first = find(*names.begin());
+    std::string list;
+    for (const char* n : names) list += (list.empty() ? "" : " ") + std::string(n);
+    bool any = false;
+    for (const char* n : names) any |= find(n) >= 0;
+    if (!any) {
+      if (required) throw fail("PLY vertex has no " + list);
+      return -1;
+    }
+    int k = first;
+    for (const char* n : names) {
+      if (k < 0 || k >= static_cast<int>(props.size()) || props[static_cast<size_t>(k)].name != n ||
+          props[static_cast<size_t>(k)].type != type)
+        throw fail(names.size() == 1 ? "PLY vertex property " + list + " must be " + type
+                                     : "PLY vertex properties " + list + " must be consecutive " + type + " properties");
+      ++k;
+    }
+    return first;
+  };
+  const int ix = group({"x", "y", "z"}, "float", true);
+  const int inx = group({"nx", "ny", "nz"}, "float", false);
+  const int ir = group({"red", "green", "blue"}, "uchar", false);
+  const int il = group({"label"}, "uchar", false);
+  const int iu = group({"u", "v"}, "int", false);
+
+  const size_t n = static_cast<size_t>(vertex->count), stride = vertex->stride;
+  auto at = [&](int k) { return props[static_cast<size_t>(k)].offset; };
   PointCloud cloud;
-  cloud.reserve(n);
+  cloud.reserve(n);  // n * stride bytes are known to be in the file (checked above)
   if (labels) labels->clear();
   for (size_t i = 0; i < n; ++i) {
-    const char* p = bytes.data() + data + i * stride;
+    const char* p = bytes.data() + offset + i * stride;
     Eigen::Vector3f v;
-    std::memcpy(v.data(), p + offset[ix], 12);
+    std::memcpy(v.data(), p + at(ix), 12);
     cloud.points.push_back(v);
     if (inx >= 0) {
-      std::memcpy(v.data(), p + offset[inx], 12);
+      std::memcpy(v.data(), p + at(inx), 12);
       cloud.normals.push_back(v);
     }
     if (ir >= 0) {
-      const auto* c = reinterpret_cast<const uint8_t*>(p + offset[ir]);
+      const auto* c = reinterpret_cast<const uint8_t*>(p + at(ir));
       cloud.colors.emplace_back(c[0] / 255.f, c[1] / 255.f, c[2] / 255.f);
     }
-    if (il >= 0 && labels) labels->push_back(static_cast<uint8_t>(p[offset[il]]));
+    if (il >= 0 && labels) labels->push_back(static_cast<uint8_t>(p[at(il)]));
     if (iu >= 0) {
       Eigen::Vector2i uv;
-      std::memcpy(uv.data(), p + offset[iu], 8);
+      std::memcpy(uv.data(), p + at(iu), 8);
       cloud.pixels.push_back(uv);
     }
   }

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/fs.h"
 #include "core/image_io.h"
 #include "core/log.h"
 
@@ -28,8 +29,10 @@ struct ListEntry {
 // and that every named image exists.
 std::vector<ListEntry> ReadList(const std::string& folder, const std::string& name) {
   const std::string path = folder + "/" + name;
+  if (!fs::exists(path)) Fail(path, "missing list file");
+  RequireRegularFile(path);  // a FIFO would block the reader forever
   std::ifstream in(path);
-  if (!in) Fail(path, "missing list file");
+  if (!in) Fail(path, "cannot open list file (unreadable)");
   std::vector<ListEntry> entries;
   std::string line;
   int line_no = 0;
@@ -72,7 +75,9 @@ RgbdSequenceReader::RgbdSequenceReader(const std::string& folder, const Sequence
 
   const std::string assoc_path = folder_ + "/associations.txt";
   if (fs::exists(assoc_path)) {
+    RequireRegularFile(assoc_path);  // a FIFO would block the reader forever
     std::ifstream in(assoc_path);
+    if (!in) Fail(assoc_path, "cannot open (unreadable)");
     std::string line;
     int line_no = 0;
     while (std::getline(in, line)) {
@@ -154,11 +159,8 @@ RgbdFrame RgbdSequenceReader::ReadFrame(int i) const {
   frame.index = i;
   frame.timestamp = e.depth_time;
   const std::string rgb_file = folder_ + "/" + e.rgb_file;
-  frame.color = ReadColorPng(rgb_file);
-  if (frame.color.width != frame.depth.width || frame.color.height != frame.depth.height)
-    Fail(rgb_file, "color image is " + std::to_string(frame.color.width) + "x" + std::to_string(frame.color.height) +
-                       " but its depth image is " + std::to_string(frame.depth.width) + "x" +
-                       std::to_string(frame.depth.height));
+  // The size is checked from the header, before the pixels are decoded.
+  frame.color = ReadColorPng(rgb_file, {frame.depth.width, frame.depth.height, "color image", "its depth image"});
   return frame;
 }
 
@@ -166,31 +168,26 @@ DepthImage RgbdSequenceReader::ReadDepth(int i) const {
   if (i < 0 || i >= size())
     throw std::out_of_range(folder_ + ": frame " + std::to_string(i) + " out of range [0, " + std::to_string(size()) + ")");
   const std::string depth_file = folder_ + "/" + entries_[i].depth_file;
-  const Depth16Image raw = ReadUint16Png(depth_file);
-  if (raw.width != camera_.width || raw.height != camera_.height)
-    Fail(depth_file, "depth image is " + std::to_string(raw.width) + "x" + std::to_string(raw.height) +
-                         " but the camera is " + std::to_string(camera_.width) + "x" + std::to_string(camera_.height));
+  // The camera's size is checked from the header, before any pixel buffer is allocated.
+  const Depth16Image raw = ReadUint16Png(depth_file, {camera_.width, camera_.height, "depth image", "the camera"});
   DepthImage depth(raw.width, raw.height);
   for (size_t p = 0; p < raw.data.size(); ++p) depth.data[p] = static_cast<float>(raw.data[p] / camera_.depth_scale);
   return depth;
 }
 
-RgbdSequenceWriter::RgbdSequenceWriter(const std::string& folder, const Camera& camera) : folder_(folder), camera_(camera) {
-  camera_.Check();
-  while (folder_.size() > 1 && folder_.back() == '/') folder_.pop_back();
-  staging_ = folder_ + ".tmp-" + std::to_string(::getpid());
-  std::error_code ec;
-  fs::remove_all(staging_, ec);
-  fs::create_directories(staging_ + "/rgb", ec);
-  fs::create_directories(staging_ + "/depth", ec);
-  if (ec) Fail(staging_, "cannot create sequence folder: " + ec.message());
+namespace {
+const Camera& Checked(const Camera& camera) {
+  camera.Check();
+  return camera;
 }
+}  // namespace
 
-RgbdSequenceWriter::~RgbdSequenceWriter() {
-  if (!finished_) {
-    std::error_code ec;
-    fs::remove_all(staging_, ec);
-  }
+RgbdSequenceWriter::RgbdSequenceWriter(const std::string& folder, const Camera& camera, const OutputSpec& spec)
+    : folder_(folder), camera_(Checked(camera)), out_(folder, spec) {
+  std::error_code ec;
+  fs::create_directories(out_.file("rgb"), ec);
+  fs::create_directories(out_.file("depth"), ec);
+  if (ec) Fail(out_.path(), "cannot create sequence folder: " + ec.message());
 }
 
 void RgbdSequenceWriter::Write(const RgbdFrame& frame) {
@@ -205,8 +202,8 @@ void RgbdSequenceWriter::Write(const RgbdFrame& frame) {
     const double v = std::round(frame.depth.data[p] * camera_.depth_scale);
     raw.data[p] = (std::isfinite(v) && v > 0) ? static_cast<uint16_t>(std::min(v, 65535.0)) : 0;
   }
-  WriteColorPng(staging_ + "/rgb/" + stem + ".png", frame.color);
-  WriteUint16Png(staging_ + "/depth/" + stem + ".png", raw);
+  WriteColorPng(out_.file("rgb/" + stem + ".png"), frame.color);
+  WriteUint16Png(out_.file("depth/" + stem + ".png"), raw);
   names_.emplace_back(frame.timestamp, stem);
 }
 
@@ -219,20 +216,11 @@ void RgbdSequenceWriter::Finish() {
     depth << stem << " depth/" << stem << ".png\n";
     assoc << stem << " rgb/" << stem << ".png " << stem << " depth/" << stem << ".png\n";
   }
-  auto write = [&](const std::string& name, const std::string& text) {
-    std::ofstream out(staging_ + "/" + name);
-    out << text;
-    if (!out.flush()) Fail(staging_ + "/" + name, "write failed");
-  };
-  write("rgb.txt", rgb.str());
-  write("depth.txt", depth.str());
-  write("associations.txt", assoc.str());
-  WriteCameraJson(staging_ + "/camera.json", camera_);
-  std::error_code ec;
-  if (fs::exists(folder_)) fs::remove_all(folder_, ec);
-  fs::rename(staging_, folder_, ec);
-  if (ec) Fail(folder_, "cannot move the finished sequence into place: " + ec.message());
-  finished_ = true;
+  WriteTextFile(out_.file("rgb.txt"), rgb.str());
+  WriteTextFile(out_.file("depth.txt"), depth.str());
+  WriteTextFile(out_.file("associations.txt"), assoc.str());
+  WriteCameraJson(out_.file("camera.json"), camera_);
+  out_.Commit();
 }
 
 }  // namespace cmx

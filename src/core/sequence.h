@@ -9,6 +9,7 @@
 
 #include "core/camera.h"
 #include "core/image.h"
+#include "core/output_dir.h"
 
 namespace cmx {
 
@@ -74,27 +75,26 @@ class RgbdSequenceReader {
   std::vector<Entry> entries_;
 };
 
-/// Writes a sequence into a temporary sibling folder and renames it to `folder` in Finish():
-/// an interrupted writer leaves nothing that looks like a complete sequence.
+/// Writes a sequence into a staging folder swapped into place in Finish() (core/output_dir.h:
+/// `folder` is checked against `spec` first; an interrupted writer leaves the older folder).
 class RgbdSequenceWriter {
  public:
-  RgbdSequenceWriter(const std::string& folder, const Camera& camera);
-  ~RgbdSequenceWriter();  ///< removes the temporary folder unless Finish() succeeded
+  RgbdSequenceWriter(const std::string& folder, const Camera& camera, const OutputSpec& spec = {"sequence", {}, {}, false});
   RgbdSequenceWriter(const RgbdSequenceWriter&) = delete;
   RgbdSequenceWriter& operator=(const RgbdSequenceWriter&) = delete;
 
   /// Depth in metres is quantized with the camera's depth_scale (rounded, clamped to 16 bit).
   void Write(const RgbdFrame& frame);
   /// The temporary folder being written (to add extra files, e.g. ground truth, before Finish).
-  const std::string& staging_folder() const { return staging_; }
-  /// Writes rgb.txt, depth.txt, associations.txt, camera.json and renames into place.
+  const std::string& staging_folder() const { return out_.path(); }
+  /// Writes rgb.txt, depth.txt, associations.txt, camera.json and swaps into place.
   void Finish();
 
  private:
-  std::string folder_, staging_;
+  std::string folder_;
   Camera camera_;
+  StagedOutputDir out_;
   std::vector<std::pair<double, std::string>> names_;  // timestamp, file stem
-  bool finished_ = false;
 };
 
 /// TUM file name of a timestamp ("%.6f"): frames are named by their timestamps.

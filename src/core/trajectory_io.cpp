@@ -24,6 +24,7 @@ void WriteTumTrajectory(const std::string& path, const std::vector<StampedPose>&
 }
 
 std::vector<StampedPose> ReadTumTrajectory(const std::string& path) {
+  RequireRegularFile(path);  // a FIFO would block the reader forever
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open trajectory (missing or unreadable)");
   std::vector<StampedPose> poses;

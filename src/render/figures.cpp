@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -16,9 +17,11 @@
 #include "core/check.h"
 #include "core/fs.h"
 #include "core/image_io.h"
+#include "core/json_read.h"
 #include "core/log.h"
 #include "core/npy.h"
 #include "core/options.h"
+#include "core/output_dir.h"
 #include "core/ply.h"
 #include "core/trajectories.h"
 #include "core/trajectory_io.h"
@@ -89,10 +92,11 @@ const Json& Need(const Json& j, const char* key, const std::string& file, const 
   return j[key];
 }
 
-int NeedInt(const Json& j, const char* key, const std::string& file, const std::string& where = "") {
+// Range-checked (get<int>() would read 4294967308 as 12); the error names the file and field.
+int NeedInt(const Json& j, const char* key, const std::string& file, const std::string& where = "",
+            int64_t lo = std::numeric_limits<int>::min(), int64_t hi = std::numeric_limits<int>::max()) {
   const Json& v = Need(j, key, file, where);
-  if (!v.is_number_integer()) throw std::runtime_error(file + ": \"" + (where.empty() ? "" : where + ".") + key + "\" must be an integer");
-  return v.get<int>();
+  return static_cast<int>(JsonInteger(v, lo, hi, file, where.empty() ? key : where + "." + key));
 }
 
 std::string NeedFile(const std::string& dir, const std::string& name) {
@@ -171,23 +175,24 @@ RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const
 
   // The sequence: same frames, same timestamps.
   const Json& sj = Need(run.result, "sequence", result_path);
-  run.first_frame = sj.contains("first_frame") ? NeedInt(sj, "first_frame", result_path, "sequence") : 0;
-  const int frames = NeedInt(sj, "frames", result_path, "sequence");
-  if (sj.contains("sequence_frames") && NeedInt(sj, "sequence_frames", result_path, "sequence") != seq.size()) {
+  run.first_frame = sj.contains("first_frame") ? NeedInt(sj, "first_frame", result_path, "sequence", 0, kMaxFrameCount) : 0;
+  const int frames = NeedInt(sj, "frames", result_path, "sequence", 1, kMaxFrameCount);
+  if (sj.contains("sequence_frames") && NeedInt(sj, "sequence_frames", result_path, "sequence", 1, kMaxFrameCount) != seq.size()) {
     std::ostringstream s;
     s << seq_dir << ": has " << seq.size() << " frames but " << result_path << " says sequence.sequence_frames = "
       << sj["sequence_frames"] << " (another sequence?)";
     throw std::runtime_error(s.str());
   }
-  if (frames != seq.size() && !(frames == F && run.first_frame >= 0 && run.first_frame + F <= seq.size())) {
+  const int64_t end = int64_t{run.first_frame} + F;  // one past the last tracked frame, in 64 bits: no overflow
+  if (frames != seq.size() && !(frames == F && run.first_frame >= 0 && end <= seq.size())) {
     std::ostringstream s;
     s << seq_dir << ": has " << seq.size() << " frames but " << result_path << " says sequence.frames = " << frames
       << " (another sequence?)";
     throw std::runtime_error(s.str());
   }
-  if (run.first_frame < 0 || run.first_frame + F > seq.size()) {
+  if (run.first_frame < 0 || end > seq.size()) {
     std::ostringstream s;
-    s << traj_path << ": tracked frames " << run.first_frame << ".." << run.first_frame + F - 1 << " are out of range of "
+    s << traj_path << ": tracked frames " << run.first_frame << ".." << end - 1 << " are out of range of "
       << seq_dir << " (" << seq.size() << " frames)";
     throw std::runtime_error(s.str());
   }
@@ -204,7 +209,8 @@ RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const
       throw std::runtime_error(s.str());
     }
     for (size_t i = 0; offset >= 0 && i < ts.size(); ++i) {
-      const double t = ts[i].get<double>(), ts_seq = seq.timestamp(offset + static_cast<int>(i));
+      const double t = JsonNumber(ts[i], result_path, "sequence.timestamps[" + std::to_string(i) + "]");
+      const double ts_seq = seq.timestamp(offset + static_cast<int>(i));
       if (std::abs(t - ts_seq) > 1e-4) {
         std::ostringstream s;
         s << seq_dir << ": frame " << offset + i << " has timestamp " << std::fixed << ts_seq << " but " << result_path
@@ -222,8 +228,8 @@ RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const
     it.number = static_cast<int>(k) + 1;
     it.label = it.number + 1;
     const std::string where = "interactions[" + std::to_string(k) + "]";
-    it.onset = NeedInt(ij[k], "onset_frame", result_path, where);
-    it.offset = NeedInt(ij[k], "offset_frame", result_path, where);
+    it.onset = NeedInt(ij[k], "onset_frame", result_path, where, 0, kMaxFrameCount);
+    it.offset = NeedInt(ij[k], "offset_frame", result_path, where, 0, kMaxFrameCount);
     if (ij[k].contains("label")) it.label = NeedInt(ij[k], "label", result_path, where);
     if (it.label < 2 || it.label > 255) throw std::runtime_error(result_path + ": " + where + ".label must be in [2, 255]");
     if (it.onset > it.offset || it.onset < run.first_frame || it.offset > run.last_frame()) {
@@ -795,20 +801,10 @@ std::string ShellQuote(const std::string& s) {
 }  // namespace
 
 RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir, const std::string& out_dir,
-                          const RenderOptions& options, const SequenceOpenOptions& sequence_options) {
+                          const RenderOptions& options, const SequenceOpenOptions& sequence_options, bool force) {
   options.Check();
-  // The output folder is replaced as a whole: it must not hold (or be) the inputs.
-  {
-    namespace fs = std::filesystem;
-    const fs::path out = fs::weakly_canonical(fs::absolute(out_dir));
-    for (const std::string& in : {run_dir, seq_dir}) {
-      const fs::path p = fs::weakly_canonical(fs::absolute(in));
-      const auto [o_end, p_it] = std::mismatch(out.begin(), out.end(), p.begin(), p.end());
-      if (o_end == out.end())
-        throw std::invalid_argument("output folder " + out_dir + " would replace the input " + in + " (it is written anew); choose another --out");
-      (void)p_it;
-    }
-  }
+  // Checked before any work; the figures may go inside RUN/ (RUN/figures is the default).
+  StagedOutputDir out(out_dir, {"figures", {run_dir, seq_dir}, {run_dir}, force});
   const Stopwatch watch;
   RenderRunResult result;
   const RgbdSequenceReader seq(seq_dir, sequence_options);
@@ -828,7 +824,6 @@ RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir
   cx.segmentation_view = std::min<int>(options.segmentation_view, static_cast<int>(views.size()) - 1);
   cx.pose_view = std::min<int>(options.pose_view, static_cast<int>(views.size()) - 1);
 
-  StagedOutputDir out(out_dir);
   auto write = [&](const std::string& name, const ColorImage& img) {
     WriteColorPng(out.file(name), img);
     result.files.push_back(name);

@@ -101,11 +101,12 @@ struct RenderRunResult {
   double seconds = 0;              ///< wall time
 };
 
-/// Renders every figure of RUN/ (+ its sequence SEQ/) into out_dir (built in a staging folder,
-/// replaced atomically). Throws std::runtime_error naming the file on bad input: a missing or
+/// Renders every figure of RUN/ (+ its sequence SEQ/) into out_dir (core/output_dir.h: checked
+/// first, built in a staging folder, swapped in atomically; `force` replaces a non-cmx folder). Throws std::runtime_error naming the file on bad input: a missing or
 /// malformed RUN/ file, a SEQ/ of another sequence (frame count / timestamps differ from
 /// result.json), frames out of range.
 RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir, const std::string& out_dir,
-                          const RenderOptions& options = {}, const SequenceOpenOptions& sequence_options = {});
+                          const RenderOptions& options = {}, const SequenceOpenOptions& sequence_options = {},
+                          bool force = false);
 
 }  // namespace cmx

@@ -7,6 +7,7 @@
 
 #include "core/check.h"
 #include "core/fs.h"
+#include "core/json_read.h"
 
 namespace cmx {
 
@@ -317,10 +318,13 @@ std::vector<RobotSummary> ReadRobotJson(const std::string& path) {
   const OJson j = ReadJsonFile(path);
   std::vector<RobotSummary> out;
   try {
+    size_t k = 0;
     for (const OJson& e : j.at("interactions")) {
       RobotSummary s;
-      s.onset_frame = e.at("onset_frame").get<int>();
-      s.offset_frame = e.at("offset_frame").get<int>();
+      // Range-checked: get<int>() would silently truncate 4294967299 to 3.
+      const std::string where = "interactions[" + std::to_string(k++) + "]";
+      s.onset_frame = static_cast<int>(JsonInteger(e.at("onset_frame"), 0, kMaxFrameCount, path, where + ".onset_frame"));
+      s.offset_frame = static_cast<int>(JsonInteger(e.at("offset_frame"), 0, kMaxFrameCount, path, where + ".offset_frame"));
       const OJson& g = e.at("grasp");
       s.has_grasp = !g.is_null();
       if (s.has_grasp) {
