@@ -13,9 +13,14 @@ option(CMX_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" O
 option(CMX_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CMX_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 
-if(CMX_SANITIZE)
+option(CMX_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; instruments the whole build)" OFF)
+
+if(CMX_SANITIZE OR CMX_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(CMX_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # System packages only (Debian 12), no FetchContent.
@@ -56,6 +61,9 @@ if(CMX_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(CMX_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(CMX_BUILD_BENCH)
   find_package(benchmark REQUIRED)

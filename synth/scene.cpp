@@ -509,7 +509,7 @@ int SceneModel::FindPart(const std::string& n) const {
 
 // ---------------------------------------------------------------- BuildScene
 
-SceneModel BuildScene(const Json& scene, const std::string& source) {
+SceneModel BuildScene(const Json& scene, const std::string& source, bool fields_only) {
   const Stopwatch build_clock;
   Fields top(scene, "", source);
   Builder b;
@@ -650,6 +650,7 @@ SceneModel BuildScene(const Json& scene, const std::string& source) {
   const int fore_part = b.AddPart("forearm", "actor", "actor", std::move(fore), "skin", Isometry3d::Identity());
   const int hand_part = b.AddPart("hand", "actor", "actor", MakeHandMesh(), "skin", Isometry3d::Identity());
   top.Finish();
+  if (fields_only) return m;
 
   // ---- timeline
   const Isometry3d G0 = obj.T_world_hand_grasp;

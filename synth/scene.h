@@ -79,6 +79,8 @@ struct SceneModel {
 
 /// Validates a scene JSON (unknown fields, wrong types and impossible values throw
 /// std::invalid_argument naming `source` and the field) and builds meshes, poses and truth.
-SceneModel BuildScene(const Json& scene, const std::string& source);
+/// `fields_only` stops once every field is read and checked, before the timeline and the
+/// geometric checks (the fuzz target of the reader, tests/fuzz/fuzz_scene.cpp).
+SceneModel BuildScene(const Json& scene, const std::string& source, bool fields_only = false);
 
 }  // namespace cmx::synth

@@ -32,6 +32,17 @@ TEST(Npy, Uint8OneDimensionalShapeHasTrailingComma) {
   EXPECT_THROW(WriteNpyUint8(dir / "bad.npy", {1, 2}, {3}), std::invalid_argument);
 }
 
+// Found by fuzz_npy: an empty float32 array was copied from a null pointer (UBSan).
+TEST(Npy, EmptyArraysRoundTrip) {
+  testing::TempDir dir;
+  WriteNpyFloat32(dir / "a.npy", {}, {0, 3});
+  const NpyArray f = ReadNpy(dir / "a.npy");
+  EXPECT_EQ(f.shape, (std::vector<size_t>{0, 3}));
+  EXPECT_TRUE(f.f32.empty());
+  WriteNpyUint8(dir / "b.npy", {}, {0});
+  EXPECT_TRUE(ReadNpy(dir / "b.npy").u8.empty());
+}
+
 TEST(Ply, RoundTripWithLabelsAndPixels) {
   testing::TempDir dir;
   PointCloud c;

@@ -96,7 +96,7 @@ NpyArray ReadNpy(const std::string& path) {
     throw std::runtime_error(path + ": data size does not match the shape " + shape_text + " (truncated?)");
   if (elem == 4) {
     a.f32.resize(n);
-    std::memcpy(a.f32.data(), bytes.data() + 10 + len, n * 4);
+    if (n > 0) std::memcpy(a.f32.data(), bytes.data() + 10 + len, n * 4);  // an empty array's data() may be null
   } else {
     a.u8.assign(bytes.begin() + 10 + static_cast<long>(len), bytes.end());
   }
