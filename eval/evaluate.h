@@ -1,7 +1,7 @@
 #pragma once
 // Scoring of a run against the generator's ground truth (`cmx eval SEQ/ RUN/`): reads RUN/
 // (result.json, model.ply, trajectories.npy, labels.npy, contact_K.txt, object_K_poses.txt) and
-// SEQ/groundtruth/, and returns metrics.json exactly as DESIGN.md §4 plus added keys (see
+// SEQ/groundtruth/, and returns metrics.json (keys: docs/formats.md §5; definitions:
 // docs/eval.md). Never calls the pipeline.
 #include <string>
 
@@ -28,7 +28,7 @@ struct EvalOptions {
 };
 
 struct EvaluationResult {
-  Json metrics;  ///< RUN/metrics.json (DESIGN.md §4 keys, plus added keys)
+  Json metrics;  ///< RUN/metrics.json (keys: docs/formats.md §5)
   Json frames;   ///< RUN/metrics_frames.json: per-frame series for plots (pose error, EPE, contact distance)
 };
 

@@ -1,7 +1,6 @@
 #pragma once
-// The generator's ground truth SEQ/groundtruth/ (DESIGN.md §4, helper brief "Shared data
-// formats"), read only by eval, and the true trajectory of a model point derived from its
-// reference-frame pixel.
+// The generator's ground truth SEQ/groundtruth/ (docs/formats.md §3), read only by eval, and
+// the true trajectory of a model point derived from its reference-frame pixel.
 #include <Eigen/Geometry>
 #include <string>
 #include <vector>

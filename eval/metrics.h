@@ -1,5 +1,5 @@
 #pragma once
-// Metrics of DESIGN.md §5 as pure functions on plain values (no file I/O), so each one can be
+// Metrics of docs/eval.md as pure functions on plain values (no file I/O), so each one can be
 // tested on hand-made cases with known answers.
 #include <Eigen/Geometry>
 #include <cstdint>

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "core/fs.h"
+#include "core/json_read.h"
 #include "core/log.h"
 #include "eval/metrics.h"
 
@@ -254,7 +255,9 @@ Json SummarizeBenchRuns(const std::vector<std::pair<std::string, std::vector<std
           }
       if (r.contains("total_seconds") && r["total_seconds"].is_number()) t = r["total_seconds"].get<double>();
       total.push_back(t);
-      frames = r.contains("sequence") && r["sequence"].contains("frames") ? r["sequence"]["frames"].get<int>() : 0;
+      frames = r.contains("sequence")
+                   ? static_cast<int>(JsonIntegerOr(r["sequence"], "frames", 0, 0, kMaxFrameCount, d + "/result.json", "sequence"))
+                   : 0;
       if (t > 0 && frames > 0) fps.push_back(frames / t);
       if (r.contains("peak_rss_mb") && r["peak_rss_mb"].is_number()) rss.push_back(r["peak_rss_mb"].get<double>());
     }

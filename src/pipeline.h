@@ -1,8 +1,8 @@
 #pragma once
-// The whole chain of the paper, one function from an RGBD sequence to a result (DESIGN.md §3):
+// The whole chain of the paper, one function from an RGBD sequence to a result (docs/pipeline.md):
 // frame-0 model -> non-rigid tracking (dense trajectories) -> actor segmentation -> contact
 // detection -> contact-guided object segmentation and 6DOF motion per interaction.
-// Never reads ground truth. WriteRunFolder writes RUN/ (DESIGN.md §4 and the helper brief).
+// Never reads ground truth. WriteRunFolder writes RUN/ (docs/formats.md §4).
 #include <functional>
 #include <string>
 #include <utility>
@@ -119,8 +119,8 @@ struct PipelineHooks {
 PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options,
                            const PipelineHooks& hooks = {});
 
-/// result.json content (see the helper brief: parameters, seed, threads, version, commit,
-/// sequence, model_points, stage_seconds, interactions, plus actor / contact details).
+/// result.json content (docs/formats.md §4 "result.json": parameters, seed, threads, version,
+/// commit, sequence, model_points, stage_seconds, interactions, plus actor / contact details).
 Json RunResultJson(const PipelineResult& result, const PipelineOptions& options);
 
 /// Robot stage input of kept interaction k (0-based) of `result`: the object segment (model

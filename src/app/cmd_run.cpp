@@ -57,7 +57,8 @@ void AddRunCommand(CLI::App& app) {
     PipelineOptions defaults;
     OptionSet set;
     BindOptions(set, defaults);
-    sub->footer("Writes RUN/result.json, model.ply, trajectories.npy, labels.npy, contact_K.txt, object_K_poses.txt.\n\n"
+    sub->footer("Writes RUN/result.json, model.ply, trajectories.npy, labels.npy and, per interaction K, contact_K.txt,\n"
+                "object_K_poses.txt, object_K_cluster.npy and the robot files (docs/formats.md).\n\n"
                 "Options (--set stage.key=value, --config FILE.json):\n" + set.Describe());
   }
   sub->callback([args] {

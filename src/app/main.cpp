@@ -1,5 +1,5 @@
-// cmx: one binary, a table of subcommands (DESIGN.md §1). The command is thin: it parses,
-// calls the library, writes files. Errors print one clear line and exit non-zero.
+// cmx: one binary, a table of subcommands (README.md "The command"). The command is thin: it
+// parses, calls the library, writes files. Errors print one clear line and exit non-zero.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>

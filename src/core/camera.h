@@ -1,5 +1,5 @@
 #pragma once
-// Pinhole camera model of a registered RGBD sensor (DESIGN.md §4 camera.json).
+// Pinhole camera model of a registered RGBD sensor (camera.json: docs/formats.md §2).
 #include <Eigen/Core>
 #include <string>
 

@@ -1,5 +1,5 @@
 #pragma once
-// Parameters of a run: one options struct per stage, addressed as "stage.key" (DESIGN.md §4).
+// Parameters of a run: one options struct per stage, addressed as "stage.key" (docs/formats.md §7).
 //
 // Every options struct provides
 //   template <class F> void ForEachField(F&& f) { f("key", member, "doc with unit"); ... }

@@ -1,5 +1,5 @@
 #pragma once
-// RGBD sequences in the TUM RGB-D layout (DESIGN.md §4):
+// RGBD sequences in the TUM RGB-D layout (docs/formats.md §2):
 //   rgb/*.png (8-bit RGB), depth/*.png (16-bit, metres = value / depth_scale, 0 = missing),
 //   rgb.txt, depth.txt, associations.txt ("t_rgb rgb/x.png t_depth depth/x.png"), camera.json.
 // Frames are read lazily, one at a time: a long video never sits whole in memory.

@@ -101,7 +101,7 @@ int NeedInt(const Json& j, const char* key, const std::string& file, const std::
 
 std::string NeedFile(const std::string& dir, const std::string& name) {
   const std::string path = dir + "/" + name;
-  if (!PathExists(path)) throw std::runtime_error(path + ": missing (the run folder must hold it; see DESIGN.md §4)");
+  if (!PathExists(path)) throw std::runtime_error(path + ": missing (the run folder must hold it; see docs/formats.md, RUN/)");
   return path;
 }
 
