@@ -9,9 +9,10 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 BUILD="${BUILD_DIR:-$ROOT/build-fuzz}"
 FUZZ_SECONDS="${FUZZ_SECONDS:-60}"
 
-# The packages of the normal build (scripts/setup.sh lists them) plus clang and its runtimes.
+# The packages of the normal build (scripts/setup.sh installs them) plus clang, its sanitizer
+# and fuzzer runtimes and its OpenMP.
 missing=()
-for p in clang-14 libclang-rt-14-dev; do
+for p in clang-14 libclang-rt-14-dev libomp-14-dev; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 if ((${#missing[@]})); then
