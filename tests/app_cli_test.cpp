@@ -1,6 +1,8 @@
 // The cmx command as users run it: exit codes and messages.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -164,16 +166,47 @@ TEST_F(CliOutputs, SynthNeverReplacesItsSceneOrAForeignFolder) {
 }
 
 TEST_F(CliOutputs, AFailedWriteCommitsNothing) {
-  // Every file over 4 KiB fails to write (EFBIG; the signal is ignored, as on a full disk).
-  const std::string cmd = "trap '' XFSZ; ulimit -f 4; " + std::string(CMX_BINARY) + " synth " + std::string(CMX_SOURCE_DIR) +
+  // Every file over 1 KiB fails to write (EFBIG; the signal is ignored, as on a full disk). The
+  // PNGs come first without ground truth: 28db13e committed them cut at 1 KiB, with exit 0.
+  const std::string cmd = "trap '' XFSZ; ulimit -f 1; " + std::string(CMX_BINARY) + " synth " + std::string(CMX_SOURCE_DIR) +
                           "/scenes/drawer_open.json --out " + t_ / "seq_full" +
-                          " --threads 1 --set scene.image_scale=0.25 --set scene.frames=3";
+                          " --threads 1 --set scene.image_scale=0.25 --set scene.frames=3 --set synth.groundtruth=false";
   const Output o = RunShell("bash -c \"" + cmd + "\"");
   EXPECT_NE(o.code, 0) << o.text;
   EXPECT_NE(o.text.find("write failed"), std::string::npos) << o.text;
   EXPECT_FALSE(fs::exists(t_ / "seq_full"));
   for (const auto& e : fs::directory_iterator(t_.path()))
     EXPECT_EQ(e.path().filename().string().find("seq_full"), std::string::npos) << e.path();
+}
+
+TEST_F(CliOutputs, AnInterruptedSynthLeavesTheOlderSequence) {
+  // cmx synth into the existing sequence, interrupted once it has written frames.
+  const std::string cmd = "exec " + std::string(CMX_BINARY) + " synth " + std::string(CMX_SOURCE_DIR) +
+                          "/scenes/drawer_open.json --out " + seq_ + " --threads 1 --set scene.image_scale=0.5 2>" + t_ / "err.txt";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  const std::string staging = seq_ + ".tmp-" + std::to_string(pid);  // the re-executed cmx keeps the pid
+  bool started = false;
+  for (int i = 0; i < 1500 && !started; ++i) {
+    std::error_code ec;
+    started = fs::exists(staging + "/rgb", ec) && !fs::is_empty(staging + "/rgb", ec);
+    if (!started) ::usleep(20000);
+  }
+  ASSERT_TRUE(started) << "no frame written within 30 s";
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  std::ifstream in(t_ / "err.txt");
+  const std::string err((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(err.find("interrupted"), std::string::npos) << err;
+  EXPECT_NE(err.find("nothing written"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(staging));
+  ExpectSequenceIntact();
 }
 
 TEST_F(CliOutputs, ThreadCountsOutsideTheMachineAreRefused) {
