@@ -1050,7 +1050,7 @@ struct NonRigidIcp::Impl {
           const int i = agg_members[k];
           const Vector3d rt = r.segment<3>(6 * i + 3);
           // The lever from the state's floats, not from `lever`: 24 more bytes per point to read
-          // here made the CG slower (docs/nonrigid.md, 2026-12-13).
+          // here made the CG slower (reports/experiments/nonrigid.md, 2026-12-13).
           const Vector3d qv = state.points[i].cast<double>() - agg_centre[a];
           sum.head<3>() += r.segment<3>(6 * i) + qv.cross(rt);  // B^T r_t = q x r_t
           sum.tail<3>() += rt;
