@@ -20,8 +20,9 @@ for bin in "$build"/tests/fuzz/fuzz_*; do
   mkdir -p "$work/$t" "$work/$t-artifacts"
   seeds="$root/tests/fuzz/corpus/$t"
   log="$work/$t.log"
-  # -timeout: one input taking longer than 10 s is a hang; -rss_limit_mb: a memory bomb.
-  if ! (cd "$work" && "$bin" -max_total_time="$seconds" -print_final_stats=1 -timeout=10 -rss_limit_mb=3072 \
+  # -timeout: one input taking longer than 30 s is a hang (a slow OpenEXR header under the
+  # sanitizers takes 3 s on a quiet machine); -rss_limit_mb: a memory bomb.
+  if ! (cd "$work" && "$bin" -max_total_time="$seconds" -print_final_stats=1 -timeout=30 -rss_limit_mb=3072 \
           -artifact_prefix="$work/$t-artifacts/" "$work/$t" ${seeds:+$( [ -d "$seeds" ] && echo "$seeds")} >"$log" 2>&1); then
     failed=1
     mkdir -p "$root/fuzz-findings"

@@ -1,6 +1,10 @@
 // Every pipeline stage is bound under its name; bad values are rejected naming the key.
 #include <gtest/gtest.h>
 
+#include <set>
+#include <string>
+#include <vector>
+
 #include "pipeline.h"
 
 namespace cmx {
@@ -24,6 +28,38 @@ TEST(PipelineOptions, StagesAndKeys) {
   EXPECT_EQ(o.actor.seed_pixel, (std::vector<int>{10, 20}));
   EXPECT_EQ(o.run.seed, 7ul);
   set.Check();
+}
+
+// Every number option has a bounded range: an absurd value (a radius of 1e300 m would make an
+// all-pairs graph, 2^31 k-means restarts a hang, a weight of 1e300 an inf) is refused by Check(),
+// naming the key. Seeds and the frame range are any integer / checked against the sequence.
+TEST(PipelineOptions, EveryNumberOptionRefusesAbsurdValues) {
+  const std::set<std::string> unbounded = {"run.seed", "robot.seed", "run.first_frame", "run.end_frame"};
+  PipelineOptions defaults;
+  OptionSet all;
+  BindOptions(all, defaults);
+  int probed = 0;
+  const Json keys_of_stages = all.ToJson();
+  for (const auto& [stage, keys] : keys_of_stages.items())
+    for (const auto& [key, value] : keys.items()) {
+      const std::string name = stage + "." + key;
+      if (!value.is_number() || unbounded.count(name)) continue;
+      const bool integer = value.is_number_integer();
+      for (const char* v : integer ? std::vector<const char*>{"2147483647", "-2147483647"} : std::vector<const char*>{"1e300", "-1e300"}) {
+        PipelineOptions o;
+        OptionSet set;
+        BindOptions(set, o);
+        try {
+          set.Set(name + "=" + v);
+          set.Check();
+          ADD_FAILURE() << name << "=" << v << " accepted";
+        } catch (const std::invalid_argument& e) {
+          EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << name << ": " << e.what();
+        }
+      }
+      ++probed;
+    }
+  EXPECT_GT(probed, 100);
 }
 
 TEST(PipelineOptions, BadValuesNameTheKey) {

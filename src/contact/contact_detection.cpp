@@ -104,18 +104,19 @@ std::vector<int> ActorPointsAt(const PointTrajectories& traj, const std::vector<
 }  // namespace
 
 void ContactOptions::Check() const {
-  CheckPositive("enter_threshold", enter_threshold);
+  CheckPositiveUpTo("enter_threshold", enter_threshold, 1.0);
   if (!(exit_threshold >= enter_threshold))
     throw std::invalid_argument("exit_threshold must be >= enter_threshold (" + std::to_string(enter_threshold) +
                                 ", got " + std::to_string(exit_threshold) + ")");
-  CheckPositive("min_frames", min_frames);
-  CheckNonNegative("max_gap_frames", max_gap_frames);
-  CheckPositive("hold_margin", hold_margin);
-  CheckNonNegative("release_window_frames", release_window_frames);
+  CheckRange("min_frames", min_frames, 1, 1000000);
+  CheckRange("exit_threshold", exit_threshold, enter_threshold, 1.0);
+  CheckRange("max_gap_frames", max_gap_frames, 0, 1000000);
+  CheckPositiveUpTo("hold_margin", hold_margin, 1.0);
+  CheckRange("release_window_frames", release_window_frames, 0, 1000000);
   CheckOneOf("point", point, {"centroid", "closest_pair"});
-  CheckNonNegative("point_band", point_band);
-  CheckPositive("min_actor_component", min_actor_component);
-  CheckPositive("actor_proximity", actor_proximity);
+  CheckRange("point_band", point_band, 0.0, 1.0);
+  CheckRange("min_actor_component", min_actor_component, 1, 100000000);
+  CheckPositiveUpTo("actor_proximity", actor_proximity, 1.0);
 }
 
 std::vector<std::pair<int, int>> ContactIntervals(const std::vector<float>& distance, const ContactOptions& options) {

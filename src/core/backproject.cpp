@@ -18,7 +18,7 @@ void BackProjectOptions::Check() const {
   CheckRange("max_depth", max_depth, 0.0, 100.0);
   CheckOneOf("normals", normals, {"image", "knn"});
   CheckRange("normal_radius_px", normal_radius_px, 1, 20);
-  CheckPositive("max_depth_jump", max_depth_jump);
+  CheckPositiveUpTo("max_depth_jump", max_depth_jump, 10.0);
   CheckRange("knn", knn, 3, 200);
 }
 

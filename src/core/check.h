@@ -23,6 +23,14 @@ void CheckPositive(const char* key, T value) {
   }
 }
 template <class T>
+void CheckPositiveUpTo(const char* key, T value, T hi) {
+  if (!(value > T(0) && value <= hi)) {
+    std::ostringstream s;
+    s << key << " must be in (0, " << hi << "] (got " << value << ")";
+    throw std::invalid_argument(s.str());
+  }
+}
+template <class T>
 void CheckNonNegative(const char* key, T value) {
   if (!(value >= T(0))) {
     std::ostringstream s;

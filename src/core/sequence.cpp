@@ -134,7 +134,8 @@ void SequenceInputOptions::Check() const {
     throw std::invalid_argument("intrinsics must be fx,fy,cx,cy (4 numbers, got " + std::to_string(intrinsics.size()) + ")");
   if (intrinsics.size() == 4 && (!(intrinsics[0] > 0) || !(intrinsics[1] > 0)))
     throw std::invalid_argument("intrinsics fx and fy must be > 0");
-  if (!(depth_scale > 0)) throw std::invalid_argument("depth_scale must be > 0 (got " + std::to_string(depth_scale) + ")");
+  if (!(depth_scale > 0 && depth_scale <= 1e6))
+    throw std::invalid_argument("depth_scale must be in (0, 1e6] (got " + std::to_string(depth_scale) + ")");
 }
 
 SequenceOpenOptions SequenceInputOptions::ToOpenOptions() const {

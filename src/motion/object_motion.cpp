@@ -18,36 +18,36 @@
 namespace cmx {
 
 void ObjectMotionOptions::Check() const {
-  CheckPositive("neighbourhood_radius", neighbourhood_radius);
+  CheckPositiveUpTo("neighbourhood_radius", neighbourhood_radius, 10.0);
   CheckRange("max_cluster_points", max_cluster_points, 10, 20000);
-  CheckPositive("similarity_sigma", similarity_sigma);
-  CheckPositive("kmeans_restarts", kmeans_restarts);
+  CheckPositiveUpTo("similarity_sigma", similarity_sigma, 10.0);
+  CheckRange("kmeans_restarts", kmeans_restarts, 1, 1000);
   CheckRange("min_cluster_fraction", min_cluster_fraction, 0.0, 0.5);
   CheckRange("fragment_motion_ratio", fragment_motion_ratio, 0.0, 1.0);
   CheckRange("max_fragment_splits", max_fragment_splits, 0, 100);
-  CheckPositive("ransac_iterations", ransac_iterations);
-  CheckPositive("ransac_threshold", ransac_threshold);
-  CheckPositive("inlier_threshold", inlier_threshold);
+  CheckRange("ransac_iterations", ransac_iterations, 1, 1000000);
+  CheckPositiveUpTo("ransac_threshold", ransac_threshold, 1.0);
+  CheckPositiveUpTo("inlier_threshold", inlier_threshold, 1.0);
   CheckRange("min_inlier_fraction", min_inlier_fraction, 0.0, 1.0);
   CheckRange("closer_to_motion_ratio", closer_to_motion_ratio, 0.0, 1.0);
-  CheckNonNegative("min_motion", min_motion);
-  CheckNonNegative("evidence_frames", evidence_frames);
-  CheckPositive("evidence_threshold", evidence_threshold);
-  CheckPositive("evidence_min_votes", evidence_min_votes);
+  CheckRange("min_motion", min_motion, 0.0, 10.0);
+  CheckRange("evidence_frames", evidence_frames, 0, 1000000);
+  CheckPositiveUpTo("evidence_threshold", evidence_threshold, 10.0);
+  CheckRange("evidence_min_votes", evidence_min_votes, 1, 1000000);
   CheckRange("refine_max_points", refine_max_points, 10, 1000000);
-  CheckPositive("refine_iterations", refine_iterations);
-  CheckPositive("refine_max_distance", refine_max_distance);
+  CheckRange("refine_iterations", refine_iterations, 1, 1000);
+  CheckPositiveUpTo("refine_max_distance", refine_max_distance, 1.0);
   CheckRange("refine_min_pairs", refine_min_pairs, 0.0, 1.0);
-  CheckPositive("refine_max_correction", refine_max_correction);
+  CheckPositiveUpTo("refine_max_correction", refine_max_correction, 1.0);
   CheckRange("refine_min_constraint", refine_min_constraint, 0.0, 1.0);
-  CheckPositive("track_grow_spacing", track_grow_spacing);
-  CheckNonNegative("track_grow_distance", track_grow_distance);
-  CheckNonNegative("track_clear_distance", track_clear_distance);
+  CheckPositiveUpTo("track_grow_spacing", track_grow_spacing, 1.0);
+  CheckRange("track_grow_distance", track_grow_distance, 0.0, 1.0);
+  CheckRange("track_clear_distance", track_clear_distance, 0.0, 1.0);
   CheckRange("track_min_constraint", track_min_constraint, 0.0, 1.0);
   CheckRange("track_min_pairs", track_min_pairs, 6, 100000000);
   CheckRange("track_max_points", track_max_points, 10, 100000000);
   CheckRange("refine_max_color_difference", refine_max_color_difference, 0.0, 2.0);
-  CheckPositive("extend_min_speed", extend_min_speed);
+  CheckPositiveUpTo("extend_min_speed", extend_min_speed, 100.0);
 }
 
 namespace {

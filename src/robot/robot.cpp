@@ -15,34 +15,34 @@ using OJson = nlohmann::ordered_json;
 
 void RobotOptions::Check() const {
   CheckOneOf("robot.handle_rule", handle_rule, {"auto", "plane", "near_contact"});
-  CheckPositive("robot.plane_distance_threshold", plane_distance_threshold);
+  CheckPositiveUpTo("robot.plane_distance_threshold", plane_distance_threshold, 1.0);
   CheckRange("robot.plane_iterations", plane_iterations, 1, 1000000);
   CheckRange("robot.plane_max_points", plane_max_points, 100, 100000000);
   CheckRange("robot.planar_min_inlier_fraction", planar_min_inlier_fraction, 0.0, 1.0);
-  CheckPositive("robot.off_plane_min_distance", off_plane_min_distance);
+  CheckPositiveUpTo("robot.off_plane_min_distance", off_plane_min_distance, 10.0);
   CheckRange("robot.off_plane_max_distance", off_plane_max_distance, off_plane_min_distance, 10.0);
-  CheckPositive("robot.cluster_tolerance", cluster_tolerance);
+  CheckPositiveUpTo("robot.cluster_tolerance", cluster_tolerance, 1.0);
   CheckRange("robot.min_handle_points", min_handle_points, 3, 1000000);
-  CheckPositive("robot.contact_radius", contact_radius);
-  CheckPositive("robot.near_contact_radius", near_contact_radius);
-  CheckPositive("robot.cylinder_distance_threshold", cylinder_distance_threshold);
+  CheckPositiveUpTo("robot.contact_radius", contact_radius, 10.0);
+  CheckPositiveUpTo("robot.near_contact_radius", near_contact_radius, 10.0);
+  CheckPositiveUpTo("robot.cylinder_distance_threshold", cylinder_distance_threshold, 1.0);
   CheckRange("robot.noise_factor", noise_factor, 0.0, 100.0);
   CheckRange("robot.cylinder_normal_weight", cylinder_normal_weight, 0.0, 1.0);
   CheckRange("robot.cylinder_iterations", cylinder_iterations, 1, 1000000);
-  CheckPositive("robot.cylinder_min_radius", cylinder_min_radius);
+  CheckPositiveUpTo("robot.cylinder_min_radius", cylinder_min_radius, 10.0);
   CheckRange("robot.cylinder_max_radius", cylinder_max_radius, cylinder_min_radius, 10.0);
   CheckRange("robot.cylinder_min_inlier_fraction", cylinder_min_inlier_fraction, 0.0, 1.0);
   CheckRange("robot.length_percentile", length_percentile, 0.0, 49.0);
   CheckRange("robot.min_frames", min_frames, 3, 1000000);
   CheckRange("robot.trim_frames", trim_frames, 0, 1000000);
   CheckRange("robot.outlier_sigma", outlier_sigma, 1.0, 100.0);
-  CheckPositive("robot.position_tolerance", position_tolerance);
-  CheckPositive("robot.rotation_tolerance_deg", rotation_tolerance_deg);
+  CheckPositiveUpTo("robot.position_tolerance", position_tolerance, 10.0);
+  CheckPositiveUpTo("robot.rotation_tolerance_deg", rotation_tolerance_deg, 180.0);
   CheckRange("robot.prismatic_max_rotation_deg", prismatic_max_rotation_deg, 0.0, 180.0);
-  CheckNonNegative("robot.min_motion", min_motion);
+  CheckRange("robot.min_motion", min_motion, 0.0, 10.0);
   CheckRange("robot.range_smoothing", range_smoothing, 1, 1001);
-  CheckNonNegative("robot.approach_distance", approach_distance);
-  CheckPositive("robot.dense_radius", dense_radius);
+  CheckRange("robot.approach_distance", approach_distance, 0.0, 10.0);
+  CheckPositiveUpTo("robot.dense_radius", dense_radius, 1.0);
 }
 
 namespace {

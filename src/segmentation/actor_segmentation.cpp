@@ -15,18 +15,18 @@
 namespace cmx {
 
 void ActorSegmentationOptions::Check() const {
-  CheckPositive("proximity_threshold", proximity_threshold);
-  CheckNonNegative("min_component_points", min_component_points);
+  CheckPositiveUpTo("proximity_threshold", proximity_threshold, 1.0);
+  CheckRange("min_component_points", min_component_points, 0, 100000000);
   CheckOneOf("rule", rule, {"auto", "motion", "skin"});
   if (!seed_pixel.empty() && seed_pixel.size() != 2)
     throw std::invalid_argument("seed_pixel must be empty or two integers u,v (got " +
                                 std::to_string(seed_pixel.size()) + " values)");
-  CheckNonNegative("seed_max_pixel_distance", seed_max_pixel_distance);
-  CheckPositive("motion_threshold", motion_threshold);
+  CheckRange("seed_max_pixel_distance", seed_max_pixel_distance, 0.0, 100000.0);
+  CheckPositiveUpTo("motion_threshold", motion_threshold, 10.0);
   CheckRange("motion_window_frames", motion_window_frames, 0, 1000);
   CheckRange("min_skin_fraction", min_skin_fraction, 0.0, 1.0);
   CheckRange("merge_frames", merge_frames, -1, 1000);
-  CheckNonNegative("merge_radius", merge_radius);
+  CheckRange("merge_radius", merge_radius, 0.0, 10.0);
 }
 
 namespace {
