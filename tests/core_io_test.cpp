@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "core/fs.h"
+#include "core/image_io.h"
 #include "core/npy.h"
 #include "core/ply.h"
 #include "core/trajectory_io.h"
@@ -41,6 +42,24 @@ TEST(Npy, EmptyArraysRoundTrip) {
   EXPECT_TRUE(f.f32.empty());
   WriteNpyUint8(dir / "b.npy", {}, {0});
   EXPECT_TRUE(ReadNpy(dir / "b.npy").u8.empty());
+}
+
+// Found by fuzz_image: a 2 KB EXR whose attribute claims 1.6 GB made OpenEXR allocate it.
+TEST(Exr, AttributeSizesMustFitInTheFile) {
+  testing::TempDir dir;
+  DepthImage d(4, 3);
+  for (size_t i = 0; i < d.data.size(); ++i) d.data[i] = 0.5f + static_cast<float>(i);
+  WriteFloatExr(dir / "ok.exr", d);
+  EXPECT_EQ(ReadFloatExr(dir / "ok.exr").data, d.data);
+  std::string bomb("\x76\x2f\x31\x01\x02\x00\x00\x00", 8);
+  bomb += std::string("capDate\0string\0", 15) + std::string("\xff\xff\xff\x7f", 4) + "2000" + std::string(1, '\0');
+  WriteTextFile(dir / "bomb.exr", bomb);
+  try {
+    ReadFloatExr(dir / "bomb.exr");
+    ADD_FAILURE() << "accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("attribute capDate claims 2147483647 bytes"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Ply, RoundTripWithLabelsAndPixels) {

@@ -47,9 +47,50 @@ void CheckPngChunks(const std::string& path) {
   }
 }
 
+// Walks the attributes of an OpenEXR header (name, type, int32 size, value) without decoding.
+// OpenEXR allocates each attribute's stated size before reading it, so a 2 KB file claiming a
+// 1.6 GB attribute would allocate that much; every size must fit in the file. Files that do not
+// start with the EXR magic number are left to OpenImageIO.
+void CheckExrHeader(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[8];
+  if (!in.read(reinterpret_cast<char*>(b), 8) || std::memcmp(b, "\x76\x2f\x31\x01", 4) != 0) return;
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return;
+  const bool multipart = (b[5] & 0x10) != 0;  // version flag bit 12
+  // A null-terminated name of at most 255 characters; "" ends a header.
+  auto word = [&](const char* what) {
+    std::string w;
+    for (char c; w.size() < 256;) {
+      if (!in.get(c)) Fail(path, "corrupt or truncated EXR header (in an attribute " + std::string(what) + ")");
+      if (c == '\0') return w;
+      w += c;
+    }
+    Fail(path, "corrupt EXR header: an attribute " + std::string(what) + " longer than 255 characters");
+  };
+  for (int header = 0;; ++header) {
+    bool empty = true;
+    for (std::string name; !(name = word("name")).empty();) {
+      empty = false;
+      const std::string type = word("type");
+      unsigned char n[4];
+      if (!in.read(reinterpret_cast<char*>(n), 4)) Fail(path, "corrupt or truncated EXR header (attribute " + name + ")");
+      const int32_t bytes = static_cast<int32_t>(uint32_t{n[0]} | (uint32_t{n[1]} << 8) | (uint32_t{n[2]} << 16) | (uint32_t{n[3]} << 24));
+      const uintmax_t at = static_cast<uintmax_t>(in.tellg());
+      if (bytes < 0 || at + static_cast<uintmax_t>(bytes) > size)
+        Fail(path, "corrupt EXR header: attribute " + name + " claims " + std::to_string(bytes) + " bytes, the file has " +
+                       std::to_string(size));
+      in.seekg(bytes, std::ios::cur);
+    }
+    if (!multipart || (empty && header > 0)) return;
+  }
+}
+
 std::unique_ptr<ImageInput> Open(const std::string& path, const ExpectedSize& expected) {
   RequireRegularFile(path);  // a FIFO would block the decoder forever
   CheckPngChunks(path);
+  CheckExrHeader(path);
   auto in = ImageInput::open(path);  // reads the header only
   if (!in) Fail(path, "cannot read image (corrupt or not an image): " + OIIO::geterror());
   const ImageSpec& spec = in->spec();
