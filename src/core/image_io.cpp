@@ -113,8 +113,12 @@ Image<T, C> ReadPixels(ImageInput& in, const std::string& path, TypeDesc type, i
   const ImageSpec& spec = in.spec();
   Image<T, C> image(spec.width, spec.height);
   std::vector<T> buffer(static_cast<size_t>(spec.width) * spec.height * channels_in_file);
-  if (!in.read_image(0, 0, 0, channels_in_file, type, buffer.data()))
-    Fail(path, "corrupt or truncated image data: " + in.geterror());
+  // Stored as requested (cmx's own files): the native scanlines straight into the buffer.
+  // read_image would convert through a 64 MiB chunk per call, whatever the image's size.
+  const bool native = spec.format == type && spec.channelformats.empty() && !spec.tile_width;
+  const bool ok = native ? in.read_native_scanlines(0, 0, 0, spec.height, 0, 0, channels_in_file, buffer.data())
+                         : in.read_image(0, 0, 0, channels_in_file, type, buffer.data());
+  if (!ok) Fail(path, "corrupt or truncated image data: " + in.geterror());
   for (size_t p = 0, n = static_cast<size_t>(spec.width) * spec.height; p < n; ++p)
     for (int c = 0; c < C; ++c) image.data[p * C + c] = buffer[p * channels_in_file + c];
   return image;
