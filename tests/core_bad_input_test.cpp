@@ -25,6 +25,7 @@
 #include "eval/evaluate.h"
 #include "eval/ground_truth.h"
 #include "robot/robot.h"
+#include "support/small_camera.h"
 #include "support/temp_dir.h"
 #ifdef CMX_TEST_RENDER
 #include "render/figures.h"
@@ -118,15 +119,7 @@ std::string PngHeader(uint32_t width, uint32_t height, int bit_depth, int color_
   return std::string("\x89PNG\r\n\x1a\n", 8) + Chunk("IHDR", ihdr) + Chunk("IDAT", std::string(11, '\0')) + Chunk("IEND", "");
 }
 
-Camera SmallCamera() {
-  Camera c;
-  c.width = 32;
-  c.height = 24;
-  c.fx = c.fy = 30;
-  c.cx = 15.5;
-  c.cy = 11.5;
-  return c;
-}
+using testing::SmallCamera;
 
 // A two-frame 32x24 TUM sequence written file by file (rgb/, depth/, the lists, camera.json).
 std::string WriteSequence(const TempDir& dir, bool associations = true) {

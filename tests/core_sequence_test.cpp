@@ -9,6 +9,7 @@
 #include "core/image_io.h"
 #include "core/sequence.h"
 #include "support/real_data.h"
+#include "support/small_camera.h"
 #include "support/temp_dir.h"
 
 namespace cmx {
@@ -16,15 +17,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-Camera SmallCamera() {
-  Camera c;
-  c.width = 32;
-  c.height = 24;
-  c.fx = c.fy = 30;
-  c.cx = 15.5;
-  c.cy = 11.5;
-  return c;
-}
+using testing::SmallCamera;
 
 RgbdFrame MakeFrame(const Camera& c, int index) {
   RgbdFrame f;
