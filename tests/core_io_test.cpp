@@ -44,7 +44,8 @@ TEST(Npy, EmptyArraysRoundTrip) {
   EXPECT_TRUE(ReadNpy(dir / "b.npy").u8.empty());
 }
 
-// Found by fuzz_image: a 2 KB EXR whose attribute claims 1.6 GB made OpenEXR allocate it.
+// Found by fuzz_image: a 2 KB EXR whose attribute claims 1.6 GB made OpenEXR allocate it, and
+// a 260-byte one whose data window is 16777216 pixels wide sized its line buffers.
 TEST(Exr, AttributeSizesMustFitInTheFile) {
   testing::TempDir dir;
   DepthImage d(4, 3);
@@ -59,6 +60,17 @@ TEST(Exr, AttributeSizesMustFitInTheFile) {
     ADD_FAILURE() << "accepted";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("attribute capDate claims 2147483647 bytes"), std::string::npos) << e.what();
+  }
+  // A data window of 16777216 x 1 pixels: OpenEXR would size its line buffers from it.
+  std::string wide("\x76\x2f\x31\x01\x02\x00\x00\x00", 8);
+  wide += std::string("dataWindow\0box2i\0", 17) + std::string("\x10\x00\x00\x00", 4) +
+          std::string("\x00\x00\x00\xff\x00\x00\x00\x00\xff\xff\xff\xff\x00\x00\x00\x00", 16) + std::string(1, '\0');
+  WriteTextFile(dir / "wide.exr", wide);
+  try {
+    ReadFloatExr(dir / "wide.exr");
+    ADD_FAILURE() << "accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("EXR header claims 16777216x1 pixels"), std::string::npos) << e.what();
   }
 }
 

@@ -81,6 +81,21 @@ void CheckExrHeader(const std::string& path) {
       if (bytes < 0 || at + static_cast<uintmax_t>(bytes) > size)
         Fail(path, "corrupt EXR header: attribute " + name + " claims " + std::to_string(bytes) + " bytes, the file has " +
                        std::to_string(size));
+      if (name == "dataWindow" && type == "box2i" && bytes == 16) {
+        // OpenEXR allocates its line buffers from the data window when it opens the file.
+        unsigned char w[16];
+        if (!in.read(reinterpret_cast<char*>(w), 16)) Fail(path, "corrupt or truncated EXR header (dataWindow)");
+        auto i32 = [&](int k) {
+          return static_cast<int64_t>(static_cast<int32_t>(uint32_t{w[k]} | (uint32_t{w[k + 1]} << 8) |
+                                                           (uint32_t{w[k + 2]} << 16) | (uint32_t{w[k + 3]} << 24)));
+        };
+        const int64_t width = i32(8) - i32(0) + 1, height = i32(12) - i32(4) + 1;
+        if (width <= 0 || height <= 0 || width > kMaxImageSide || height > kMaxImageSide || width * height > kMaxImagePixels)
+          Fail(path, "EXR header claims " + std::to_string(width) + "x" + std::to_string(height) +
+                         " pixels, more than cmx reads (at most " + std::to_string(kMaxImageSide) + " per side and " +
+                         std::to_string(kMaxImagePixels) + " pixels): corrupt or not a depth image");
+        continue;
+      }
       in.seekg(bytes, std::ios::cur);
     }
     if (!multipart || (empty && header > 0)) return;
