@@ -142,7 +142,7 @@ TEST_F(CliOutputs, ExistingFilesAndForeignFoldersAreKept) {
   ASSERT_EQ(RunCmx("synth " + std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json --out " + t_ / "other/seq2" +
                    " --threads 1 --set scene.image_scale=0.125 --set scene.frames=3").code, 0);
   ExpectRefused(RunCmx("run " + seq_ + " --out " + t_ / "other/seq2"), "holds a cmx sequence output");
-  EXPECT_EQ(std::ifstream(t_ / "file").rdbuf() ? fs::file_size(t_ / "file") : 0u, 6u);
+  EXPECT_EQ(fs::file_size(t_ / "file"), 6u);  // "a file", untouched
   EXPECT_TRUE(fs::exists(t_ / "foreign/notes.txt"));
   EXPECT_TRUE(fs::exists(t_ / "other/seq2/associations.txt"));
 }
