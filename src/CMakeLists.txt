@@ -18,6 +18,13 @@ set(CMX_CORE_SOURCES
 set(CMX_REGISTRATION_SOURCES
   registration/rigid_estimation.cpp
   registration/kdtree.cpp
+  registration/warp.cpp
+  registration/stiffness_graph.cpp
+  registration/cloud_check.cpp
+  registration/correspondence.cpp
+  registration/normal_equations.cpp
+  registration/two_level_preconditioner.cpp
+  registration/nonrigid_options.cpp
   registration/nonrigid_icp.cpp
   registration/rigid_icp.cpp
   registration/tracker.cpp

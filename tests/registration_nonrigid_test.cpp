@@ -9,6 +9,7 @@
 #include <random>
 
 #include "core/options.h"
+#include "registration/correspondence.h"
 #include "registration/nonrigid_icp.h"
 #include "registration/rigid_icp.h"
 #include "tests/registration_test_scene.h"

@@ -11,7 +11,7 @@
 #include "core/log.h"
 #include "motion/object_motion.h"
 #include "registration/kdtree.h"
-#include "registration/nonrigid_icp.h"
+#include "registration/correspondence.h"
 #include "registration/rigid_icp.h"
 
 namespace cmx {

@@ -1,192 +1,27 @@
 #pragma once
-// Non-rigid ICP of the paper (§3.2): a warp field of one 6DOF rigid transform per model point,
+// Non-rigid ICP of the paper (§3.2): a warp field of one 6DOF rigid transform per model point
+// (registration/warp.h), minimizing
 //   E(T) = sum_corr (n_y^T (T_i(x_i) - y))^2 + w_point sum_corr |T_i(x_i) - y|^2
-//        + w_stiff sum_i sum_{j in N(i)} w_ij psi_delta(T_i - T_j),
-// w_ij = exp(-|x_i - x_j|^2 / (2 sigma_reg^2)) on a fixed kNN graph of the frame-0 model,
-// psi_delta = sum of the Huber losses of the 6 components of the difference.
-//
-// Parameterization (about the point itself): T_i = (alpha, beta, gamma, d) acts as
-//   T_i(p) = R(alpha, beta, gamma) (p - x_i) + x_i + d,   R = Rz(gamma) Ry(beta) Rx(alpha),
-// so d is the point's own displacement. The difference T_i - T_j compares the two 6D vectors
-// about the same point, the pair's midpoint m = (x_i + x_j) / 2:
-//   T_i - T_j = (angles_i - angles_j,  T_i(m) - T_j(m))
-//             = (angles_i - angles_j,  d_i - d_j + (R_i - I) h + (R_j - I) h),  h = (x_j - x_i) / 2.
-// It is zero for any rigid motion, independent of where the world origin is, and a hinge
-// between two rigid parts costs only the rotation difference (see docs/nonrigid.md for why the
-// world-origin form fails on textureless articulated scenes).
-//
-// Minimized by Gauss-Newton (Huber by IRLS) with the normal equations solved by conjugate
-// gradient, preconditioned by 6x6 block-Jacobi plus a coarse level of rigid aggregates.
+//        + w_stiff sum_i sum_{j in N(i)} w_ij psi_delta(T_i - T_j)
+// on a fixed kNN graph of the frame-0 model (registration/stiffness_graph.h), psi_delta the sum
+// of the Huber losses of the 6 components of the difference about the pair's midpoint.
+// Each correspondence update (registration/correspondence.h) is followed by Levenberg-Marquardt
+// steps on the Gauss-Newton normal equations (registration/normal_equations.h), solved by
+// conjugate gradient (registration/pcg.h) with a two-level preconditioner
+// (registration/two_level_preconditioner.h). docs/nonrigid.md says why each piece is what it is.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
 #include <memory>
-#include <string>
 #include <vector>
 
 #include "core/camera.h"
 #include "core/point_cloud.h"
+#include "registration/nonrigid_options.h"
+#include "registration/stiffness_graph.h"
+#include "registration/warp.h"
 
 namespace cmx {
-
-using Vector6d = Eigen::Matrix<double, 6, 1>;
-
-struct NonRigidIcpOptions {
-  // The paper's energy.
-  double point_to_point_weight = 0.1;  ///< w_point: weight of the point-to-point term
-  double stiffness_weight = 200.0;     ///< w_stiff: weight of the stiffness term
-  double huber_delta = 1e-4;           ///< delta of the Huber loss on parameter differences [rad | m]
-  // Stiffness graph: fixed, built once on the frame-0 model.
-  int neighbours = 6;              ///< k of the kNN graph on the model
-  double sigma_reg = 0.02;         ///< radial extent of the stiffness weights w_ij [m]
-  double neighbour_radius = 0.06;  ///< graph edges longer than this are dropped [m]
-  /// Graph edges across a concave crease sharper than this are dropped (0 = keep all) [deg].
-  /// Where one object rests on another (a pitcher on a table) the surfaces meet in a concave
-  /// crease; an object's own edges are mostly convex (n_j - n_i).(x_j - x_i) > 0.
-  double concave_crease_deg = 30;
-  // Correspondences: each warped model point -> the closest of its nearest frame points that
-  // passes the distance, normal and colour tests (and the visibility test with a camera).
-  double max_distance = 0.03;         ///< reject pairs farther apart than this [m]
-  double max_normal_angle_deg = 60;   ///< reject pairs whose normals differ by more [deg]
-  double max_color_difference = 0.05; ///< reject pairs whose colours differ by more (Euclidean, in color_space); >= 1.8 = off
-  /// "rgb": RGB in [0, 1]; "chromaticity": rgb / (r + g + b), blind to shading (a door turning
-  /// away from the light darkens by 0.2-0.3 in RGB but keeps its chromaticity).
-  std::string color_space = "chromaticity";
-  /// Also reject pairs whose brightness (r + g + b) differs by more than this factor (0 = off):
-  /// chromaticity alone cannot tell a dark stripe from a light one of the same hue, along which
-  /// a sleeve or a wood grain would slide unobserved.
-  double max_intensity_ratio = 0;
-  /// Nearest neighbours examined per model point when the nearest fails the normal or colour
-  /// test: the closest that passes is its pair, not nothing (drawer at 320x240: object EPE
-  /// 4.3 -> 0.7 mm). 1 = the nearest or nothing.
-  int correspondence_candidates = 8;
-  /// Visibility (needs SetCamera): a warped model point whose pixel shows a frame surface more
-  /// than this much closer is occluded (the hand in front of the handle) and gets no pair, as
-  /// does a point outside the image; 0 = off [m].
-  double occlusion_margin = 0.02;
-  /// Projective search (needs SetCamera and frame pixels): a warped model point looks for its
-  /// pair only among the frame points within this many grid cells of its pixel (the closest
-  /// compatible one within max_distance pairs), instead of a kd-tree on the frame; 0 = kd-tree.
-  int projective_search_radius = 0;
-  // Solver.
-  int max_icp_iterations = 5;        ///< correspondence updates per frame
-  int gauss_newton_iterations = 1;   ///< Gauss-Newton steps per correspondence update
-  int max_cg_iterations = 10;        ///< conjugate-gradient iterations per Gauss-Newton step
-  double cg_tolerance = 1e-3;        ///< CG stops at this residual relative to the right-hand side
-  double convergence_threshold = 1e-4;  ///< stop when no point moves more than this in a step [m]
-  /// Also stop when a step changes E by less than this fraction of E (0 = off). On noisy depth
-  /// some point always moves more than convergence_threshold (its pair flips between noisy
-  /// neighbours), so that test alone never holds; the energy says when the rest is noise.
-  double convergence_energy_ratio = 1e-3;
-  /// Trust region per point: a step that turns a point by more than this is scaled down to it
-  /// (0 = off) [deg]. The Gauss-Newton matrix is linearized at zero angle; points that only a
-  /// few graph edges constrain (no pair, at a silhouette) took 30-330 deg steps there, which
-  /// raised E and got the whole step undone.
-  double max_step_rotation_deg = 5;
-  /// Catch-up: once max_icp_iterations updates are spent, up to this many more while the last
-  /// step displaced at least catch_up_fraction of the points by more than catch_up_step (0 =
-  /// off). Noise-free, the creep of textureless surfaces that more updates cause everywhere
-  /// moves points by far less, so it rarely triggers; with kinect noise it tracks hands the
-  /// cap loses, but moves the pipeline's cells both ways (docs/nonrigid.md): off by default.
-  int catch_up_icp_iterations = 0;
-  double catch_up_step = 0.002;     ///< [m]
-  double catch_up_fraction = 0.005; ///< of the model's points
-  double damping = 1e-6;             ///< added to the diagonal of the normal equations (keeps them definite)
-  /// Levenberg-Marquardt: lambda * I is added to the Gauss-Newton matrix; a step that raises E
-  /// is undone and lambda multiplied by 5, an accepted one divides lambda by 3.
-  double lm_lambda = 1e-4;
-  /// Two-level preconditioner: block-Jacobi plus an exact solve on aggregates of about this many
-  /// graph-connected points (one shared 6D increment each); 0 = block-Jacobi only.
-  int coarse_cluster_size = 64;
-  bool warm_start = false;           ///< tracking: start each frame from the previous frame's motion
-  /// Tracking: once the motions tracked so far move an edge's midpoint apart by more than this,
-  /// the edge leaves the stiffness graph for the rest of the sequence (NonRigidIcp::TearEdges);
-  /// 0 = off: the paper's fixed graph [m].
-  double tear_distance = 0.005;
-  /// Tracking: before each frame, each proximity component of the frame-0 model (edges shorter
-  /// than rigid_start_proximity) but the largest, of at least rigid_start_min_points points, is
-  /// registered to the frame by rigid ICP from its previous state; the non-rigid ICP starts its
-  /// points from that motion where it lowers the component's truncated point-to-point residual
-  /// by at least the fraction rigid_start_gain. What it is for: a hand that moves more per frame
-  /// than the non-rigid ICP's updates follow (docs/nonrigid.md). Off by default.
-  bool rigid_start = false;
-  double rigid_start_proximity = 0.03;  ///< [m]
-  int rigid_start_min_points = 50;
-  int rigid_start_iterations = 10;      ///< rigid ICP iterations per component and frame
-  double rigid_start_gain = 0.2;
-  /// Only components farther than this from every other model point in their state: free of
-  /// contact, where a rigid fit cannot lock onto another surface (0 = always) [m].
-  double rigid_start_clearance = 0.05;
-
-  template <class F>
-  void ForEachField(F&& f) {
-    f("point_to_point_weight", point_to_point_weight, "w_point, point-to-point weight (paper 0.1)");
-    f("stiffness_weight", stiffness_weight, "w_stiff, stiffness weight (paper 200)");
-    f("huber_delta", huber_delta, "Huber delta of the stiffness term [rad | m] (paper 1e-4)");
-    f("neighbours", neighbours, "k of the fixed kNN stiffness graph on the frame-0 model");
-    f("sigma_reg", sigma_reg, "stiffness weight radius sigma_reg [m]");
-    f("neighbour_radius", neighbour_radius, "drop graph edges longer than this [m]");
-    f("concave_crease_deg", concave_crease_deg, "drop graph edges across concave creases sharper than this (0 = off) [deg]");
-    f("max_distance", max_distance, "correspondence rejection distance [m]");
-    f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
-    f("max_color_difference", max_color_difference, "correspondence rejection colour distance in color_space (>= 1.8 off)");
-    f("color_space", color_space, "colour compared by the rejection: rgb | chromaticity");
-    f("max_intensity_ratio", max_intensity_ratio, "reject pairs whose brightness differs by more than this factor (0 = off)");
-    f("correspondence_candidates", correspondence_candidates, "nearest frame points examined per model point; the closest compatible one pairs");
-    f("occlusion_margin", occlusion_margin, "a model point is occluded when the frame is this much closer at its pixel (0 = off) [m]");
-    f("projective_search_radius", projective_search_radius, "with a camera: search pairs within this many pixel-grid cells of the projection instead of a kd-tree (0 = kd-tree)");
-    f("max_icp_iterations", max_icp_iterations, "correspondence updates per frame");
-    f("gauss_newton_iterations", gauss_newton_iterations, "Gauss-Newton steps per correspondence update");
-    f("max_cg_iterations", max_cg_iterations, "conjugate-gradient iterations per Gauss-Newton step");
-    f("cg_tolerance", cg_tolerance, "CG relative residual at which it stops");
-    f("convergence_threshold", convergence_threshold, "stop when no point moves more than this in a step [m]");
-    f("convergence_energy_ratio", convergence_energy_ratio, "also stop when a step changes E by less than this fraction of E (0 = off)");
-    f("max_step_rotation_deg", max_step_rotation_deg, "per point, a step turning it by more is scaled down to this (0 = off) [deg]");
-    f("catch_up_icp_iterations", catch_up_icp_iterations, "more correspondence updates past the cap while points still catch up (0 = off)");
-    f("catch_up_step", catch_up_step, "catch-up: a point displaced by more than this in a step is still catching up [m]");
-    f("catch_up_fraction", catch_up_fraction, "catch-up: go on while at least this fraction of the points is catching up");
-    f("damping", damping, "diagonal added to the normal equations");
-    f("lm_lambda", lm_lambda, "initial Levenberg-Marquardt damping added to the diagonal (0 = plain Gauss-Newton until a step fails)");
-    f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");
-    f("warm_start", warm_start, "start each frame from the previous frame's motion");
-    f("tear_distance", tear_distance, "tracking: a graph edge whose ends' tracked motions differ by more is removed for good (0 = off) [m]");
-    f("rigid_start", rigid_start, "tracking: start each proximity component but the largest from its rigid ICP motion where that lowers its residual");
-    f("rigid_start_proximity", rigid_start_proximity, "rigid start: components of the frame-0 model by edges shorter than this [m]");
-    f("rigid_start_min_points", rigid_start_min_points, "rigid start: smallest component registered");
-    f("rigid_start_iterations", rigid_start_iterations, "rigid start: rigid ICP iterations per component and frame");
-    f("rigid_start_gain", rigid_start_gain, "rigid start: kept when it lowers the component's truncated residual by at least this fraction");
-    f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
-  }
-  void Check() const;
-};
-
-/// The fixed neighbourhood graph of the stiffness term, as undirected edges: the paper's double
-/// sum over i and j in N(i) counts a pair twice when each is among the other's neighbours, so
-/// an edge's weight is (1 or 2) * w_ij.
-struct StiffnessGraph {
-  int points = 0;
-  std::vector<int> edge_i, edge_j;  ///< endpoints, edge_i < edge_j
-  std::vector<double> weight;       ///< multiplicity * w_ij
-  std::vector<int> offsets;         ///< CSR per point: adjacency of point p is [offsets[p], offsets[p+1])
-  std::vector<int> adjacent;        ///< neighbouring point
-  std::vector<int> adjacent_edge;   ///< edge index
-  size_t edges() const { return edge_i.size(); }
-};
-
-/// kNN graph (k = options.neighbours, edges up to options.neighbour_radius) on the points;
-/// with normals (one per point), edges across concave creases beyond options.concave_crease_deg
-/// are dropped.
-StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options,
-                                   const std::vector<Eigen::Vector3f>* normals = nullptr);
-
-/// Rotation of the Euler angles (alpha, beta, gamma): R = Rz(gamma) Ry(beta) Rx(alpha).
-Eigen::Matrix3d EulerToRotation(double alpha, double beta, double gamma);
-
-/// Per-point parameters (alpha, beta, gamma, d) about the point x as a transform of the camera
-/// frame: p' = R (p - x) + x + d.
-Eigen::Isometry3d WarpParamsToIsometry(const Vector6d& params, const Eigen::Vector3d& x);
-/// Inverse of WarpParamsToIsometry (angles from the rotation; unique for |beta| < 90 deg).
-Vector6d IsometryToWarpParams(const Eigen::Isometry3d& T, const Eigen::Vector3d& x);
 
 /// One Gauss-Newton step, for the callback and the result.
 struct NonRigidIteration {
@@ -279,13 +114,5 @@ class NonRigidIcp {
 /// Convenience: graph on `model`, one registration of the model to the frame.
 NonRigidIcpResult RegisterNonRigid(const PointCloud& model, const PointCloud& frame,
                                    const NonRigidIcpOptions& options = {}, const NonRigidCallback& callback = {});
-
-/// Throws std::invalid_argument naming `what` when a cloud cannot be registered: empty, fewer
-/// than 3 points, non-finite values, zero normals, or all points on one line.
-void CheckRegistrationCloud(const PointCloud& cloud, const char* what);
-
-/// Chromaticity rgb / (r + g + b), blind to shading; near black it is undefined and set to grey
-/// (1/3, 1/3, 1/3). The colour the correspondence tests compare (here and in the rigid ICP).
-Eigen::Vector3f Chromaticity(const Eigen::Vector3f& rgb);
 
 }  // namespace cmx

@@ -9,7 +9,8 @@
 
 #include "core/check.h"
 #include "registration/kdtree.h"
-#include "registration/nonrigid_icp.h"
+#include "registration/cloud_check.h"
+#include "registration/correspondence.h"
 
 namespace cmx {
 
