@@ -218,9 +218,24 @@ TEST(TwoLevelPreconditioner, CoarseLevelInvertsHOnTheAggregatesRigidMotions) {
     Pu.segment<3>(6 * i) = ur;
     Pu.segment<3>(6 * i + 3) = u.segment<3>(6 * a + 3) + ur.cross(s.sheet.state.points[i].cast<double>() - centre[a]);
   }
+  // P^T v: per aggregate (sum r_rot + q x r_t, sum r_t).
+  auto restrict = [&](const Eigen::VectorXd& v) {
+    Eigen::VectorXd out = Eigen::VectorXd::Zero(6 * na);
+    for (int i = 0; i < s.n; ++i) {
+      const int a = s.pre.aggregates()[i];
+      const Eigen::Vector3d q = s.sheet.state.points[i].cast<double>() - centre[a];
+      out.segment<3>(6 * a) += v.segment<3>(6 * i) + q.cross(v.segment<3>(6 * i + 3));
+      out.segment<3>(6 * a + 3) += v.segment<3>(6 * i + 3);
+    }
+    return out;
+  };
+  const Eigen::VectorXd r = H * Pu;
   Eigen::VectorXd z(6 * s.n);
-  s.pre.Apply(H * Pu, s.sheet.state, &z);
-  EXPECT_LT((z - Pu).norm(), 1e-6 * Pu.norm());
+  s.pre.Apply(r, s.sheet.state, &z);
+  // z solves the coarse system: P^T H z = P^T r (the product is in float, the coarse matrix in
+  // double, so the comparison is of residuals, not of the ill-conditioned solutions).
+  EXPECT_LT((restrict(H * z) - restrict(r)).norm(), 1e-5 * restrict(r).norm());
+  EXPECT_GT(Pu.dot(z), 0.9 * Pu.squaredNorm());
 }
 
 TEST(TwoLevelPreconditioner, CoarseLevelCutsCgIterationsOnAStiffSheet) {
