@@ -1,6 +1,7 @@
 # Metrics and scoring against the generator's ground truth; tables and plots.
 add_library(cmx_eval STATIC
   metrics.cpp
+  articulation_metrics.cpp
   ground_truth.cpp
   evaluate.cpp
   report.cpp

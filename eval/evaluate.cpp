@@ -15,13 +15,12 @@
 #include "core/fs.h"
 #include "core/json_read.h"
 #include "core/log.h"
-#include "core/npy.h"
-#include "core/ply.h"
+#include "core/run_folder.h"
 #include "core/sequence.h"
 #include "core/trajectory_io.h"
+#include "eval/articulation_metrics.h"
 #include "eval/ground_truth.h"
 #include "eval/metrics.h"
-#include "robot/articulation_metrics.h"
 #include "robot/robot.h"
 
 namespace cmx {
@@ -66,10 +65,14 @@ int FrameOfTimestamp(const std::vector<double>& timestamps, double t, double tol
   return best;
 }
 
-// Per-frame poses of a TUM file keyed by SEQ frame index.
-std::vector<std::pair<int, Eigen::Isometry3d>> ReadFramePoses(const std::string& path, const std::vector<double>& timestamps, double tol) {
+// Per-frame poses of a run's TUM file (`path`, as the run folder read it) keyed by SEQ frame
+// index; `present` false: the file is missing.
+std::vector<std::pair<int, Eigen::Isometry3d>> FramePoses(const std::vector<StampedPose>& poses, bool present,
+                                                          const std::string& path, const std::vector<double>& timestamps,
+                                                          double tol) {
+  if (!present) Fail(path, "missing (the run is incomplete; rerun cmx run)");
   std::vector<std::pair<int, Eigen::Isometry3d>> out;
-  for (const StampedPose& sp : ReadTumTrajectory(path)) {
+  for (const StampedPose& sp : poses) {
     const int f = FrameOfTimestamp(timestamps, sp.timestamp, tol);
     if (f < 0) {
       std::ostringstream s;
@@ -116,12 +119,6 @@ RobotTruth RobotTruthOf(const GroundTruth& gt, const Json& interactions_json, co
       scene_json["object"]["handle_radius"].is_number())
     t.handle_radius = scene_json["object"]["handle_radius"].get<double>();
   return t;
-}
-
-std::string RunFile(const std::string& run_dir, const std::string& name) {
-  const std::string p = (!name.empty() && name[0] == '/') ? name : run_dir + "/" + name;
-  if (!PathExists(p)) Fail(p, "missing (the run is incomplete; rerun cmx run)");
-  return p;
 }
 
 struct Adaptor {
@@ -175,35 +172,26 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   if (!IsDirectory(seq_dir)) Fail(seq_dir, "not a folder (expected a SEQ/ written by cmx synth)");
 
   // --- inputs -----------------------------------------------------------------------------
-  const std::string result_file = RunFile(run_dir, "result.json");
-  const std::string model_file = RunFile(run_dir, "model.ply");
-  const std::string traj_file = RunFile(run_dir, "trajectories.npy");
-  const std::string labels_file = RunFile(run_dir, "labels.npy");
-  const Json result = ReadJsonFile(result_file);
+  const RunFolder run = ReadRunFolder(run_dir, "");
+  const std::string result_file = RunFilePath(run_dir, run_file::kResult);
+  const std::string model_file = RunFilePath(run_dir, run_file::kModel);
+  const Json& result = run.result;
   const GroundTruth gt = LoadGroundTruth(seq_dir);
 
-  if (!result.contains("sequence") || !result["sequence"].is_object()) Fail(result_file, "missing object \"sequence\"");
   const Json& rs = result["sequence"];
-  if (!rs.contains("frames")) Fail(result_file, "missing integer sequence.frames");
-  // Range-checked (get<int>() would read 4294967308 as 12); the sum below is taken in 64 bits.
-  const int F = static_cast<int>(JsonInteger(rs["frames"], 1, kMaxFrameCount, result_file, "sequence.frames"));
-  const int f0 = static_cast<int>(JsonIntegerOr(rs, "first_frame", 0, 0, kMaxFrameCount, result_file, "sequence"));
+  const int F = run.frames();
+  const int f0 = run.first_frame;
   // Bad pair, first by the frames: the run must lie inside the sequence and share its timestamps.
   if (int64_t{f0} + F > gt.frames)
     Fail(result_file, "the run covers frames " + std::to_string(f0) + ".." + std::to_string(int64_t{f0} + F - 1) + " but " +
                           seq_dir + " has " + std::to_string(gt.frames) + " frames: a run of another sequence?");
-  if (rs.contains("timestamps")) {
-    const Json& ts = rs["timestamps"];
-    if (!ts.is_array() || static_cast<int>(ts.size()) != F)
-      Fail(result_file, "sequence.timestamps must hold sequence.frames (" + std::to_string(F) + ") numbers");
-    for (int i = 0; i < F; ++i) {
-      const double t = JsonNumber(ts[static_cast<size_t>(i)], result_file, "sequence.timestamps[" + std::to_string(i) + "]");
-      if (std::abs(t - gt.timestamps[static_cast<size_t>(f0 + i)]) > options.timestamp_tolerance) {
-        std::ostringstream s;
-        s << "timestamp of frame " << f0 + i << " is " << std::fixed << std::setprecision(6) << t << " but " << seq_dir
-          << " has " << gt.timestamps[static_cast<size_t>(f0 + i)] << ": a run of another sequence";
-        Fail(result_file, s.str());
-      }
+  for (int i = 0; i < static_cast<int>(run.timestamps.size()); ++i) {
+    const double t = run.timestamps[static_cast<size_t>(i)];
+    if (std::abs(t - gt.timestamps[static_cast<size_t>(f0 + i)]) > options.timestamp_tolerance) {
+      std::ostringstream s;
+      s << "timestamp of frame " << f0 + i << " is " << std::fixed << std::setprecision(6) << t << " but " << seq_dir
+        << " has " << gt.timestamps[static_cast<size_t>(f0 + i)] << ": a run of another sequence";
+      Fail(result_file, s.str());
     }
   }
   if (rs.contains("folder") && rs["folder"].is_string()) {  // moved folders are fine: only a hint
@@ -228,28 +216,10 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
         Fail(result_file, std::string("camera ") + keys[k] + " differs from " + seq_dir + "/camera.json: a run of another sequence");
   }
 
-  std::vector<uint8_t> ply_labels;
-  const PointCloud model = ReadPly(model_file, &ply_labels);
+  const PointCloud& model = run.model;
   const int P = static_cast<int>(model.size());
-  if (P == 0) Fail(model_file, "holds no points");
-  if (model.pixels.size() != model.size()) Fail(model_file, "lacks the per-point source pixel (u, v)");
-  if (result.contains("model_points") && result["model_points"].is_number_integer()) {
-    const int64_t stated = JsonInteger(result["model_points"], 0, std::numeric_limits<int>::max(), result_file, "model_points");
-    if (stated != P)
-      Fail(model_file, "holds " + std::to_string(P) + " points but result.json says model_points = " + std::to_string(stated));
-  }
-  const NpyArray lab = ReadNpy(labels_file);
-  if (lab.dtype != "|u1" || lab.shape.size() != 1 || static_cast<int>(lab.shape[0]) != P)
-    Fail(labels_file, "must be uint8 [points] with points = " + std::to_string(P) + " (model.ply)");
-  const std::vector<uint8_t>& labels = lab.u8;
-  const NpyArray traj = ReadNpy(traj_file);
-  if (traj.dtype != "<f4" || traj.shape.size() != 3 || traj.shape[2] != 3 || static_cast<int>(traj.shape[1]) != P ||
-      static_cast<int>(traj.shape[0]) != F)
-    Fail(traj_file, "must be float32 [frames, points, 3] = [" + std::to_string(F) + ", " + std::to_string(P) + ", 3]");
-  auto tracked = [&](int t, int i) {
-    const size_t o = (static_cast<size_t>(t) * P + i) * 3;
-    return Eigen::Vector3f(traj.f32[o], traj.f32[o + 1], traj.f32[o + 2]);
-  };
+  const std::vector<uint8_t>& labels = run.labels;
+  auto tracked = [&](int t, int i) { return run.trajectories.at(t, i); };
 
   // Bad pair, by the geometry: the model's depth at its pixels must be the SEQ's depth of the
   // reference frame (same scene, same noise draw) up to downsampling and quantisation.
@@ -335,19 +305,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   // --- interactions --------------------------------------------------------------------------
   std::vector<FrameInterval> true_iv, det_iv;
   for (const GtInteraction& it : gt.interactions) true_iv.push_back({it.onset_frame, it.offset_frame});
-  const Json det_list = result.contains("interactions") ? result["interactions"] : Json::array();
-  if (!det_list.is_array()) Fail(result_file, "\"interactions\" must be an array");
-  for (size_t d = 0; d < det_list.size(); ++d) {
-    const Json& di = det_list[d];
-    const std::string where = "interactions[" + std::to_string(d) + "]";
-    if (!di.contains("onset_frame") || !di.contains("offset_frame")) Fail(result_file, where + " lacks onset_frame/offset_frame");
-    FrameInterval iv{static_cast<int>(JsonInteger(di["onset_frame"], 0, kMaxFrameCount, result_file, where + ".onset_frame")),
-                     static_cast<int>(JsonInteger(di["offset_frame"], 0, kMaxFrameCount, result_file, where + ".offset_frame"))};
-    if (iv.first < f0 || iv.last < iv.first || iv.last >= int64_t{f0} + F)
-      Fail(result_file, "interactions[" + std::to_string(d) + "]: frames " + std::to_string(iv.first) + ".." + std::to_string(iv.last) +
-                            " outside the run's frames " + std::to_string(f0) + ".." + std::to_string(f0 + F - 1));
-    det_iv.push_back(iv);
-  }
+  for (const RunInteraction& di : run.interactions) det_iv.push_back({di.onset_frame, di.offset_frame});
   const IntervalMatching match = MatchIntervals(true_iv, det_iv);
   auto ms = [&](int fa, int fb) { return 1000.0 * (gt.timestamps[static_cast<size_t>(fa)] - gt.timestamps[static_cast<size_t>(fb)]); };
 
@@ -398,7 +356,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
       ints_frames.push_back(mf);
       continue;
     }
-    const Json& di = det_list[static_cast<size_t>(d)];
+    const RunInteraction& di = run.interactions[static_cast<size_t>(d)];
     const FrameInterval dv = det_iv[static_cast<size_t>(d)];
     const OnsetOffsetError e = IntervalError(true_iv[k], dv);
     m["detected_index"] = d + 1;  // K of contact_K.txt
@@ -411,12 +369,11 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     mf["detected_interval"] = {dv.first, dv.last};
 
     // Contact point error, per frame in contact in both.
-    const std::string where = "interactions[" + std::to_string(d) + "]";
-    const std::string cfile = JsonStringOr(di, "contact_file", "contact_" + std::to_string(d + 1) + ".txt", result_file, where);
     std::vector<double> cerr;
     Json cframes = Json::array(), cerrs = Json::array();
     if (!it.contact_points_world.empty()) {
-      for (const auto& [f, T] : ReadFramePoses(RunFile(run_dir, cfile), gt.timestamps, options.timestamp_tolerance)) {
+      for (const auto& [f, T] : FramePoses(di.contact, di.has_contact, RunFilePath(run_dir, di.contact_file), gt.timestamps,
+                                                options.timestamp_tolerance)) {
         if (f < it.onset_frame || f > it.offset_frame) continue;
         const Eigen::Vector3d truth_cam = gt.T_world_cam.inverse() * it.contact_points_world[static_cast<size_t>(f - it.onset_frame)];
         const double err = 1000.0 * (T.translation() - truth_cam).norm();
@@ -432,9 +389,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
 
     // Segmentation IoU over model points.
     std::vector<int> pred_seg;
-    const int label = di.contains("label") && di["label"].is_number_integer()  // k + 1, k from 1
-                          ? static_cast<int>(JsonInteger(di["label"], 0, 255, result_file, where + ".label"))
-                          : d + 2;
+    const int label = di.label;
     for (int i = 0; i < P; ++i)
       if (labels[static_cast<size_t>(i)] == label) pred_seg.push_back(i);
     m["segmentation_iou"] = IndexSetIoU(pred_seg, true_seg);
@@ -464,9 +419,9 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
 
     // Pose error over the frames of the true interval that have an estimate; both motions are
     // taken relative to the first such frame (the run's poses are relative to its own onset).
-    const std::string pfile = JsonStringOr(di, "poses_file", "object_" + std::to_string(d + 1) + "_poses.txt", result_file, where);
     std::vector<std::pair<int, Eigen::Isometry3d>> est;
-    for (const auto& fp : ReadFramePoses(RunFile(run_dir, pfile), gt.timestamps, options.timestamp_tolerance))
+    for (const auto& fp : FramePoses(di.poses, di.has_poses, RunFilePath(run_dir, di.poses_file), gt.timestamps,
+                                     options.timestamp_tolerance))
       if (fp.first >= it.onset_frame && fp.first <= it.offset_frame) est.push_back(fp);
     std::vector<double> rot, tra, add;
     Json pf = Json::array(), pr = Json::array(), pt = Json::array(), pa = Json::array();

@@ -15,6 +15,7 @@
 #include "core/fs.h"
 #include "core/image_io.h"
 #include "core/log.h"
+#include "core/run_folder.h"
 #include "eval/plot.h"
 
 namespace cmx {
@@ -162,7 +163,7 @@ void FillIdentity(Row& r, const Json& m) {
   r.seed = Text(At(m, {"seed"}));
   if (!r.scene.empty() && !r.noise.empty() && !r.seed.empty()) return;
   Json result = Json::object(), scene = Json::object();
-  const std::string result_file = r.run + "/result.json";
+  const std::string result_file = r.run + "/" + run_file::kResult;
   try {
     if (PathExists(result_file)) result = ReadJsonFile(result_file);
     std::string seq = Text(At(m, {"sequence"}));

@@ -18,6 +18,7 @@
 #include "core/fs.h"
 #include "core/json_read.h"
 #include "core/log.h"
+#include "core/run_folder.h"
 #include "eval/metrics.h"
 
 #ifndef CMX_BUILD_TYPE
@@ -245,7 +246,7 @@ Json SummarizeBenchRuns(const std::vector<std::pair<std::string, std::vector<std
     std::map<std::string, std::vector<double>> stages;
     int frames = 0;
     for (const std::string& d : dirs) {
-      const Json r = ReadJsonFile(d + "/result.json");
+      const Json r = ReadJsonFile(d + "/" + run_file::kResult);
       double t = 0;
       if (r.contains("stage_seconds") && r["stage_seconds"].is_object())
         for (const auto& [k, v] : r["stage_seconds"].items())
@@ -256,7 +257,7 @@ Json SummarizeBenchRuns(const std::vector<std::pair<std::string, std::vector<std
       if (r.contains("total_seconds") && r["total_seconds"].is_number()) t = r["total_seconds"].get<double>();
       total.push_back(t);
       frames = r.contains("sequence")
-                   ? static_cast<int>(JsonIntegerOr(r["sequence"], "frames", 0, 0, kMaxFrameCount, d + "/result.json", "sequence"))
+                   ? static_cast<int>(JsonIntegerOr(r["sequence"], "frames", 0, 0, kMaxFrameCount, d + "/" + run_file::kResult, "sequence"))
                    : 0;
       if (t > 0 && frames > 0) fps.push_back(frames / t);
       if (r.contains("peak_rss_mb") && r["peak_rss_mb"].is_number()) rss.push_back(r["peak_rss_mb"].get<double>());

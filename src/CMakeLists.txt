@@ -14,6 +14,8 @@ set(CMX_CORE_SOURCES
   core/output_dir.cpp
   core/threads.cpp
   core/json_read.cpp
+  core/run_folder.cpp
+  core/proximity.cpp
 )
 set(CMX_REGISTRATION_SOURCES
   registration/rigid_estimation.cpp
@@ -42,7 +44,6 @@ set(CMX_MOTION_SOURCES
 )
 set(CMX_ROBOT_SOURCES
   robot/articulation.cpp
-  robot/articulation_metrics.cpp
   robot/cylinder_refine.cpp
   robot/handle_detection.cpp
   robot/robot.cpp

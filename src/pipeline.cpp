@@ -6,12 +6,12 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "core/check.h"
 #include "core/fs.h"
 #include "core/log.h"
-#include "core/npy.h"
-#include "core/ply.h"
+#include "core/run_folder.h"
 #include "core/threads.h"
 #include "core/trajectory_io.h"
 
@@ -425,7 +425,6 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
   for (size_t k = 0; k < a.interactions.size(); ++k) {
     const ContactInterval& ci = a.contact.interactions[a.interactions[k]];
     const ObjectMotionResult& o = a.objects[k];
-    const std::string K = std::to_string(k + 1);
     Json e;
     e["onset_frame"] = frame_of(ci.onset);
     e["offset_frame"] = frame_of(ci.offset);
@@ -433,8 +432,8 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["offset_time"] = time_of(ci.offset);
     e["segment_size"] = o.moved ? o.segment.size() : 0;
     e["label"] = k + 2;
-    e["contact_file"] = "contact_" + K + ".txt";
-    e["poses_file"] = "object_" + K + "_poses.txt";
+    e["contact_file"] = run_file::Contact(static_cast<int>(k) + 1);
+    e["poses_file"] = run_file::ObjectPoses(static_cast<int>(k) + 1);
     e["object_moved"] = o.moved;
     e["max_displacement"] = o.max_displacement;
     e["neighbourhood_size"] = o.neighbourhood.size();
@@ -499,21 +498,19 @@ void WriteRunFolder(const std::string& out_dir, const PipelineResult& r, const P
 
 void WriteRunFolder(StagedOutputDir& out, const PipelineResult& r, const PipelineOptions& options) {
   const InteractionAnalysis& a = r.analysis;
-  WritePly(out.file("model.ply"), r.model, &a.labels);
-  {
-    const PointTrajectories& t = r.trajectories;
-    std::vector<float> data;
-    data.reserve(t.positions.size() * 3);
-    for (const Eigen::Vector3f& p : t.positions) data.insert(data.end(), {p.x(), p.y(), p.z()});
-    WriteNpyFloat32(out.file("trajectories.npy"), data,
-                    {static_cast<size_t>(t.frames), static_cast<size_t>(t.points), size_t(3)});
-  }
-  WriteNpyUint8(out.file("labels.npy"), a.labels, {a.labels.size()});
+  if (r.robot.size() != a.interactions.size())
+    throw std::invalid_argument("WriteRunFolder: " + std::to_string(r.robot.size()) + " robot results for " +
+                                std::to_string(a.interactions.size()) + " interactions");
+  RunFolder run;
+  run.model = r.model;
+  run.labels = a.labels;
+  run.trajectories = r.trajectories;
+  run.first_frame = r.first_frame;
   for (size_t k = 0; k < a.interactions.size(); ++k) {
     const ContactInterval& ci = a.contact.interactions[a.interactions[k]];
     const ObjectMotionResult& o = a.objects[k];
-    const std::string K = std::to_string(k + 1);
-    std::vector<StampedPose> contact, poses;
+    RunInteraction it;
+    it.number = static_cast<int>(k) + 1;
     for (int t = ci.onset; t <= ci.offset; ++t) {
       const Eigen::Isometry3d& motion = o.motion[t - ci.onset];
       StampedPose c;
@@ -521,25 +518,21 @@ void WriteRunFolder(StagedOutputDir& out, const PipelineResult& r, const Pipelin
       // The local frame moves with the object; its origin is the detected contact point.
       c.pose.linear() = motion.linear() * o.T_cam_local.linear();
       c.pose.translation() = ci.points[t - ci.onset].cast<double>();
-      contact.push_back(c);
+      it.contact.push_back(c);
       StampedPose p;
       p.timestamp = r.timestamps.at(t);
       p.pose = motion;
-      poses.push_back(p);
+      it.poses.push_back(p);
     }
-    WriteTumTrajectory(out.file("contact_" + K + ".txt"), contact);
-    WriteTumTrajectory(out.file("object_" + K + "_poses.txt"), poses);
     // The initial moving cluster of the spectral step, as a mask over model points (cmx render
     // shows it beside the final segment).
-    std::vector<uint8_t> cluster(r.model.size(), 0);
-    for (int i : o.cluster) cluster[static_cast<size_t>(i)] = 1;
-    WriteNpyUint8(out.file("object_" + K + "_cluster.npy"), cluster, {cluster.size()});
+    it.cluster.assign(r.model.size(), 0);
+    for (int i : o.cluster) it.cluster[static_cast<size_t>(i)] = 1;
+    run.interactions.push_back(std::move(it));
   }
-  if (r.robot.size() != a.interactions.size())
-    throw std::invalid_argument("WriteRunFolder: " + std::to_string(r.robot.size()) + " robot results for " +
-                                std::to_string(a.interactions.size()) + " interactions");
+  run.result = RunResultJson(r, options);
   WriteRobotOutputs(out.path(), r.robot, options.robot);
-  WriteJsonFile(out.file("result.json"), RunResultJson(r, options));
+  WriteRunFolderFiles(out.path(), run);
   out.Commit();
 }
 

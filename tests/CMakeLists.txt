@@ -37,6 +37,7 @@ function(cmx_add_core_test name)
 endfunction()
 
 cmx_add_core_test(core_camera_test)
+cmx_add_core_test(core_run_folder_test)
 cmx_add_core_test(core_sequence_test)
 cmx_add_core_test(core_backproject_test)
 cmx_add_core_test(core_real_data_test)
@@ -99,3 +100,6 @@ add_test(NAME bench_ab_script COMMAND ${CMAKE_SOURCE_DIR}/tests/bench_ab_test.sh
 add_test(NAME regression_suite
          COMMAND ${CMAKE_SOURCE_DIR}/scripts/regression.sh ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/regression)
 set_tests_properties(regression_suite PROPERTIES TIMEOUT 1800)
+
+# The folder picture (docs/architecture.md): no include reaches up or sideways.
+add_test(NAME Layering.IncludesFollowTheStagePicture COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_layering.sh ${CMAKE_SOURCE_DIR})

@@ -20,6 +20,7 @@
 #include "core/image_io.h"
 #include "core/npy.h"
 #include "core/ply.h"
+#include "core/run_folder.h"
 #include "core/sequence.h"
 #include "core/trajectory_io.h"
 #include "eval/evaluate.h"
@@ -479,7 +480,19 @@ TEST(BadJsonInteger, EvalResultFramesAreRangeCheckedAndTyped) {
   ExpectMessage(error(R"({"frames": "2"})"), result, "field 'sequence.frames' must be an integer in [1, 10000000] (got \"2\")");
   ExpectMessage(error(R"({"frames": 2, "timestamps": ["a", 1.1]})"), result,
                 "field 'sequence.timestamps[0]' must be a number (got \"a\")");
-  ExpectMessage(error(R"({"frames": 2, "first_frame": 1})"), result, "the run covers frames 1..2 but");
+  // A consistent run whose frames pass the sequence's end (checked once the folder is read).
+  RunFolder past_end;
+  past_end.model.points = {Eigen::Vector3f(0, 0, 1)};
+  past_end.model.normals = {Eigen::Vector3f(0, 0, -1)};
+  past_end.model.pixels = {Eigen::Vector2i(0, 0)};
+  past_end.labels = {0};
+  past_end.trajectories = PointTrajectories(2, 1);
+  past_end.first_frame = 1;
+  past_end.result = {{"sequence", {{"frames", 2}, {"first_frame", 1}}}};
+  fs::remove_all(dir / "run");
+  fs::create_directories(dir / "run");
+  WriteRunFolderFiles(dir / "run", past_end);
+  ExpectMessage(ErrorOf([&] { EvaluateRun(seq, dir / "run"); }), result, "the run covers frames 1..2 but");
 }
 
 TEST(BadJsonInteger, GroundTruthIntegersAreRangeChecked) {

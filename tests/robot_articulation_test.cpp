@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <random>
 
+#include "eval/articulation_metrics.h"
 #include "robot/articulation.h"
-#include "robot/articulation_metrics.h"
 
 namespace cmx {
 namespace {

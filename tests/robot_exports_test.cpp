@@ -8,7 +8,7 @@
 
 #include "core/fs.h"
 #include "core/trajectory_io.h"
-#include "robot/articulation_metrics.h"
+#include "eval/articulation_metrics.h"
 #include "robot/robot.h"
 #include "robot_render_scene.h"
 #include "robot_test_scenes.h"

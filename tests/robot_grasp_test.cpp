@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <random>
 
-#include "robot/articulation_metrics.h"
+#include "eval/articulation_metrics.h"
 #include "robot/grasp_primitive.h"
 #include "robot_render_scene.h"
 #include "robot_test_scenes.h"

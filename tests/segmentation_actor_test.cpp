@@ -6,6 +6,7 @@
 #include <functional>
 
 #include "core/camera.h"
+#include "core/proximity.h"
 #include "segmentation/actor_segmentation.h"
 
 namespace cmx {

@@ -4,6 +4,7 @@
 #include "app/command.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/run_folder.h"
 #include "render/figures.h"
 
 namespace cmx::app {
@@ -36,7 +37,7 @@ void AddRenderCommand(CLI::App& app) {
     ResolveOptions(options, args->config);
     std::string seq = args->seq;
     if (seq.empty()) {
-      const std::string result = args->run + "/result.json";
+      const std::string result = args->run + "/" + run_file::kResult;
       if (!PathExists(result)) throw std::runtime_error(result + ": missing (and no --seq given)");
       const Json j = ReadJsonFile(result);
       if (!j.contains("sequence") || !j["sequence"].contains("folder") || !j["sequence"]["folder"].is_string())

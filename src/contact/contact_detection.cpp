@@ -7,8 +7,8 @@
 #include <utility>
 
 #include "core/check.h"
-#include "segmentation/actor_segmentation.h"
-#include "segmentation/point_index.h"
+#include "core/point_index.h"
+#include "core/proximity.h"
 
 namespace cmx {
 

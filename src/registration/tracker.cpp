@@ -4,9 +4,9 @@
 #include <string>
 
 #include "core/log.h"
+#include "core/proximity.h"
 #include "registration/kdtree.h"
 #include "registration/rigid_icp.h"
-#include "segmentation/actor_segmentation.h"
 
 namespace cmx {
 namespace {

@@ -5,6 +5,9 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 add_library(cmx_render STATIC
   renderer.cpp
   figures.cpp
+  panels.cpp
+  run_data.cpp
+  views.cpp
   synthetic_run.cpp
 )
 target_include_directories(cmx_render PUBLIC ${CMAKE_SOURCE_DIR}/src)

@@ -17,14 +17,15 @@
 #include "core/check.h"
 #include "core/fs.h"
 #include "core/image_io.h"
-#include "core/json_read.h"
 #include "core/log.h"
-#include "core/npy.h"
 #include "core/options.h"
 #include "core/output_dir.h"
-#include "core/ply.h"
+#include "core/run_folder.h"
 #include "core/trajectories.h"
 #include "core/trajectory_io.h"
+#include "render/panels.h"
+#include "render/run_data.h"
+#include "render/views.h"
 
 namespace cmx {
 
@@ -58,391 +59,6 @@ void RenderOptions::Check() const {
 }
 
 namespace {
-
-// ---------------------------------------------------------------------------------------------
-// RUN/ contents
-
-struct Interaction {
-  int number = 0;  // K (from 1)
-  int onset = 0, offset = 0;  // sequence frames, inclusive
-  int label = 0;  // the object's label in labels.npy (K + 1 unless result.json says)
-  std::map<int, Eigen::Vector3f> contact;     // sequence frame -> contact point (camera frame)
-  std::map<int, Eigen::Matrix3d> contact_axes;  // sequence frame -> local frame orientation (identity = unknown)
-  std::map<int, Eigen::Isometry3d> motion;    // sequence frame -> T (p_t = T p_onset)
-  std::vector<uint8_t> cluster;               // initial motion cluster mask; empty = not stored
-};
-
-struct RunData {
-  std::string dir;
-  Json result;
-  PointCloud model;
-  std::vector<uint8_t> labels;
-  PointTrajectories traj;
-  int first_frame = 0;
-  std::vector<double> row_times;  // per tracked row
-  std::vector<Interaction> interactions;
-
-  int last_frame() const { return first_frame + traj.frames - 1; }
-  int row(int frame) const { return frame - first_frame; }
-};
-
-const Json& Need(const Json& j, const char* key, const std::string& file, const std::string& where = "") {
-  if (!j.is_object() || !j.contains(key))
-    throw std::runtime_error(file + ": missing \"" + (where.empty() ? "" : where + ".") + key + "\"");
-  return j[key];
-}
-
-// Range-checked (get<int>() would read 4294967308 as 12); the error names the file and field.
-int NeedInt(const Json& j, const char* key, const std::string& file, const std::string& where = "",
-            int64_t lo = std::numeric_limits<int>::min(), int64_t hi = std::numeric_limits<int>::max()) {
-  const Json& v = Need(j, key, file, where);
-  return static_cast<int>(JsonInteger(v, lo, hi, file, where.empty() ? key : where + "." + key));
-}
-
-std::string NeedFile(const std::string& dir, const std::string& name) {
-  const std::string path = dir + "/" + name;
-  if (!PathExists(path)) throw std::runtime_error(path + ": missing (the run folder must hold it; see docs/formats.md, RUN/)");
-  return path;
-}
-
-// Row of the tracked frame whose time matches t (TUM files are matched by timestamp). Within
-// 0.45 frame periods the nearest frame is unambiguous, and an RGB timestamp (TUM associations
-// pair it with a depth image up to ~20 ms apart) still finds its frame.
-int RowOfTime(const std::vector<double>& row_times, double t, const std::string& file, size_t line) {
-  double tolerance = 1e-3;
-  if (row_times.size() > 1) {
-    std::vector<double> gaps(row_times.size() - 1);
-    for (size_t i = 0; i + 1 < row_times.size(); ++i) gaps[i] = row_times[i + 1] - row_times[i];
-    std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
-    tolerance = std::max(tolerance, 0.45 * gaps[gaps.size() / 2]);
-  }
-  const auto it = std::lower_bound(row_times.begin(), row_times.end(), t);
-  int best = -1;
-  double best_dt = 1e300;
-  for (auto c : {it, it == row_times.begin() ? it : it - 1}) {
-    if (c == row_times.end()) continue;
-    const double dt = std::abs(*c - t);
-    if (dt < best_dt) best_dt = dt, best = static_cast<int>(c - row_times.begin());
-  }
-  if (best < 0 || best_dt > tolerance) {
-    std::ostringstream s;
-    s << file << ": entry " << line + 1 << " has timestamp " << std::fixed << t << ", which is no tracked frame of the run";
-    throw std::runtime_error(s.str());
-  }
-  return best;
-}
-
-std::string ReplaceK(std::string pattern, int k) {
-  const std::string key = "{K}";
-  for (size_t p; (p = pattern.find(key)) != std::string::npos;) pattern.replace(p, key.size(), std::to_string(k));
-  return pattern;
-}
-
-// Reads RUN/ and checks it against SEQ/.
-RunData ReadRun(const std::string& run_dir, const RgbdSequenceReader& seq, const std::string& seq_dir,
-                const RenderOptions& options, std::vector<std::string>* notes) {
-  if (!IsDirectory(run_dir)) throw std::runtime_error(run_dir + ": not a run folder (missing)");
-  RunData run;
-  run.dir = run_dir;
-  const std::string result_path = NeedFile(run_dir, "result.json");
-  run.result = ReadJsonFile(result_path);
-
-  const std::string model_path = NeedFile(run_dir, "model.ply");
-  std::vector<uint8_t> ply_labels;
-  run.model = ReadPly(model_path, &ply_labels);
-  const size_t n = run.model.size();
-  if (n == 0) throw std::runtime_error(model_path + ": the model has no points");
-
-  const std::string labels_path = NeedFile(run_dir, "labels.npy");
-  NpyArray labels = ReadNpy(labels_path);
-  if (labels.dtype != "|u1" || labels.shape.size() != 1 || labels.shape[0] != n)
-    throw std::runtime_error(labels_path + ": expected uint8 [" + std::to_string(n) + "] (the model's point count)");
-  run.labels = std::move(labels.u8);
-
-  const std::string traj_path = NeedFile(run_dir, "trajectories.npy");
-  {
-    NpyArray t = ReadNpy(traj_path);
-    if (t.dtype != "<f4" || t.shape.size() != 3 || t.shape[1] != n || t.shape[2] != 3 || t.shape[0] < 1)
-      throw std::runtime_error(traj_path + ": expected float32 [frames, " + std::to_string(n) + ", 3]");
-    run.traj = PointTrajectories(static_cast<int>(t.shape[0]), static_cast<int>(n));
-    for (size_t i = 0; i < run.traj.positions.size(); ++i) {
-      const Eigen::Vector3f p(t.f32[3 * i], t.f32[3 * i + 1], t.f32[3 * i + 2]);
-      if (!p.allFinite()) throw std::runtime_error(traj_path + ": non-finite position (frame " + std::to_string(i / n) + ", point " + std::to_string(i % n) + ")");
-      run.traj.positions[i] = p;
-    }
-  }
-  const int F = run.traj.frames;
-
-  // The sequence: same frames, same timestamps.
-  const Json& sj = Need(run.result, "sequence", result_path);
-  run.first_frame = sj.contains("first_frame") ? NeedInt(sj, "first_frame", result_path, "sequence", 0, kMaxFrameCount) : 0;
-  const int frames = NeedInt(sj, "frames", result_path, "sequence", 1, kMaxFrameCount);
-  if (sj.contains("sequence_frames") && NeedInt(sj, "sequence_frames", result_path, "sequence", 1, kMaxFrameCount) != seq.size()) {
-    std::ostringstream s;
-    s << seq_dir << ": has " << seq.size() << " frames but " << result_path << " says sequence.sequence_frames = "
-      << sj["sequence_frames"] << " (another sequence?)";
-    throw std::runtime_error(s.str());
-  }
-  const int64_t end = int64_t{run.first_frame} + F;  // one past the last tracked frame, in 64 bits: no overflow
-  if (frames != seq.size() && !(frames == F && run.first_frame >= 0 && end <= seq.size())) {
-    std::ostringstream s;
-    s << seq_dir << ": has " << seq.size() << " frames but " << result_path << " says sequence.frames = " << frames
-      << " (another sequence?)";
-    throw std::runtime_error(s.str());
-  }
-  if (run.first_frame < 0 || end > seq.size()) {
-    std::ostringstream s;
-    s << traj_path << ": tracked frames " << run.first_frame << ".." << end - 1 << " are out of range of "
-      << seq_dir << " (" << seq.size() << " frames)";
-    throw std::runtime_error(s.str());
-  }
-  run.row_times.resize(F);
-  for (int r = 0; r < F; ++r) run.row_times[r] = seq.timestamp(run.first_frame + r);
-  if (sj.contains("timestamps")) {
-    const Json& ts = sj["timestamps"];
-    if (!ts.is_array()) throw std::runtime_error(result_path + ": sequence.timestamps must be an array");
-    const int offset = static_cast<int>(ts.size()) == F ? run.first_frame : static_cast<int>(ts.size()) == seq.size() ? 0 : -1;
-    if (offset < 0 && !ts.empty()) {
-      std::ostringstream s;
-      s << result_path << ": sequence.timestamps has " << ts.size() << " entries; " << seq_dir << " has " << seq.size()
-        << " frames and the run tracked " << F << " (another sequence?)";
-      throw std::runtime_error(s.str());
-    }
-    for (size_t i = 0; offset >= 0 && i < ts.size(); ++i) {
-      const double t = JsonNumber(ts[i], result_path, "sequence.timestamps[" + std::to_string(i) + "]");
-      const double ts_seq = seq.timestamp(offset + static_cast<int>(i));
-      if (std::abs(t - ts_seq) > 1e-4) {
-        std::ostringstream s;
-        s << seq_dir << ": frame " << offset + i << " has timestamp " << std::fixed << ts_seq << " but " << result_path
-          << " says " << t << " (another sequence?)";
-        throw std::runtime_error(s.str());
-      }
-    }
-  }
-
-  // Interactions.
-  const Json& ij = run.result.contains("interactions") ? run.result["interactions"] : Json::array();
-  if (!ij.is_array()) throw std::runtime_error(result_path + ": \"interactions\" must be an array");
-  for (size_t k = 0; k < ij.size(); ++k) {
-    Interaction it;
-    it.number = static_cast<int>(k) + 1;
-    it.label = it.number + 1;
-    const std::string where = "interactions[" + std::to_string(k) + "]";
-    it.onset = NeedInt(ij[k], "onset_frame", result_path, where, 0, kMaxFrameCount);
-    it.offset = NeedInt(ij[k], "offset_frame", result_path, where, 0, kMaxFrameCount);
-    if (ij[k].contains("label")) it.label = NeedInt(ij[k], "label", result_path, where);
-    if (it.label < 2 || it.label > 255) throw std::runtime_error(result_path + ": " + where + ".label must be in [2, 255]");
-    if (it.onset > it.offset || it.onset < run.first_frame || it.offset > run.last_frame()) {
-      std::ostringstream s;
-      s << result_path << ": " << where << " frames " << it.onset << ".." << it.offset << " are out of range of the tracked frames "
-        << run.first_frame << ".." << run.last_frame();
-      throw std::runtime_error(s.str());
-    }
-    auto file_of = [&](const char* key, const std::string& fallback) {
-      return ij[k].contains(key) && ij[k][key].is_string() ? ij[k][key].get<std::string>() : fallback;
-    };
-    const std::string contact_path = NeedFile(run_dir, file_of("contact_file", "contact_" + std::to_string(it.number) + ".txt"));
-    const std::vector<StampedPose> contact = ReadTumTrajectory(contact_path);
-    for (size_t i = 0; i < contact.size(); ++i) {
-      const int f = run.first_frame + RowOfTime(run.row_times, contact[i].timestamp, contact_path, i);
-      it.contact[f] = contact[i].pose.translation().cast<float>();
-      it.contact_axes[f] = contact[i].pose.linear();
-    }
-    const std::string poses_path = NeedFile(run_dir, file_of("poses_file", "object_" + std::to_string(it.number) + "_poses.txt"));
-    const std::vector<StampedPose> poses = ReadTumTrajectory(poses_path);
-    for (size_t i = 0; i < poses.size(); ++i)
-      it.motion[run.first_frame + RowOfTime(run.row_times, poses[i].timestamp, poses_path, i)] = poses[i].pose;
-
-    const std::string cluster_path = run_dir + "/" + ReplaceK(options.cluster_file, it.number);
-    if (!options.cluster_file.empty() && PathExists(cluster_path)) {
-      NpyArray c = ReadNpy(cluster_path);
-      if (c.dtype != "|u1" || c.shape.size() != 1 || c.shape[0] != n)
-        throw std::runtime_error(cluster_path + ": expected a uint8 mask [" + std::to_string(n) + "]");
-      it.cluster = std::move(c.u8);
-    } else {
-      notes->push_back(cluster_path + " absent: segmentation_" + std::to_string(it.number) +
-                       ".png shows the contact area without the initial motion cluster");
-    }
-    run.interactions.push_back(std::move(it));
-  }
-  for (int f : options.frames)
-    if (f < run.first_frame || f > run.last_frame())
-      throw std::runtime_error("render.frames: frame " + std::to_string(f) + " is out of range of the tracked frames " +
-                               std::to_string(run.first_frame) + ".." + std::to_string(run.last_frame()) + " of " + traj_path);
-  return run;
-}
-
-// ---------------------------------------------------------------------------------------------
-// Views
-
-struct Framing {
-  Eigen::Vector3d center = Eigen::Vector3d::Zero();
-  std::vector<Eigen::Vector3d> corners;
-  double radius = 1;
-};
-
-// Robust bounds (1st..99th percentile per axis) of the frame-0 model, so stray points do not
-// shrink the picture.
-Framing FrameModel(const PointCloud& model) {
-  Framing fr;
-  Eigen::Vector3d lo, hi;
-  std::vector<float> c(model.size());
-  for (int a = 0; a < 3; ++a) {
-    for (size_t i = 0; i < model.size(); ++i) c[i] = model.points[i][a];
-    const size_t i_lo = c.size() / 100, i_hi = c.size() - 1 - c.size() / 100;
-    std::nth_element(c.begin(), c.begin() + i_lo, c.end());
-    lo[a] = c[i_lo];
-    std::nth_element(c.begin(), c.begin() + i_hi, c.end());
-    hi[a] = c[i_hi];
-  }
-  fr.center = 0.5 * (lo + hi);
-  fr.radius = std::max(1e-3, 0.5 * (hi - lo).norm());
-  for (int k = 0; k < 8; ++k) fr.corners.emplace_back(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z());
-  return fr;
-}
-
-std::vector<ViewCamera> MakeViews(const RenderOptions& o, const Framing& fr, const Camera& sensor) {
-  const double fov = o.fov_deg > 0 ? o.fov_deg : 2.0 * std::atan(0.5 * sensor.width / sensor.fx) * 180.0 / M_PI;
-  const Eigen::Vector3d up(0, -1, 0);  // the sensor's y axis points down
-  std::vector<ViewCamera> views;
-  if (!o.look_at.empty()) {
-    for (size_t i = 0; i + 5 < o.look_at.size(); i += 6) {
-      const Eigen::Vector3d eye(o.look_at[i], o.look_at[i + 1], o.look_at[i + 2]);
-      const Eigen::Vector3d target(o.look_at[i + 3], o.look_at[i + 4], o.look_at[i + 5]);
-      ViewCamera v = ViewCamera::LookAt(eye, target, up, o.width, o.height, fov);
-      const double d = (target - eye).norm();
-      v.near_m = std::max(1e-3, 0.02 * d);
-      v.far_m = d + 10 * fr.radius + (fr.center - eye).norm();
-      views.push_back(v);
-    }
-    return views;
-  }
-  for (size_t i = 0; i + 1 < o.views.size(); i += 2) {
-    const double yaw = o.views[i] * M_PI / 180.0, pitch = o.views[i + 1] * M_PI / 180.0;
-    // Direction from the centre to the eye: (0, 0, -1) (towards the sensor) turned by yaw to
-    // the right and pitch upwards (-y).
-    const Eigen::Vector3d dir(std::sin(yaw) * std::cos(pitch), -std::sin(pitch), -std::cos(yaw) * std::cos(pitch));
-    ViewCamera v = ViewCamera::LookAt(fr.center + dir, fr.center, up, o.width, o.height, fov);
-    // With the eye at centre + d dir, a corner's view coordinates are q + (0, 0, d),
-    // q = R (corner - centre); it is inside the image with the margin when
-    // fx |q_x| / (q_z + d) <= (W / 2) / margin, i.e. d >= fx margin |q_x| / (W / 2) - q_z.
-    const Eigen::Matrix3d R = v.T_view_world.linear();
-    double d = 0;
-    for (const Eigen::Vector3d& c : fr.corners) {
-      const Eigen::Vector3d q = R * (c - fr.center);
-      d = std::max(d, v.fx * o.margin * std::abs(q.x()) / (0.5 * o.width) - q.z());
-      d = std::max(d, v.fy * o.margin * std::abs(q.y()) / (0.5 * o.height) - q.z());
-      d = std::max(d, -q.z() + 0.05 * fr.radius);
-    }
-    const Eigen::Vector3d eye = fr.center + d * dir;
-    v = ViewCamera::LookAt(eye, fr.center, up, o.width, o.height, fov);
-    v.near_m = std::max(1e-3, 0.02 * d);
-    v.far_m = d + 10 * fr.radius;
-    views.push_back(v);
-  }
-  return views;
-}
-
-// Sampling density of the model: a frame-0 model of N points covering the sensor image has
-// about one point per W H / N pixels, i.e. a spacing of sqrt(W H / N) pixels, which is
-// (spacing / fx) z metres at depth z.
-struct Density {
-  double pixel_spacing = 1;  // in the sensor image [px]
-  double metric_spacing = 0.005;  // at the model's median depth [m]
-};
-
-Density ModelDensity(const PointCloud& model, const Camera& cam) {
-  Density d;
-  d.pixel_spacing = std::clamp(std::sqrt(double(cam.width) * cam.height / std::max<size_t>(1, model.size())), 1.0, 16.0);
-  std::vector<float> z(model.size());
-  for (size_t i = 0; i < model.size(); ++i) z[i] = model.points[i].z();
-  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-  d.metric_spacing = d.pixel_spacing * std::max(1e-3f, z[z.size() / 2]) / cam.fx;
-  return d;
-}
-
-// Point size that closes the gaps between neighbours seen from the view (at the model centre).
-float AutoPointSize(const Density& d, const Framing& fr, const ViewCamera& v) {
-  const double depth = std::max(1e-3, (v.T_view_world * fr.center).z());
-  const double px = std::max(v.fx, v.fy) * d.metric_spacing / depth;
-  return static_cast<float>(std::clamp(std::ceil(1.15 * px), 1.0, 16.0));
-}
-
-// ---------------------------------------------------------------------------------------------
-// 2D helpers
-
-Rgb8 ToRgb8(const Eigen::Vector3f& c) {
-  auto q = [](float x) { return static_cast<uint8_t>(std::lround(255.0f * std::clamp(x, 0.0f, 1.0f))); };
-  return {q(c.x()), q(c.y()), q(c.z())};
-}
-
-// Muted version of a point's own color: the context around highlighted points.
-Rgb8 Dim(const Rgb8& c) {
-  const double gray = (c[0] + c[1] + c[2]) / 3.0;
-  Rgb8 out;
-  for (int k = 0; k < 3; ++k) out[k] = static_cast<uint8_t>(std::lround(0.25 * c[k] + 0.45 * gray + 30));
-  return out;
-}
-
-ColorImage Filled(int w, int h, Rgb8 c) {
-  ColorImage img(w, h);
-  for (size_t i = 0; i < img.data.size(); i += 3) img.data[i] = c[0], img.data[i + 1] = c[1], img.data[i + 2] = c[2];
-  return img;
-}
-
-// Box-filtered resize into a w x h panel, aspect kept (letterboxed on `bg`).
-ColorImage FitInto(const ColorImage& src, int w, int h, Rgb8 bg) {
-  ColorImage out = Filled(w, h, bg);
-  if (src.empty()) return out;
-  const double s = std::min(static_cast<double>(w) / src.width, static_cast<double>(h) / src.height);
-  const int ow = std::max(1, static_cast<int>(std::lround(src.width * s))), oh = std::max(1, static_cast<int>(std::lround(src.height * s)));
-  const int x0 = (w - ow) / 2, y0 = (h - oh) / 2;
-  for (int y = 0; y < oh; ++y) {
-    const int sy0 = static_cast<int>(std::floor(y / s)), sy1 = std::max(sy0 + 1, std::min(src.height, static_cast<int>(std::floor((y + 1) / s))));
-    for (int x = 0; x < ow; ++x) {
-      const int sx0 = static_cast<int>(std::floor(x / s)), sx1 = std::max(sx0 + 1, std::min(src.width, static_cast<int>(std::floor((x + 1) / s))));
-      unsigned sum[3] = {0, 0, 0}, count = 0;
-      for (int sy = sy0; sy < sy1 && sy < src.height; ++sy)
-        for (int sx = sx0; sx < sx1 && sx < src.width; ++sx) {
-          const uint8_t* p = src.at(sx, sy);
-          sum[0] += p[0], sum[1] += p[1], sum[2] += p[2], ++count;
-        }
-      uint8_t* d = out.at(x0 + x, y0 + y);
-      for (int k = 0; k < 3; ++k) d[k] = static_cast<uint8_t>(count ? (sum[k] + count / 2) / count : 0);
-    }
-  }
-  return out;
-}
-
-// Panels (all w x h) in a grid, row by row.
-ColorImage Compose(const std::vector<ColorImage>& panels, int cols, int w, int h, int gutter) {
-  const int rows = static_cast<int>((panels.size() + cols - 1) / cols);
-  ColorImage fig = Filled(cols * w + (cols - 1) * gutter, rows * h + (rows - 1) * gutter, kGutterColor);
-  for (size_t i = 0; i < panels.size(); ++i) {
-    const int x0 = static_cast<int>(i % cols) * (w + gutter), y0 = static_cast<int>(i / cols) * (h + gutter);
-    for (int y = 0; y < h; ++y) std::copy(panels[i].at(0, y), panels[i].at(0, y) + 3 * w, fig.at(x0, y0 + y));
-  }
-  return fig;
-}
-
-void PutPixel(ColorImage& img, int u, int v, Rgb8 c) {
-  if (u < 0 || v < 0 || u >= img.width || v >= img.height) return;
-  uint8_t* p = img.at(u, v);
-  p[0] = c[0], p[1] = c[1], p[2] = c[2];
-}
-
-// Contact marker: a ring (radius 7 px, 2 px thick) and a cross centred on (u, v). Symmetric,
-// so its pixels' centroid is the contact point's pixel.
-void DrawContactMarker(ColorImage& img, double u, double v) {
-  const int cu = static_cast<int>(std::lround(u)), cv = static_cast<int>(std::lround(v));
-  for (int dy = -8; dy <= 8; ++dy)
-    for (int dx = -8; dx <= 8; ++dx) {
-      const double r = std::sqrt(double(dx * dx + dy * dy));
-      const bool ring = r >= 6.0 && r <= 8.0;
-      const bool cross = (dx == 0 || dy == 0) && r <= 3.0;
-      if (ring || cross) PutPixel(img, cu + dx, cv + dy, kContactColor);
-    }
-}
 
 // ---------------------------------------------------------------------------------------------
 // Scene pieces
@@ -549,7 +165,7 @@ ColorImage ColorPanel(const Context& cx, int frame) {
 
 // Contact point at a frame, from any interaction (nullptr when none is in contact).
 const Eigen::Vector3f* ContactAt(const RunData& run, int frame) {
-  for (const Interaction& it : run.interactions) {
+  for (const RunDataInteraction& it : run.interactions) {
     const auto c = it.contact.find(frame);
     if (c != it.contact.end()) return &c->second;
   }
@@ -596,7 +212,7 @@ ColorImage TrackingFigure(const Context& cx, const std::vector<int>& frames) {
 
 // Model indices (non-actor) within the contact radius of the interaction's first contact point,
 // found at the onset frame and shown in the initial state.
-std::vector<uint8_t> ContactArea(const Context& cx, const Interaction& it) {
+std::vector<uint8_t> ContactArea(const Context& cx, const RunDataInteraction& it) {
   const RunData& run = cx.run;
   std::vector<uint8_t> area(run.traj.points, 0);
   if (it.contact.empty()) return area;
@@ -608,7 +224,7 @@ std::vector<uint8_t> ContactArea(const Context& cx, const Interaction& it) {
   return area;
 }
 
-ColorImage SegmentationFigure(const Context& cx, const Interaction& it) {
+ColorImage SegmentationFigure(const Context& cx, const RunDataInteraction& it) {
   const RunData& run = cx.run;
   const int n = run.traj.points;
   const uint8_t object_label = static_cast<uint8_t>(it.label);
@@ -636,7 +252,7 @@ ColorImage SegmentationFigure(const Context& cx, const Interaction& it) {
 }
 
 // Mean of (a sample of) the interaction's color frames, as a panel.
-ColorImage Accumulation(const Context& cx, const Interaction& it) {
+ColorImage Accumulation(const Context& cx, const RunDataInteraction& it) {
   std::vector<int> frames;
   const int count = it.offset - it.onset + 1;
   const int take = cx.o.accumulation_frames > 0 ? std::min(count, cx.o.accumulation_frames) : count;
@@ -656,7 +272,7 @@ ColorImage Accumulation(const Context& cx, const Interaction& it) {
   return FitInto(mean, cx.o.width, cx.o.height, kPanelBackground);
 }
 
-ColorImage PoseFigure(const Context& cx, const Interaction& it, std::vector<std::string>* notes) {
+ColorImage PoseFigure(const Context& cx, const RunDataInteraction& it, std::vector<std::string>* notes) {
   const RunData& run = cx.run;
   const int n = run.traj.points;
   const int r0 = run.row(it.onset);
@@ -837,7 +453,7 @@ RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir
     result.notes.push_back("no interactions in result.json: tracking.png shows the first, middle and last frames; no segmentation or pose figures");
     write("tracking.png", TrackingFigure(cx, {run.first_frame, (run.first_frame + run.last_frame()) / 2, run.last_frame()}));
   }
-  for (const Interaction& it : run.interactions) {
+  for (const RunDataInteraction& it : run.interactions) {
     const std::string k = std::to_string(it.number);
     if (options.frames.empty())
       write("tracking_" + k + ".png",

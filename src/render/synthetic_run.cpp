@@ -4,10 +4,10 @@
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 #include "core/fs.h"
-#include "core/npy.h"
-#include "core/ply.h"
+#include "core/run_folder.h"
 #include "core/sequence.h"
 #include "core/trajectory_io.h"
 
@@ -142,37 +142,32 @@ SyntheticRun WriteSyntheticRun(const std::string& run_dir, const std::string& se
     }
   const size_t n = model.size();
   out.model_points = static_cast<int>(n);
-  std::vector<float> traj(static_cast<size_t>(spec.frames) * n * 3);
+  RunFolder run;
+  run.trajectories = PointTrajectories(spec.frames, static_cast<int>(n));
   for (int i = 0; i < spec.frames; ++i)
     for (size_t j = 0; j < n; ++j) {
       Eigen::Vector3f p = model.points[j];
       if (labels[j] == 1) p += out.hand_center[i] - out.hand_center[0];
       if (labels[j] == 2) p.z() -= static_cast<float>(slide[i]);
-      for (int k = 0; k < 3; ++k) traj[(static_cast<size_t>(i) * n + j) * 3 + k] = p[k];
+      run.trajectories.at(i, static_cast<int>(j)) = p;
     }
-  WritePly(run_dir + "/model.ply", model, &labels);
-  WriteNpyFloat32(run_dir + "/trajectories.npy", traj, {static_cast<size_t>(spec.frames), n, 3});
-  WriteNpyUint8(run_dir + "/labels.npy", labels, {n});
-
-  std::vector<StampedPose> contact, poses;
+  RunInteraction it;
+  it.number = 1;
   for (int i = spec.onset; i <= spec.offset; ++i) {
     StampedPose c;
     c.timestamp = times[i];
     c.pose.translation() = out.contact_point[i].cast<double>();
-    contact.push_back(c);
+    it.contact.push_back(c);
     StampedPose p;
     p.timestamp = times[i];
     p.pose.translation() = Eigen::Vector3d(0, 0, -(slide[i] - slide[spec.onset]));
-    poses.push_back(p);
+    it.poses.push_back(p);
   }
-  WriteTumTrajectory(run_dir + "/contact_1.txt", contact);
-  WriteTumTrajectory(run_dir + "/object_1_poses.txt", poses);
   if (spec.write_cluster) {
     // The initial cluster: object points near the contact point (a subset of the segment).
-    std::vector<uint8_t> cluster(n, 0);
+    it.cluster.assign(n, 0);
     for (size_t j = 0; j < n; ++j)
-      cluster[j] = labels[j] == 2 && (model.points[j] - Eigen::Vector3f(kObjectX + 0.15f, kObjectY, kObjectZ)).norm() < 0.15f;
-    WriteNpyUint8(run_dir + "/object_1_cluster.npy", cluster, {n});
+      it.cluster[j] = labels[j] == 2 && (model.points[j] - Eigen::Vector3f(kObjectX + 0.15f, kObjectY, kObjectZ)).norm() < 0.15f;
   }
   size_t segment = 0;
   for (uint8_t l : labels) segment += l == 2;
@@ -190,9 +185,13 @@ SyntheticRun WriteSyntheticRun(const std::string& run_dir, const std::string& se
                                              {"onset_time", times[spec.onset]},
                                              {"offset_time", times[spec.offset]},
                                              {"segment_size", segment},
-                                             {"contact_file", "contact_1.txt"},
-                                             {"poses_file", "object_1_poses.txt"}}});
-  WriteJsonFile(run_dir + "/result.json", result);
+                                             {"contact_file", run_file::Contact(1)},
+                                             {"poses_file", run_file::ObjectPoses(1)}}});
+  run.result = result;
+  run.model = std::move(model);
+  run.labels = std::move(labels);
+  run.interactions.push_back(std::move(it));
+  WriteRunFolderFiles(run_dir, run);
   return out;
 }
 

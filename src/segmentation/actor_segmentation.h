@@ -64,13 +64,6 @@ struct ActorSegmentationResult {
   std::vector<double> component_skin_fraction; ///< per component: fraction of skin-coloured points
 };
 
-/// Connected components of the proximity graph (edge when |p_i - p_j| < threshold), numbered by
-/// decreasing size (ties by lowest point index). Returns the component id per point.
-std::vector<int> ProximityComponents(const std::vector<Eigen::Vector3f>& points, double threshold,
-                                     std::vector<int>* sizes = nullptr);
-/// Region growing from a seed over the same graph: the model indices reached, ascending.
-std::vector<int> GrowRegion(const std::vector<Eigen::Vector3f>& points, int seed, double threshold);
-
 /// Skin-colour response per RGB colour in [0, 1]: 1 inside the YCrCb skin box (Chai & Ngan:
 /// Cr 133..173, Cb 77..127) and the HSV hue/saturation range of skin, falling off outside.
 std::vector<float> SkinResponse(const std::vector<Eigen::Vector3f>& colors);

@@ -1,4 +1,4 @@
-#include "robot/articulation_metrics.h"
+#include "eval/articulation_metrics.h"
 
 #include <algorithm>
 #include <cmath>
