@@ -4,7 +4,7 @@
 // the frame-0 render subsampled (stride 8 / 4 / 2: about 5k / 20k / 77k points). Each timed
 // registration is the tracker's step for frame 2: model state after frame 1, warm-started with
 // frame 1's motion (`warm` 1; `warm` 0: from zero, as `cmx run` tracks with its default
-// nonrigid.warm_start=false), with the camera set as the tracker sets it (visibility test; projective
+// tracker.warm_start=false), with the camera set as the tracker sets it (visibility test; projective
 // search when `radius` > 0, else the kd-tree). `icp` and `cg`: the solver's budget per frame
 // (max_icp_iterations, max_cg_iterations; defaults 5 and 10), for the speed-accuracy trade-off;
 // `catch_up`: nonrigid.catch_up_icp_iterations (default 0), more updates past the cap while

@@ -38,6 +38,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
   set.Add("model", &o.model, "back-projection of the frame-0 model (downsampled)");
   set.Add("frames", &o.frames, "back-projection of every tracked frame");
   set.Add("nonrigid", &o.nonrigid, "non-rigid ICP (paper 3.2)");
+  set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing");
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)");
   set.Add("contact", &o.contact, "contact detection (paper 3.4)");
   set.Add("object", &o.object, "object segmentation and motion (paper 3.5)");
@@ -295,7 +296,7 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
       progress.Step(done);
       if (hooks.tracking_progress) hooks.tracking_progress(done, total_frames);
     };
-    TrackingResult tr = TrackSequence(sequence, first, last, res.model, options.nonrigid, options.frames, cb);
+    TrackingResult tr = TrackSequence(sequence, first, last, res.model, options.nonrigid, options.tracker, options.frames, cb);
     progress.Finish();
     res.trajectories = std::move(tr.trajectories);
     res.tracking = SummarizeTracking(tr.frames);

@@ -49,6 +49,7 @@ struct PipelineOptions {
   BackProjectOptions model;    ///< stage "model": the frame-0 model (downsampled)
   BackProjectOptions frames;   ///< stage "frames": every tracked frame
   NonRigidIcpOptions nonrigid;  ///< stage "nonrigid"
+  TrackerOptions tracker;       ///< stage "tracker": per-frame starts, tearing
   ActorSegmentationOptions actor;  ///< stage "actor"
   ContactOptions contact;          ///< stage "contact"
   ObjectMotionOptions object;      ///< stage "object"

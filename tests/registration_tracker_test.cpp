@@ -22,12 +22,12 @@ struct DoorTrack {
   TrackingResult result;
 };
 
-DoorTrack TrackDoor(const NonRigidIcpOptions& o) {
+DoorTrack TrackDoor(const NonRigidIcpOptions& o, const TrackerOptions& tracking = {}) {
   const Camera cam = testscene::SmallCamera();
   DoorTrack t;
   t.model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
   auto frame = [&](int f) { return testscene::Render(testscene::DoorScene(f * kStepDeg * M_PI / 180.0), cam, 1).cloud; };
-  t.result = TrackSequence(frame, 0, kFrames, t.model.cloud, o);
+  t.result = TrackSequence(frame, 0, kFrames, t.model.cloud, o, tracking);
   return t;
 }
 
@@ -147,11 +147,11 @@ struct SlideErrors {
   int rigid_start_frames = 0;
 };
 
-SlideErrors TrackSlidingBox(const NonRigidIcpOptions& o, double step) {
+SlideErrors TrackSlidingBox(const TrackerOptions& tracking, double step) {
   const Camera cam = testscene::SmallCamera();
   const testscene::Rendered model = testscene::Render(FloatingBox(0), cam, 2);
   auto frame = [&](int f) { return testscene::Render(FloatingBox(f * step), cam, 1).cloud; };
-  const TrackingResult r = TrackSequence(frame, 0, kSlideFrames, model.cloud, o);
+  const TrackingResult r = TrackSequence(frame, 0, kSlideFrames, model.cloud, NonRigidIcpOptions{}, tracking);
   std::vector<double> box, wall;
   const Eigen::Vector3f shift(static_cast<float>(kSlideFrames * step), 0, 0);
   for (size_t i = 0; i < model.cloud.size(); ++i) {
@@ -165,7 +165,7 @@ SlideErrors TrackSlidingBox(const NonRigidIcpOptions& o, double step) {
 }
 
 TEST(Tracker, RigidStartCatchesAComponentTheUpdatesLeaveBehind) {
-  NonRigidIcpOptions with, without;
+  TrackerOptions with, without;
   with.rigid_start = true;
   const SlideErrors on = TrackSlidingBox(with, kSlideStep), off = TrackSlidingBox(without, kSlideStep);
   std::printf("box slid %.0f mm: median error %.2f mm with the rigid start (%d frames), %.2f mm without; wall max "
@@ -181,7 +181,7 @@ TEST(Tracker, RigidStartCatchesAComponentTheUpdatesLeaveBehind) {
   EXPECT_LT(still.box_mm, 0.5);
   // A component nearer another surface than the clearance (the box is 1.2-1.5 m from the wall)
   // is left to the non-rigid ICP.
-  NonRigidIcpOptions near = with;
+  TrackerOptions near = with;
   near.rigid_start_clearance = 1.6;
   const SlideErrors held = TrackSlidingBox(near, kSlideStep);
   EXPECT_EQ(held.rigid_start_frames, 0);
@@ -189,11 +189,11 @@ TEST(Tracker, RigidStartCatchesAComponentTheUpdatesLeaveBehind) {
 }
 
 TEST(Tracker, WarmStartSavesIterations) {
-  NonRigidIcpOptions warm_o, cold;
+  TrackerOptions warm_o, cold;
   warm_o.warm_start = true;
   cold.warm_start = false;
-  const DoorTrack warm_t = TrackDoor(warm_o);
-  const DoorTrack cold_t = TrackDoor(cold);
+  const DoorTrack warm_t = TrackDoor(NonRigidIcpOptions{}, warm_o);
+  const DoorTrack cold_t = TrackDoor(NonRigidIcpOptions{}, cold);
   int warm = 0, coldn = 0;
   for (size_t f = 1; f < warm_t.result.frames.size(); ++f) {  // frame 1 has nothing to start from
     warm += warm_t.result.frames[f].gauss_newton_iterations;
@@ -239,7 +239,7 @@ TEST(Tracker, ReadsAFolderSequence) {
   for (size_t i = 0; i < full.size(); i += 4) every4.push_back(static_cast<int>(i));
   const PointCloud model = full.Select(every4);
   int calls = 0;
-  const TrackingResult r = TrackSequence(reader, 0, 2, model, {}, bp, [&](const FrameDiagnostics& d, int done, int total) {
+  const TrackingResult r = TrackSequence(reader, 0, 2, model, {}, {}, bp, [&](const FrameDiagnostics& d, int done, int total) {
     ++calls;
     EXPECT_EQ(total, 2);
     EXPECT_EQ(done, calls);
@@ -248,8 +248,8 @@ TEST(Tracker, ReadsAFolderSequence) {
   EXPECT_EQ(calls, 2);
   ASSERT_EQ(r.trajectories.frames, 3);
   EXPECT_NEAR(r.frames[1].timestamp, 2 / 30.0, 1e-6);
-  EXPECT_THROW(TrackSequence(reader, 0, 3, model, {}, bp), std::invalid_argument);
-  EXPECT_THROW(TrackSequence(reader, 2, 1, model, {}, bp), std::invalid_argument);
+  EXPECT_THROW(TrackSequence(reader, 0, 3, model, {}, {}, bp), std::invalid_argument);
+  EXPECT_THROW(TrackSequence(reader, 2, 1, model, {}, {}, bp), std::invalid_argument);
   std::filesystem::remove_all(dir);
 }
 

@@ -14,12 +14,6 @@ void NonRigidIcpOptions::Check() const {
   CheckPositiveUpTo("nonrigid.sigma_reg", sigma_reg, 1.0);
   CheckPositiveUpTo("nonrigid.neighbour_radius", neighbour_radius, 0.5);
   CheckRange("nonrigid.concave_crease_deg", concave_crease_deg, 0.0, 180.0);
-  CheckRange("nonrigid.tear_distance", tear_distance, 0.0, 1.0);
-  CheckRange("nonrigid.rigid_start_proximity", rigid_start_proximity, 1e-4, 1.0);
-  CheckRange("nonrigid.rigid_start_min_points", rigid_start_min_points, 3, 100000000);
-  CheckRange("nonrigid.rigid_start_iterations", rigid_start_iterations, 1, 1000);
-  CheckRange("nonrigid.rigid_start_gain", rigid_start_gain, 0.0, 1.0);
-  CheckRange("nonrigid.rigid_start_clearance", rigid_start_clearance, 0.0, 10.0);
   CheckPositiveUpTo("nonrigid.max_distance", max_distance, 1.0);
   CheckRange("nonrigid.correspondence_candidates", correspondence_candidates, 1, kMaxCorrespondenceCandidates);
   CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);

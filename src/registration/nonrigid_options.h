@@ -1,6 +1,6 @@
 #pragma once
 // Options of the non-rigid ICP (registration/nonrigid_icp.h): the paper's energy, the stiffness
-// graph, the correspondence tests and the solver, plus the tracker's per-frame starts.
+// graph, the correspondence tests and the solver. The tracker's own are TrackerOptions.
 #include <string>
 
 namespace cmx {
@@ -75,26 +75,6 @@ struct NonRigidIcpOptions {
   /// Two-level preconditioner: block-Jacobi plus an exact solve on aggregates of about this many
   /// graph-connected points (one shared 6D increment each); 0 = block-Jacobi only.
   int coarse_cluster_size = 64;
-  bool warm_start = false;           ///< tracking: start each frame from the previous frame's motion
-  /// Tracking: once the motions tracked so far move an edge's midpoint apart by more than this,
-  /// the edge leaves the stiffness graph for the rest of the sequence (NonRigidIcp::TearEdges);
-  /// 0 = off: the paper's fixed graph [m].
-  double tear_distance = 0.005;
-  /// Tracking: before each frame, each proximity component of the frame-0 model (edges shorter
-  /// than rigid_start_proximity) but the largest, of at least rigid_start_min_points points, is
-  /// registered to the frame by rigid ICP from its previous state; the non-rigid ICP starts its
-  /// points from that motion where it lowers the component's truncated point-to-point residual
-  /// by at least the fraction rigid_start_gain. What it is for: a hand that moves more per frame
-  /// than the non-rigid ICP's updates follow (docs/nonrigid.md). Off by default.
-  bool rigid_start = false;
-  double rigid_start_proximity = 0.03;  ///< [m]
-  int rigid_start_min_points = 50;
-  int rigid_start_iterations = 10;      ///< rigid ICP iterations per component and frame
-  double rigid_start_gain = 0.2;
-  /// Only components farther than this from every other model point in their state: free of
-  /// contact, where a rigid fit cannot lock onto another surface (0 = always) [m].
-  double rigid_start_clearance = 0.05;
-
   template <class F>
   void ForEachField(F&& f) {
     f("point_to_point_weight", point_to_point_weight, "w_point, point-to-point weight (paper 0.1)");
@@ -125,14 +105,6 @@ struct NonRigidIcpOptions {
     f("damping", damping, "diagonal added to the normal equations");
     f("lm_lambda", lm_lambda, "initial Levenberg-Marquardt damping added to the diagonal (0 = plain Gauss-Newton until a step fails)");
     f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");
-    f("warm_start", warm_start, "start each frame from the previous frame's motion");
-    f("tear_distance", tear_distance, "tracking: a graph edge whose ends' tracked motions differ by more is removed for good (0 = off) [m]");
-    f("rigid_start", rigid_start, "tracking: start each proximity component but the largest from its rigid ICP motion where that lowers its residual");
-    f("rigid_start_proximity", rigid_start_proximity, "rigid start: components of the frame-0 model by edges shorter than this [m]");
-    f("rigid_start_min_points", rigid_start_min_points, "rigid start: smallest component registered");
-    f("rigid_start_iterations", rigid_start_iterations, "rigid start: rigid ICP iterations per component and frame");
-    f("rigid_start_gain", rigid_start_gain, "rigid start: kept when it lowers the component's truncated residual by at least this fraction");
-    f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
   }
   void Check() const;
 };

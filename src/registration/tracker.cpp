@@ -3,17 +3,28 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/check.h"
 #include "core/log.h"
 #include "core/proximity.h"
 #include "registration/kdtree.h"
 #include "registration/rigid_icp.h"
 
 namespace cmx {
+
+void TrackerOptions::Check() const {
+  CheckRange("tracker.tear_distance", tear_distance, 0.0, 1.0);
+  CheckRange("tracker.rigid_start_proximity", rigid_start_proximity, 1e-4, 1.0);
+  CheckRange("tracker.rigid_start_min_points", rigid_start_min_points, 3, 100000000);
+  CheckRange("tracker.rigid_start_iterations", rigid_start_iterations, 1, 1000);
+  CheckRange("tracker.rigid_start_gain", rigid_start_gain, 0.0, 1.0);
+  CheckRange("tracker.rigid_start_clearance", rigid_start_clearance, 0.0, 10.0);
+}
+
 namespace {
 
 // Rigid start groups: the frame-0 model's proximity components but the largest (the scene the
 // others stand apart from: the hand and arm start clear of everything), by decreasing size.
-std::vector<std::vector<int>> RigidStartGroups(const PointCloud& model, const NonRigidIcpOptions& o) {
+std::vector<std::vector<int>> RigidStartGroups(const PointCloud& model, const TrackerOptions& o) {
   std::vector<std::vector<int>> groups;
   if (!o.rigid_start) return groups;
   std::vector<int> sizes;
@@ -30,11 +41,11 @@ std::vector<std::vector<int>> RigidStartGroups(const PointCloud& model, const No
 // rigid_start_gain, starts the group's points from it in `initial` (sized to the model when
 // first needed). Returns the groups started so.
 int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vector<std::vector<int>>& groups,
-               const NonRigidIcpOptions& o, std::vector<Vector6d>* initial) {
+               const NonRigidIcpOptions& o, const TrackerOptions& t, std::vector<Vector6d>* initial) {
   if (groups.empty() || frame.size() < 3) return 0;
   const PointKdTree tree(frame.points);
   RigidIcpOptions ro;
-  ro.max_iterations = o.rigid_start_iterations;
+  ro.max_iterations = t.rigid_start_iterations;
   ro.point_to_point_weight = o.point_to_point_weight;
   ro.max_distance = o.max_distance;
   ro.max_normal_angle_deg = o.max_normal_angle_deg;
@@ -52,7 +63,7 @@ int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vect
   int started = 0;
   std::vector<char> in_group(state.size(), 0);
   for (const std::vector<int>& g : groups) {
-    if (o.rigid_start_clearance > 0) {
+    if (t.rigid_start_clearance > 0) {
       // Clear of the rest of the model? The nearest point outside the group, per group point.
       std::vector<Eigen::Vector3f> others;
       for (int i : g) in_group[i] = 1;
@@ -60,7 +71,7 @@ int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vect
         if (!in_group[i]) others.push_back(state.points[i]);
       for (int i : g) in_group[i] = 0;
       const PointKdTree others_tree(others);
-      const float clearance_sq = static_cast<float>(o.rigid_start_clearance * o.rigid_start_clearance);
+      const float clearance_sq = static_cast<float>(t.rigid_start_clearance * t.rigid_start_clearance);
       bool clear = true;
       for (size_t k = 0; k < g.size() && clear; ++k) clear = others_tree.Nearest(state.points[g[k]], clearance_sq) < 0;
       if (!clear) continue;
@@ -72,7 +83,7 @@ int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vect
       continue;  // a degenerate group (collinear in this state): the non-rigid ICP alone moves it
     }
     const double before = residual(g, Eigen::Isometry3d::Identity()), after = residual(g, fit.T_target_source);
-    if (!(after < (1 - o.rigid_start_gain) * before)) continue;
+    if (!(after < (1 - t.rigid_start_gain) * before)) continue;
     if (initial->empty()) initial->assign(state.size(), Vector6d::Zero());
     for (int i : g) (*initial)[i] = IsometryToWarpParams(fit.T_target_source, state.points[i].cast<double>());
     ++started;
@@ -81,9 +92,10 @@ int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vect
 }
 
 TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& next, int first_frame, int last_frame,
-                     const PointCloud& model, const NonRigidIcpOptions& options, const TrackingCallback& callback,
-                     const Camera* camera = nullptr, int pixel_stride = 1) {
+                     const PointCloud& model, const NonRigidIcpOptions& options, const TrackerOptions& tracking,
+                     const TrackingCallback& callback, const Camera* camera = nullptr, int pixel_stride = 1) {
   options.Check();
+  tracking.Check();
   if (first_frame < 0 || last_frame < first_frame) {
     throw std::invalid_argument("tracking: bad frame range [" + std::to_string(first_frame) + ", " +
                                 std::to_string(last_frame) + "]");
@@ -104,7 +116,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
   std::vector<Vector6d> initial;
   std::vector<Vector6d> last_params;
   std::vector<char> edge_cut(icp.graph().edges(), 0);
-  const std::vector<std::vector<int>> rigid_start_groups = RigidStartGroups(model, options);
+  const std::vector<std::vector<int>> rigid_start_groups = RigidStartGroups(model, tracking);
   for (int f = first_frame + 1; f <= last_frame; ++f) {
     FrameDiagnostics d;
     d.frame = f;
@@ -115,7 +127,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
     // T(p) = R (p - x_old) + x_old + d about the new state point x_new = x_old + d has
     // displacement R d.
     initial.clear();
-    if (options.warm_start && !last_params.empty()) {
+    if (tracking.warm_start && !last_params.empty()) {
       initial.resize(n);
       for (int i = 0; i < n; ++i) {
         const Eigen::Matrix3d R = EulerToRotation(last_params[i][0], last_params[i][1], last_params[i][2]);
@@ -123,7 +135,7 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
         initial[i].tail<3>() = R * last_params[i].tail<3>();
       }
     }
-    d.rigid_starts = RigidStart(state, frame, rigid_start_groups, options, &initial);
+    d.rigid_starts = RigidStart(state, frame, rigid_start_groups, options, tracking, &initial);
     NonRigidIcpResult r;
     try {
       r = icp.Register(state, frame, initial);
@@ -137,11 +149,11 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
       out.trajectories.at(f - first_frame, i) = r.warped_points[i];
     }
     last_params = r.parameters;
-    if (options.tear_distance > 0) {
+    if (tracking.tear_distance > 0) {
       // Where the motion so far tears the model (a panel swinging away from its wall), the
       // edges across the tear go for good (once torn, always torn).
       const StiffnessGraph& g = icp.graph();
-      const double limit = options.tear_distance;
+      const double limit = tracking.tear_distance;
 #pragma omp parallel for schedule(static)
       for (int e = 0; e < static_cast<int>(g.edges()); ++e) {
         if (edge_cut[e]) continue;  // once torn, always torn
@@ -181,8 +193,8 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
 }  // namespace
 
 TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame, int last_frame, const PointCloud& model,
-                             const NonRigidIcpOptions& options, const BackProjectOptions& frame_options,
-                             const TrackingCallback& callback) {
+                             const NonRigidIcpOptions& options, const TrackerOptions& tracking,
+                             const BackProjectOptions& frame_options, const TrackingCallback& callback) {
   frame_options.Check();
   if (last_frame >= sequence.size()) {
     throw std::invalid_argument("tracking: last frame " + std::to_string(last_frame) + " beyond the sequence (" +
@@ -196,12 +208,12 @@ TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame
     *seconds = sw.seconds();
     return cloud;
   };
-  return Track(next, first_frame, last_frame, model, options, callback, &sequence.camera(), frame_options.pixel_stride);
+  return Track(next, first_frame, last_frame, model, options, tracking, callback, &sequence.camera(), frame_options.pixel_stride);
 }
 
 TrackingResult TrackSequence(const std::function<PointCloud(int)>& frame_cloud, int first_frame, int last_frame,
                              const PointCloud& model, const NonRigidIcpOptions& options,
-                             const TrackingCallback& callback) {
+                             const TrackerOptions& tracking, const TrackingCallback& callback) {
   auto next = [&](int f, double* timestamp, double* seconds) {
     Stopwatch sw;
     PointCloud cloud = frame_cloud(f);
@@ -209,7 +221,7 @@ TrackingResult TrackSequence(const std::function<PointCloud(int)>& frame_cloud, 
     *seconds = sw.seconds();
     return cloud;
   };
-  return Track(next, first_frame, last_frame, model, options, callback);
+  return Track(next, first_frame, last_frame, model, options, tracking, callback);
 }
 
 }  // namespace cmx

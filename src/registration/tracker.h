@@ -13,6 +13,43 @@
 
 namespace cmx {
 
+/// The tracker's own options (stage "tracker"): how each frame's registration starts and what
+/// the motion tracked so far changes in the stiffness graph.
+struct TrackerOptions {
+  bool warm_start = false;  ///< start each frame from the previous frame's motion
+  /// Once the motions tracked so far move an edge's midpoint apart by more than this, the edge
+  /// leaves the stiffness graph for the rest of the sequence (NonRigidIcp::TearEdges); 0 = off:
+  /// the paper's fixed graph [m].
+  double tear_distance = 0.005;
+  /// Before each frame, each proximity component of the frame-0 model (edges shorter than
+  /// rigid_start_proximity) but the largest, of at least rigid_start_min_points points, is
+  /// registered to the frame by rigid ICP from its previous state; the non-rigid ICP starts its
+  /// points from that motion where it lowers the component's truncated point-to-point residual
+  /// by at least the fraction rigid_start_gain: for a hand that moves more per frame than the
+  /// non-rigid ICP's updates follow.
+  bool rigid_start = false;
+  double rigid_start_proximity = 0.03;  ///< [m]
+  int rigid_start_min_points = 50;
+  int rigid_start_iterations = 10;      ///< rigid ICP iterations per component and frame
+  double rigid_start_gain = 0.2;
+  /// Only components farther than this from every other model point in their state: free of
+  /// contact, where a rigid fit cannot lock onto another surface (0 = always) [m].
+  double rigid_start_clearance = 0.05;
+
+  template <class F>
+  void ForEachField(F&& f) {
+    f("warm_start", warm_start, "start each frame from the previous frame's motion");
+    f("tear_distance", tear_distance, "a graph edge whose ends' tracked motions differ by more is removed for good (0 = off) [m]");
+    f("rigid_start", rigid_start, "start each proximity component but the largest from its rigid ICP motion where that lowers its residual");
+    f("rigid_start_proximity", rigid_start_proximity, "rigid start: components of the frame-0 model by edges shorter than this [m]");
+    f("rigid_start_min_points", rigid_start_min_points, "rigid start: smallest component registered");
+    f("rigid_start_iterations", rigid_start_iterations, "rigid start: rigid ICP iterations per component and frame");
+    f("rigid_start_gain", rigid_start_gain, "rigid start: kept when it lowers the component's truncated residual by at least this fraction");
+    f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
+  }
+  void Check() const;
+};
+
 /// Diagnostics of one frame's registration.
 struct FrameDiagnostics {
   int frame = 0;            ///< sequence index
@@ -21,7 +58,7 @@ struct FrameDiagnostics {
   int correspondences = 0;  ///< in the last step
   int icp_iterations = 0;
   int catch_up_iterations = 0;      ///< of these, past the cap (NonRigidIcpOptions::catch_up_icp_iterations)
-  int rigid_starts = 0;             ///< components started from their rigid motion (NonRigidIcpOptions::rigid_start)
+  int rigid_starts = 0;             ///< components started from their rigid motion (TrackerOptions::rigid_start)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
@@ -53,12 +90,12 @@ using TrackingCallback = std::function<void(const FrameDiagnostics&, int frames_
 /// sequence; each frame is back-projected with frame_options. Throws std::invalid_argument on a
 /// bad frame range or degenerate input, std::runtime_error on unreadable frames.
 TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame, int last_frame, const PointCloud& model,
-                             const NonRigidIcpOptions& options, const BackProjectOptions& frame_options,
-                             const TrackingCallback& callback = {});
+                             const NonRigidIcpOptions& options, const TrackerOptions& tracking,
+                             const BackProjectOptions& frame_options, const TrackingCallback& callback = {});
 
 /// The same with frame clouds from a function (frame index -> cloud), e.g. for tests.
 TrackingResult TrackSequence(const std::function<PointCloud(int)>& frame_cloud, int first_frame, int last_frame,
                              const PointCloud& model, const NonRigidIcpOptions& options,
-                             const TrackingCallback& callback = {});
+                             const TrackerOptions& tracking = {}, const TrackingCallback& callback = {});
 
 }  // namespace cmx
