@@ -48,6 +48,9 @@ set(CMX_ROBOT_SOURCES
   robot/handle_detection.cpp
   robot/robot.cpp
 )
+set(CMX_INTERACTION_SOURCES
+  interaction/interaction_analysis.cpp
+)
 set(CMX_PIPELINE_SOURCES
   pipeline.cpp
 )
@@ -71,6 +74,7 @@ add_library(cmxlib STATIC
   ${CMX_CONTACT_SOURCES}
   ${CMX_MOTION_SOURCES}
   ${CMX_ROBOT_SOURCES}
+  ${CMX_INTERACTION_SOURCES}
   ${CMX_PIPELINE_SOURCES}
 )
 set_target_properties(cmxlib PROPERTIES OUTPUT_NAME cmx)

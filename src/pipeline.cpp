@@ -46,148 +46,14 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
   set.Add("run", &o.run, "seed, threads, frame range");
 }
 
-namespace {
-
-// object.extend_while_moving: interval c of `contact` ends where its object stops moving (before
-// the next interval), if that is later; the new frames get the object's motion and the last
-// contact point carried along with it.
-void ExtendWhileObjectMoves(const PointTrajectories& traj, const std::vector<double>& timestamps, size_t c,
-                            const PipelineOptions& options, ContactResult* contact, ObjectMotionResult* obj,
-                            std::ostringstream* log) {
-  ContactInterval& ci = contact->interactions[c];
-  const int last = c + 1 < contact->interactions.size() ? contact->interactions[c + 1].onset - 1 : traj.frames - 1;
-  const int end = LastMovingFrame(traj, obj->segment, ci.offset, last, options.object.extend_min_speed, timestamps);
-  if (end <= ci.offset) return;
-  ExtendObjectMotion(traj, ci.onset, end, options.object, options.run.seed + 7919ul * (c + 1), obj);
-  const Eigen::Isometry3d back = obj->motion[ci.offset - ci.onset].inverse();
-  const Eigen::Vector3d held = back * ci.points.back().cast<double>();  // at the onset pose
-  for (int t = ci.offset + 1; t <= end; ++t) ci.points.push_back((obj->motion[t - ci.onset] * held).cast<float>());
-  *log << " (still moving: contact " << ci.offset << " -> " << end << ")";
-  ci.offset = end;
-}
-
-// object.hold_contact_on_pose: interval c of `contact` lasts while the actor stays on its (moved)
-// object as the object tracking (through `obj`'s last pose) places it; the object's per-frame
-// arrays are then cut back to the interval.
-void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& actor,
-                         const std::vector<uint8_t>& is_actor, size_t c, const PipelineOptions& options,
-                         ContactResult* contact, ObjectMotionResult* obj, std::ostringstream* log) {
-  ContactInterval& ci = contact->interactions[c];
-  const int last = ci.onset + static_cast<int>(obj->motion.size()) - 1;
-  PosedContact held;
-  held.offset = ci.offset;  // a static contact or nothing tracked after it: the interval as it is
-  if (obj->moved && last > ci.offset && !obj->segment.empty())
-    held = HoldContactOnPosedObject(traj, actor, obj->segment, ci.onset, ci.offset, last, obj->motion, options.contact);
-  const size_t frames = static_cast<size_t>(held.offset - ci.onset + 1);
-  obj->motion.resize(frames);
-  obj->ransac_inliers.resize(frames);
-  obj->motion_inliers.resize(frames);
-  obj->residual_rms.resize(frames);
-  if (held.offset == ci.offset) return;
-  *log << " (held on the posed object: contact " << ci.offset << " -> " << held.offset << ")";
-  obj->extended_frames += held.offset - ci.offset;
-  if (options.object.closer_to_motion_on_hold) {
-    const int added = AddPointsCloserToTheHeldMotion(traj, is_actor, ci.onset, options.object, obj);
-    *log << " (closer to the held motion: +" << added << ")";
-  }
-  ci.points.insert(ci.points.end(), held.points.begin(), held.points.end());
-  ci.offset = held.offset;
-}
-
-}  // namespace
-
-InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
-                                        int image_height, const PipelineOptions& options, const Camera* camera,
-                                        const FrameDepthSource& depth, const FrameCloudSource& frame_cloud,
-                                        const std::vector<double>& timestamps) {
-  if (traj.points != static_cast<int>(model.size()))
-    throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(traj.points) + " trajectories for " +
-                                std::to_string(model.size()) + " model points");
-  InteractionAnalysis out;
-  Stopwatch sw;
-  out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor);
-  out.stage_seconds.emplace_back("actor", sw.seconds());
-  {
-    std::ostringstream s;
-    s << "actor: " << out.actor.actor_indices.size() << " of " << model.size() << " points (rule " << out.actor.rule
-      << ", component " << out.actor.actor_component << " of " << out.actor.component_sizes.size() << ")";
-    LogInfo(s.str());
-  }
-  if (out.actor.actor_indices.size() == model.size())
-    throw std::runtime_error("actor segmentation: the actor's component is the whole model (no background); "
-                             "lower actor.proximity_threshold");
-
-  sw.reset();
-  out.contact = DetectContacts({&traj, &out.actor.is_actor}, options.contact);
-  out.stage_seconds.emplace_back("contact", sw.seconds());
-  LogInfo("contact: " + std::to_string(out.contact.interactions.size()) + " interval(s)");
-
-  sw.reset();
-  out.labels.assign(model.size(), 0);
-  for (int i : out.actor.actor_indices) out.labels[i] = 1;
-  for (size_t c = 0; c < out.contact.interactions.size(); ++c) {
-    ContactInterval& ci = out.contact.interactions[c];
-    ObjectMotionInput in;
-    in.trajectories = &traj;
-    in.is_actor = &out.actor.is_actor;
-    in.onset = ci.onset;
-    in.offset = ci.offset;
-    in.contact_point = ci.points.front();
-    in.seed = options.run.seed + 1000003ul * (c + 1);
-    in.camera = camera;
-    in.depth = depth;
-    in.frame_cloud = frame_cloud;
-    in.normals = &model.normals;
-    in.colors = &model.colors;
-    const bool hold = options.object.hold_contact_on_pose && options.object.track_on_frames && frame_cloud;
-    ObjectMotionResult obj;
-    std::ostringstream s;
-    for (;;) {
-      if (hold)  // track on through the frame before the next interval
-        in.track_through = c + 1 < out.contact.interactions.size() ? out.contact.interactions[c + 1].onset - 1 : traj.frames - 1;
-      obj = SegmentObject(in, options.object);
-      s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
-        << " points, moved " << obj.max_displacement << " m";
-      if (!obj.fragments.empty()) s << " (fragments set aside: " << obj.fragments.size() << " points)";
-      if (options.object.closer_to_motion_ratio > 0) s << " (closer to the motion: +" << obj.closer_added << ")";
-      if (options.object.frame_evidence && depth)
-        s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
-      if (!hold) break;
-      const int trajectories_offset = ci.offset;
-      HoldContactOnObject(traj, out.actor.actor_indices, out.actor.is_actor, c, options, &out.contact, &obj, &s);
-      // Held on the posed object to within the gap merge's reach of the next interval: one
-      // contact, as the gap merge would have made it had the trajectories shown the hold
-      // (kinect drawer seed 4: held to 84, the hand's trajectories back at 85-90, taken for a
-      // second, false interaction). The object stage runs again on the joined interval.
-      if (ci.offset == trajectories_offset || c + 1 >= out.contact.interactions.size() ||
-          out.contact.interactions[c + 1].onset - ci.offset - 1 > options.contact.max_gap_frames)
-        break;
-      const ContactInterval next = out.contact.interactions[c + 1];
-      out.contact.interactions.erase(out.contact.interactions.begin() + static_cast<std::ptrdiff_t>(c + 1));
-      for (int t = ci.offset + 1; t < next.onset; ++t) ci.points.push_back(out.contact.point[t]);
-      ci.points.insert(ci.points.end(), next.points.begin(), next.points.end());
-      ci.offset = next.offset;
-      ci.min_distance = std::min(ci.min_distance, next.min_distance);
-      in.offset = ci.offset;
-      s << " (joined with contact " << next.onset << ".." << next.offset << "); ";
-    }
-    if (!obj.moved && !options.run.keep_static_contacts) {
-      LogInfo(s.str() + " -> nothing moved, not an interaction");
-      out.static_contacts.push_back(static_cast<int>(c));
-      continue;
-    }
-    if (options.object.extend_while_moving && obj.moved)
-      ExtendWhileObjectMoves(traj, timestamps, c, options, &out.contact, &obj, &s);
-    LogInfo(s.str());
-    out.interactions.push_back(static_cast<int>(c));
-    const int k = static_cast<int>(out.objects.size()) + 1;
-    if (k + 1 <= 255 && obj.moved)
-      for (int i : obj.segment)
-        if (out.labels[i] == 0) out.labels[i] = static_cast<uint8_t>(k + 1);  // an earlier interaction keeps its points
-    out.objects.push_back(std::move(obj));
-  }
-  out.stage_seconds.emplace_back("object", sw.seconds());
-  return out;
+InteractionOptions InteractionOptionsOf(const PipelineOptions& o) {
+  InteractionOptions io;
+  io.actor = o.actor;
+  io.contact = o.contact;
+  io.object = o.object;
+  io.seed = o.run.seed;
+  io.keep_static_contacts = o.run.keep_static_contacts;
+  return io;
 }
 
 namespace {
@@ -249,8 +115,6 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
     BindOptions(set, copy);
     set.Check();
   }
-  if (options.object.track_on_frames && options.object.refine_poses_on_frames)  // once per run, not per interaction
-    LogWarning("object.refine_poses_on_frames has no effect while object.track_on_frames is on");
   if (options.run.threads > 0) omp_set_num_threads(options.run.threads);
   Stopwatch total;
   PipelineResult res;
@@ -312,8 +176,8 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
   const FrameCloudSource frame_cloud = [&](int f) {
     return BackProjectFrame(sequence.ReadFrame(first + f), sequence.camera(), options.frames);
   };
-  res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, options,
-                                     &res.camera, depth, frame_cloud, res.timestamps);
+  res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, InteractionOptionsOf(options),
+                                     &res.camera, depth, frame_cloud);
   for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
 
   sw.reset();
@@ -446,8 +310,7 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
     e["closer_to_motion_added_on_hold"] = o.closer_added_on_hold;  // of these, over the frames held on the posed object
     e["frame_evidence_added"] = o.evidence_added;
     e["frame_evidence_removed"] = o.evidence_removed;
-    e["poses_refined_frames"] = o.refined_frames;
-    e["extended_frames"] = o.extended_frames;  // object.extend_while_moving: frames after the contact's end
+    e["extended_frames"] = o.extended_frames;  // object.hold_contact_on_pose: frames after the contact's end
     e["tracked_frames"] = o.tracked_frames;    // object.track_on_frames: frames it posed
     e["tracked_model_grown_points"] = o.grown_points;
     e["contact_point_onset"] = Vec3(ci.points.front());

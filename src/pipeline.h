@@ -8,17 +8,15 @@
 #include <utility>
 #include <vector>
 
-#include "contact/contact_detection.h"
 #include "core/backproject.h"
 #include "core/camera.h"
 #include "core/options.h"
 #include "core/point_cloud.h"
 #include "core/sequence.h"
 #include "core/trajectories.h"
-#include "motion/object_motion.h"
+#include "interaction/interaction_analysis.h"
 #include "robot/robot.h"
 #include "robot/robot_options.h"
-#include "segmentation/actor_segmentation.h"
 
 #include "registration/tracker.h"
 
@@ -62,32 +60,9 @@ struct PipelineOptions {
 /// Binds every stage of `options` (which must outlive `set`) under its stage name.
 void BindOptions(OptionSet& set, PipelineOptions& options);
 
-/// The stages after tracking, their results per model point and per interaction.
-struct InteractionAnalysis {
-  ActorSegmentationResult actor;
-  ContactResult contact;            ///< every contact interval found
-  std::vector<int> interactions;    ///< indices into contact.interactions kept as interactions (in time order)
-  std::vector<int> static_contacts; ///< indices into contact.interactions dropped: nothing moved
-  std::vector<ObjectMotionResult> objects;  ///< per kept interaction
-  std::vector<uint8_t> labels;      ///< per model point: 0 background, 1 actor, k + 1 object of interaction k (k from 1)
-  std::vector<std::pair<std::string, double>> stage_seconds;  ///< "actor", "contact", "object"
-};
-
-/// Depth of a trajectory frame (0 = the model's frame) [m], for object.frame_evidence.
-using FrameDepthSource = std::function<DepthImage(int frame)>;
-/// Back-projected cloud of a trajectory frame, for object.refine_poses_on_frames.
-using FrameCloudSource = std::function<PointCloud(int frame)>;
-
-/// Actor segmentation, contact detection and object segmentation + motion on a model and its
-/// trajectories (frame 0 = the model). image_width/height bound the seed pixel. Frame indices
-/// in the result are trajectory frames. With a camera and frame sources the object stage may
-/// use the frames (object.frame_evidence, object.refine_poses_on_frames); `timestamps` (one per
-/// trajectory frame [s], empty: 30 fps) time object.extend_while_moving.
-InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& trajectories, int image_width,
-                                        int image_height, const PipelineOptions& options,
-                                        const Camera* camera = nullptr, const FrameDepthSource& depth = {},
-                                        const FrameCloudSource& frame_cloud = {},
-                                        const std::vector<double>& timestamps = {});
+/// The interaction analysis's share of the options (actor, contact, object, run.seed,
+/// run.keep_static_contacts).
+InteractionOptions InteractionOptionsOf(const PipelineOptions& options);
 
 struct PipelineResult {
   std::string sequence_folder;

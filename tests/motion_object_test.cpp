@@ -496,77 +496,19 @@ TEST(ObjectMotion, FrameEvidenceSeesSurfacesAtAGrazingAngle) {
   EXPECT_THROW(SegmentObject(in, o), std::invalid_argument);
 }
 
-TEST(ObjectMotion, PoseRefinementOnTheFramesRemovesTheTrackersLag) {
-  // The whole drawer's trajectories lag 6 mm behind it (along its pull, towards the camera)
-  // during the interaction: the trajectory poses carry the lag, the frames do not.
-  Scene s = MakeScene(Drawer, 0.0f, 1);
-  for (int t = s.onset + 1; t <= s.offset; ++t)
-    for (int i : s.moving) s.traj.at(t, i).z() += 0.006f;
-  const Camera cam = DrawerCamera();
-  auto cloud_of = [&](int t) {  // every surface faces the camera
-    const DepthImage d = DrawerDepth(cam, InteractionFraction(s, t));
-    PointCloud c;
-    for (int v = 0; v < cam.height; ++v)
-      for (int u = 0; u < cam.width; ++u) {
-        c.points.push_back(cam.BackProject(u, v, *d.at(u, v)));
-        c.normals.push_back(Eigen::Vector3f(0, 0, -1));
-      }
-    return c;
-  };
-  const std::vector<Eigen::Vector3f> normals(s.traj.points, Eigen::Vector3f(0, 0, -1));
-  ObjectMotionInput in = InputOf(s);
-  in.frame_cloud = cloud_of;
-  in.normals = &normals;
-  ObjectMotionOptions plain, refined;
-  plain.refine_poses_on_frames = false;
-  plain.track_on_frames = false;  // the refinement runs only without the object tracking
-  refined = plain;
-  refined.refine_poses_on_frames = true;
-  const ObjectMotionResult a = SegmentObject(in, plain), b = SegmentObject(in, refined);
-  EXPECT_EQ(a.refined_frames, 0);
-  EXPECT_EQ(b.refined_frames, s.offset - s.onset);
-  double worst_a = 0, worst_b = 0;
-  const Eigen::Vector3d c(0, 0, 1.19);  // the drawer's centre at onset
-  for (int t = s.onset + 1; t <= s.offset; ++t) {
-    const Eigen::Isometry3d truth = s.truth[t] * s.truth[s.onset].inverse();
-    worst_a = std::max(worst_a, (a.motion[t - s.onset] * c - truth * c).norm());
-    worst_b = std::max(worst_b, (b.motion[t - s.onset] * c - truth * c).norm());
-  }
-  std::printf("drawer lagging 6 mm: worst pose error %.2f mm from the trajectories, %.3f mm refined on the frames\n",
-              1e3 * worst_a, 1e3 * worst_b);
-  EXPECT_GT(worst_a, 0.005);
-  EXPECT_LT(worst_b, 0.001);
-  // A correction larger than allowed is refused: the trajectory pose stays.
-  refined.refine_max_correction = 0.002;
-  const ObjectMotionResult r = SegmentObject(in, refined);
-  EXPECT_EQ(r.refined_frames, 0);
-}
-
 // The hand is lost ten frames before it lets go (contact "ends" at 15 while the drawer slides
-// on to 25): the interaction is extended to the drawer's last moving frame, with its poses, but no
-// further than the next interaction and not through frames where it stands still.
-TEST(ObjectMotion, InteractionLastsWhileTheObjectMoves) {
+// on to 25): ExtendObjectMotion poses the frames after the contact's end from the segment.
+TEST(ObjectMotion, ExtendedFramesArePosedFromTheSegment) {
   Scene s = MakeScene(Drawer, 0.0f, 6);
   ObjectMotionInput in = InputOf(s);
   in.offset = 15;
   ObjectMotionResult r = SegmentObject(in);
   ASSERT_EQ(r.segment, s.moving);
-  const int last = s.traj.frames - 1;
-  // Steps of 13 mm per frame: 0.4 m/s at 30 fps (the default without timestamps), 0.13 m/s at 10.
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.03), s.offset);
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, 19, 0.03), 19);                 // the next one starts at 20
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, s.offset, last, 0.03), s.offset);  // at rest after 25
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 2, last, 0.03), 2);                // at rest before onset
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.3), s.offset);
-  std::vector<double> ten_fps(s.traj.frames);
-  for (int t = 0; t < s.traj.frames; ++t) ten_fps[t] = t / 10.0;
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.3, ten_fps), 15);       // too slow at 10 fps
-  EXPECT_EQ(LastMovingFrame(s.traj, r.segment, 15, last, 0.1, ten_fps), s.offset);
-  EXPECT_THROW(LastMovingFrame(s.traj, r.segment, 15, last, 0.03, {0.0, 0.1}), std::invalid_argument);
   ExtendObjectMotion(s.traj, s.onset, s.offset, ObjectMotionOptions{}, 11, &r);
   ASSERT_EQ(r.residual_rms.size(), r.motion.size());
+  EXPECT_EQ(r.extended_frames, s.offset - 15);
   ExpectPoses(s, r, 1e-3, 1e-5);
-  EXPECT_THROW(LastMovingFrame(s.traj, r.segment, 15, last + 1, 0.03), std::invalid_argument);
+  EXPECT_THROW(ExtendObjectMotion(s.traj, s.onset, s.traj.frames, ObjectMotionOptions{}, 11, &r), std::invalid_argument);
 }
 
 TEST(ObjectMotion, ConsistentInliersRule) {

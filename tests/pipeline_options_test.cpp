@@ -81,7 +81,7 @@ TEST(PipelineOptions, BadValuesNameTheKey) {
   };
   expect_error("contact.exit_threshold=0.001", "contact.exit_threshold");
   expect_error("object.min_inlier_fraction=1.5", "object.min_inlier_fraction");
-  expect_error("object.extend_min_speed=0", "object.extend_min_speed");
+  expect_error("object.track_max_distance=0", "object.track_max_distance");
   expect_error("actor.rule=colour", "actor.rule");
   expect_error("actor.seed_pixel=1,2,3", "actor.seed_pixel");
   expect_error("run.end_frame=0", "run.end_frame");

@@ -107,21 +107,12 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
       EXPECT_LT(Eigen::AngleAxisd(m.linear()).angle(), max_angle) << "frame " << t;
     }
   };
-  EXPECT_EQ(o.refined_frames, 0);
   EXPECT_EQ(o.tracked_frames, 0);
   expect_poses(o, 1e-3f, 1e-3);
-  // Refined on the frames (object.refine_poses_on_frames): within 1.5 mm; the frame where the
-  // arm lands on the front is 1.2 mm off (docs/pipeline.md).
-  PipelineOptions refined = from_trajectories;
-  refined.object.refine_poses_on_frames = true;
-  const PipelineResult rr = RunPipeline(reader, refined, ExactTracking(*scene_));
-  ASSERT_EQ(rr.analysis.objects.size(), 1u);
-  EXPECT_GT(rr.analysis.objects[0].refined_frames, 0);
-  expect_poses(rr.analysis.objects[0], 1.5e-3f, 1e-3);
   // Tracked on the frames (object.track_on_frames, the default): this flat, one-colour front
   // is pinned in its plane only by its outline, whose normals the frames estimate across the
   // 3 cm step to the cabinet: the frame where the arm lands slides 3.8 mm, 0.06 deg; the
-  // others keep the trajectories' pose (docs/pipeline.md). Lost tracking is centimetres off.
+  // others keep the trajectories' pose (docs/object.md). Lost tracking is centimetres off.
   const PipelineResult rt = RunPipeline(reader, TestOptions(), ExactTracking(*scene_));
   ASSERT_EQ(rt.analysis.objects.size(), 1u);
   EXPECT_GT(rt.analysis.objects[0].tracked_frames, 0);
@@ -262,51 +253,6 @@ TEST(PipelineRunScenes, TouchingWithoutMovingIsNotAnInteraction) {
   ASSERT_EQ(r.analysis.interactions.size(), 1u);
   EXPECT_FALSE(r.analysis.objects[0].moved);
   for (uint8_t l : r.analysis.labels) EXPECT_LE(l, 1);  // no object label for an unmoved "object"
-  fs::remove_all(seq);
-}
-
-// The arm lets go at frame 15 (withdrawing 3 cm per frame) while the drawer slides on to frame
-// 22: with object.extend_while_moving the interaction lasts until the drawer stops, with its
-// poses and a contact point per frame; without, it ends with the contact.
-TEST(PipelineRunScenes, InteractionLastsWhileTheObjectMoves) {
-  test::BoxScene s = test::DrawerScene();
-  s.frames = 28;
-  auto pull = [](int t) { return -0.15f * std::clamp((t - 10) / 12.0f, 0.f, 1.f); };
-  s.boxes[2].offset = [pull](int t) { return Eigen::Vector3f(0, 0, pull(t)); };
-  s.boxes[3].offset = [pull](int t) { return test::ArmOffset(t, pull(std::min(t, 15)), 15, 0.03f); };
-  const std::string seq = TempFolder("coasting");
-  s.Write(seq);
-  const RgbdSequenceReader reader(seq);
-  PipelineOptions opt = TestOptions();
-  // The extension's poses come from the (exact) trajectories; the object tracking would set
-  // the interval's own poses from the frames (its slide on this flat front: DrawerInteraction...).
-  opt.object.track_on_frames = false;
-  const PipelineResult plain = RunPipeline(reader, opt, ExactTracking(s));
-  ASSERT_EQ(plain.analysis.interactions.size(), 1u);
-  const ContactInterval& cp = plain.analysis.contact.interactions[plain.analysis.interactions[0]];
-  EXPECT_EQ(cp.onset, 9);
-  EXPECT_LE(cp.offset, 17);
-  EXPECT_EQ(plain.analysis.objects[0].extended_frames, 0);
-  opt.object.extend_while_moving = true;
-  const PipelineResult r = RunPipeline(reader, opt, ExactTracking(s));
-  ASSERT_EQ(r.analysis.interactions.size(), 1u);
-  const ContactInterval& ci = r.analysis.contact.interactions[r.analysis.interactions[0]];
-  const ObjectMotionResult& o = r.analysis.objects[0];
-  EXPECT_EQ(ci.onset, cp.onset);
-  EXPECT_EQ(ci.offset, 22);
-  EXPECT_EQ(o.extended_frames, 22 - cp.offset);
-  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
-  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
-  EXPECT_EQ(o.residual_rms.size(), o.motion.size());
-  for (int t = ci.onset; t <= ci.offset; ++t) {
-    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
-    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 1e-3f) << "frame " << t;
-  }
-  // The contact point after the arm let go moves with the drawer from where the arm last held it.
-  for (int t = cp.offset + 1; t <= ci.offset; ++t) {
-    const Eigen::Vector3f moved = ci.points[cp.offset - ci.onset] + s.boxes[2].offset(t) - s.boxes[2].offset(cp.offset);
-    EXPECT_LT((ci.points[t - ci.onset] - moved).norm(), 1e-3f) << "frame " << t;
-  }
   fs::remove_all(seq);
 }
 

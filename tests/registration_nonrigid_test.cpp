@@ -498,56 +498,6 @@ TEST(NonRigidIcp, ChromaticityIgnoresShadingButNotHue) {
 // stripes' edges pull. Only partly: points inside a stripe still pair with their unmoved
 // nearest neighbour, whose point-to-point pull holds the plane back (the sliding the tracker
 // suffers on every surface that moves along itself, docs/nonrigid.md).
-TEST(NonRigidIcp, BrightnessRatioPairsDarkStripesWithDarkOnes) {
-  const Eigen::Vector3f wood(0.56f, 0.35f, 0.20f);
-  auto is_dark = [](float x, float shift) { return static_cast<int>(std::floor((x - shift) / 0.03f)) % 2 != 0; };
-  auto stripes = [&](float shift) {
-    PointCloud c;
-    for (int y = 0; y < 30; ++y)
-      for (int x = 0; x <= 30; ++x) {
-        c.points.emplace_back(0.005f * x, 0.005f * y, 2.0f);
-        c.normals.emplace_back(0.f, 0.f, -1.f);
-        c.colors.push_back(is_dark(0.005f * x, shift) ? Eigen::Vector3f(0.4f * wood) : wood);
-      }
-    return c;
-  };
-  const PointCloud model = stripes(0.f), frame = stripes(0.005f);
-  struct Outcome {
-    int mixed_pairs = 0;
-    double slide = 0;
-  };
-  auto run = [&](double ratio) {
-    NonRigidIcpOptions o;
-    o.max_intensity_ratio = ratio;
-    o.max_icp_iterations = 20;
-    o.convergence_threshold = 1e-6;
-    const NonRigidIcpResult r = RegisterNonRigid(model, frame, o);
-    Outcome out;
-    for (size_t i = 0; i < model.size(); ++i) {
-      const int j = r.correspondence[i];
-      if (j >= 0 && is_dark(model.points[i].x(), 0.f) != is_dark(frame.points[j].x(), 0.005f)) ++out.mixed_pairs;
-      out.slide += (r.warped_points[i].x() - model.points[i].x()) / model.size();
-    }
-    return out;
-  };
-  const Outcome without = run(0), with = run(1.6);
-  std::printf("stripes slid 5 mm: dark-light pairs %d -> %d, recovered slide %.2f -> %.2f mm (of %zu points)\n",
-              without.mixed_pairs, with.mixed_pairs, 1000 * without.slide, 1000 * with.slide, model.size());
-  EXPECT_GT(without.mixed_pairs, 100);
-  EXPECT_EQ(with.mixed_pairs, 0);
-  EXPECT_LT(std::abs(without.slide), 1e-4);
-  EXPECT_GT(with.slide, 5e-4);
-  // Shading of 25 % still pairs (ratio 1.33 < 1.6); a ratio below 1 is an error.
-  NonRigidIcpOptions o;
-  o.max_icp_iterations = 1;
-  o.max_intensity_ratio = 1.6;
-  PointCloud shaded = model;
-  for (auto& c : shaded.colors) c *= 0.75f;
-  EXPECT_EQ(RegisterNonRigid(model, shaded, o).correspondences, static_cast<int>(model.size()));
-  o.max_intensity_ratio = 0.5;
-  EXPECT_THROW(RegisterNonRigid(model, shaded, o), std::invalid_argument);
-}
-
 TEST(NonRigidIcp, PointsWithoutCorrespondencesFollowTheirNeighbours) {
   const Camera cam = testscene::SmallCamera();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

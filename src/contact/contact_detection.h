@@ -39,7 +39,7 @@ struct ContactOptions {
   bool posed_hold_beyond_exit = true;
   /// Contact point: "centroid" of the background points within point_band of the closest
   /// distance, or the "closest_pair"'s midpoint. A grasping hand is nearly equally close along
-  /// the handle, so the closest pair lands anywhere on it (docs/pipeline.md: 2-6 cm off the
+  /// the handle, so the closest pair lands anywhere on it (docs/contact.md: 2-6 cm off the
   /// true patch centre; the centroid 1-4 cm, noise-free).
   std::string point = "centroid";
   /// centroid: background points within (min distance + band) of the actor [m]. The tracked hand
@@ -49,7 +49,7 @@ struct ContactOptions {
   /// that frame) of fewer than this many points are not the hand: the tracker tore them off it.
   /// With kinect noise a single hand point stayed on a drawer's handle 27 mm away after the
   /// release while the hand left (all other points > 72 mm), and held the contact 21 frames
-  /// past it (docs/pipeline.md). 1 = every actor point counts (the paper's minimum distance).
+  /// past it (docs/contact.md). 1 = every actor point counts (the paper's minimum distance).
   int min_actor_component = 2;
   double actor_proximity = 0.03;  ///< [m], as actor.proximity_threshold: the frame-0 actor is one such component
 

@@ -12,7 +12,6 @@
 #include "core/check.h"
 #include "core/log.h"
 #include "registration/rigid_estimation.h"
-#include "registration/rigid_icp.h"
 #include "segmentation/spectral_clustering.h"
 
 namespace cmx {
@@ -34,20 +33,16 @@ void ObjectMotionOptions::Check() const {
   CheckRange("evidence_frames", evidence_frames, 0, 1000000);
   CheckPositiveUpTo("evidence_threshold", evidence_threshold, 10.0);
   CheckRange("evidence_min_votes", evidence_min_votes, 1, 1000000);
-  CheckRange("refine_max_points", refine_max_points, 10, 1000000);
-  CheckRange("refine_iterations", refine_iterations, 1, 1000);
-  CheckPositiveUpTo("refine_max_distance", refine_max_distance, 1.0);
-  CheckRange("refine_min_pairs", refine_min_pairs, 0.0, 1.0);
-  CheckPositiveUpTo("refine_max_correction", refine_max_correction, 1.0);
-  CheckRange("refine_min_constraint", refine_min_constraint, 0.0, 1.0);
   CheckPositiveUpTo("track_grow_spacing", track_grow_spacing, 1.0);
   CheckRange("track_grow_distance", track_grow_distance, 0.0, 1.0);
   CheckRange("track_clear_distance", track_clear_distance, 0.0, 1.0);
   CheckRange("track_min_constraint", track_min_constraint, 0.0, 1.0);
+  CheckRange("track_iterations", track_iterations, 1, 1000);
+  CheckPositiveUpTo("track_max_distance", track_max_distance, 1.0);
+  CheckPositiveUpTo("track_max_correction", track_max_correction, 1.0);
+  CheckRange("track_max_color_difference", track_max_color_difference, 0.0, 2.0);
   CheckRange("track_min_pairs", track_min_pairs, 6, 100000000);
   CheckRange("track_max_points", track_max_points, 10, 100000000);
-  CheckRange("refine_max_color_difference", refine_max_color_difference, 0.0, 2.0);
-  CheckPositiveUpTo("extend_min_speed", extend_min_speed, 100.0);
 }
 
 namespace {
@@ -64,26 +59,6 @@ RansacRigidResult FrameMotionRansac(const std::vector<Eigen::Vector3f>& src, con
 }
 
 }  // namespace
-
-int LastMovingFrame(const PointTrajectories& traj, const std::vector<int>& segment, int offset, int last,
-                    double min_speed, const std::vector<double>& timestamps) {
-  if (offset < 0 || offset >= traj.frames || last >= traj.frames)
-    throw std::invalid_argument("LastMovingFrame: frames " + std::to_string(offset) + ".." + std::to_string(last) +
-                                " outside the " + std::to_string(traj.frames) + " trajectory frames");
-  if (!timestamps.empty() && static_cast<int>(timestamps.size()) != traj.frames)
-    throw std::invalid_argument("LastMovingFrame: " + std::to_string(timestamps.size()) + " timestamps for " +
-                                std::to_string(traj.frames) + " trajectory frames");
-  if (segment.empty()) return offset;
-  int end = offset;
-  for (int t = offset + 1; t <= last; ++t) {
-    const double dt = timestamps.empty() ? 1.0 / 30.0 : timestamps[t] - timestamps[t - 1];
-    double step = 0;
-    for (int i : segment) step += (traj.at(t, i) - traj.at(t - 1, i)).norm();
-    if (step / static_cast<double>(segment.size()) < min_speed * dt) break;
-    end = t;
-  }
-  return end;
-}
 
 void ExtendObjectMotion(const PointTrajectories& traj, int onset, int new_offset, const ObjectMotionOptions& options,
                         unsigned long seed, ObjectMotionResult* res) {
@@ -294,67 +269,6 @@ void AddPointsCloserToTheMotion(const PointTrajectories& traj, int on, const std
   std::sort(res->segment.begin(), res->segment.end());
 }
 
-// Step 6 of SegmentObject: rigid ICP of the segment to each frame, frame by frame (each start
-// may be the previous frame's refined pose, so the loop is sequential; the ICP is parallel).
-void RefinePosesOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions& options, std::mt19937_64& rng,
-                         ObjectMotionResult* res) {
-  const PointTrajectories& traj = *in.trajectories;
-  const int on = in.onset, frames = static_cast<int>(res->motion.size());
-  std::vector<int> pick = res->segment;
-  if (static_cast<int>(pick.size()) > options.refine_max_points) {
-    std::mt19937_64 sub(rng());
-    std::shuffle(pick.begin(), pick.end(), sub);
-    pick.resize(options.refine_max_points);
-    std::sort(pick.begin(), pick.end());
-  }
-  PointCloud source;
-  const bool with_colors = in.colors && in.colors->size() == static_cast<size_t>(traj.points);
-  for (int i : pick) {
-    source.points.push_back(traj.at(on, i));
-    source.normals.push_back((*in.normals)[i]);
-    if (with_colors) source.colors.push_back((*in.colors)[i]);
-  }
-  RigidIcpOptions ro;
-  ro.max_iterations = options.refine_iterations;
-  ro.max_distance = options.refine_max_distance;
-  // Pure point-to-plane: point-to-point pairs with a sampled frame pull the segment in-plane
-  // towards the pixel grid (up to half a pixel); directions no plane fixes keep their start.
-  ro.point_to_point_weight = 0;
-  ro.min_constraint_ratio = options.refine_min_constraint;
-  ro.max_chromaticity_difference = options.refine_max_color_difference;
-  const int need = static_cast<int>(std::ceil(options.refine_min_pairs * source.size()));
-  Eigen::Isometry3d previous = Eigen::Isometry3d::Identity();
-  for (int f = 1; f < frames; ++f) {
-    const PointCloud target = in.frame_cloud(on + f);
-    RigidIcpResult best;
-    best.correspondences = -1;
-    for (const Eigen::Isometry3d& start : {res->motion[f], previous}) {
-      try {
-        const RigidIcpResult r = RegisterRigidIcp(source, target, ro, start);
-        if (r.correspondences > best.correspondences ||
-            (r.correspondences == best.correspondences && r.rmse < best.rmse))
-          best = r;
-      } catch (const std::invalid_argument& e) {
-        LogWarning("object segmentation: no pose refinement at frame " + std::to_string(on + f) + ": " + e.what());
-        break;
-      }
-    }
-    // The frames correct the tracker's lag, not its identity: a refined pose far from the
-    // trajectories' has slid along a symmetry or locked onto the hand.
-    double correction = 0;
-    if (best.correspondences >= 0)
-      for (const Eigen::Vector3f& p : source.points) {
-        const Eigen::Vector3d x = p.cast<double>();
-        correction = std::max(correction, (best.T_target_source * x - res->motion[f] * x).norm());
-      }
-    if (best.correspondences >= need && correction <= options.refine_max_correction) {
-      res->motion[f] = best.T_target_source;
-      ++res->refined_frames;
-    }
-    previous = res->motion[f];
-  }
-}
-
 }  // namespace
 
 int AddPointsCloserToTheHeldMotion(const PointTrajectories& traj, const std::vector<uint8_t>& is_actor, int onset,
@@ -544,7 +458,7 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     }
   }
 
-  // 6. The poses on the frames: the object tracking (default) or the refinement.
+  // 6. The poses on the frames: the object tracking.
   if (options.track_on_frames) {
     // Frames after the interaction: the trajectories' poses as the starts, then tracked like the
     // others (frame by frame, so the interaction's own poses are the same either way).
@@ -552,9 +466,8 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
       ExtendObjectMotion(traj, on, in.track_through, options, in.seed + 7919ul, &res);
       res.extended_frames = 0;  // starts for the tracking, not frames added to the interaction
     }
-    TrackObjectOnFrames(in, options, &res);  // refine_poses_on_frames has no effect (RunPipeline warns)
-  } else if (options.refine_poses_on_frames && in.frame_cloud && in.normals && res.segment.size() >= 10 && frames >= 2)
-    RefinePosesOnFrames(in, options, rng, &res);
+    TrackObjectOnFrames(in, options, &res);
+  }
 
   // Residuals of the segment under the final motions (the frames tracked after the interaction
   // too); its displacement, and so `moved`, over the interaction's frames only.

@@ -63,35 +63,16 @@ struct ObjectMotionOptions {
   double evidence_threshold = 0.01;    ///< a surface is "at its depth" within this [m]
   int evidence_min_votes = 3;          ///< frames that must agree (and outvote the other hypothesis 2:1)
   bool evidence_tangent_plane = true;  ///< with normals: expect the point's tangent plane's depth at each pixel (else its own depth)
-  /// Pose refinement on the frames (needs the frames' clouds): per frame, rigid point-to-plane
-  /// ICP of the segment (at onset) to the frame, from the trajectory-based pose and from the
-  /// previous frame's refined pose; the start with more pairs wins. The poses then follow the
-  /// frames instead of the tracker's lag. Only with track_on_frames off (the tracking replaces it).
-  bool refine_poses_on_frames = false;
-  int refine_max_points = 3000;        ///< segment points used (seeded subsample beyond)
-  int refine_iterations = 10;          ///< ICP iterations per start
-  double refine_max_distance = 0.01;   ///< ICP pair rejection distance [m]
-  double refine_min_pairs = 0.3;       ///< keep the unrefined pose when fewer of the points pair
-  double refine_max_correction = 0.02; ///< ... or when the refined pose moves the segment's points farther than this from the unrefined one [m]
-  double refine_min_constraint = 0.15; ///< refine only the pose directions the frame constrains (eigenvalue ratio; 0 = all)
-  double refine_max_color_difference = 0.05; ///< with colours: reject ICP pairs whose chromaticity differs by more (the hand in front; 0 = off)
-  /// The interaction lasts while the object moves: when the segment keeps moving after the
-  /// contact's detected end, the hand tracking was lost, not the grasp (an object does not move
-  /// by itself in these manipulations), so the offset moves to the segment's last moving frame
-  /// (before the next interaction), with poses by RANSAC + Umeyama on the segment and the
-  /// contact point carried along with the object.
-  bool extend_while_moving = false;
-  double extend_min_speed = 0.03;      ///< the segment moves while its mean speed between frames is at least this [m/s]
-  /// Object tracking on the frames (needs the frames' clouds; replaces the refinement): per
+  /// Object tracking on the frames (needs the frames' clouds): per
   /// frame, rigid point-to-plane ICP of an object model to the frame, from the previous frame's
   /// pose, from it moved on at constant velocity, and from the trajectories' pose where that
-  /// agrees (refine_max_correction); among the fits with nearly the most pairs the closest, the
-  /// trajectories' on a near tie (the refine_* ICP settings otherwise). The model starts as the
+  /// agrees (track_max_correction); among the fits with nearly the most pairs the closest, the
+  /// trajectories' on a near tie. The model starts as the
   /// segment and grows by the frame surface the object turns into view (next to the posed
   /// model, its colour and facing, clear of everything else tracked), so a pitcher turned over
   /// is still tracked by the side and bottom the frame-0 model never saw. On by default: mean
   /// ADD lower in 12 of 13 measured cells (pitcher 320x240 26 -> 3 mm); its weakness, a flat
-  /// textureless front sliding a few mm in its plane, is in docs/pipeline.md.
+  /// textureless front sliding a few mm in its plane, is in docs/object.md.
   bool track_on_frames = true;
   /// With track_on_frames: the contact lasts while the actor stays on the object as its tracked
   /// poses place it (HoldContactOnPosedObject: within contact.exit_threshold, and by
@@ -99,13 +80,16 @@ struct ObjectMotionOptions {
   /// contact.release_window_frames before), the frames after the contact's end tracked through
   /// the next interval's onset. The segment's own trajectories drift where the pose does not:
   /// a handle dragged off with the hand ends a contact with kinect noise 28-62 frames early,
-  /// a pitcher turning the frame-0 model's side away 17 frames early (docs/pipeline.md).
+  /// a pitcher turning the frame-0 model's side away 17 frames early (docs/object.md).
   bool hold_contact_on_pose = true;
+  int track_iterations = 10;           ///< ICP iterations per start
+  double track_max_distance = 0.01;    ///< ICP pair rejection distance [m]
+  double track_max_correction = 0.02;  ///< the trajectories' pose is also a start where it moves no segment point farther than this from the constant-velocity start [m]
+  double track_max_color_difference = 0.05; ///< with colours: reject ICP pairs (and model growth) whose chromaticity differs by more (the hand in front; 0 = off)
   double track_grow_spacing = 0.005;   ///< the model gains at most one point per cell of this size [m]
   double track_grow_distance = 0.01;   ///< a frame point within this of the posed model may join it [m]
   double track_clear_distance = 0.015; ///< ... unless a tracked point not in the segment is within this [m]
-  /// Update only the pose directions the pairs constrain (eigenvalue ratio, as
-  /// refine_min_constraint). A turning pitcher's tilt is weakly constrained while it shows the
+  /// Update only the pose directions the pairs constrain (eigenvalue ratio). A turning pitcher's tilt is weakly constrained while it shows the
   /// camera little more than its bottom: median rotation error at 320x240 0.70 deg at 0.005,
   /// 1.58 at 0.02, 1.92 at 0.15; at 0 it jumps by up to 53 deg a frame (99-102). A textureless
   /// box's in-plane slides are fixed only by its outline: 1 mm at 0.02, 7 mm at 0.005.
@@ -135,16 +119,11 @@ struct ObjectMotionOptions {
     f("evidence_threshold", evidence_threshold, "frame evidence: depth agreement [m]");
     f("evidence_min_votes", evidence_min_votes, "frame evidence: least agreeing frames");
     f("evidence_tangent_plane", evidence_tangent_plane, "frame evidence: expected depth from the point's tangent plane (needs normals)");
-    f("refine_poses_on_frames", refine_poses_on_frames, "refine each frame's pose by rigid ICP of the segment to the frame");
-    f("refine_max_points", refine_max_points, "pose refinement: segment points used at most");
-    f("refine_iterations", refine_iterations, "pose refinement: ICP iterations per start");
-    f("refine_max_distance", refine_max_distance, "pose refinement: pair rejection distance [m]");
-    f("refine_min_pairs", refine_min_pairs, "pose refinement: least fraction of paired points");
-    f("refine_max_correction", refine_max_correction, "pose refinement: largest accepted change of a segment point [m]");
-    f("refine_max_color_difference", refine_max_color_difference, "pose refinement: reject pairs whose chromaticity differs by more (0 = off)");
-    f("extend_while_moving", extend_while_moving, "the interaction lasts while the object keeps moving after the contact's end");
-    f("extend_min_speed", extend_min_speed, "the object moves while its mean speed between frames is at least this [m/s]");
     f("track_on_frames", track_on_frames, "track the object by rigid ICP of a growing object model to each frame");
+    f("track_iterations", track_iterations, "object tracking: ICP iterations per start");
+    f("track_max_distance", track_max_distance, "object tracking: ICP pair rejection distance [m]");
+    f("track_max_correction", track_max_correction, "object tracking: the trajectories' pose is a start when within this of the constant-velocity one [m]");
+    f("track_max_color_difference", track_max_color_difference, "object tracking: reject pairs and model growth whose chromaticity differs by more (0 = off)");
     f("hold_contact_on_pose", hold_contact_on_pose, "with track_on_frames: the contact lasts while the actor stays on the object as its tracked poses place it");
     f("track_grow_spacing", track_grow_spacing, "object tracking: model cell size [m]");
     f("track_grow_distance", track_grow_distance, "object tracking: frame points within this of the posed model may join it [m]");
@@ -152,7 +131,6 @@ struct ObjectMotionOptions {
     f("track_min_constraint", track_min_constraint, "object tracking: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
     f("track_min_pairs", track_min_pairs, "object tracking: least ICP pairs for a tracked pose");
     f("track_max_points", track_max_points, "object tracking: largest model");
-    f("refine_min_constraint", refine_min_constraint, "pose refinement: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
   }
   void Check() const;
 };
@@ -171,7 +149,7 @@ struct ObjectMotionInput {
   /// the model's frame). Empty: no frame evidence.
   const Camera* camera = nullptr;
   std::function<DepthImage(int frame)> depth;
-  /// For options.refine_poses_on_frames: the frame's cloud (points + normals, camera frame).
+  /// For options.track_on_frames: the frame's cloud (points + normals, camera frame).
   /// Empty: no refinement. The model's normals at onset (one per trajectory) serve the pose
   /// refinement and the frame evidence's tangent planes.
   std::function<PointCloud(int frame)> frame_cloud;
@@ -190,8 +168,7 @@ struct ObjectMotionResult {
   int closer_added = 0;                          ///< segment points added by closer_to_motion_ratio
   int closer_added_on_hold = 0;                  ///< of these, added over the frames held on the posed object (closer_to_motion_on_hold)
   int evidence_added = 0, evidence_removed = 0;  ///< segment points the frame evidence changed
-  int refined_frames = 0;                        ///< frames whose pose the frames refined
-  int extended_frames = 0;                       ///< frames added after the contact's end (hold_contact_on_pose, extend_while_moving)
+  int extended_frames = 0;                       ///< frames added after the contact's end (hold_contact_on_pose)
   int tracked_frames = 0;                        ///< frames whose pose the object tracking set (track_on_frames; with track_through also those after offset, kept or not)
   int grown_points = 0;                          ///< points the object tracking added to its model
   /// Per frame onset..offset (through track_through when set): the object's motion relative to onset in the camera frame,
@@ -217,13 +194,6 @@ int AddPointsCloserToTheHeldMotion(const PointTrajectories& trajectories, const 
 
 /// Throws std::invalid_argument on inconsistent input (sizes, frames out of range).
 ObjectMotionResult SegmentObject(const ObjectMotionInput& input, const ObjectMotionOptions& options = {});
-
-/// The last frame in (offset, last] through which the segment has kept moving since `offset`:
-/// every step from frame t - 1 to t (the mean displacement of its points) at least `min_speed`
-/// times the time between the frames (`timestamps`, one per trajectory frame [s]; empty: 30
-/// fps); `offset` when the first step after it is smaller.
-int LastMovingFrame(const PointTrajectories& trajectories, const std::vector<int>& segment, int offset, int last,
-                    double min_speed, const std::vector<double>& timestamps = {});
 
 /// Appends to `result`'s per-frame arrays (motion, inlier counts, residuals) the frames after
 /// its last one through `new_offset`: seeded RANSAC + Umeyama on the segment, onset -> t (the

@@ -62,14 +62,14 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     if (!in_segment[i]) others.push_back(i);
 
   RigidIcpOptions ro;
-  ro.max_iterations = options.refine_iterations;
-  ro.max_distance = options.refine_max_distance;
+  ro.max_iterations = options.track_iterations;
+  ro.max_distance = options.track_max_distance;
   ro.point_to_point_weight = 0;  // as the refinement: pure point-to-plane
   ro.min_constraint_ratio = options.track_min_constraint;
-  ro.max_chromaticity_difference = options.refine_max_color_difference;
+  ro.max_chromaticity_difference = options.track_max_color_difference;
   const float grow2 = static_cast<float>(options.track_grow_distance * options.track_grow_distance);
   const float clear2 = static_cast<float>(options.track_clear_distance * options.track_clear_distance);
-  const float max_c2 = static_cast<float>(options.refine_max_color_difference * options.refine_max_color_difference);
+  const float max_c2 = static_cast<float>(options.track_max_color_difference * options.track_max_color_difference);
   const float min_cos = 0.5f;  // the ICP's 60 degree normal test
   // The last tracked pose, the motion per frame before it, and the frames since.
   Eigen::Isometry3d previous = Eigen::Isometry3d::Identity(), velocity = previous;
@@ -79,9 +79,9 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     const PointCloud target = in.frame_cloud(t);
     // Starts: the last tracked pose, and it moved on at its velocity (a pitcher turns a few
     // degrees per frame) over the frames since. The trajectories' pose only where it agrees
-    // with the latter within refine_max_correction: on a box or a cylinder a pose turned far
+    // with the latter within track_max_correction: on a box or a cylinder a pose turned far
     // away can fit more pairs (its top face fits at any turn), so the tracker keeps its own
-    // identity, as the refinement does.
+    // identity.
     Eigen::Isometry3d ahead = previous;
     for (int k = 0; k < since; ++k) ahead = velocity * ahead;
     std::vector<Eigen::Isometry3d> starts = {previous, ahead};
@@ -90,7 +90,7 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
       const Eigen::Vector3d x = traj.at(on, i).cast<double>();
       apart = std::max(apart, (res->motion[f] * x - ahead * x).norm());
     }
-    const bool from_trajectories = apart <= options.refine_max_correction;
+    const bool from_trajectories = apart <= options.track_max_correction;
     if (from_trajectories) starts.push_back(res->motion[f]);
     std::vector<RigidIcpResult> tried;
     try {

@@ -112,14 +112,6 @@ int CorrespondenceSearch::Update(const std::vector<Eigen::Vector3f>& warped,
   const std::vector<Eigen::Vector3f>& ca = chroma ? state_chroma_ : state.colors;
   const std::vector<Eigen::Vector3f>& cb = chroma ? frame_chroma_ : frame.colors;
   const float max_c2 = static_cast<float>(opt_.max_color_difference * opt_.max_color_difference);
-  const bool use_intensity = opt_.max_intensity_ratio > 0 && HasColors(state) && HasColors(frame);
-  const float ratio = static_cast<float>(opt_.max_intensity_ratio);
-  // Brightness within the ratio; near black (sum < 0.05) the ratio means nothing: accepted.
-  auto similar_brightness = [&](int i, int j) {
-    const float a = state.colors[i].sum(), b = frame.colors[j].sum();
-    if (a < 0.05f || b < 0.05f) return true;
-    return a <= ratio * b && b <= ratio * a;
-  };
   const int k_max = opt_.correspondence_candidates;
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
@@ -129,7 +121,7 @@ int CorrespondenceSearch::Update(const std::vector<Eigen::Vector3f>& warped,
     }
     auto compatible = [&](int j) {
       return warped_n[i].dot(frame.normals[j]) >= min_cos &&
-             (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2) && (!use_intensity || similar_brightness(i, j));
+             (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2);
     };
     if (!tree) {
       // The closest compatible frame point among the cells around the projection.

@@ -20,7 +20,6 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.projective_search_radius", projective_search_radius, 0, 64);
   CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckRange("nonrigid.max_color_difference", max_color_difference, 0.0, 2.0);
-  if (max_intensity_ratio != 0) CheckRange("nonrigid.max_intensity_ratio", max_intensity_ratio, 1.0, 1e3);
   if (color_space != "rgb" && color_space != "chromaticity")
     throw std::invalid_argument("nonrigid.color_space must be rgb or chromaticity, got '" + color_space + "'");
   CheckRange("nonrigid.max_icp_iterations", max_icp_iterations, 1, 1000);

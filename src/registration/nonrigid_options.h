@@ -29,10 +29,6 @@ struct NonRigidIcpOptions {
   /// "rgb": RGB in [0, 1]; "chromaticity": rgb / (r + g + b), blind to shading (a door turning
   /// away from the light darkens by 0.2-0.3 in RGB but keeps its chromaticity).
   std::string color_space = "chromaticity";
-  /// Also reject pairs whose brightness (r + g + b) differs by more than this factor (0 = off):
-  /// chromaticity alone cannot tell a dark stripe from a light one of the same hue, along which
-  /// a sleeve or a wood grain would slide unobserved.
-  double max_intensity_ratio = 0;
   /// Nearest neighbours examined per model point when the nearest fails the normal or colour
   /// test: the closest that passes is its pair, not nothing (drawer at 320x240: object EPE
   /// 4.3 -> 0.7 mm). 1 = the nearest or nothing.
@@ -88,7 +84,6 @@ struct NonRigidIcpOptions {
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
     f("max_color_difference", max_color_difference, "correspondence rejection colour distance in color_space (>= 1.8 off)");
     f("color_space", color_space, "colour compared by the rejection: rgb | chromaticity");
-    f("max_intensity_ratio", max_intensity_ratio, "reject pairs whose brightness differs by more than this factor (0 = off)");
     f("correspondence_candidates", correspondence_candidates, "nearest frame points examined per model point; the closest compatible one pairs");
     f("occlusion_margin", occlusion_margin, "a model point is occluded when the frame is this much closer at its pixel (0 = off) [m]");
     f("projective_search_radius", projective_search_radius, "with a camera: search pairs within this many pixel-grid cells of the projection instead of a kd-tree (0 = kd-tree)");
