@@ -108,7 +108,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
 
 }  // namespace
 
-PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
+PipelineResult RunTracking(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
   {
     PipelineOptions copy = options;
     OptionSet set;
@@ -139,6 +139,13 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
   }
   res.first_frame = first;
   for (int f = first; f <= last; ++f) res.timestamps.push_back(sequence.timestamp(f));
+  // A seed pixel off the image is known now, not after the tracking.
+  if (options.actor.seed_pixel.size() == 2) {
+    const int u = options.actor.seed_pixel[0], v = options.actor.seed_pixel[1];
+    if (u < 0 || v < 0 || u >= res.camera.width || v >= res.camera.height)
+      throw std::invalid_argument("actor.seed_pixel=" + std::to_string(u) + "," + std::to_string(v) + " is off the image (" +
+                                  std::to_string(res.camera.width) + "x" + std::to_string(res.camera.height) + ")");
+  }
 
   Stopwatch sw;
   res.model = BackProjectFrame(sequence.ReadFrame(first), sequence.camera(), options.model);
@@ -171,50 +178,77 @@ PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOpt
     LogInfo(s.str());
   }
   res.stage_seconds.emplace_back("tracking", sw.seconds());
-
-  const FrameDepthSource depth = [&](int f) { return sequence.ReadDepth(first + f); };
-  const FrameCloudSource frame_cloud = [&](int f) {
-    return BackProjectFrame(sequence.ReadFrame(first + f), sequence.camera(), options.frames);
-  };
-  res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, InteractionOptionsOf(options),
-                                     &res.camera, depth, frame_cloud);
-  for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
-
-  sw.reset();
-  const InteractionAnalysis& a = res.analysis;
-  if (!a.interactions.empty()) {
-    // The model is downsampled (1 cm voxels): the handle is detected on the full-resolution
-    // cloud of the model's frame, which still shows the object at its onset pose as long as
-    // nothing moved it before (true for the first interaction; later ones fall back to the
-    // segment when the dense points near it do not fit).
-    const PointCloud dense = BackProjectFrame(sequence.ReadFrame(first), sequence.camera(), BackProjectOptions{});
-    for (size_t k = 0; k < a.interactions.size(); ++k) {
-      const RobotInput in = MakeRobotInput(res, k, dense);
-      RobotResult rr;
-      try {
-        rr = AnalyzeInteraction(in, options.robot);
-      } catch (const std::exception& e) {
-        // One interaction the robot stage cannot model (too few frames, ...) must not fail the
-        // run; require_handle asks for the failure.
-        if (options.robot.require_handle) throw;
-        LogWarning("robot: interaction " + std::to_string(k + 1) + ": " + e.what());
-        rr = RobotResult{};
-        rr.onset_frame = in.onset_frame;
-        rr.offset_frame = in.offset_frame;
-        rr.timestamps = in.timestamps;
-        rr.contact_point = in.contact_point;
-        rr.articulation.reason = std::string("not analysed: ") + e.what();
-        rr.grasp_error = e.what();
-      }
-      std::ostringstream s;
-      s << "robot: interaction " << k + 1 << ": joint " << rr.articulation.type << ", "
-        << (rr.has_grasp ? "grasp " + rr.grasp.rule : "no grasp (" + rr.grasp_error + ")");
-      LogInfo(s.str());
-      res.robot.push_back(std::move(rr));
-    }
-  }
-  res.stage_seconds.emplace_back("robot", sw.seconds());
+  res.analysis.labels.assign(res.model.size(), 0);  // nothing analysed yet
   res.total_seconds = total.seconds();
+  return res;
+}
+
+void RunAnalysis(const RgbdSequenceReader& sequence, const PipelineOptions& options, PipelineResult* result) {
+  PipelineResult& res = *result;
+  Stopwatch total, sw;
+  const int first = res.first_frame;
+  std::string stage = "actor";
+  try {
+    const FrameDepthSource depth = [&](int f) { return sequence.ReadDepth(first + f); };
+    const FrameCloudSource frame_cloud = [&](int f) {
+      return BackProjectFrame(sequence.ReadFrame(first + f), sequence.camera(), options.frames);
+    };
+    res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, InteractionOptionsOf(options),
+                                       &res.camera, depth, frame_cloud, &stage);
+    for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
+
+    stage = "robot";
+    sw.reset();
+    const InteractionAnalysis& a = res.analysis;
+    if (!a.interactions.empty()) {
+      // The model is downsampled (1 cm voxels): the handle is detected on the full-resolution
+      // cloud of the model's frame, which still shows the object at its onset pose as long as
+      // nothing moved it before (true for the first interaction; later ones fall back to the
+      // segment when the dense points near it do not fit).
+      const PointCloud dense = BackProjectFrame(sequence.ReadFrame(first), sequence.camera(), BackProjectOptions{});
+      for (size_t k = 0; k < a.interactions.size(); ++k) {
+        const RobotInput in = MakeRobotInput(res, k, dense);
+        RobotResult rr;
+        try {
+          rr = AnalyzeInteraction(in, options.robot);
+        } catch (const std::exception& e) {
+          // One interaction the robot stage cannot model (too few frames, ...) must not fail the
+          // run; require_handle asks for the failure.
+          if (options.robot.require_handle) throw;
+          LogWarning("robot: interaction " + std::to_string(k + 1) + ": " + e.what());
+          rr.onset_frame = in.onset_frame;
+          rr.offset_frame = in.offset_frame;
+          rr.timestamps = in.timestamps;
+          rr.contact_point = in.contact_point;
+          rr.articulation.reason = std::string("not analysed: ") + e.what();
+          rr.grasp_error = e.what();
+        }
+        std::ostringstream s;
+        s << "robot: interaction " << k + 1 << ": joint " << rr.articulation.type << ", "
+          << (rr.has_grasp ? "grasp " + rr.grasp.rule : "no grasp (" + rr.grasp_error + ")");
+        LogInfo(s.str());
+        res.robot.push_back(std::move(rr));
+      }
+    }
+    res.stage_seconds.emplace_back("robot", sw.seconds());
+  } catch (const std::exception& e) {
+    // The tracking stays: the caller writes it with the failure (cmx run never loses it).
+    res.analysis = InteractionAnalysis{};
+    res.analysis.labels.assign(res.model.size(), 0);
+    res.robot.clear();
+    res.analysis_status = "failed";
+    res.failed_stage = stage;
+    res.error = e.what();
+    res.total_seconds += total.seconds();
+    throw;
+  }
+  res.analysis_status = "complete";
+  res.total_seconds += total.seconds();
+}
+
+PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
+  PipelineResult res = RunTracking(sequence, options, hooks);
+  RunAnalysis(sequence, options, &res);
   return res;
 }
 
@@ -320,6 +354,15 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
   }
   j["interactions"] = inter;
   j["tracking"] = r.tracking;
+  // What ran: "complete", "not run" (cmx track) or "failed" (the stage and its error; the
+  // tracking above is complete either way); no_actor says why a scene had no actor.
+  Json status = {{"status", r.analysis_status}};
+  if (r.analysis_status == "failed") {
+    status["failed_stage"] = r.failed_stage;
+    status["error"] = r.error;
+  }
+  if (!a.no_actor.empty()) status["no_actor"] = a.no_actor;
+  j["analysis"] = status;
   return j;
 }
 

@@ -78,6 +78,10 @@ struct PipelineResult {
   std::vector<std::pair<std::string, double>> stage_seconds;  ///< "model", "tracking", "actor", "contact", "object", "robot"
   double total_seconds = 0;
   int threads = 0;                   ///< OpenMP threads used
+  /// "complete": every stage ran; "not run": tracking only (cmx track); "failed": a stage after
+  /// the tracking failed (failed_stage, error), the tracking is kept.
+  std::string analysis_status = "not run";
+  std::string failed_stage, error;
 };
 
 struct PipelineHooks {
@@ -88,12 +92,21 @@ struct PipelineHooks {
   std::function<void(int, int)> tracking_progress;
 };
 
-/// Runs the whole chain. Throws std::invalid_argument on bad options or a frame range outside
-/// the sequence, std::runtime_error on a sequence too short (< 2 frames in range), an empty
-/// model, no actor candidate, a seed pixel off the image, or unreadable frames.
-/// No interaction found is a valid result (analysis.interactions empty).
+/// Runs the whole chain: RunTracking, then RunAnalysis. Throws std::invalid_argument on bad
+/// options or a frame range outside the sequence, std::runtime_error on a sequence too short
+/// (< 2 frames in range), an empty model, a seed pixel without a model point, or unreadable
+/// frames. No actor and no interaction are valid results (analysis.no_actor,
+/// analysis.interactions empty).
 PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options,
                            const PipelineHooks& hooks = {});
+/// The first two stages: the frame-0 model and its trajectories (labels all 0, analysis_status
+/// "not run"). Throws as RunPipeline for the frame range, the model and the frames.
+PipelineResult RunTracking(const RgbdSequenceReader& sequence, const PipelineOptions& options,
+                           const PipelineHooks& hooks = {});
+/// The stages after tracking on `result` (interaction analysis, robot). On an error it sets
+/// result->analysis_status = "failed", failed_stage and error, leaves the tracking as it was
+/// (no labels, no interactions) and rethrows.
+void RunAnalysis(const RgbdSequenceReader& sequence, const PipelineOptions& options, PipelineResult* result);
 
 /// result.json content (docs/formats.md §4 "result.json": parameters, seed, threads, version,
 /// commit, sequence, model_points, stage_seconds, interactions, plus actor / contact details).

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <string>
 
+#include "core/fs.h"
+#include "core/npy.h"
 #include "support/real_data.h"
 #include "support/temp_dir.h"
 
@@ -60,6 +62,14 @@ TEST(Cli, InfoSummarizesARecording) {
   EXPECT_EQ(o.code, 0) << o.text;
   EXPECT_NE(o.text.find("frames          3"), std::string::npos) << o.text;
   EXPECT_NE(o.text.find("640 x 480"), std::string::npos) << o.text;
+  EXPECT_NE(o.text.find("ground truth    no"), std::string::npos) << o.text;
+  // Without camera.json and without input.intrinsics: one warning naming the defaults used.
+  const Output tum = RunCmx(std::string("info ") + CMX_SHARED_DATA + "/real/tum_fr2_desk_pair");
+  EXPECT_EQ(tum.code, 0) << tum.text;
+  EXPECT_NE(tum.text.find("no camera.json and no input.intrinsics: using the TUM defaults fx 525 fy 525 cx 319.5 cy 239.5"),
+            std::string::npos) << tum.text;
+  const Output given = RunCmx(std::string("info ") + CMX_SHARED_DATA + "/real/tum_fr2_desk_pair --set input.intrinsics=520.9,521,325.1,249.7");
+  EXPECT_EQ(given.text.find("TUM defaults"), std::string::npos) << given.text;
 }
 
 TEST(Cli, InfoOnMissingFolderFailsNamingIt) {
@@ -238,6 +248,47 @@ TEST_F(CliOutputs, OptionValuesOutsideTheirRangeAreRefused) {
   EXPECT_EQ(o.code, 1) << o.text;
   EXPECT_NE(o.text.find("'stiffness_weight' appears more than once"), std::string::npos) << o.text;
   EXPECT_FALSE(fs::exists(t_ / "run"));
+}
+
+// cmx track: the tracking alone, in a RUN/ that cmx eval scores (labels all 0, no interaction).
+TEST_F(CliOutputs, TrackWritesATrackingThatEvalScores) {
+  const std::string run = t_ / "track";
+  const Output o = RunCmx("track " + seq_ + " --out " + run + " --threads 1");
+  ASSERT_EQ(o.code, 0) << o.text;
+  const cmx::Json result = cmx::ReadJsonFile(run + "/result.json");
+  EXPECT_EQ(result["analysis"]["status"], "not run");
+  EXPECT_EQ(result["sequence"]["frames"], 3);
+  EXPECT_TRUE(result["interactions"].empty());
+  const cmx::NpyArray labels = cmx::ReadNpy(run + "/labels.npy");
+  ASSERT_EQ(labels.shape.size(), 1u);
+  EXPECT_EQ(labels.shape[0], static_cast<size_t>(result["model_points"].get<int>()));
+  for (uint8_t l : labels.u8) ASSERT_EQ(l, 0);
+  EXPECT_EQ(cmx::ReadNpy(run + "/trajectories.npy").shape[0], 3u);
+  const Output e = RunCmx("eval " + seq_ + " " + run);
+  ASSERT_EQ(e.code, 0) << e.text;
+  EXPECT_TRUE(cmx::ReadJsonFile(run + "/metrics.json").contains("tracking_epe_mm"));
+  // One frame is not a tracking: refused, nothing written.
+  const Output one = RunCmx("track " + seq_ + " --out " + t_ / "one" + " --frames 2:");
+  EXPECT_EQ(one.code, 1) << one.text;
+  EXPECT_NE(one.text.find("too short"), std::string::npos) << one.text;
+  EXPECT_FALSE(fs::exists(t_ / "one"));
+}
+
+// A stage after the tracking fails (a seed pixel the user gave finds no model point): cmx run
+// exits 1 naming the stage, and RUN/ holds the tracking with result.json saying what failed.
+TEST_F(CliOutputs, AFailedStageAfterTrackingKeepsTheTracking) {
+  const std::string run = t_ / "run";
+  const Output o = RunCmx("run " + seq_ + " --out " + run + " --threads 1 --set actor.seed_pixel=1,0" +
+                          " --set actor.seed_max_pixel_distance=0");
+  EXPECT_EQ(o.code, 1) << o.text;
+  EXPECT_NE(o.text.find("the actor stage failed"), std::string::npos) << o.text;
+  EXPECT_NE(o.text.find("the tracking is in " + run), std::string::npos) << o.text;
+  ASSERT_TRUE(fs::exists(run + "/trajectories.npy")) << o.text;
+  const cmx::Json result = cmx::ReadJsonFile(run + "/result.json");
+  EXPECT_EQ(result["analysis"]["status"], "failed");
+  EXPECT_EQ(result["analysis"]["failed_stage"], "actor");
+  EXPECT_NE(result["analysis"]["error"].get<std::string>().find("no model point within"), std::string::npos);
+  EXPECT_EQ(RunCmx("eval " + seq_ + " " + run).code, 0);  // the kept tracking is a run eval reads
 }
 
 }  // namespace outputs

@@ -236,6 +236,32 @@ TEST(PipelineRunScenes, NoInteractionIsAValidResult) {
   fs::remove_all(seq);
 }
 
+// Nothing moves and nothing looks like skin (a static scene): no actor, which is a result
+// (analysis.no_actor says why), not an error; labels all 0, no interaction.
+TEST(PipelineRunScenes, NoActorIsAValidResult) {
+  test::BoxScene s = test::DrawerScene();
+  for (auto& box : s.boxes) box.offset = [](int) { return Eigen::Vector3f::Zero(); };
+  const std::string seq = TempFolder("static");
+  s.Write(seq);
+  const RgbdSequenceReader reader(seq);
+  PipelineOptions opt = TestOptions();
+  opt.actor.rule = "motion";  // the arm's colour alone does not make it the actor
+  const PipelineResult r = RunPipeline(reader, opt, ExactTracking(s));
+  EXPECT_NE(r.analysis.no_actor.find("no actor candidate"), std::string::npos) << r.analysis.no_actor;
+  EXPECT_EQ(r.analysis.actor.rule, "none");
+  EXPECT_EQ(r.analysis_status, "complete");
+  EXPECT_TRUE(r.analysis.interactions.empty());
+  ASSERT_EQ(r.analysis.labels.size(), r.model.size());
+  for (uint8_t l : r.analysis.labels) ASSERT_EQ(l, 0);
+  const std::string run = TempFolder("static_run");
+  WriteRunFolder(run, r, opt);
+  const Json result = ReadJsonFile(run + "/result.json");
+  EXPECT_EQ(result["actor"]["rule"], "none");
+  EXPECT_TRUE(result["analysis"].contains("no_actor"));
+  fs::remove_all(run);
+  fs::remove_all(seq);
+}
+
 TEST(PipelineRunScenes, TouchingWithoutMovingIsNotAnInteraction) {
   test::BoxScene s = test::DrawerScene();
   s.boxes[2].offset = [](int) { return Eigen::Vector3f::Zero(); };  // the drawer is stuck

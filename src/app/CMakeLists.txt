@@ -5,6 +5,8 @@ add_executable(cmx_app
   cmd_info.cpp
   cmd_demo.cpp
   cmd_run.cpp
+  cmd_track.cpp
+  cmd_track.cpp
   cmd_eval.cpp
   cmd_report.cpp
   cmd_synth.cpp

@@ -57,6 +57,8 @@ void AddInfoCommand(CLI::App& app) {
     j["duration_s"] = seq.size() > 1 ? seq.timestamp(seq.size() - 1) - seq.timestamp(0) : 0.0;
     j["valid_depth_fraction"] = total ? static_cast<double>(valid) / total : 0.0;
     j["depth_range_m"] = valid ? Json::array({zmin, zmax}) : Json::array();
+    // Ground truth is what cmx synth writes beside the sequence (cmx eval scores against it).
+    j["ground_truth"] = PathExists(seq.folder() + "/groundtruth/parts.json");
     if (args->json) {
       std::cout << j.dump(2) << "\n";
       return;
@@ -70,6 +72,7 @@ void AddInfoCommand(CLI::App& app) {
     std::printf("duration        %.3f s\n", j["duration_s"].get<double>());
     std::printf("valid depth     %.1f %%\n", 100.0 * j["valid_depth_fraction"].get<double>());
     if (valid) std::printf("depth range     %.3f .. %.3f m\n", zmin, zmax);
+    std::printf("ground truth    %s\n", j["ground_truth"].get<bool>() ? "yes (groundtruth/, cmx eval scores runs of it)" : "no");
   });
 }
 

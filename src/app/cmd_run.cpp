@@ -1,8 +1,9 @@
 // cmx run SEQ/ --out RUN/: the pipeline of the paper on any TUM-layout RGBD sequence. Never
-// reads ground truth. RUN/ is built in a staging folder and renamed at the end.
-#include <iostream>
+// reads ground truth. RUN/ is built in a staging folder and renamed at the end; when a stage
+// after the tracking fails, RUN/ still gets the tracking (result.json says what failed).
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 #include "app/command.h"
 #include "core/log.h"
@@ -11,81 +12,46 @@
 
 namespace cmx::app {
 
-namespace {
-
-// "A:B" (B exclusive), "A:" (to the end) or "A" (from A to the end).
-void ParseFrames(const std::string& text, RunOptions* run) {
-  const size_t colon = text.find(':');
-  try {
-    size_t used = 0;
-    const std::string a = text.substr(0, colon);
-    run->first_frame = a.empty() ? 0 : std::stoi(a, &used);
-    if (!a.empty() && used != a.size()) throw std::invalid_argument("");
-    run->end_frame = -1;
-    if (colon != std::string::npos) {
-      const std::string b = text.substr(colon + 1);
-      if (!b.empty()) {
-        run->end_frame = std::stoi(b, &used);
-        if (used != b.size()) throw std::invalid_argument("");
-      }
-    }
-  } catch (const std::exception&) {
-    throw std::invalid_argument("--frames must be A:B, A: or :B with integer frame indices (got \"" + text + "\")");
-  }
-}
-
-}  // namespace
-
 void AddRunCommand(CLI::App& app) {
   struct Args {
-    std::string folder, out, frames;
-    int threads = -1;  // -1: not given
-    bool force = false;
-    ConfigArgs config;
+    PipelineArgs pipeline;
     PipelineOptions options;
   };
   auto args = std::make_shared<Args>();
   auto* sub = app.add_subcommand("run", "run the pipeline on an RGBD sequence: tracking, actor, contact, object poses");
-  sub->add_option("SEQ", args->folder, "sequence folder (TUM layout)")->required();
-  sub->add_option("--out", args->out, "output folder RUN/ (an earlier cmx run there is replaced atomically)")->required();
-  sub->add_option("--threads", args->threads, "OpenMP threads, in [0, hardware threads] (0 = all cores; default: run.threads)");
-  sub->add_flag("--force", args->force, "replace --out even when it is a non-empty folder that cmx did not write");
-  sub->add_option("--frames", args->frames, "frame range A:B (B exclusive; A: to the end)");
-  AddConfigArgs(sub, &args->config);
-  {
-    // The footer lists every key with its default (docs/pipeline.md explains the stages).
-    PipelineOptions defaults;
-    OptionSet set;
-    BindOptions(set, defaults);
-    sub->footer("Writes RUN/result.json, model.ply, trajectories.npy, labels.npy and, per interaction K, contact_K.txt,\n"
-                "object_K_poses.txt, object_K_cluster.npy and the robot files (docs/formats.md).\n\n"
-                "Options (--set stage.key=value, --config FILE.json):\n" + set.Describe());
-  }
+  AddPipelineArgs(sub, &args->pipeline,
+                  "Writes RUN/result.json, model.ply, trajectories.npy, labels.npy and, per interaction K, contact_K.txt,\n"
+                  "object_K_poses.txt, object_K_cluster.npy and the robot files (docs/formats.md). When a stage after\n"
+                  "the tracking fails, RUN/ holds the tracking and result.json names the stage (exit code 1).");
   sub->callback([args] {
-    OptionSet set;
-    BindOptions(set, args->options);
-    ResolveOptions(set, args->config);
-    if (args->threads != -1) args->options.run.threads = args->threads;
-    if (!args->frames.empty()) ParseFrames(args->frames, &args->options.run);
-    set.Check();
-    const RgbdSequenceReader seq(args->folder, args->options.input.ToOpenOptions());
+    const PipelineArgs& a = args->pipeline;
+    ResolvePipelineOptions(a, &args->options);
+    const RgbdSequenceReader seq(a.folder, args->options.input.ToOpenOptions());
     // The output is checked (and locked) before the work, not after it.
-    StagedOutputDir out(args->out, RunOutputSpec(args->folder, args->force));
-    LogInfo("run: " + seq.folder() + " (" + std::to_string(seq.size()) + " frames) -> " + args->out);
-    const PipelineResult result = RunPipeline(seq, args->options);
+    StagedOutputDir out(a.out, RunOutputSpec(a.folder, a.force));
+    LogInfo("run: " + seq.folder() + " (" + std::to_string(seq.size()) + " frames) -> " + a.out);
+    PipelineResult result = RunTracking(seq, args->options);
+    try {
+      RunAnalysis(seq, args->options, &result);
+    } catch (const std::exception& e) {
+      WriteRunFolder(out, result, args->options);  // finished work is never lost
+      throw std::runtime_error("the " + result.failed_stage + " stage failed: " + e.what() + "; the tracking is in " + a.out);
+    }
     WriteRunFolder(out, result, args->options);
-    const auto& a = result.analysis;
-    if (a.interactions.empty()) {
-      LogInfo("run: no interaction found (a valid result); wrote " + args->out);
+    const InteractionAnalysis& an = result.analysis;
+    if (!an.no_actor.empty()) {
+      LogInfo("run: no actor found, so no interaction (a valid result); wrote " + a.out);
+    } else if (an.interactions.empty()) {
+      LogInfo("run: no interaction found (a valid result); wrote " + a.out);
     } else {
-      for (size_t k = 0; k < a.interactions.size(); ++k) {
-        const ContactInterval& ci = a.contact.interactions[a.interactions[k]];
+      for (size_t k = 0; k < an.interactions.size(); ++k) {
+        const ContactInterval& ci = an.contact.interactions[an.interactions[k]];
         LogInfo("interaction " + std::to_string(k + 1) + ": frames " + std::to_string(result.first_frame + ci.onset) +
                 ".." + std::to_string(result.first_frame + ci.offset) + ", object segment " +
-                std::to_string(a.objects[k].segment.size()) + " points");
+                std::to_string(an.objects[k].segment.size()) + " points");
       }
-      LogInfo("run: " + std::to_string(a.interactions.size()) + " interaction(s) in " +
-              std::to_string(result.total_seconds) + " s; wrote " + args->out);
+      LogInfo("run: " + std::to_string(an.interactions.size()) + " interaction(s) in " +
+              std::to_string(result.total_seconds) + " s; wrote " + a.out);
     }
   });
 }

@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   cmx::app::AddInfoCommand(app);
   cmx::app::AddDemoCommand(app);
   cmx::app::AddRunCommand(app);
+  cmx::app::AddTrackCommand(app);
   cmx::app::AddEvalCommand(app);
   cmx::app::AddReportCommand(app);
   cmx::app::AddSynthCommand(app);

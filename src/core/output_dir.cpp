@@ -105,8 +105,15 @@ void InterruptWatcher() {
     std::lock_guard<std::mutex> lock(live_mutex);
     for (const LiveOutput& o : live) {
       staged |= !o.committed;
-      std::error_code ec;
-      fs::remove_all(o.staging, ec);
+      // The work goes on in the other threads meanwhile: a file it writes between the listing
+      // and the removal of its folder leaves that folder behind, so remove until it is gone
+      // (once the folder is, no write can bring it back).
+      for (int attempt = 0; attempt < 200; ++attempt) {
+        std::error_code ec;
+        fs::remove_all(o.staging, ec);
+        if (!fs::exists(o.staging, ec)) break;
+        ::usleep(1000);
+      }
       ::unlink(o.lock_file.c_str());
     }
     std::fprintf(stderr, "cmx: interrupted (%s)%s\n", ::strsignal(sig), staged ? ", nothing written" : "");

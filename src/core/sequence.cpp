@@ -53,6 +53,12 @@ std::vector<ListEntry> ReadList(const std::string& folder, const std::string& na
   return entries;
 }
 
+std::string FormatNumber(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
 }  // namespace
 
 std::string TumStamp(double seconds) {
@@ -124,8 +130,14 @@ RgbdSequenceReader::RgbdSequenceReader(const std::string& folder, const Sequence
     } catch (const std::exception& e) {
       Fail(folder_, std::string("no camera.json and the given intrinsics do not fit the images: ") + e.what());
     }
-    LogVerbose(folder_ + ": no camera.json, using fx " + std::to_string(camera_.fx) + " fy " + std::to_string(camera_.fy) +
-               " cx " + std::to_string(camera_.cx) + " cy " + std::to_string(camera_.cy));
+    const std::string used = "fx " + FormatNumber(camera_.fx) + " fy " + FormatNumber(camera_.fy) + " cx " +
+                             FormatNumber(camera_.cx) + " cy " + FormatNumber(camera_.cy) + ", depth scale " +
+                             FormatNumber(camera_.depth_scale);
+    if (options.camera_override && options.intrinsics_given)
+      LogVerbose(folder_ + ": no camera.json, using the given intrinsics " + used);
+    else
+      LogWarning(folder_ + ": no camera.json and no input.intrinsics: using the TUM defaults " + used +
+                 " (set --set input.intrinsics=fx,fy,cx,cy)");
   }
 }
 
@@ -149,6 +161,7 @@ SequenceOpenOptions SequenceInputOptions::ToOpenOptions() const {
     c.cy = intrinsics[3];
   }
   o.camera_override = c;
+  o.intrinsics_given = intrinsics.size() == 4;
   o.force_camera_override = override_camera_json && intrinsics.size() == 4;
   return o;
 }

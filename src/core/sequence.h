@@ -26,6 +26,9 @@ struct SequenceOpenOptions {
   std::optional<Camera> camera_override;
   /// Use camera_override even when camera.json exists.
   bool force_camera_override = false;
+  /// camera_override's intrinsics were given by the user (else they are the TUM defaults, and
+  /// the reader warns when it uses them).
+  bool intrinsics_given = false;
 };
 
 /// Where the intrinsics come from (stage "input"): camera.json when present, otherwise these

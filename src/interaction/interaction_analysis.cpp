@@ -44,13 +44,28 @@ void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& 
 
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
                                         int image_height, const InteractionOptions& options, const Camera* camera,
-                                        const FrameDepthSource& depth, const FrameCloudSource& frame_cloud) {
+                                        const FrameDepthSource& depth, const FrameCloudSource& frame_cloud,
+                                        std::string* stage) {
   if (traj.points != static_cast<int>(model.size()))
     throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(traj.points) + " trajectories for " +
                                 std::to_string(model.size()) + " model points");
   InteractionAnalysis out;
+  out.labels.assign(model.size(), 0);
   Stopwatch sw;
-  out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor);
+  if (stage) *stage = "actor";
+  try {
+    out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor);
+  } catch (const NoActorFound& e) {
+    // Nothing moves and nothing looks like skin: a scene without an actor (a static scene, a
+    // moving camera) has no interaction, which is a result. A seed pixel the user gave that
+    // finds no point is an error (SegmentActor throws it as such).
+    LogInfo(std::string("actor: no actor found (") + e.what() + ")");
+    out.no_actor = e.what();
+    out.actor.rule = "none";
+    out.actor.is_actor.assign(model.size(), 0);
+    for (const char* name : {"actor", "contact", "object"}) out.stage_seconds.emplace_back(name, name == std::string("actor") ? sw.seconds() : 0.0);
+    return out;
+  }
   out.stage_seconds.emplace_back("actor", sw.seconds());
   {
     std::ostringstream s;
@@ -63,12 +78,13 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
                              "lower actor.proximity_threshold");
 
   sw.reset();
+  if (stage) *stage = "contact";
   out.contact = DetectContacts({&traj, &out.actor.is_actor}, options.contact);
   out.stage_seconds.emplace_back("contact", sw.seconds());
   LogInfo("contact: " + std::to_string(out.contact.interactions.size()) + " interval(s)");
 
   sw.reset();
-  out.labels.assign(model.size(), 0);
+  if (stage) *stage = "object";
   for (int i : out.actor.actor_indices) out.labels[i] = 1;
   for (size_t c = 0; c < out.contact.interactions.size(); ++c) {
     ContactInterval& ci = out.contact.interactions[c];

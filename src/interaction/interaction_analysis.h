@@ -40,6 +40,7 @@ struct InteractionAnalysis {
   std::vector<ObjectMotionResult> objects;  ///< per kept interaction
   std::vector<uint8_t> labels;      ///< per model point: 0 background, 1 actor, k + 1 object of interaction k (k from 1)
   std::vector<std::pair<std::string, double>> stage_seconds;  ///< "actor", "contact", "object"
+  std::string no_actor;             ///< non-empty: no actor was found (why); nothing else ran
 };
 
 /// Depth of a trajectory frame (0 = the model's frame) [m], for object.frame_evidence.
@@ -50,10 +51,12 @@ using FrameCloudSource = std::function<PointCloud(int frame)>;
 /// Actor segmentation, contact detection and object segmentation + motion on a model and its
 /// trajectories (frame 0 = the model). image_width/height bound the seed pixel. Frame indices
 /// in the result are trajectory frames. With a camera and frame sources the object stage may
-/// use the frames (object.frame_evidence, object.track_on_frames).
+/// use the frames (object.frame_evidence, object.track_on_frames). A scene without an actor
+/// (NoActorFound) is a result: `no_actor` says why, labels are all 0, no interaction. `stage`
+/// (optional) holds the stage running, so a caller that catches an error can name it.
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& trajectories, int image_width,
                                         int image_height, const InteractionOptions& options,
                                         const Camera* camera = nullptr, const FrameDepthSource& depth = {},
-                                        const FrameCloudSource& frame_cloud = {});
+                                        const FrameCloudSource& frame_cloud = {}, std::string* stage = nullptr);
 
 }  // namespace cmx

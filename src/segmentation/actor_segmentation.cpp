@@ -189,7 +189,7 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
         << ": none with >= " << options.min_component_points << " points moves by more than "
         << options.motion_threshold << " m or is >= " << options.min_skin_fraction * 100
         << " % skin-coloured); set actor.seed_pixel=u,v";
-      throw std::runtime_error(s.str());
+      throw NoActorFound(s.str());
     }
     // Seed = the strongest skin response inside the actor (informative; the component is the result).
     if (!skin.empty()) {

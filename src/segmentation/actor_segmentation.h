@@ -3,6 +3,7 @@
 // model points (edge when closer than a threshold), its connected components, and the choice of
 // the actor's component (or region growing from a seed point, which gives the same component).
 // Since the model's point set is fixed and tracked, the labels hold for every frame.
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -70,6 +71,12 @@ std::vector<float> SkinResponse(const std::vector<Eigen::Vector3f>& colors);
 
 /// Segments the actor. Throws std::invalid_argument on a seed pixel off the image, and
 /// std::runtime_error when no component qualifies as the actor.
+/// What SegmentActor throws when no component qualifies by its rule (nothing moves, nothing is
+/// skin-coloured): the scene has no actor, which the interaction analysis reports as a result.
+struct NoActorFound : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options = {});
 
 }  // namespace cmx
