@@ -10,7 +10,7 @@
 namespace cmx {
 
 struct EvalOptions {
-  double recall_fraction = 0.1;           ///< BOP-style recall: ADD below this fraction of the object diameter
+  double recall_fraction = 0.1;           ///< add_recall / adds_recall: ADD(-S) below this fraction of the object diameter
   double max_depth_mismatch = 0.03;       ///< wrong-sequence check: largest median |z_model - z_SEQ(u, v)| [m]
   double timestamp_tolerance = 5e-4;      ///< a RUN timestamp matches a SEQ frame within this [s]
   bool contact_distance_series = true;    ///< compute the per-frame actor-to-scene distance for plots
@@ -18,7 +18,7 @@ struct EvalOptions {
 
   template <class F>
   void ForEachField(F&& f) {
-    f("recall_fraction", recall_fraction, "BOP recall: ADD threshold as a fraction of the object diameter");
+    f("recall_fraction", recall_fraction, "add_recall, adds_recall: ADD(-S) threshold as a fraction of the object diameter");
     f("max_depth_mismatch", max_depth_mismatch, "wrong-sequence check: median model-vs-SEQ depth difference limit [m]");
     f("timestamp_tolerance", timestamp_tolerance, "timestamp matching tolerance [s]");
     f("contact_distance_series", contact_distance_series, "compute per-frame actor-to-scene distance for plots");

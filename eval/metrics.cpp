@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <nanoflann.hpp>
 #include <numeric>
 #include <stdexcept>
 #include <tuple>
@@ -73,6 +74,49 @@ double DiameterMm(const std::vector<Eigen::Vector3d>& points, int max_points) {
   for (size_t a = 0; a < m; ++a)
     for (size_t b = a + 1; b < m; ++b) best = std::max(best, (points[idx[a]] - points[idx[b]]).squaredNorm());
   return 1000.0 * std::sqrt(best);
+}
+
+namespace {
+
+struct PointsAdaptor {
+  const std::vector<Eigen::Vector3d>* pts;
+  size_t kdtree_get_point_count() const { return pts->size(); }
+  double kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
+  template <class B>
+  bool kdtree_get_bbox(B&) const { return false; }
+};
+
+}  // namespace
+
+double AddSMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true, const std::vector<Eigen::Vector3d>& points) {
+  if (points.empty()) return 0;
+  std::vector<Eigen::Vector3d> posed(points.size());
+  for (size_t i = 0; i < points.size(); ++i) posed[i] = T_true * points[i];
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointsAdaptor>, PointsAdaptor, 3, size_t>;
+  PointsAdaptor adaptor{&posed};
+  Tree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree.buildIndex();
+  double sum = 0;
+  for (const Eigen::Vector3d& p : points) {
+    const Eigen::Vector3d q = T_est * p;
+    size_t index = 0;
+    double d2 = 0;
+    tree.knnSearch(q.data(), 1, &index, &d2);
+    sum += std::sqrt(d2);
+  }
+  return 1000.0 * sum / static_cast<double>(points.size());
+}
+
+double PointTranslationErrorMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true, const Eigen::Vector3d& c) {
+  return 1000.0 * (T_est * c - T_true * c).norm();
+}
+
+double AccuracyAuc(const std::vector<double>& errors_mm, double max_mm) {
+  if (errors_mm.empty() || !(max_mm > 0)) return 0;
+  double sum = 0;
+  for (double e : errors_mm)
+    if (std::isfinite(e)) sum += std::max(0.0, 1.0 - e / max_mm);
+  return sum / static_cast<double>(errors_mm.size());
 }
 
 double AddRecall(const std::vector<double>& add_mm, double diameter_mm, double fraction) {

@@ -31,10 +31,23 @@ double RotationErrorDeg(const Eigen::Matrix3d& R_est, const Eigen::Matrix3d& R_t
 double TranslationErrorMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true);
 /// ADD: mean over points of |T_est p - T_true p| [mm] (points in metres). 0 for no points.
 double AddMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true, const std::vector<Eigen::Vector3d>& points);
+/// ADD-S, the symmetric ADD (Hinterstoisser et al. 2012): mean over points of the distance from
+/// T_est p to the nearest of the points posed by T_true [mm]. A turn about an axis the object is
+/// symmetric about (a pitcher's body) costs nothing. 0 for no points.
+double AddSMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true, const std::vector<Eigen::Vector3d>& points);
+/// Translation error of the object's own frame: |T_est c - T_true c| [mm] for its point c
+/// (e.g. its centroid at the reference frame), not the lever arm about the camera origin.
+double PointTranslationErrorMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true, const Eigen::Vector3d& c);
+/// Area under the accuracy curve of ADD(-S) errors (PoseCNN, YCB-Video): the fraction of frames
+/// with an error below t, averaged over t in [0, max_mm]; = mean of max(0, 1 - e / max_mm), a
+/// non-finite error counting 0. In [0, 1]; 0 for no frames.
+double AccuracyAuc(const std::vector<double>& errors_mm, double max_mm = 100.0);
 /// Largest distance between two of the points [mm] (exact, O(n^2); above `max_points` points a
 /// deterministic evenly strided subset of that many is used).
 double DiameterMm(const std::vector<Eigen::Vector3d>& points, int max_points = 3000);
-/// BOP-style recall: fraction of frames whose ADD is below `fraction` x diameter. 0 for no frames.
+/// Recall at a fraction of the diameter: the fraction of frames whose ADD (or ADD-S) is below
+/// `fraction` x diameter (ADD-0.1d; not BOP's recall, which averages several error functions).
+/// 0 for no frames.
 double AddRecall(const std::vector<double>& add_mm, double diameter_mm, double fraction = 0.1);
 
 /// Intersection over union of two index sets (duplicates ignored). Both empty: 1 (they agree).

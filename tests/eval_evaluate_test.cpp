@@ -317,6 +317,23 @@ TEST_F(EvalEvaluate, PlantedErrorsAreMeasured) {
   EXPECT_NEAR(it["add_mm"]["max"].get<double>(), s.max, 1e-4);
   EXPECT_NEAR(it["object_diameter_mm"].get<double>(), DiameterMm(seg), 1e-6);
   EXPECT_NEAR(it["bop_recall"].get<double>(), AddRecall(add, DiameterMm(seg)), 1e-12);
+  // The same frames by the symmetric and the object-frame metrics, recomputed alike.
+  std::vector<double> adds, at_centroid;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : seg) centroid += p;
+  centroid /= static_cast<double>(seg.size());
+  for (int t = kOnset + 1; t <= kOffset; ++t) {
+    const Eigen::Isometry3d T = TrueBoxMotionCam(kOnset, t);
+    adds.push_back(AddSMm(WithError(T), T, seg));
+    at_centroid.push_back(PointTranslationErrorMm(WithError(T), T, centroid));
+  }
+  EXPECT_NEAR(it["adds_mm"]["mean"].get<double>(), Summarize(adds).mean, 1e-4);
+  EXPECT_LE(it["adds_mm"]["mean"].get<double>(), it["add_mm"]["mean"].get<double>() + 1e-9);
+  EXPECT_NEAR(it["translation_error_at_centroid_mm"]["mean"].get<double>(), Summarize(at_centroid).mean, 1e-4);
+  EXPECT_NEAR(it["add_recall"].get<double>(), it["bop_recall"].get<double>(), 1e-12);
+  EXPECT_NEAR(it["adds_recall"].get<double>(), AddRecall(adds, DiameterMm(seg)), 1e-12);
+  EXPECT_NEAR(it["add_auc"].get<double>(), AccuracyAuc(add), 1e-6);
+  EXPECT_NEAR(it["adds_auc"].get<double>(), AccuracyAuc(adds), 1e-6);
   EXPECT_EQ(m["false_interactions"], 1);
   EXPECT_NEAR(m["actor_iou"].get<double>(), 100.0 / 120.0, 1e-12);
   // Tracking: only the actor's 100 points are 2 mm off, in every frame.

@@ -49,6 +49,42 @@ TEST(EvalMetrics, AddOfKnownDisplacement) {
   EXPECT_EQ(AddMm(T_est, T_true, {}), 0.0);
 }
 
+// A cylinder's points (a pitcher's body): a turn about its own axis moves every point (ADD) but
+// maps the surface onto itself (ADD-S ~ 0); a shift along the axis is the same for both.
+TEST(EvalMetrics, AddSIgnoresATurnAboutASymmetryAxis) {
+  std::vector<Eigen::Vector3d> pts;
+  const Eigen::Vector3d centre(0.2, -0.1, 1.3);
+  for (int k = 0; k < 360; ++k)
+    for (int h = 0; h < 10; ++h) {
+      const double a = k * M_PI / 180.0;
+      pts.push_back(centre + Eigen::Vector3d(0.05 * std::cos(a), 0.01 * h, 0.05 * std::sin(a)));
+    }
+  // About the cylinder's own (y) axis through its centre, by 30 deg.
+  Eigen::Isometry3d spin = Eigen::Isometry3d::Identity();
+  spin.linear() = Rot(30, {0, 1, 0}).linear();
+  spin.translation() = centre - spin.linear() * centre;
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  EXPECT_GT(AddMm(spin, I, pts), 20.0);
+  EXPECT_LT(AddSMm(spin, I, pts), 0.01);
+  Eigen::Isometry3d up = I;
+  up.translation() = Eigen::Vector3d(0, 0.004, 0);  // 4 mm along the axis
+  EXPECT_NEAR(AddMm(up, I, pts), 4.0, 1e-9);
+  EXPECT_LT(AddSMm(up, I, pts), 4.0 + 1e-9);  // the nearest may be a neighbour ring, never farther
+  EXPECT_EQ(AddSMm(up, I, {}), 0.0);
+  // The object's own frame: that spin moves its centre by nothing, although its translation
+  // about the camera origin is 1.4 m x the angle.
+  EXPECT_NEAR(PointTranslationErrorMm(spin, I, centre), 0.0, 1e-9);
+  EXPECT_GT(TranslationErrorMm(spin, I), 500.0);
+}
+
+TEST(EvalMetrics, AccuracyAucAveragesTheAccuracyCurve) {
+  // Errors 0, 50, 100 and 200 mm against a 100 mm curve: (1 + 0.5 + 0 + 0) / 4.
+  EXPECT_NEAR(AccuracyAuc({0, 50, 100, 200}), 0.375, 1e-12);
+  EXPECT_NEAR(AccuracyAuc({25}, 50.0), 0.5, 1e-12);
+  EXPECT_NEAR(AccuracyAuc({10, NAN}), 0.45, 1e-12);  // a frame without an error counts 0
+  EXPECT_EQ(AccuracyAuc({}), 0.0);
+}
+
 TEST(EvalMetrics, DiameterAndRecall) {
   std::vector<Eigen::Vector3d> pts = {{0, 0, 0}, {0.3, 0, 0}, {0, 0.4, 0}, {0.1, 0.1, 0}};
   EXPECT_NEAR(DiameterMm(pts), 500.0, 1e-9);
