@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <iomanip>
 #include <limits>
-#include <nanoflann.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -15,6 +14,7 @@
 #include "core/fs.h"
 #include "core/json_read.h"
 #include "core/log.h"
+#include "core/point_index.h"
 #include "core/run_folder.h"
 #include "core/sequence.h"
 #include "core/trajectory_io.h"
@@ -121,15 +121,6 @@ RobotTruth RobotTruthOf(const GroundTruth& gt, const Json& interactions_json, co
   return t;
 }
 
-struct Adaptor {
-  const std::vector<Eigen::Vector3f>* pts;
-  size_t kdtree_get_point_count() const { return pts->size(); }
-  float kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
-  template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
-};
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Adaptor>, Adaptor, 3, size_t>;
-
 // Smallest distance between a point of `a_in` and a point of `b_in` [m]; NaN when either is
 // empty. Symmetric, so: a kd-tree on the smaller set S; an upper bound d from a strided sample
 // of the larger set L; then only the points of L inside S's bounding box grown by d can do
@@ -138,15 +129,9 @@ double MinDistance(const std::vector<Eigen::Vector3f>& a_in, const std::vector<E
   if (a_in.empty() || b_in.empty()) return NAN;
   const auto& S = a_in.size() <= b_in.size() ? a_in : b_in;
   const auto& L = a_in.size() <= b_in.size() ? b_in : a_in;
-  Adaptor ad{&S};
-  KdTree tree(3, ad, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  tree.buildIndex();
+  const detail::PointIndex tree(S);
   float best2 = std::numeric_limits<float>::infinity();
-  auto query = [&](const Eigen::Vector3f& p) {
-    size_t idx = 0;
-    float d2 = 0;
-    if (tree.knnSearch(p.data(), 1, &idx, &d2) == 1) best2 = std::min(best2, d2);
-  };
+  auto query = [&](const Eigen::Vector3f& p) { best2 = std::min(best2, tree.Nearest(p).second); };
   const size_t stride = std::max<size_t>(1, L.size() / 256);
   for (size_t i = 0; i < L.size(); i += stride) query(L[i]);
   Eigen::Vector3f lo = S[0], hi = S[0];

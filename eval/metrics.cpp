@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <nanoflann.hpp>
 #include <numeric>
 #include <stdexcept>
 #include <tuple>
+
+#include "core/point_index.h"
 
 namespace cmx {
 namespace {
@@ -76,33 +77,17 @@ double DiameterMm(const std::vector<Eigen::Vector3d>& points, int max_points) {
   return 1000.0 * std::sqrt(best);
 }
 
-namespace {
-
-struct PointsAdaptor {
-  const std::vector<Eigen::Vector3d>* pts;
-  size_t kdtree_get_point_count() const { return pts->size(); }
-  double kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
-  template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
-};
-
-}  // namespace
-
 double AddSMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true, const std::vector<Eigen::Vector3d>& points) {
   if (points.empty()) return 0;
-  std::vector<Eigen::Vector3d> posed(points.size());
-  for (size_t i = 0; i < points.size(); ++i) posed[i] = T_true * points[i];
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointsAdaptor>, PointsAdaptor, 3, size_t>;
-  PointsAdaptor adaptor{&posed};
-  Tree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  tree.buildIndex();
+  // The nearest posed point by the kd-tree (in float: 1e-4 mm at these ranges), its distance in double.
+  std::vector<Eigen::Vector3f> posed(points.size());
+  for (size_t i = 0; i < points.size(); ++i) posed[i] = (T_true * points[i]).cast<float>();
+  const detail::PointIndex tree(posed);
   double sum = 0;
   for (const Eigen::Vector3d& p : points) {
     const Eigen::Vector3d q = T_est * p;
-    size_t index = 0;
-    double d2 = 0;
-    tree.knnSearch(q.data(), 1, &index, &d2);
-    sum += std::sqrt(d2);
+    const int j = tree.Nearest(q.cast<float>()).first;
+    sum += (q - T_true * points[static_cast<size_t>(j)]).norm();
   }
   return 1000.0 * sum / static_cast<double>(points.size());
 }

@@ -1,6 +1,6 @@
 #pragma once
-// Internal: a nanoflann kd-tree over a list of 3D points. Include from .cpp files of cmx_core
-// and cmxlib only (nanoflann's include directory is private to the libraries).
+// Internal: a nanoflann kd-tree over a list of 3D points. Include from .cpp files of cmx_core,
+// cmxlib and cmx_eval only (nanoflann's include directory is private to those libraries).
 #include <Eigen/Core>
 #include <nanoflann.hpp>
 #include <utility>
