@@ -29,6 +29,7 @@ set(CMX_REGISTRATION_SOURCES
   registration/nonrigid_options.cpp
   registration/nonrigid_icp.cpp
   registration/rigid_icp.cpp
+  registration/image_flow.cpp
   registration/tracker.cpp
 )
 set(CMX_SEGMENTATION_SOURCES

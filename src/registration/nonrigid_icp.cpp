@@ -181,11 +181,15 @@ struct NonRigidIcp::Impl {
     return mx;
   }
 
+  // fixed_corr: Solve's pairs for every step; first_pairs: the first update's pairs, later
+  // updates search (at most one of them).
   NonRigidIcpResult Run(const PointCloud& state, const PointCloud& frame, const std::vector<int>* fixed_corr,
-                        const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
+                        const std::vector<Vector6d>& initial, const NonRigidCallback& callback,
+                        const std::vector<int>* first_pairs = nullptr) {
     Stopwatch total;
     CheckInput(state, frame);
     SetInitial(initial);
+    if (first_pairs) CheckCorrespondences(*first_pairs, frame);
     NonRigidIcpResult res;
     if (fixed_corr) {
       CheckCorrespondences(*fixed_corr, frame);
@@ -231,7 +235,10 @@ struct NonRigidIcp::Impl {
         if (fixed_corr || !catching_up || icp >= opt.max_icp_iterations + opt.catch_up_icp_iterations) break;
         ++res.catch_up_iterations;
       }
-      if (!fixed_corr) {
+      if (icp == 0 && first_pairs) {
+        corr = *first_pairs;
+        count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
+      } else if (!fixed_corr) {
         Stopwatch sw;
         ComputeWarp(state);
         count = search.Update(warped, warped_n, state, frame, &corr);
@@ -353,6 +360,12 @@ const std::vector<int>& NonRigidIcp::aggregates() const { return impl_->pre.aggr
 NonRigidIcpResult NonRigidIcp::Register(const PointCloud& state, const PointCloud& frame,
                                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
   return impl_->Run(state, frame, nullptr, initial, callback);
+}
+
+NonRigidIcpResult NonRigidIcp::RegisterFromPairs(const PointCloud& state, const PointCloud& frame,
+                                                 const std::vector<int>& first_pairs,
+                                                 const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
+  return impl_->Run(state, frame, nullptr, initial, callback, &first_pairs);
 }
 
 NonRigidIcpResult NonRigidIcp::Solve(const PointCloud& state, const PointCloud& frame,

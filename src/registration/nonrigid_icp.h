@@ -94,6 +94,12 @@ class NonRigidIcp {
   NonRigidIcpResult Register(const PointCloud& state, const PointCloud& frame,
                              const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 
+  /// Register, with the first correspondence update's pairs given (frame index per state point,
+  /// -1 = none; e.g. optical flow pairs, registration/image_flow.h) instead of searched: the
+  /// first steps move the model as far as the pairs say, later updates search from there.
+  NonRigidIcpResult RegisterFromPairs(const PointCloud& state, const PointCloud& frame, const std::vector<int>& first_pairs,
+                                      const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
+
   /// Gauss-Newton on fixed correspondences (frame index per state point, -1 = none): the same
   /// energy without correspondence updates; runs max_icp_iterations * gauss_newton_iterations steps.
   NonRigidIcpResult Solve(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,

@@ -6,6 +6,8 @@
 #include "core/check.h"
 #include "core/log.h"
 #include "core/proximity.h"
+#include "registration/correspondence.h"
+#include "registration/image_flow.h"
 #include "registration/kdtree.h"
 #include "registration/rigid_icp.h"
 
@@ -18,6 +20,9 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.rigid_start_iterations", rigid_start_iterations, 1, 1000);
   CheckRange("tracker.rigid_start_gain", rigid_start_gain, 0.0, 1.0);
   CheckRange("tracker.rigid_start_clearance", rigid_start_clearance, 0.0, 10.0);
+  CheckRange("tracker.flow_consistency_px", flow_consistency_px, 0.0, 100.0);
+  CheckRange("tracker.flow_max_motion", flow_max_motion, 0.0, 10.0);
+  CheckRange("tracker.flow_min_gradient", flow_min_gradient, 0.0, 255.0);
 }
 
 namespace {
@@ -91,7 +96,57 @@ int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vect
   return started;
 }
 
-TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& next, int first_frame, int last_frame,
+// One frame as the tracker reads it: its cloud and, from a sequence, its images (for the flow).
+struct TrackedFrame {
+  PointCloud cloud;
+  RgbdFrame images;  // empty without a sequence
+  double seconds = 0;
+};
+
+// The flow pairs of one frame (TrackerOptions::flow_pairs): the model's state at the previous
+// frame, whose images `earlier` holds, to the frame `later`.
+class FlowPairing {
+ public:
+  FlowPairing(const TrackerOptions& t, const NonRigidIcpOptions& o, const Camera* camera, int pixel_stride)
+      : enabled_(t.flow_pairs && camera != nullptr), camera_(camera ? *camera : Camera{}) {
+    options_.max_px = static_cast<float>(t.flow_consistency_px);
+    options_.visibility_margin = static_cast<float>(o.occlusion_margin > 0 ? o.occlusion_margin : 0.02);
+    options_.max_motion = static_cast<float>(t.flow_max_motion);
+    options_.min_gradient = static_cast<float>(t.flow_min_gradient);
+    grid_.SetCamera(camera_, pixel_stride);
+  }
+  bool enabled() const { return enabled_; }
+  // Pairs for `state` (at `earlier`) into `later`; false (and a warning, once) when the images
+  // are missing or too few pixels carry texture: that frame then starts from nearest points.
+  bool Pair(const PointCloud& state, const RgbdFrame& earlier, const TrackedFrame& later, std::vector<int>* pairs,
+            int* count) {
+    *count = 0;
+    if (!enabled_ || earlier.color.empty() || later.images.color.empty()) return false;
+    flow_.Compute(earlier.color, later.images.color);
+    grid_.Build(later.cloud);
+    *count = FlowPairs(flow_, state, camera_, earlier.depth, later.images.depth, grid_, later.cloud, options_, pairs);
+    const int needed = std::max(kMinPairs, static_cast<int>(state.size() / 100));
+    if (*count >= needed) return true;
+    if (!warned_) {
+      LogWarning("tracking frame " + std::to_string(later.images.index) + ": optical flow paired " +
+                 std::to_string(*count) + " model points (fewer than " + std::to_string(needed) +
+                 ": too little texture); such frames start from nearest points (said once)");
+      warned_ = true;
+    }
+    return false;
+  }
+
+ private:
+  static constexpr int kMinPairs = 30;
+  bool enabled_;
+  Camera camera_;
+  FlowPairOptions options_;
+  FrameGrid grid_;
+  ImageFlow flow_;
+  bool warned_ = false;
+};
+
+TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_frame, int last_frame,
                      const PointCloud& model, const NonRigidIcpOptions& options, const TrackerOptions& tracking,
                      const TrackingCallback& callback, const Camera* camera = nullptr, int pixel_stride = 1) {
   options.Check();
@@ -117,11 +172,17 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
   std::vector<Vector6d> last_params;
   std::vector<char> edge_cut(icp.graph().edges(), 0);
   const std::vector<std::vector<int>> rigid_start_groups = RigidStartGroups(model, tracking);
+  FlowPairing flow(tracking, options, camera, pixel_stride);
+  RgbdFrame earlier;  // the previous frame's images, for the flow
+  if (flow.enabled()) earlier = next(first_frame).images;
+  std::vector<int> flow_pairs;
   for (int f = first_frame + 1; f <= last_frame; ++f) {
     FrameDiagnostics d;
     d.frame = f;
-    Stopwatch sw;
-    const PointCloud frame = next(f, &d.timestamp, &d.seconds_frame);
+    TrackedFrame tracked = next(f);
+    const PointCloud& frame = tracked.cloud;
+    d.timestamp = tracked.images.timestamp;
+    d.seconds_frame = tracked.seconds;
     d.frame_points = static_cast<int>(frame.size());
     // Warm start: the previous frame's motion again (constant velocity). The same transform
     // T(p) = R (p - x_old) + x_old + d about the new state point x_new = x_old + d has
@@ -136,9 +197,13 @@ TrackingResult Track(const std::function<PointCloud(int, double*, double*)>& nex
       }
     }
     d.rigid_starts = RigidStart(state, frame, rigid_start_groups, options, tracking, &initial);
+    Stopwatch flow_time;
+    const bool from_flow = flow.Pair(state, earlier, tracked, &flow_pairs, &d.flow_pairs);
+    d.seconds_flow = flow_time.seconds();
+    if (flow.enabled()) earlier = std::move(tracked.images);
     NonRigidIcpResult r;
     try {
-      r = icp.Register(state, frame, initial);
+      r = from_flow ? icp.RegisterFromPairs(state, frame, flow_pairs, initial) : icp.Register(state, frame, initial);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("tracking frame " + std::to_string(f) + ": " + e.what());
     }
@@ -200,13 +265,13 @@ TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame
     throw std::invalid_argument("tracking: last frame " + std::to_string(last_frame) + " beyond the sequence (" +
                                 std::to_string(sequence.size()) + " frames in " + sequence.folder() + ")");
   }
-  auto next = [&](int f, double* timestamp, double* seconds) {
+  auto next = [&](int f) {
     Stopwatch sw;
-    const RgbdFrame frame = sequence.ReadFrame(f);
-    *timestamp = frame.timestamp;
-    PointCloud cloud = BackProjectFrame(frame, sequence.camera(), frame_options);
-    *seconds = sw.seconds();
-    return cloud;
+    TrackedFrame out;
+    out.images = sequence.ReadFrame(f);
+    out.cloud = BackProjectFrame(out.images, sequence.camera(), frame_options);
+    out.seconds = sw.seconds();
+    return out;
   };
   return Track(next, first_frame, last_frame, model, options, tracking, callback, &sequence.camera(), frame_options.pixel_stride);
 }
@@ -214,12 +279,12 @@ TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame
 TrackingResult TrackSequence(const std::function<PointCloud(int)>& frame_cloud, int first_frame, int last_frame,
                              const PointCloud& model, const NonRigidIcpOptions& options,
                              const TrackerOptions& tracking, const TrackingCallback& callback) {
-  auto next = [&](int f, double* timestamp, double* seconds) {
+  auto next = [&](int f) {
     Stopwatch sw;
-    PointCloud cloud = frame_cloud(f);
-    *timestamp = 0;
-    *seconds = sw.seconds();
-    return cloud;
+    TrackedFrame out;
+    out.cloud = frame_cloud(f);
+    out.seconds = sw.seconds();
+    return out;
   };
   return Track(next, first_frame, last_frame, model, options, tracking, callback);
 }

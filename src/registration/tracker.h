@@ -35,6 +35,16 @@ struct TrackerOptions {
   /// Only components farther than this from every other model point in their state: free of
   /// contact, where a rigid fit cannot lock onto another surface (0 = always) [m].
   double rigid_start_clearance = 0.05;
+  /// Beyond the paper: each frame's first correspondence update pairs the model with the frame
+  /// points its pixels moved to by optical flow (registration/image_flow.h) instead of nearest
+  /// points, so a motion past max_distance is inside the basin; later updates search as the
+  /// paper's. Needs the sequence's colour and depth images. false: the paper's search only.
+  bool flow_pairs = false;
+  double flow_consistency_px = 1.0;  ///< forward-backward flow disagreement tolerated [px]
+  double flow_max_motion = 0.15;     ///< flow pairs farther apart are dropped [m]
+  /// Mean grey-level gradient (per pixel, 7x7 window) below which a pixel has too little
+  /// texture for its flow to be trusted (0-255 grey levels).
+  double flow_min_gradient = 2.0;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -46,6 +56,10 @@ struct TrackerOptions {
     f("rigid_start_iterations", rigid_start_iterations, "rigid start: rigid ICP iterations per component and frame");
     f("rigid_start_gain", rigid_start_gain, "rigid start: kept when it lowers the component's truncated residual by at least this fraction");
     f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
+    f("flow_pairs", flow_pairs, "each frame's first correspondence update from optical flow instead of nearest points (beyond the paper)");
+    f("flow_consistency_px", flow_consistency_px, "flow pairs: forward-backward disagreement tolerated [px]");
+    f("flow_max_motion", flow_max_motion, "flow pairs: pairs farther apart are dropped [m]");
+    f("flow_min_gradient", flow_min_gradient, "flow pairs: only pixels with at least this mean grey gradient (7x7) [levels/px]");
   }
   void Check() const;
 };
@@ -59,6 +73,7 @@ struct FrameDiagnostics {
   int icp_iterations = 0;
   int catch_up_iterations = 0;      ///< of these, past the cap (NonRigidIcpOptions::catch_up_icp_iterations)
   int rigid_starts = 0;             ///< components started from their rigid motion (TrackerOptions::rigid_start)
+  int flow_pairs = 0;               ///< model points paired by optical flow in the first update (TrackerOptions::flow_pairs)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
@@ -67,6 +82,7 @@ struct FrameDiagnostics {
   double energy_final = 0;          ///< E after the last step
   bool converged = false;
   double seconds_frame = 0;  ///< reading + back-projection of the frame
+  double seconds_flow = 0;   ///< optical flow and its pairs
   double seconds_index = 0, seconds_correspondences = 0, seconds_assembly = 0, seconds_coarse = 0, seconds_cg = 0;
   double seconds_total = 0;  ///< registration
 };

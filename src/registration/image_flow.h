@@ -1,0 +1,63 @@
+#pragma once
+// Image-space correspondences for the tracker (beyond the paper): dense optical flow between two
+// consecutive colour frames (OpenCV's DIS, both directions, kept where they agree) lifted to 3D
+// through both depth images. They pair each model point with the frame point its pixel moved
+// to, whatever the distance: a hand that moves farther in one frame than the ICP's gate.
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/image.h"
+#include "core/point_cloud.h"
+
+namespace cmx {
+
+class FrameGrid;
+
+/// Dense flow from one colour image to another of the same size.
+class ImageFlow {
+ public:
+  ImageFlow();
+  ~ImageFlow();
+  ImageFlow(const ImageFlow&) = delete;
+  ImageFlow& operator=(const ImageFlow&) = delete;
+
+  /// Forward (from -> to) and backward flow. Throws std::invalid_argument when the sizes differ
+  /// or an image is empty.
+  void Compute(const ColorImage& from, const ColorImage& to);
+  /// Where pixel (u, v) of `from` (continuous, pixel centres at integers) lands in `to`: false
+  /// outside either image or where the backward flow from there does not come back to within
+  /// max_px of (u, v) (an occluded or ambiguous pixel).
+  bool Map(const Eigen::Vector2f& uv, float max_px, Eigen::Vector2f* out) const;
+  /// Mean grey-level gradient magnitude of `from` over the 7x7 window about pixel (u, v) [grey
+  /// levels per pixel]: where it is low, flow is interpolated from elsewhere, not measured.
+  float Texture(const Eigen::Vector2f& uv) const;
+  /// Fraction of `from`'s pixels whose flow passes the check at max_px (for diagnostics).
+  double ConsistentFraction(float max_px) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct FlowPairOptions {
+  float max_px = 1.0f;            ///< forward-backward disagreement tolerated [px]
+  float visibility_margin = 0.02f;  ///< a model point is seen in the earlier frame when its depth is within this [m]
+  float max_motion = 0.15f;       ///< pairs whose ends are farther apart are dropped [m]
+  float min_gradient = 2.0f;      ///< only pixels of at least this Texture() [grey levels / px]
+  /// Pixels within edge_radius of a depth step larger than this (or of missing depth), in
+  /// either frame, get no pair: flow there smears the occluder's motion onto what it covers [m].
+  float max_depth_step = 0.03f;
+  int edge_radius = 4;  ///< [px]
+};
+
+/// Flow pairs of the model in its state at the earlier frame: for each state point that the
+/// earlier depth image shows (within visibility_margin at its pixel) with enough texture there,
+/// away from depth steps, the later frame's point (by `grid`, built on `frame` with its pixels)
+/// at the pixel its flow leads to, also away from depth steps; -1 = none. Returns the pair count.
+int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,
+              const DepthImage& later_depth, const FrameGrid& grid, const PointCloud& frame,
+              const FlowPairOptions& options, std::vector<int>* pairs);
+
+}  // namespace cmx
