@@ -88,6 +88,7 @@ cmx_add_test(registration_rigid_icp_test)
 cmx_add_test(registration_ceres_test)
 target_link_libraries(registration_ceres_test PRIVATE Ceres::ceres)
 cmx_add_test(registration_tracker_test)
+cmx_add_test(registration_flow_test)
 cmx_add_test(pipeline_options_test)
 cmx_add_test(eval_sweep_test)
 

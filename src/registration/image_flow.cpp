@@ -1,6 +1,7 @@
 #include "registration/image_flow.h"
 
 #include <cmath>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
@@ -42,6 +43,71 @@ cv::Mat DepthSteps(const DepthImage& depth, float step, int radius) {
   return (high - low > step) | (low <= 0.f);
 }
 
+// A starting flow for DIS from ORB matches between the two images: each match that a second one
+// within kSeedRadius agrees with (a lone match may be wrong) sets the mean flow of the matches
+// covering a pixel within kSeedRadius of its keypoint; elsewhere zero. DIS refines coarse to fine
+// from its coarsest level, which holds a small object that moved far in a handful of pixels
+// mixed with what surrounds it: without a seed it keeps its surroundings' motion.
+constexpr int kSeedRadius = 12;  // [px]
+constexpr float kSeedMinFlow = 4.f;  // matches that moved less leave the start at zero [px]
+
+struct Seeds {
+  std::vector<cv::Point2f> from, to;
+};
+
+Seeds OrbSeeds(const cv::Mat& a, const cv::Mat& b) {
+  cv::Ptr<cv::ORB> orb = cv::ORB::create(1500);
+  std::vector<cv::KeyPoint> ka, kb;
+  cv::Mat da, db;
+  orb->detectAndCompute(a, cv::noArray(), ka, da);
+  orb->detectAndCompute(b, cv::noArray(), kb, db);
+  Seeds seeds;
+  if (ka.size() < 2 || kb.size() < 2) return seeds;
+  cv::BFMatcher matcher(cv::NORM_HAMMING, true);  // mutual nearest descriptors
+  std::vector<cv::DMatch> matches;
+  matcher.match(da, db, matches);
+  std::vector<cv::Point2f> p, q;
+  for (const cv::DMatch& m : matches) {
+    if (m.distance > 50) continue;  // of 256 bits
+    p.push_back(ka[m.queryIdx].pt);
+    q.push_back(kb[m.trainIdx].pt);
+  }
+  const float r_sq = kSeedRadius * kSeedRadius * 4.f;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const cv::Point2f f = q[i] - p[i];
+    if (f.dot(f) < kSeedMinFlow * kSeedMinFlow) continue;
+    bool supported = false;
+    for (size_t k = 0; k < p.size() && !supported; ++k) {
+      if (k == i) continue;
+      const cv::Point2f d = p[k] - p[i], g = q[k] - p[k] - f;
+      supported = d.dot(d) < r_sq && g.dot(g) < 9.f;
+    }
+    if (!supported) continue;
+    seeds.from.push_back(p[i]);
+    seeds.to.push_back(q[i]);
+  }
+  return seeds;
+}
+
+// The starting flow of the images `from` -> `to`; empty without seeds.
+cv::Mat SeedFlow(const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to, cv::Size size) {
+  if (from.empty()) return {};
+  cv::Mat sum(size, CV_32FC2, cv::Scalar(0, 0)), count(size, CV_32F, cv::Scalar(0));
+  for (size_t i = 0; i < from.size(); ++i) {
+    const cv::Vec2f f(to[i].x - from[i].x, to[i].y - from[i].y);
+    const int u = static_cast<int>(from[i].x + 0.5f), v = static_cast<int>(from[i].y + 0.5f);
+    for (int y = std::max(0, v - kSeedRadius); y <= std::min(size.height - 1, v + kSeedRadius); ++y)
+      for (int x = std::max(0, u - kSeedRadius); x <= std::min(size.width - 1, u + kSeedRadius); ++x) {
+        sum.at<cv::Vec2f>(y, x) += f;
+        count.at<float>(y, x) += 1.f;
+      }
+  }
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x)
+      if (count.at<float>(y, x) > 0) sum.at<cv::Vec2f>(y, x) /= count.at<float>(y, x);
+  return sum;
+}
+
 }  // namespace
 
 struct ImageFlow::Impl {
@@ -66,6 +132,10 @@ void ImageFlow::Compute(const ColorImage& from, const ColorImage& to) {
   cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
   cv::magnitude(gx, gy, magnitude);
   cv::boxFilter(magnitude, impl_->texture, CV_32F, cv::Size(7, 7));
+  // DIS starts from the given flow when it has the images' size and type (else from zero).
+  const Seeds seeds = OrbSeeds(a, b);
+  impl_->forward = SeedFlow(seeds.from, seeds.to, a.size());
+  impl_->backward = SeedFlow(seeds.to, seeds.from, a.size());
   impl_->dis->calc(a, b, impl_->forward);
   impl_->dis->calc(b, a, impl_->backward);
 }
@@ -99,17 +169,26 @@ double ImageFlow::ConsistentFraction(float max_px) const {
 }
 
 int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,
-              const DepthImage& later_depth, const FrameGrid& grid, const PointCloud& frame, const FlowPairOptions& o,
-              std::vector<int>* pairs) {
+              const DepthImage& later_depth, const FrameGrid& grid, PointCloud* frame_cloud, const FlowPairOptions& o,
+              std::vector<int>* pairs, int* consistent) {
+  PointCloud& frame = *frame_cloud;
   const int n = static_cast<int>(state.size());
   pairs->assign(n, -1);
+  if (consistent) *consistent = 0;
   for (const DepthImage* d : {&earlier_depth, &later_depth})
     if (d->width != camera.width || d->height != camera.height) return 0;
   const cv::Mat earlier_steps = DepthSteps(earlier_depth, o.max_depth_step, o.edge_radius);
   const cv::Mat later_steps = DepthSteps(later_depth, o.max_depth_step, o.edge_radius);
-  const float max_motion_sq = o.max_motion * o.max_motion;
-  int count = 0;
-#pragma omp parallel for schedule(static) reduction(+ : count)
+  const float max_motion_sq = o.max_motion * o.max_motion, min_motion_sq = o.min_motion * o.min_motion;
+  const float min_cos = std::cos(o.max_normal_angle_deg * static_cast<float>(M_PI) / 180.f);
+  const bool colours = o.max_chromaticity_difference < 1.8f && state.colors.size() == state.size() &&
+                       frame.colors.size() == frame.size();
+  const bool normals = state.normals.size() == state.size() && frame.normals.size() == frame.size();
+  const float max_chroma_sq = o.max_chromaticity_difference * o.max_chromaticity_difference;
+  // Per state point: the grid's frame point (normal, colour) and the exact target.
+  std::vector<Eigen::Vector3f> target(n);
+  int passed = 0;
+#pragma omp parallel for schedule(static) reduction(+ : passed)
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = state.points[i];
     if (!(p.z() > 0.f)) continue;
@@ -122,14 +201,39 @@ int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& came
     if (flow.Texture(uv) < o.min_gradient) continue;
     Eigen::Vector2f to;
     if (!flow.Map(uv, o.max_px, &to) || !camera.InImage(to.x(), to.y())) continue;
+    ++passed;
     if (later_steps.at<uint8_t>(static_cast<int>(to.y() + 0.5f), static_cast<int>(to.x() + 0.5f))) continue;
-    // The frame point at that pixel: its grid cell (CellOf takes a 3D point; any depth maps
-    // to the same pixel along its ray).
+    // The frame point at that pixel (CellOf takes a 3D point; any depth along the ray will do)
+    // for the normal and colour tests; the target itself is exact: the later depth, bilinear
+    // (no depth step within edge_radius), back-projected at the sub-pixel position.
     int gu, gv;
     if (!grid.CellOf(camera.BackProject(to.x(), to.y(), 1.f), &gu, &gv)) continue;
     const int j = grid.Index(gu, gv);
-    if (j < 0 || (frame.points[j] - p).squaredNorm() > max_motion_sq) continue;
+    if (j < 0) continue;
+    const int tu = std::min(static_cast<int>(to.x()), camera.width - 2), tv = std::min(static_cast<int>(to.y()), camera.height - 2);
+    const float a = to.x() - tu, b = to.y() - tv;
+    const float zt = (1 - b) * ((1 - a) * *later_depth.at(tu, tv) + a * *later_depth.at(tu + 1, tv)) +
+                     b * ((1 - a) * *later_depth.at(tu, tv + 1) + a * *later_depth.at(tu + 1, tv + 1));
+    const Eigen::Vector3f q = camera.BackProject(to.x(), to.y(), zt);
+    const float moved_sq = (q - p).squaredNorm();
+    if (moved_sq > max_motion_sq || moved_sq < min_motion_sq) continue;
+    if (normals && state.normals[i].dot(frame.normals[j]) < min_cos) continue;
+    if (colours && (Chromaticity(state.colors[i]) - Chromaticity(frame.colors[j])).squaredNorm() > max_chroma_sq) continue;
     (*pairs)[i] = j;
+    target[i] = q;
+  }
+  if (consistent) *consistent = passed;
+  // The targets join the frame as points of their own (in state order: the same cloud on any
+  // thread count), with their grid point's normal, colour and pixel.
+  int count = 0;
+  for (int i = 0; i < n; ++i) {
+    const int j = (*pairs)[i];
+    if (j < 0) continue;
+    frame.points.push_back(target[i]);
+    if (normals) frame.normals.push_back(frame.normals[j]);
+    if (frame.colors.size() + 1 == frame.points.size()) frame.colors.push_back(frame.colors[j]);
+    if (frame.pixels.size() + 1 == frame.points.size()) frame.pixels.push_back(frame.pixels[j]);
+    (*pairs)[i] = static_cast<int>(frame.points.size()) - 1;
     ++count;
   }
   return count;

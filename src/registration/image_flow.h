@@ -45,6 +45,11 @@ struct FlowPairOptions {
   float max_px = 1.0f;            ///< forward-backward disagreement tolerated [px]
   float visibility_margin = 0.02f;  ///< a model point is seen in the earlier frame when its depth is within this [m]
   float max_motion = 0.15f;       ///< pairs whose ends are farther apart are dropped [m]
+  /// Pairs whose ends are closer are dropped: there the nearest-point search is inside its
+  /// basin and more exact than a flow vector rounded to the frame's grid [m].
+  float min_motion = 0.01f;
+  float max_normal_angle_deg = 60;        ///< between the state's and the frame point's normals
+  float max_chromaticity_difference = 1;  ///< Euclidean, rgb / (r + g + b); >= 1.8 = off
   float min_gradient = 2.0f;      ///< only pixels of at least this Texture() [grey levels / px]
   /// Pixels within edge_radius of a depth step larger than this (or of missing depth), in
   /// either frame, get no pair: flow there smears the occluder's motion onto what it covers [m].
@@ -52,12 +57,16 @@ struct FlowPairOptions {
   int edge_radius = 4;  ///< [px]
 };
 
-/// Flow pairs of the model in its state at the earlier frame: for each state point that the
-/// earlier depth image shows (within visibility_margin at its pixel) with enough texture there,
-/// away from depth steps, the later frame's point (by `grid`, built on `frame` with its pixels)
-/// at the pixel its flow leads to, also away from depth steps; -1 = none. Returns the pair count.
+/// Flow pairs of the model in its state at the earlier frame: each state point that the earlier
+/// depth image shows (within visibility_margin at its pixel), with enough texture there and away
+/// from depth steps, pairs with the point of the later frame at the sub-pixel position its flow
+/// leads to (away from depth steps too; depth interpolated), when the frame's point at that
+/// pixel (by `grid`, built on the frame with its pixels) has a compatible normal and colour and
+/// the motion is within [min_motion, max_motion]. The targets are appended to *frame (with that
+/// point's normal, colour and pixel) and pairs holds their indices (-1 = none). Returns the pair
+/// count; *consistent (if given): points whose flow passed the texture and forward-backward tests.
 int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,
-              const DepthImage& later_depth, const FrameGrid& grid, const PointCloud& frame,
-              const FlowPairOptions& options, std::vector<int>* pairs);
+              const DepthImage& later_depth, const FrameGrid& grid, PointCloud* frame, const FlowPairOptions& options,
+              std::vector<int>* pairs, int* consistent = nullptr);
 
 }  // namespace cmx

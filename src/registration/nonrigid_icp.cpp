@@ -181,8 +181,8 @@ struct NonRigidIcp::Impl {
     return mx;
   }
 
-  // fixed_corr: Solve's pairs for every step; first_pairs: the first update's pairs, later
-  // updates search (at most one of them).
+  // fixed_corr: Solve's pairs for every step; first_pairs: pairs that replace the first
+  // update's searched ones where given (not with fixed_corr).
   NonRigidIcpResult Run(const PointCloud& state, const PointCloud& frame, const std::vector<int>* fixed_corr,
                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback,
                         const std::vector<int>* first_pairs = nullptr) {
@@ -235,13 +235,15 @@ struct NonRigidIcp::Impl {
         if (fixed_corr || !catching_up || icp >= opt.max_icp_iterations + opt.catch_up_icp_iterations) break;
         ++res.catch_up_iterations;
       }
-      if (icp == 0 && first_pairs) {
-        corr = *first_pairs;
-        count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
-      } else if (!fixed_corr) {
+      if (!fixed_corr) {
         Stopwatch sw;
         ComputeWarp(state);
         count = search.Update(warped, warped_n, state, frame, &corr);
+        if (first_pairs) {
+          for (int i = 0; i < n; ++i)
+            if ((*first_pairs)[i] >= 0) corr[i] = (*first_pairs)[i];
+          count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
+        }
         res.seconds_correspondences += sw.seconds();
       }
       res.icp_iterations = icp + 1;

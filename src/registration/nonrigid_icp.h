@@ -94,9 +94,9 @@ class NonRigidIcp {
   NonRigidIcpResult Register(const PointCloud& state, const PointCloud& frame,
                              const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 
-  /// Register, with the first correspondence update's pairs given (frame index per state point,
-  /// -1 = none; e.g. optical flow pairs, registration/image_flow.h) instead of searched: the
-  /// first steps move the model as far as the pairs say, later updates search from there.
+  /// Register, with pairs given for the first correspondence update (frame index per state
+  /// point, -1 = searched as usual; e.g. optical flow pairs, registration/image_flow.h): the
+  /// first steps move those points as far as their pairs say, later updates search from there.
   NonRigidIcpResult RegisterFromPairs(const PointCloud& state, const PointCloud& frame, const std::vector<int>& first_pairs,
                                       const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 

@@ -22,6 +22,7 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.rigid_start_clearance", rigid_start_clearance, 0.0, 10.0);
   CheckRange("tracker.flow_consistency_px", flow_consistency_px, 0.0, 100.0);
   CheckRange("tracker.flow_max_motion", flow_max_motion, 0.0, 10.0);
+  CheckRange("tracker.flow_min_motion", flow_min_motion, 0.0, 10.0);
   CheckRange("tracker.flow_min_gradient", flow_min_gradient, 0.0, 255.0);
 }
 
@@ -113,27 +114,31 @@ class FlowPairing {
     options_.visibility_margin = static_cast<float>(o.occlusion_margin > 0 ? o.occlusion_margin : 0.02);
     options_.max_motion = static_cast<float>(t.flow_max_motion);
     options_.min_gradient = static_cast<float>(t.flow_min_gradient);
+    options_.min_motion = static_cast<float>(t.flow_min_motion);
+    options_.max_normal_angle_deg = static_cast<float>(o.max_normal_angle_deg);
+    if (o.color_space == "chromaticity") options_.max_chromaticity_difference = static_cast<float>(o.max_color_difference);
     grid_.SetCamera(camera_, pixel_stride);
   }
   bool enabled() const { return enabled_; }
-  // Pairs for `state` (at `earlier`) into `later`; false (and a warning, once) when the images
-  // are missing or too few pixels carry texture: that frame then starts from nearest points.
-  bool Pair(const PointCloud& state, const RgbdFrame& earlier, const TrackedFrame& later, std::vector<int>* pairs,
+  // Pairs for `state` (at `earlier`) into `later` (frame f); false when there are none. Warns
+  // once when too few pixels carry texture for the flow: those frames rely on geometry alone.
+  bool Pair(const PointCloud& state, const RgbdFrame& earlier, TrackedFrame& later, int f, std::vector<int>* pairs,
             int* count) {
     *count = 0;
     if (!enabled_ || earlier.color.empty() || later.images.color.empty()) return false;
     flow_.Compute(earlier.color, later.images.color);
     grid_.Build(later.cloud);
-    *count = FlowPairs(flow_, state, camera_, earlier.depth, later.images.depth, grid_, later.cloud, options_, pairs);
+    int consistent = 0;
+    *count = FlowPairs(flow_, state, camera_, earlier.depth, later.images.depth, grid_, &later.cloud, options_, pairs,
+                       &consistent);
     const int needed = std::max(kMinPairs, static_cast<int>(state.size() / 100));
-    if (*count >= needed) return true;
-    if (!warned_) {
-      LogWarning("tracking frame " + std::to_string(later.images.index) + ": optical flow paired " +
-                 std::to_string(*count) + " model points (fewer than " + std::to_string(needed) +
-                 ": too little texture); such frames start from nearest points (said once)");
+    if (consistent < needed && !warned_) {
+      LogWarning("tracking frame " + std::to_string(f) + ": optical flow is consistent at " + std::to_string(consistent) +
+                 " model points (fewer than " + std::to_string(needed) +
+                 ": too little texture); such frames are tracked by geometry alone (said once)");
       warned_ = true;
     }
-    return false;
+    return *count > 0;
   }
 
  private:
@@ -180,7 +185,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     FrameDiagnostics d;
     d.frame = f;
     TrackedFrame tracked = next(f);
-    const PointCloud& frame = tracked.cloud;
+    const PointCloud& frame = tracked.cloud;  // with the flow's targets appended, if any
     d.timestamp = tracked.images.timestamp;
     d.seconds_frame = tracked.seconds;
     d.frame_points = static_cast<int>(frame.size());
@@ -198,7 +203,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     }
     d.rigid_starts = RigidStart(state, frame, rigid_start_groups, options, tracking, &initial);
     Stopwatch flow_time;
-    const bool from_flow = flow.Pair(state, earlier, tracked, &flow_pairs, &d.flow_pairs);
+    const bool from_flow = flow.Pair(state, earlier, tracked, f, &flow_pairs, &d.flow_pairs);
     d.seconds_flow = flow_time.seconds();
     if (flow.enabled()) earlier = std::move(tracked.images);
     NonRigidIcpResult r;
@@ -260,20 +265,29 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
 TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame, int last_frame, const PointCloud& model,
                              const NonRigidIcpOptions& options, const TrackerOptions& tracking,
                              const BackProjectOptions& frame_options, const TrackingCallback& callback) {
-  frame_options.Check();
   if (last_frame >= sequence.size()) {
     throw std::invalid_argument("tracking: last frame " + std::to_string(last_frame) + " beyond the sequence (" +
                                 std::to_string(sequence.size()) + " frames in " + sequence.folder() + ")");
   }
+  auto frames = [&](int f) { return sequence.ReadFrame(f); };
+  return TrackSequence(frames, sequence.camera(), first_frame, last_frame, model, options, tracking, frame_options,
+                       callback);
+}
+
+TrackingResult TrackSequence(const std::function<RgbdFrame(int)>& frames, const Camera& camera, int first_frame,
+                             int last_frame, const PointCloud& model, const NonRigidIcpOptions& options,
+                             const TrackerOptions& tracking, const BackProjectOptions& frame_options,
+                             const TrackingCallback& callback) {
+  frame_options.Check();
   auto next = [&](int f) {
     Stopwatch sw;
     TrackedFrame out;
-    out.images = sequence.ReadFrame(f);
-    out.cloud = BackProjectFrame(out.images, sequence.camera(), frame_options);
+    out.images = frames(f);
+    out.cloud = BackProjectFrame(out.images, camera, frame_options);
     out.seconds = sw.seconds();
     return out;
   };
-  return Track(next, first_frame, last_frame, model, options, tracking, callback, &sequence.camera(), frame_options.pixel_stride);
+  return Track(next, first_frame, last_frame, model, options, tracking, callback, &camera, frame_options.pixel_stride);
 }
 
 TrackingResult TrackSequence(const std::function<PointCloud(int)>& frame_cloud, int first_frame, int last_frame,

@@ -35,12 +35,14 @@ struct TrackerOptions {
   /// Only components farther than this from every other model point in their state: free of
   /// contact, where a rigid fit cannot lock onto another surface (0 = always) [m].
   double rigid_start_clearance = 0.05;
-  /// Beyond the paper: each frame's first correspondence update pairs the model with the frame
-  /// points its pixels moved to by optical flow (registration/image_flow.h) instead of nearest
-  /// points, so a motion past max_distance is inside the basin; later updates search as the
-  /// paper's. Needs the sequence's colour and depth images. false: the paper's search only.
+  /// Beyond the paper: in each frame's first correspondence update, model points that optical
+  /// flow (registration/image_flow.h) moves by at least flow_min_motion pair with the frame
+  /// point they moved to instead of the nearest one, so a motion past max_distance is inside
+  /// the basin; later updates search as the paper's. Needs the sequence's colour and depth
+  /// images. false: the paper's search only.
   bool flow_pairs = false;
   double flow_consistency_px = 1.0;  ///< forward-backward flow disagreement tolerated [px]
+  double flow_min_motion = 0.01;     ///< flow pairs closer than this are left to the search [m]
   double flow_max_motion = 0.15;     ///< flow pairs farther apart are dropped [m]
   /// Mean grey-level gradient (per pixel, 7x7 window) below which a pixel has too little
   /// texture for its flow to be trusted (0-255 grey levels).
@@ -58,6 +60,7 @@ struct TrackerOptions {
     f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
     f("flow_pairs", flow_pairs, "each frame's first correspondence update from optical flow instead of nearest points (beyond the paper)");
     f("flow_consistency_px", flow_consistency_px, "flow pairs: forward-backward disagreement tolerated [px]");
+    f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
     f("flow_max_motion", flow_max_motion, "flow pairs: pairs farther apart are dropped [m]");
     f("flow_min_gradient", flow_min_gradient, "flow pairs: only pixels with at least this mean grey gradient (7x7) [levels/px]");
   }
@@ -109,7 +112,15 @@ TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame
                              const NonRigidIcpOptions& options, const TrackerOptions& tracking,
                              const BackProjectOptions& frame_options, const TrackingCallback& callback = {});
 
-/// The same with frame clouds from a function (frame index -> cloud), e.g. for tests.
+/// The same with frames from a function (frame index -> depth and colour images seen by
+/// `camera`), e.g. frames held in memory.
+TrackingResult TrackSequence(const std::function<RgbdFrame(int)>& frames, const Camera& camera, int first_frame,
+                             int last_frame, const PointCloud& model, const NonRigidIcpOptions& options,
+                             const TrackerOptions& tracking, const BackProjectOptions& frame_options,
+                             const TrackingCallback& callback = {});
+
+/// The same with frame clouds from a function (frame index -> cloud), e.g. for tests; without
+/// images there are no flow pairs (TrackerOptions::flow_pairs) and no visibility test.
 TrackingResult TrackSequence(const std::function<PointCloud(int)>& frame_cloud, int first_frame, int last_frame,
                              const PointCloud& model, const NonRigidIcpOptions& options,
                              const TrackerOptions& tracking = {}, const TrackingCallback& callback = {});

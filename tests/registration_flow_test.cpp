@@ -1,0 +1,221 @@
+// Optical-flow pairs (registration/image_flow.h) and the tracker that starts each frame from
+// them: a textured wall and a plate in front of it, ray-cast into depth and colour images.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+
+#include "core/backproject.h"
+#include "core/sequence.h"
+#include "registration/correspondence.h"
+#include "registration/image_flow.h"
+#include "registration/tracker.h"
+#include "tests/registration_test_scene.h"
+
+namespace cmx {
+namespace {
+
+using testscene::Median;
+using testscene::Percentile;
+using testscene::Rect;
+
+constexpr int kWallId = 1, kPlateId = 2;
+
+// Smooth value noise in [0, 1] on a lattice of `cell` metres (hashed, no period).
+double ValueNoise(double x, double y, double cell, uint32_t seed) {
+  auto hash = [seed](int64_t i, int64_t j) {
+    uint32_t h = static_cast<uint32_t>(i * 73856093) ^ static_cast<uint32_t>(j * 19349663) ^ (seed * 83492791u);
+    h ^= h >> 13;
+    h *= 0x5bd1e995u;
+    h ^= h >> 15;
+    return (h & 0xffffu) / 65535.0;
+  };
+  const double fx = x / cell, fy = y / cell;
+  const int64_t i = static_cast<int64_t>(std::floor(fx)), j = static_cast<int64_t>(std::floor(fy));
+  double a = fx - i, b = fy - j;
+  a = a * a * (3 - 2 * a);
+  b = b * b * (3 - 2 * b);
+  return (1 - b) * ((1 - a) * hash(i, j) + a * hash(i + 1, j)) + b * ((1 - a) * hash(i, j + 1) + a * hash(i + 1, j + 1));
+}
+
+struct Frame {
+  RgbdFrame images;
+  LabelImage ids;  // rect id per pixel, 0 = nothing
+};
+
+// Ray-casts every pixel; a textured rect's colour is its base colour times two octaves of
+// value noise in its own coordinates (so the texture moves with it), else the base colour.
+Frame RenderFrame(const std::vector<Rect>& rects, const Camera& cam, bool textured) {
+  Frame out;
+  out.images.depth = DepthImage(cam.width, cam.height, 0.f);
+  out.images.color = ColorImage(cam.width, cam.height, 0);
+  out.ids = LabelImage(cam.width, cam.height, 0);
+  for (int v = 0; v < cam.height; ++v) {
+    for (int u = 0; u < cam.width; ++u) {
+      const Eigen::Vector3d d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+      double best = 1e30, ba = 0, bb = 0;
+      int hit = -1;
+      for (size_t k = 0; k < rects.size(); ++k) {
+        const Rect& r = rects[k];
+        const Eigen::Vector3d n = r.edge_u.cross(r.edge_v).normalized();
+        const double nd = n.dot(d);
+        if (std::abs(nd) < 1e-9) continue;
+        const double t = n.dot(r.corner) / nd;
+        if (t <= 0 || t >= best) continue;
+        const Eigen::Vector3d p = t * d - r.corner;
+        const double a = p.dot(r.edge_u) / r.edge_u.squaredNorm(), b = p.dot(r.edge_v) / r.edge_v.squaredNorm();
+        if (a < 0 || a > 1 || b < 0 || b > 1) continue;
+        best = t;
+        hit = static_cast<int>(k);
+        ba = a * r.edge_u.norm();
+        bb = b * r.edge_v.norm();
+      }
+      if (hit < 0) continue;
+      const Rect& r = rects[hit];
+      const double shade = textured ? 0.35 + 0.65 * (0.6 * ValueNoise(ba, bb, 0.04, r.id) +
+                                                     0.4 * ValueNoise(ba, bb, 0.01, 7 * r.id + 1))
+                                    : 1.0;
+      *out.images.depth.at(u, v) = static_cast<float>(best * d.z());
+      for (int c = 0; c < 3; ++c)
+        out.images.color.at(u, v)[c] = static_cast<uint8_t>(std::lround(255.0 * std::clamp(shade * r.color[c], 0.0, 1.0)));
+      *out.ids.at(u, v) = static_cast<uint16_t>(r.id);
+    }
+  }
+  return out;
+}
+
+// A wall 1.2 m away filling the view and a 16 cm plate 0.9 m away, moved by `offset`.
+std::vector<Rect> PlateScene(const Eigen::Vector3d& offset) {
+  Rect wall{{-1.0, -0.8, 1.2}, {2.0, 0, 0}, {0, 1.6, 0}, {0.55f, 0.75f, 0.95f}, kWallId};
+  Rect plate{Eigen::Vector3d(-0.25, -0.08, 0.9) + offset, {0.16, 0, 0}, {0, 0.16, 0}, {0.95f, 0.7f, 0.5f}, kPlateId};
+  return {wall, plate};
+}
+
+constexpr double kStep = 0.06;  // plate motion per frame [m]: twice the ICP's gate
+Eigen::Vector3d PlateOffset(int f) { return Eigen::Vector3d(kStep * f, 0.01 * f, 0.0); }
+
+int IdAt(const Frame& fr, const Eigen::Vector2i& px) { return *fr.ids.at(px.x(), px.y()); }
+
+TEST(ImageFlow, PairsLiftedTo3DAndOccludedPixelsRejected) {
+  const Camera cam;  // 640x480, fx 525
+  const Frame f0 = RenderFrame(PlateScene(PlateOffset(0)), cam, true);
+  const Frame f1 = RenderFrame(PlateScene(PlateOffset(1)), cam, true);
+  BackProjectOptions bp;
+  bp.pixel_stride = 2;
+  const PointCloud state = BackProjectFrame(f0.images, cam, bp);
+  PointCloud frame = BackProjectFrame(f1.images, cam, bp);
+  const size_t frame_points = frame.size();
+  ImageFlow flow;
+  flow.Compute(f0.images.color, f1.images.color);
+  FrameGrid grid;
+  grid.SetCamera(cam, bp.pixel_stride);
+  grid.Build(frame);
+  std::vector<int> pairs;
+  FlowPairOptions options;
+  options.min_motion = 0;  // the static wall's pairs too
+  const int count = FlowPairs(flow, state, cam, f0.images.depth, f1.images.depth, grid, &frame, options, &pairs);
+  EXPECT_EQ(frame.size(), frame_points + count);
+  ASSERT_EQ(pairs.size(), state.size());
+  std::vector<double> wall_mm, plate_mm;
+  int plate_points = 0, covered = 0, covered_paired = 0, wrong_surface = 0;
+  for (size_t i = 0; i < state.size(); ++i) {
+    const int id = IdAt(f0, state.pixels[i]);
+    const Eigen::Vector3d truth = state.points[i].cast<double>() + (id == kPlateId ? PlateOffset(1) : Eigen::Vector3d::Zero());
+    plate_points += id == kPlateId;
+    // A wall point the plate covers in frame 1 has nothing to pair with.
+    const Eigen::Vector2f uv = cam.Project(truth.cast<float>());
+    const bool hidden = id == kWallId && cam.InImage(uv.x(), uv.y()) &&
+                        *f1.ids.at(static_cast<int>(uv.x() + 0.5f), static_cast<int>(uv.y() + 0.5f)) == kPlateId;
+    covered += hidden;
+    const int j = pairs[i];
+    if (j < 0) continue;
+    covered_paired += hidden;
+    wrong_surface += IdAt(f1, frame.pixels[j]) != id;
+    (id == kPlateId ? plate_mm : wall_mm).push_back(1e3 * (frame.points[j].cast<double>() - truth).norm());
+  }
+  std::printf("%d pairs of %zu points; wall %zu pairs, median %.2f mm, p90 %.2f; plate %zu of %d, median %.2f, p90 %.2f;"
+              " %d covered wall points, %d paired; %d pairs on the wrong surface\n",
+              count, state.size(), wall_mm.size(), Median(wall_mm), Percentile(wall_mm, 0.9), plate_mm.size(),
+              plate_points, Median(plate_mm), Percentile(plate_mm, 0.9), covered, covered_paired, wrong_surface);
+  EXPECT_GT(wall_mm.size(), state.size() / 2);
+  EXPECT_GT(plate_mm.size(), static_cast<size_t>(plate_points) / 2);
+  EXPECT_LT(Median(wall_mm), 2.0);
+  EXPECT_LT(Median(plate_mm), 2.0);
+  EXPECT_LT(Percentile(plate_mm, 0.9), 4.0);
+  EXPECT_GT(covered, 500);
+  EXPECT_EQ(covered_paired, 0);
+  EXPECT_EQ(wrong_surface, 0);
+}
+
+TEST(ImageFlow, RefusesImagesOfDifferentSizes) {
+  ImageFlow flow;
+  EXPECT_THROW(flow.Compute(ColorImage(8, 8), ColorImage(8, 9)), std::invalid_argument);
+  EXPECT_THROW(flow.Compute(ColorImage(), ColorImage()), std::invalid_argument);
+  Eigen::Vector2f to;
+  EXPECT_FALSE(flow.Map({1, 1}, 1.f, &to));  // nothing computed
+}
+
+struct PlateTrack {
+  PointCloud model;
+  std::vector<int> model_ids;
+  TrackingResult result;
+};
+
+constexpr int kTrackFrames = 4;
+
+PlateTrack TrackPlate(bool flow_pairs, bool textured) {
+  const Camera cam;
+  std::vector<Frame> frames;
+  for (int f = 0; f <= kTrackFrames; ++f) frames.push_back(RenderFrame(PlateScene(PlateOffset(f)), cam, textured));
+  BackProjectOptions bp;
+  bp.pixel_stride = 2;
+  PlateTrack t;
+  t.model = BackProjectFrame(frames[0].images, cam, bp);
+  for (const Eigen::Vector2i& px : t.model.pixels) t.model_ids.push_back(IdAt(frames[0], px));
+  TrackerOptions tracking;
+  tracking.flow_pairs = flow_pairs;
+  t.result = TrackSequence([&](int f) { return frames[f].images; }, cam, 0, kTrackFrames, t.model, {}, tracking, bp);
+  return t;
+}
+
+// Median plate error and 99th-percentile wall error at frame f [mm].
+void PlateErrors(const PlateTrack& t, int f, double* plate_median, double* wall_p99) {
+  std::vector<double> plate, wall;
+  for (size_t i = 0; i < t.model.size(); ++i) {
+    const Eigen::Vector3d p = t.model.points[i].cast<double>();
+    const Eigen::Vector3d q = t.result.trajectories.at(f, static_cast<int>(i)).cast<double>();
+    if (t.model_ids[i] == kPlateId) plate.push_back(1e3 * (q - p - PlateOffset(f)).norm());
+    if (t.model_ids[i] == kWallId) wall.push_back(1e3 * (q - p).norm());
+  }
+  *plate_median = Median(plate);
+  *wall_p99 = Percentile(wall, 0.99);
+}
+
+TEST(Tracker, FlowPairsFollowAPlateMovingTwiceTheGatePerFrame) {
+  const PlateTrack paper = TrackPlate(false, true);
+  const PlateTrack flow = TrackPlate(true, true);
+  for (int f = 1; f <= kTrackFrames; ++f) {
+    double plate_paper, wall_paper, plate_flow, wall_flow;
+    PlateErrors(paper, f, &plate_paper, &wall_paper);
+    PlateErrors(flow, f, &plate_flow, &wall_flow);
+    const FrameDiagnostics& d = flow.result.frames[f - 1];
+    std::printf("frame %d: plate median %.2f mm (paper's search %.1f), wall p99 %.2f mm (%.2f); %d flow pairs, %.1f ms flow\n",
+                f, plate_flow, plate_paper, wall_flow, wall_paper, d.flow_pairs, 1e3 * d.seconds_flow);
+    EXPECT_LT(plate_flow, 5.0) << "frame " << f;
+    EXPECT_LT(wall_flow, 2.0) << "frame " << f;
+    EXPECT_GT(plate_paper, 20.0) << "frame " << f << ": the paper's search should lose a 6 cm step";
+    EXPECT_GT(d.flow_pairs, 0);
+    EXPECT_EQ(paper.result.frames[f - 1].flow_pairs, 0);
+  }
+}
+
+TEST(Tracker, FlowPairsWithoutTextureFallBackToThePapersSearch) {
+  const PlateTrack paper = TrackPlate(false, false);
+  const PlateTrack flow = TrackPlate(true, false);
+  ASSERT_EQ(paper.result.trajectories.positions.size(), flow.result.trajectories.positions.size());
+  for (int f = 1; f <= kTrackFrames; ++f) EXPECT_LT(flow.result.frames[f - 1].flow_pairs, static_cast<int>(flow.model.size() / 100));
+  EXPECT_TRUE(paper.result.trajectories.positions == flow.result.trajectories.positions);
+}
+
+}  // namespace
+}  // namespace cmx
