@@ -1,6 +1,7 @@
 // Optical-flow pairs (registration/image_flow.h) and the tracker that starts each frame from
 // them: a textured wall and a plate in front of it, ray-cast into depth and colour images.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <cstdint>
@@ -145,6 +146,31 @@ TEST(ImageFlow, PairsLiftedTo3DAndOccludedPixelsRejected) {
   EXPECT_GT(covered, 500);
   EXPECT_EQ(covered_paired, 0);
   EXPECT_EQ(wrong_surface, 0);
+}
+
+TEST(ImageFlow, SamePairsOnAnyThreadCount) {
+  const Camera cam;
+  const Frame f0 = RenderFrame(PlateScene(PlateOffset(0)), cam, true);
+  const Frame f1 = RenderFrame(PlateScene(PlateOffset(1)), cam, true);
+  BackProjectOptions bp;
+  bp.pixel_stride = 2;
+  const PointCloud state = BackProjectFrame(f0.images, cam, bp);
+  std::vector<PointCloud> frames;
+  std::vector<std::vector<int>> pairs(2);
+  const int saved = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    frames.push_back(BackProjectFrame(f1.images, cam, bp));
+    ImageFlow flow;
+    flow.Compute(f0.images.color, f1.images.color);
+    FrameGrid grid;
+    grid.SetCamera(cam, bp.pixel_stride);
+    grid.Build(frames.back());
+    FlowPairs(flow, state, cam, f0.images.depth, f1.images.depth, grid, &frames.back(), {}, &pairs[threads - 1]);
+  }
+  omp_set_num_threads(saved);
+  EXPECT_EQ(pairs[0], pairs[1]);
+  EXPECT_TRUE(frames[0].points == frames[1].points);
 }
 
 TEST(ImageFlow, RefusesImagesOfDifferentSizes) {

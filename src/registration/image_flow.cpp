@@ -110,8 +110,23 @@ cv::Mat SeedFlow(const std::vector<cv::Point2f>& from, const std::vector<cv::Poi
 
 }  // namespace
 
+// OpenCV's thread count for a scope. DIS splits its images into as many stripes as OpenCV has
+// threads and propagates flow within each: its result depends on that count.
+class OpenCvThreads {
+ public:
+  explicit OpenCvThreads(int threads) : saved_(cv::getNumThreads()) { cv::setNumThreads(threads); }
+  ~OpenCvThreads() { cv::setNumThreads(saved_); }
+  OpenCvThreads(const OpenCvThreads&) = delete;
+  OpenCvThreads& operator=(const OpenCvThreads&) = delete;
+
+ private:
+  int saved_;
+};
+
 struct ImageFlow::Impl {
-  cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+  // One per direction, so that both can run at once.
+  cv::Ptr<cv::DISOpticalFlow> dis_forward = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+  cv::Ptr<cv::DISOpticalFlow> dis_backward = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
   cv::Mat forward, backward;  // CV_32FC2
   cv::Mat texture;            // CV_32F, mean |grad| of the earlier image over 7x7
 };
@@ -126,18 +141,31 @@ void ImageFlow::Compute(const ColorImage& from, const ColorImage& to) {
                                 std::to_string(from.height) + " and " + std::to_string(to.width) + "x" +
                                 std::to_string(to.height) + " (need one size, at least 2x2)");
   }
+  // Each OpenCV call on one thread (the same bytes on any machine and --threads); the two
+  // directions in parallel when OpenMP has two threads.
+  const OpenCvThreads serial(1);
   const cv::Mat a = Grey(from), b = Grey(to);
-  cv::Mat gx, gy, magnitude;
-  cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);  // scaled to grey levels per pixel
-  cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-  cv::magnitude(gx, gy, magnitude);
-  cv::boxFilter(magnitude, impl_->texture, CV_32F, cv::Size(7, 7));
-  // DIS starts from the given flow when it has the images' size and type (else from zero).
   const Seeds seeds = OrbSeeds(a, b);
-  impl_->forward = SeedFlow(seeds.from, seeds.to, a.size());
-  impl_->backward = SeedFlow(seeds.to, seeds.from, a.size());
-  impl_->dis->calc(a, b, impl_->forward);
-  impl_->dis->calc(b, a, impl_->backward);
+  Impl& m = *impl_;
+#pragma omp parallel sections
+  {
+#pragma omp section
+    {
+      // DIS starts from the given flow when it has the images' size and type (else from zero).
+      m.forward = SeedFlow(seeds.from, seeds.to, a.size());
+      m.dis_forward->calc(a, b, m.forward);
+      cv::Mat gx, gy, magnitude;
+      cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);  // scaled to grey levels per pixel
+      cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+      cv::magnitude(gx, gy, magnitude);
+      cv::boxFilter(magnitude, m.texture, CV_32F, cv::Size(7, 7));
+    }
+#pragma omp section
+    {
+      m.backward = SeedFlow(seeds.to, seeds.from, a.size());
+      m.dis_backward->calc(b, a, m.backward);
+    }
+  }
 }
 
 bool ImageFlow::Map(const Eigen::Vector2f& uv, float max_px, Eigen::Vector2f* out) const {
