@@ -62,13 +62,14 @@ namespace {
 Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   Json j;
   j["frames"] = frames.size();
-  double total = 0, frame = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
+  double total = 0, frame = 0, flow = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
-  std::vector<int> icp, gauss_newton, cg, correspondences, converged;
-  int caught_up = 0, rigid_started = 0;
+  std::vector<int> icp, gauss_newton, cg, correspondences, converged, flow_pairs;
+  int caught_up = 0, rigid_started = 0, flow_paired = 0;
   for (const FrameDiagnostics& d : frames) {
     total += d.seconds_total;
     frame += d.seconds_frame;
+    flow += d.seconds_flow;
     index += d.seconds_index;
     corr += d.seconds_correspondences;
     assembly += d.seconds_assembly;
@@ -85,15 +86,19 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
     converged.push_back(d.converged ? 1 : 0);
     caught_up += d.catch_up_iterations > 0 ? 1 : 0;
     rigid_started += d.rigid_starts > 0 ? 1 : 0;
+    flow_pairs.push_back(d.flow_pairs);
+    flow_paired += d.flow_pairs > 0 ? 1 : 0;
   }
   j["seconds_total"] = total;
   j["seconds_per_frame"] = frames.empty() ? 0.0 : total / frames.size();
-  // Where the registration time goes, summed over frames (reading + back-projection apart).
-  j["seconds_by_phase"] = {{"read_backproject", frame}, {"kdtree", index}, {"correspondences", corr},
+  // Where the registration time goes, summed over frames (reading + back-projection and the
+  // optical flow apart).
+  j["seconds_by_phase"] = {{"read_backproject", frame}, {"flow", flow}, {"kdtree", index}, {"correspondences", corr},
                            {"assembly", assembly}, {"coarse", coarse}, {"cg", cg_s}};
   j["converged_frames"] = std::count(converged.begin(), converged.end(), 1);
   j["catch_up_frames"] = caught_up;  // frames that took updates past nonrigid.max_icp_iterations
   j["rigid_start_frames"] = rigid_started;  // frames where a component started from its rigid motion
+  j["flow_pair_frames"] = flow_paired;      // frames where optical flow paired model points
   j["seconds"] = seconds;
   j["icp_iterations"] = icp;
   j["gauss_newton_iterations"] = gauss_newton;
@@ -103,6 +108,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   j["energy_final"] = energy_final;
   j["correspondences"] = correspondences;
   j["converged"] = converged;
+  j["flow_pairs"] = flow_pairs;
   return j;
 }
 

@@ -1,6 +1,7 @@
 #include "registration/image_flow.h"
 
 #include <cmath>
+#include <opencv2/core/hal/hal.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -55,6 +56,45 @@ struct Seeds {
   std::vector<cv::Point2f> from, to;
 };
 
+// Mutual nearest ORB descriptors among keypoints at most kMatchRadius apart: a bounded search
+// (a brute-force match of all against all costs five times the flow itself).
+constexpr float kMatchRadius = 100.f;  // [px]
+constexpr int kMaxMatchBits = 50;     // of 256
+
+void MutualMatches(const std::vector<cv::KeyPoint>& ka, const cv::Mat& da, const std::vector<cv::KeyPoint>& kb,
+                   const cv::Mat& db, std::vector<cv::Point2f>* p, std::vector<cv::Point2f>* q) {
+  const int cell = static_cast<int>(kMatchRadius);
+  int cols = 1, rows = 1;
+  for (const cv::KeyPoint& k : kb) {
+    cols = std::max(cols, static_cast<int>(k.pt.x) / cell + 1);
+    rows = std::max(rows, static_cast<int>(k.pt.y) / cell + 1);
+  }
+  std::vector<std::vector<int>> buckets(static_cast<size_t>(cols) * rows);
+  for (int j = 0; j < static_cast<int>(kb.size()); ++j)
+    buckets[static_cast<size_t>(kb[j].pt.y) / cell * cols + static_cast<size_t>(kb[j].pt.x) / cell].push_back(j);
+  std::vector<int> best_a(ka.size(), -1), best_b(kb.size(), -1);
+  std::vector<int> dist_a(ka.size(), 257), dist_b(kb.size(), 257);
+  const float r_sq = kMatchRadius * kMatchRadius;
+  for (int i = 0; i < static_cast<int>(ka.size()); ++i) {
+    const int cu = static_cast<int>(ka[i].pt.x) / cell, cv_ = static_cast<int>(ka[i].pt.y) / cell;
+    for (int y = std::max(0, cv_ - 1); y <= std::min(rows - 1, cv_ + 1); ++y)
+      for (int x = std::max(0, cu - 1); x <= std::min(cols - 1, cu + 1); ++x)
+        for (int j : buckets[static_cast<size_t>(y) * cols + x]) {
+          const cv::Point2f d = kb[j].pt - ka[i].pt;
+          if (d.dot(d) > r_sq) continue;
+          const int h = cv::hal::normHamming(da.ptr<uchar>(i), db.ptr<uchar>(j), da.cols);
+          if (h < dist_a[i]) dist_a[i] = h, best_a[i] = j;  // the first of equals, in index order
+          if (h < dist_b[j]) dist_b[j] = h, best_b[j] = i;
+        }
+  }
+  for (int i = 0; i < static_cast<int>(ka.size()); ++i) {
+    const int j = best_a[i];
+    if (j < 0 || best_b[j] != i || dist_a[i] > kMaxMatchBits) continue;
+    p->push_back(ka[i].pt);
+    q->push_back(kb[j].pt);
+  }
+}
+
 Seeds OrbSeeds(const cv::Mat& a, const cv::Mat& b) {
   cv::Ptr<cv::ORB> orb = cv::ORB::create(1500);
   std::vector<cv::KeyPoint> ka, kb;
@@ -62,16 +102,9 @@ Seeds OrbSeeds(const cv::Mat& a, const cv::Mat& b) {
   orb->detectAndCompute(a, cv::noArray(), ka, da);
   orb->detectAndCompute(b, cv::noArray(), kb, db);
   Seeds seeds;
-  if (ka.size() < 2 || kb.size() < 2) return seeds;
-  cv::BFMatcher matcher(cv::NORM_HAMMING, true);  // mutual nearest descriptors
-  std::vector<cv::DMatch> matches;
-  matcher.match(da, db, matches);
+  if (ka.empty() || kb.empty()) return seeds;
   std::vector<cv::Point2f> p, q;
-  for (const cv::DMatch& m : matches) {
-    if (m.distance > 50) continue;  // of 256 bits
-    p.push_back(ka[m.queryIdx].pt);
-    q.push_back(kb[m.trainIdx].pt);
-  }
+  MutualMatches(ka, da, kb, db, &p, &q);
   const float r_sq = kSeedRadius * kSeedRadius * 4.f;
   for (size_t i = 0; i < p.size(); ++i) {
     const cv::Point2f f = q[i] - p[i];
@@ -128,7 +161,7 @@ struct ImageFlow::Impl {
   cv::Ptr<cv::DISOpticalFlow> dis_forward = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
   cv::Ptr<cv::DISOpticalFlow> dis_backward = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
   cv::Mat forward, backward;  // CV_32FC2
-  cv::Mat texture;            // CV_32F, mean |grad| of the earlier image over 7x7
+  cv::Mat texture;            // CV_32F, Texture() of the earlier image per pixel
 };
 
 ImageFlow::ImageFlow() : impl_(std::make_unique<Impl>()) {}
@@ -154,11 +187,22 @@ void ImageFlow::Compute(const ColorImage& from, const ColorImage& to) {
       // DIS starts from the given flow when it has the images' size and type (else from zero).
       m.forward = SeedFlow(seeds.from, seeds.to, a.size());
       m.dis_forward->calc(a, b, m.forward);
-      cv::Mat gx, gy, magnitude;
+      // The smaller eigenvalue of the 7x7 structure tensor, as a gradient: low where there is
+      // no texture and along 1D texture (stripes), where flow is ambiguous along the stripes.
+      cv::Mat gx, gy, xx, xy, yy;
       cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);  // scaled to grey levels per pixel
       cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-      cv::magnitude(gx, gy, magnitude);
-      cv::boxFilter(magnitude, m.texture, CV_32F, cv::Size(7, 7));
+      cv::boxFilter(gx.mul(gx), xx, CV_32F, cv::Size(7, 7));
+      cv::boxFilter(gx.mul(gy), xy, CV_32F, cv::Size(7, 7));
+      cv::boxFilter(gy.mul(gy), yy, CV_32F, cv::Size(7, 7));
+      m.texture.create(a.size(), CV_32F);
+      for (int v = 0; v < a.rows; ++v)
+        for (int u = 0; u < a.cols; ++u) {
+          const float p = xx.at<float>(v, u), q = yy.at<float>(v, u), r = xy.at<float>(v, u);
+          const float half_diff = 0.5f * (p - q);
+          const float lambda_min = 0.5f * (p + q) - std::sqrt(half_diff * half_diff + r * r);
+          m.texture.at<float>(v, u) = std::sqrt(std::max(lambda_min, 0.f));
+        }
     }
 #pragma omp section
     {
@@ -226,7 +270,7 @@ int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& came
     const float z = *earlier_depth.at(u0, v0);
     if (!(z > 0.f) || std::abs(z - p.z()) > o.visibility_margin) continue;  // hidden or off the surface
     if (earlier_steps.at<uint8_t>(v0, u0)) continue;
-    if (flow.Texture(uv) < o.min_gradient) continue;
+    if (flow.Texture(uv) < o.min_texture) continue;
     Eigen::Vector2f to;
     if (!flow.Map(uv, o.max_px, &to) || !camera.InImage(to.x(), to.y())) continue;
     ++passed;

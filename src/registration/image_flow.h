@@ -30,8 +30,9 @@ class ImageFlow {
   /// outside either image or where the backward flow from there does not come back to within
   /// max_px of (u, v) (an occluded or ambiguous pixel).
   bool Map(const Eigen::Vector2f& uv, float max_px, Eigen::Vector2f* out) const;
-  /// Mean grey-level gradient magnitude of `from` over the 7x7 window about pixel (u, v) [grey
-  /// levels per pixel]: where it is low, flow is interpolated from elsewhere, not measured.
+  /// Texture of `from` at pixel (u, v): the square root of the smaller eigenvalue of the grey
+  /// gradients' structure tensor over the 7x7 window about it [grey levels per pixel]. Low where
+  /// there is no texture and along stripes: there, flow is interpolated, not measured.
   float Texture(const Eigen::Vector2f& uv) const;
   /// Fraction of `from`'s pixels whose flow passes the check at max_px (for diagnostics).
   double ConsistentFraction(float max_px) const;
@@ -50,7 +51,7 @@ struct FlowPairOptions {
   float min_motion = 0.01f;
   float max_normal_angle_deg = 60;        ///< between the state's and the frame point's normals
   float max_chromaticity_difference = 1;  ///< Euclidean, rgb / (r + g + b); >= 1.8 = off
-  float min_gradient = 2.0f;      ///< only pixels of at least this Texture() [grey levels / px]
+  float min_texture = 1.0f;       ///< only pixels of at least this Texture() [grey levels / px]
   /// Pixels within edge_radius of a depth step larger than this (or of missing depth), in
   /// either frame, get no pair: flow there smears the occluder's motion onto what it covers [m].
   float max_depth_step = 0.03f;

@@ -23,7 +23,7 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.flow_consistency_px", flow_consistency_px, 0.0, 100.0);
   CheckRange("tracker.flow_max_motion", flow_max_motion, 0.0, 10.0);
   CheckRange("tracker.flow_min_motion", flow_min_motion, 0.0, 10.0);
-  CheckRange("tracker.flow_min_gradient", flow_min_gradient, 0.0, 255.0);
+  CheckRange("tracker.flow_min_texture", flow_min_texture, 0.0, 255.0);
 }
 
 namespace {
@@ -113,7 +113,7 @@ class FlowPairing {
     options_.max_px = static_cast<float>(t.flow_consistency_px);
     options_.visibility_margin = static_cast<float>(o.occlusion_margin > 0 ? o.occlusion_margin : 0.02);
     options_.max_motion = static_cast<float>(t.flow_max_motion);
-    options_.min_gradient = static_cast<float>(t.flow_min_gradient);
+    options_.min_texture = static_cast<float>(t.flow_min_texture);
     options_.min_motion = static_cast<float>(t.flow_min_motion);
     options_.max_normal_angle_deg = static_cast<float>(o.max_normal_angle_deg);
     if (o.color_space == "chromaticity") options_.max_chromaticity_difference = static_cast<float>(o.max_color_difference);

@@ -44,9 +44,9 @@ struct TrackerOptions {
   double flow_consistency_px = 1.0;  ///< forward-backward flow disagreement tolerated [px]
   double flow_min_motion = 0.01;     ///< flow pairs closer than this are left to the search [m]
   double flow_max_motion = 0.15;     ///< flow pairs farther apart are dropped [m]
-  /// Mean grey-level gradient (per pixel, 7x7 window) below which a pixel has too little
-  /// texture for its flow to be trusted (0-255 grey levels).
-  double flow_min_gradient = 2.0;
+  /// Texture (ImageFlow::Texture: the weaker direction of the grey gradients over 7x7) below
+  /// which a pixel's flow is not trusted [grey levels per pixel].
+  double flow_min_texture = 1.0;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -62,7 +62,7 @@ struct TrackerOptions {
     f("flow_consistency_px", flow_consistency_px, "flow pairs: forward-backward disagreement tolerated [px]");
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
     f("flow_max_motion", flow_max_motion, "flow pairs: pairs farther apart are dropped [m]");
-    f("flow_min_gradient", flow_min_gradient, "flow pairs: only pixels with at least this mean grey gradient (7x7) [levels/px]");
+    f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
   }
   void Check() const;
 };
