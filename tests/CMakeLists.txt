@@ -89,6 +89,10 @@ cmx_add_test(registration_ceres_test)
 target_link_libraries(registration_ceres_test PRIVATE Ceres::ceres)
 cmx_add_test(registration_tracker_test)
 cmx_add_test(registration_flow_test)
+# The independent camera-motion estimate: OpenCV's RGB-D odometry (contrib rgbd module).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc rgbd)
+cmx_add_test(registration_real_data_test)
+target_link_libraries(registration_real_data_test PRIVATE opencv_core opencv_imgproc opencv_rgbd)
 cmx_add_test(pipeline_options_test)
 cmx_add_test(eval_sweep_test)
 

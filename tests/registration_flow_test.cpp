@@ -112,9 +112,9 @@ TEST(ImageFlow, PairsLiftedTo3DAndOccludedPixelsRejected) {
   grid.SetCamera(cam, bp.pixel_stride);
   grid.Build(frame);
   std::vector<int> pairs;
-  FlowPairOptions options;
-  options.min_motion = 0;  // the static wall's pairs too
-  const int count = FlowPairs(flow, state, cam, f0.images.depth, f1.images.depth, grid, &frame, options, &pairs);
+  std::vector<FlowTarget> targets;
+  FlowTargets(flow, state, cam, f0.images.depth, f1.images.depth, grid, frame, {}, &targets);
+  const int count = AppendFlowPairs(targets, state.points, 0.f, &frame, &pairs);  // the static wall's pairs too
   EXPECT_EQ(frame.size(), frame_points + count);
   ASSERT_EQ(pairs.size(), state.size());
   std::vector<double> wall_mm, plate_mm;
@@ -166,7 +166,9 @@ TEST(ImageFlow, SamePairsOnAnyThreadCount) {
     FrameGrid grid;
     grid.SetCamera(cam, bp.pixel_stride);
     grid.Build(frames.back());
-    FlowPairs(flow, state, cam, f0.images.depth, f1.images.depth, grid, &frames.back(), {}, &pairs[threads - 1]);
+    std::vector<FlowTarget> targets;
+    FlowTargets(flow, state, cam, f0.images.depth, f1.images.depth, grid, frames.back(), {}, &targets);
+    AppendFlowPairs(targets, state.points, 0.f, &frames.back(), &pairs[threads - 1]);
   }
   omp_set_num_threads(saved);
   EXPECT_EQ(pairs[0], pairs[1]);

@@ -240,27 +240,24 @@ double ImageFlow::ConsistentFraction(float max_px) const {
   return static_cast<double>(good) / (static_cast<double>(fw.rows) * fw.cols);
 }
 
-int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,
-              const DepthImage& later_depth, const FrameGrid& grid, PointCloud* frame_cloud, const FlowPairOptions& o,
-              std::vector<int>* pairs, int* consistent) {
-  PointCloud& frame = *frame_cloud;
+int FlowTargets(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,
+                const DepthImage& later_depth, const FrameGrid& grid, const PointCloud& frame, const FlowPairOptions& o,
+                std::vector<FlowTarget>* targets, int* consistent) {
   const int n = static_cast<int>(state.size());
-  pairs->assign(n, -1);
+  targets->assign(n, FlowTarget{});
   if (consistent) *consistent = 0;
   for (const DepthImage* d : {&earlier_depth, &later_depth})
     if (d->width != camera.width || d->height != camera.height) return 0;
   const cv::Mat earlier_steps = DepthSteps(earlier_depth, o.max_depth_step, o.edge_radius);
   const cv::Mat later_steps = DepthSteps(later_depth, o.max_depth_step, o.edge_radius);
-  const float max_motion_sq = o.max_motion * o.max_motion, min_motion_sq = o.min_motion * o.min_motion;
+  const float max_motion_sq = o.max_motion * o.max_motion;
   const float min_cos = std::cos(o.max_normal_angle_deg * static_cast<float>(M_PI) / 180.f);
   const bool colours = o.max_chromaticity_difference < 1.8f && state.colors.size() == state.size() &&
                        frame.colors.size() == frame.size();
   const bool normals = state.normals.size() == state.size() && frame.normals.size() == frame.size();
   const float max_chroma_sq = o.max_chromaticity_difference * o.max_chromaticity_difference;
-  // Per state point: the grid's frame point (normal, colour) and the exact target.
-  std::vector<Eigen::Vector3f> target(n);
-  int passed = 0;
-#pragma omp parallel for schedule(static) reduction(+ : passed)
+  int passed = 0, count = 0;
+#pragma omp parallel for schedule(static) reduction(+ : passed, count)
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = state.points[i];
     if (!(p.z() > 0.f)) continue;
@@ -287,24 +284,32 @@ int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& came
     const float zt = (1 - b) * ((1 - a) * *later_depth.at(tu, tv) + a * *later_depth.at(tu + 1, tv)) +
                      b * ((1 - a) * *later_depth.at(tu, tv + 1) + a * *later_depth.at(tu + 1, tv + 1));
     const Eigen::Vector3f q = camera.BackProject(to.x(), to.y(), zt);
-    const float moved_sq = (q - p).squaredNorm();
-    if (moved_sq > max_motion_sq || moved_sq < min_motion_sq) continue;
+    if ((q - p).squaredNorm() > max_motion_sq) continue;
     if (normals && state.normals[i].dot(frame.normals[j]) < min_cos) continue;
     if (colours && (Chromaticity(state.colors[i]) - Chromaticity(frame.colors[j])).squaredNorm() > max_chroma_sq) continue;
-    (*pairs)[i] = j;
-    target[i] = q;
+    (*targets)[i] = FlowTarget{j, q};
+    ++count;
   }
   if (consistent) *consistent = passed;
-  // The targets join the frame as points of their own (in state order: the same cloud on any
-  // thread count), with their grid point's normal, colour and pixel.
+  return count;
+}
+
+int AppendFlowPairs(const std::vector<FlowTarget>& targets, const std::vector<Eigen::Vector3f>& start,
+                    float min_distance, PointCloud* frame_cloud, std::vector<int>* pairs) {
+  PointCloud& frame = *frame_cloud;
+  const int n = static_cast<int>(targets.size());
+  pairs->assign(n, -1);
+  const bool normals = frame.normals.size() == frame.size(), colors = frame.colors.size() == frame.size(),
+             pixels = frame.pixels.size() == frame.size();
+  const float min_sq = min_distance * min_distance;
   int count = 0;
   for (int i = 0; i < n; ++i) {
-    const int j = (*pairs)[i];
-    if (j < 0) continue;
-    frame.points.push_back(target[i]);
+    const int j = targets[i].frame_point;
+    if (j < 0 || (targets[i].position - start[i]).squaredNorm() < min_sq) continue;
+    frame.points.push_back(targets[i].position);
     if (normals) frame.normals.push_back(frame.normals[j]);
-    if (frame.colors.size() + 1 == frame.points.size()) frame.colors.push_back(frame.colors[j]);
-    if (frame.pixels.size() + 1 == frame.points.size()) frame.pixels.push_back(frame.pixels[j]);
+    if (colors) frame.colors.push_back(frame.colors[j]);
+    if (pixels) frame.pixels.push_back(frame.pixels[j]);
     (*pairs)[i] = static_cast<int>(frame.points.size()) - 1;
     ++count;
   }

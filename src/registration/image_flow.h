@@ -45,29 +45,38 @@ class ImageFlow {
 struct FlowPairOptions {
   float max_px = 1.0f;            ///< forward-backward disagreement tolerated [px]
   float visibility_margin = 0.02f;  ///< a model point is seen in the earlier frame when its depth is within this [m]
-  float max_motion = 0.15f;       ///< pairs whose ends are farther apart are dropped [m]
-  /// Pairs whose ends are closer are dropped: there the nearest-point search is inside its
-  /// basin and more exact than a flow vector rounded to the frame's grid [m].
-  float min_motion = 0.01f;
+  float max_motion = 0.15f;       ///< targets farther from their point are dropped [m]
   float max_normal_angle_deg = 60;        ///< between the state's and the frame point's normals
   float max_chromaticity_difference = 1;  ///< Euclidean, rgb / (r + g + b); >= 1.8 = off
   float min_texture = 1.0f;       ///< only pixels of at least this Texture() [grey levels / px]
   /// Pixels within edge_radius of a depth step larger than this (or of missing depth), in
-  /// either frame, get no pair: flow there smears the occluder's motion onto what it covers [m].
+  /// either frame, get no target: flow there smears the occluder's motion onto what it covers [m].
   float max_depth_step = 0.03f;
   int edge_radius = 4;  ///< [px]
 };
 
-/// Flow pairs of the model in its state at the earlier frame: each state point that the earlier
-/// depth image shows (within visibility_margin at its pixel), with enough texture there and away
-/// from depth steps, pairs with the point of the later frame at the sub-pixel position its flow
-/// leads to (away from depth steps too; depth interpolated), when the frame's point at that
-/// pixel (by `grid`, built on the frame with its pixels) has a compatible normal and colour and
-/// the motion is within [min_motion, max_motion]. The targets are appended to *frame (with that
-/// point's normal, colour and pixel) and pairs holds their indices (-1 = none). Returns the pair
-/// count; *consistent (if given): points whose flow passed the texture and forward-backward tests.
-int FlowPairs(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,
-              const DepthImage& later_depth, const FrameGrid& grid, PointCloud* frame, const FlowPairOptions& options,
-              std::vector<int>* pairs, int* consistent = nullptr);
+/// Where a model point went by the flow: a point of the later frame.
+struct FlowTarget {
+  int frame_point = -1;       ///< the later frame's point at the target's pixel (-1 = no target)
+  Eigen::Vector3f position;   ///< the target itself (sub-pixel, depth interpolated) [m]
+};
+
+/// Flow targets of the model in its state at the earlier frame: each state point that the
+/// earlier depth image shows (within visibility_margin at its pixel), with enough texture there
+/// and away from depth steps, goes to the point of the later frame at the sub-pixel position its
+/// flow leads to (away from depth steps too; the later depth interpolated bilinearly), when the
+/// frame's point at that pixel (by `grid`, built on `frame` with its pixels) has a compatible
+/// normal and colour and the motion is at most max_motion. Returns the target count;
+/// *consistent (if given): points whose flow passed the texture and forward-backward tests.
+int FlowTargets(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,
+                const DepthImage& later_depth, const FrameGrid& grid, const PointCloud& frame,
+                const FlowPairOptions& options, std::vector<FlowTarget>* targets, int* consistent = nullptr);
+
+/// The targets at least min_distance from their point's start (its position when the
+/// registration starts) join *frame as points of their own (with their frame point's normal,
+/// colour and pixel; in point order) and pair with it: pairs[i] = its index, else -1. Returns
+/// the pair count.
+int AppendFlowPairs(const std::vector<FlowTarget>& targets, const std::vector<Eigen::Vector3f>& start,
+                    float min_distance, PointCloud* frame, std::vector<int>* pairs);
 
 }  // namespace cmx

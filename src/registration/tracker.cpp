@@ -1,5 +1,6 @@
 #include "registration/tracker.h"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -9,6 +10,7 @@
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
 #include "registration/kdtree.h"
+#include "registration/rigid_estimation.h"
 #include "registration/rigid_icp.h"
 
 namespace cmx {
@@ -23,6 +25,7 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.flow_consistency_px", flow_consistency_px, 0.0, 100.0);
   CheckRange("tracker.flow_max_motion", flow_max_motion, 0.0, 10.0);
   CheckRange("tracker.flow_min_motion", flow_min_motion, 0.0, 10.0);
+  CheckRange("tracker.flow_scene_fraction", flow_scene_fraction, 0.0, 1.0);
   CheckRange("tracker.flow_min_texture", flow_min_texture, 0.0, 255.0);
 }
 
@@ -109,45 +112,78 @@ struct TrackedFrame {
 class FlowPairing {
  public:
   FlowPairing(const TrackerOptions& t, const NonRigidIcpOptions& o, const Camera* camera, int pixel_stride)
-      : enabled_(t.flow_pairs && camera != nullptr), camera_(camera ? *camera : Camera{}) {
+      : enabled_(t.flow_pairs && camera != nullptr),
+        camera_(camera ? *camera : Camera{}),
+        min_motion_(static_cast<float>(t.flow_min_motion)),
+        scene_fraction_(t.flow_scene_fraction) {
     options_.max_px = static_cast<float>(t.flow_consistency_px);
     options_.visibility_margin = static_cast<float>(o.occlusion_margin > 0 ? o.occlusion_margin : 0.02);
     options_.max_motion = static_cast<float>(t.flow_max_motion);
     options_.min_texture = static_cast<float>(t.flow_min_texture);
-    options_.min_motion = static_cast<float>(t.flow_min_motion);
     options_.max_normal_angle_deg = static_cast<float>(o.max_normal_angle_deg);
     if (o.color_space == "chromaticity") options_.max_chromaticity_difference = static_cast<float>(o.max_color_difference);
+    scene_ransac_.inlier_threshold = 0.01;
     grid_.SetCamera(camera_, pixel_stride);
   }
   bool enabled() const { return enabled_; }
-  // Pairs for `state` (at `earlier`) into `later` (frame f); false when there are none. Warns
+
+  // Flow pairs for `state` (at `earlier`) into `later` (frame f), appended to its cloud; false
+  // when there are none. Where one rigid motion carries at least scene_fraction of the targets'
+  // points to them and moves them (the camera moved), every point starts from it (*initial). Warns
   // once when too few pixels carry texture for the flow: those frames rely on geometry alone.
-  bool Pair(const PointCloud& state, const RgbdFrame& earlier, TrackedFrame& later, int f, std::vector<int>* pairs,
-            int* count) {
-    *count = 0;
+  bool Pair(const PointCloud& state, const RgbdFrame& earlier, TrackedFrame& later, int f,
+            std::vector<Vector6d>* initial, std::vector<int>* pairs, FrameDiagnostics* d) {
     if (!enabled_ || earlier.color.empty() || later.images.color.empty()) return false;
     flow_.Compute(earlier.color, later.images.color);
     grid_.Build(later.cloud);
     int consistent = 0;
-    *count = FlowPairs(flow_, state, camera_, earlier.depth, later.images.depth, grid_, &later.cloud, options_, pairs,
-                       &consistent);
-    const int needed = std::max(kMinPairs, static_cast<int>(state.size() / 100));
+    const int count = FlowTargets(flow_, state, camera_, earlier.depth, later.images.depth, grid_, later.cloud, options_,
+                                  &targets_, &consistent);
+    const int n = static_cast<int>(state.size());
+    const int needed = std::max(kMinPairs, n / 100);
     if (consistent < needed && !warned_) {
       LogWarning("tracking frame " + std::to_string(f) + ": optical flow is consistent at " + std::to_string(consistent) +
                  " model points (fewer than " + std::to_string(needed) +
                  ": too little texture); such frames are tracked by geometry alone (said once)");
       warned_ = true;
     }
-    return *count > 0;
+    if (scene_fraction_ > 0 && count >= kMinPairs) {
+      std::vector<Eigen::Vector3f> src, dst;
+      for (int i = 0; i < n; ++i)
+        if (targets_[i].frame_point >= 0) src.push_back(state.points[i]), dst.push_back(targets_[i].position);
+      const RansacRigidResult fit = EstimateRigidRansac(src, dst, scene_ransac_);
+      // Taken when it carries the median point by at least min_motion (the camera moved, not
+      // only the flow's noise about a static scene).
+      std::vector<float> moved(src.size());
+      for (size_t k = 0; k < src.size(); ++k) moved[k] = ((fit.T_dst_src * src[k].cast<double>()).cast<float>() - src[k]).norm();
+      std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
+      if (fit.success && fit.inliers.size() >= scene_fraction_ * src.size() && moved[moved.size() / 2] >= min_motion_) {
+        initial->resize(n);
+        for (int i = 0; i < n; ++i) (*initial)[i] = IsometryToWarpParams(fit.T_dst_src, state.points[i].cast<double>());
+        d->scene_motion = true;
+      }
+    }
+    // Each point's position at the registration's start: a target closer than min_motion to it
+    // is left to the search.
+    start_.resize(n);
+    for (int i = 0; i < n; ++i)
+      start_[i] = initial->empty() ? state.points[i] : (state.points[i].cast<double>() + (*initial)[i].tail<3>()).cast<float>();
+    d->flow_pairs = AppendFlowPairs(targets_, start_, min_motion_, &later.cloud, pairs);
+    return d->flow_pairs > 0;
   }
 
  private:
   static constexpr int kMinPairs = 30;
   bool enabled_;
   Camera camera_;
+  float min_motion_;
+  double scene_fraction_;
   FlowPairOptions options_;
+  RigidRansacOptions scene_ransac_;
   FrameGrid grid_;
   ImageFlow flow_;
+  std::vector<FlowTarget> targets_;
+  std::vector<Eigen::Vector3f> start_;
   bool warned_ = false;
 };
 
@@ -203,7 +239,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     }
     d.rigid_starts = RigidStart(state, frame, rigid_start_groups, options, tracking, &initial);
     Stopwatch flow_time;
-    const bool from_flow = flow.Pair(state, earlier, tracked, f, &flow_pairs, &d.flow_pairs);
+    const bool from_flow = flow.Pair(state, earlier, tracked, f, &initial, &flow_pairs, &d);
     d.seconds_flow = flow_time.seconds();
     if (flow.enabled()) earlier = std::move(tracked.images);
     NonRigidIcpResult r;

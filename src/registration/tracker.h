@@ -35,15 +35,20 @@ struct TrackerOptions {
   /// Only components farther than this from every other model point in their state: free of
   /// contact, where a rigid fit cannot lock onto another surface (0 = always) [m].
   double rigid_start_clearance = 0.05;
-  /// Beyond the paper: in each frame's first correspondence update, model points that optical
-  /// flow (registration/image_flow.h) moves by at least flow_min_motion pair with the frame
-  /// point they moved to instead of the nearest one, so a motion past max_distance is inside
-  /// the basin; later updates search as the paper's. Needs the sequence's colour and depth
+  /// Beyond the paper: model points that optical flow (registration/image_flow.h) moves by at
+  /// least flow_min_motion from their start pair with the frame point they moved to, in every
+  /// correspondence update, instead of the nearest one, so a motion past max_distance is inside
+  /// the basin; the other points search as the paper's. Needs the sequence's colour and depth
   /// images. false: the paper's search only.
   bool flow_pairs = false;
   double flow_consistency_px = 1.0;  ///< forward-backward flow disagreement tolerated [px]
   double flow_min_motion = 0.01;     ///< flow pairs closer than this are left to the search [m]
   double flow_max_motion = 0.15;     ///< flow pairs farther apart are dropped [m]
+  /// When one rigid motion (RANSAC, 1 cm inliers) carries at least this fraction of the points
+  /// with a flow target to it, and the median of them by at least flow_min_motion, the camera
+  /// (or the whole scene) moved: every point starts from that motion, and the search takes over
+  /// where a point is then within flow_min_motion of its target (0 = never).
+  double flow_scene_fraction = 0.5;
   /// Texture (ImageFlow::Texture: the weaker direction of the grey gradients over 7x7) below
   /// which a pixel's flow is not trusted [grey levels per pixel].
   double flow_min_texture = 1.0;
@@ -62,6 +67,7 @@ struct TrackerOptions {
     f("flow_consistency_px", flow_consistency_px, "flow pairs: forward-backward disagreement tolerated [px]");
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
     f("flow_max_motion", flow_max_motion, "flow pairs: pairs farther apart are dropped [m]");
+    f("flow_scene_fraction", flow_scene_fraction, "flow pairs: a rigid motion that moves at least this fraction of the flow targets starts every point (camera motion; 0 = never)");
     f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
   }
   void Check() const;
@@ -76,7 +82,8 @@ struct FrameDiagnostics {
   int icp_iterations = 0;
   int catch_up_iterations = 0;      ///< of these, past the cap (NonRigidIcpOptions::catch_up_icp_iterations)
   int rigid_starts = 0;             ///< components started from their rigid motion (TrackerOptions::rigid_start)
-  int flow_pairs = 0;               ///< model points paired by optical flow in the first update (TrackerOptions::flow_pairs)
+  int flow_pairs = 0;               ///< model points paired by optical flow (TrackerOptions::flow_pairs)
+  bool scene_motion = false;        ///< every point started from the flow's dominant rigid motion
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
