@@ -65,7 +65,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   double total = 0, frame = 0, flow = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
   std::vector<int> icp, gauss_newton, cg, correspondences, converged, flow_pairs;
-  int caught_up = 0, rigid_started = 0, flow_paired = 0;
+  int caught_up = 0, rigid_started = 0, flow_paired = 0, scene_moved = 0;
   for (const FrameDiagnostics& d : frames) {
     total += d.seconds_total;
     frame += d.seconds_frame;
@@ -88,6 +88,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
     rigid_started += d.rigid_starts > 0 ? 1 : 0;
     flow_pairs.push_back(d.flow_pairs);
     flow_paired += d.flow_pairs > 0 ? 1 : 0;
+    scene_moved += d.scene_motion ? 1 : 0;
   }
   j["seconds_total"] = total;
   j["seconds_per_frame"] = frames.empty() ? 0.0 : total / frames.size();
@@ -99,6 +100,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   j["catch_up_frames"] = caught_up;  // frames that took updates past nonrigid.max_icp_iterations
   j["rigid_start_frames"] = rigid_started;  // frames where a component started from its rigid motion
   j["flow_pair_frames"] = flow_paired;      // frames where optical flow paired model points
+  j["scene_motion_frames"] = scene_moved;   // frames started from the flow's dominant rigid motion
   j["seconds"] = seconds;
   j["icp_iterations"] = icp;
   j["gauss_newton_iterations"] = gauss_newton;

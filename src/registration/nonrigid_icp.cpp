@@ -181,15 +181,15 @@ struct NonRigidIcp::Impl {
     return mx;
   }
 
-  // fixed_corr: Solve's pairs for every step; first_pairs: pairs that replace the first
-  // update's searched ones where given (not with fixed_corr).
+  // fixed_corr: Solve's pairs for every step; given_pairs: pairs that replace the searched ones
+  // where given, in every update (not with fixed_corr).
   NonRigidIcpResult Run(const PointCloud& state, const PointCloud& frame, const std::vector<int>* fixed_corr,
                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback,
-                        const std::vector<int>* first_pairs = nullptr) {
+                        const std::vector<int>* given_pairs = nullptr) {
     Stopwatch total;
     CheckInput(state, frame);
     SetInitial(initial);
-    if (first_pairs) CheckCorrespondences(*first_pairs, frame);
+    if (given_pairs) CheckCorrespondences(*given_pairs, frame);
     NonRigidIcpResult res;
     if (fixed_corr) {
       CheckCorrespondences(*fixed_corr, frame);
@@ -239,9 +239,9 @@ struct NonRigidIcp::Impl {
         Stopwatch sw;
         ComputeWarp(state);
         count = search.Update(warped, warped_n, state, frame, &corr);
-        if (first_pairs) {
+        if (given_pairs) {
           for (int i = 0; i < n; ++i)
-            if ((*first_pairs)[i] >= 0) corr[i] = (*first_pairs)[i];
+            if ((*given_pairs)[i] >= 0) corr[i] = (*given_pairs)[i];
           count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
         }
         res.seconds_correspondences += sw.seconds();
@@ -364,10 +364,10 @@ NonRigidIcpResult NonRigidIcp::Register(const PointCloud& state, const PointClou
   return impl_->Run(state, frame, nullptr, initial, callback);
 }
 
-NonRigidIcpResult NonRigidIcp::RegisterFromPairs(const PointCloud& state, const PointCloud& frame,
-                                                 const std::vector<int>& first_pairs,
-                                                 const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
-  return impl_->Run(state, frame, nullptr, initial, callback, &first_pairs);
+NonRigidIcpResult NonRigidIcp::RegisterWithPairs(const PointCloud& state, const PointCloud& frame,
+                                                const std::vector<int>& given_pairs,
+                                                const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
+  return impl_->Run(state, frame, nullptr, initial, callback, &given_pairs);
 }
 
 NonRigidIcpResult NonRigidIcp::Solve(const PointCloud& state, const PointCloud& frame,

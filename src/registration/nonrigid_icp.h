@@ -94,10 +94,10 @@ class NonRigidIcp {
   NonRigidIcpResult Register(const PointCloud& state, const PointCloud& frame,
                              const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 
-  /// Register, with pairs given for the first correspondence update (frame index per state
-  /// point, -1 = searched as usual; e.g. optical flow pairs, registration/image_flow.h): the
-  /// first steps move those points as far as their pairs say, later updates search from there.
-  NonRigidIcpResult RegisterFromPairs(const PointCloud& state, const PointCloud& frame, const std::vector<int>& first_pairs,
+  /// Register, with the pairs of some points given (frame index per state point, -1 = searched
+  /// as usual; e.g. optical flow pairs, registration/image_flow.h): in every correspondence
+  /// update they replace those points' searched pairs.
+  NonRigidIcpResult RegisterWithPairs(const PointCloud& state, const PointCloud& frame, const std::vector<int>& given_pairs,
                                       const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 
   /// Gauss-Newton on fixed correspondences (frame index per state point, -1 = none): the same

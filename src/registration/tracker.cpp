@@ -22,8 +22,6 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.rigid_start_iterations", rigid_start_iterations, 1, 1000);
   CheckRange("tracker.rigid_start_gain", rigid_start_gain, 0.0, 1.0);
   CheckRange("tracker.rigid_start_clearance", rigid_start_clearance, 0.0, 10.0);
-  CheckRange("tracker.flow_consistency_px", flow_consistency_px, 0.0, 100.0);
-  CheckRange("tracker.flow_max_motion", flow_max_motion, 0.0, 10.0);
   CheckRange("tracker.flow_min_motion", flow_min_motion, 0.0, 10.0);
   CheckRange("tracker.flow_scene_fraction", flow_scene_fraction, 0.0, 1.0);
   CheckRange("tracker.flow_min_texture", flow_min_texture, 0.0, 255.0);
@@ -116,9 +114,7 @@ class FlowPairing {
         camera_(camera ? *camera : Camera{}),
         min_motion_(static_cast<float>(t.flow_min_motion)),
         scene_fraction_(t.flow_scene_fraction) {
-    options_.max_px = static_cast<float>(t.flow_consistency_px);
     options_.visibility_margin = static_cast<float>(o.occlusion_margin > 0 ? o.occlusion_margin : 0.02);
-    options_.max_motion = static_cast<float>(t.flow_max_motion);
     options_.min_texture = static_cast<float>(t.flow_min_texture);
     options_.max_normal_angle_deg = static_cast<float>(o.max_normal_angle_deg);
     if (o.color_space == "chromaticity") options_.max_chromaticity_difference = static_cast<float>(o.max_color_difference);
@@ -244,7 +240,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     if (flow.enabled()) earlier = std::move(tracked.images);
     NonRigidIcpResult r;
     try {
-      r = from_flow ? icp.RegisterFromPairs(state, frame, flow_pairs, initial) : icp.Register(state, frame, initial);
+      r = from_flow ? icp.RegisterWithPairs(state, frame, flow_pairs, initial) : icp.Register(state, frame, initial);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("tracking frame " + std::to_string(f) + ": " + e.what());
     }

@@ -41,9 +41,7 @@ struct TrackerOptions {
   /// the basin; the other points search as the paper's. Needs the sequence's colour and depth
   /// images. false: the paper's search only.
   bool flow_pairs = false;
-  double flow_consistency_px = 1.0;  ///< forward-backward flow disagreement tolerated [px]
   double flow_min_motion = 0.01;     ///< flow pairs closer than this are left to the search [m]
-  double flow_max_motion = 0.15;     ///< flow pairs farther apart are dropped [m]
   /// When one rigid motion (RANSAC, 1 cm inliers) carries at least this fraction of the points
   /// with a flow target to it, and the median of them by at least flow_min_motion, the camera
   /// (or the whole scene) moved: every point starts from that motion, and the search takes over
@@ -64,9 +62,7 @@ struct TrackerOptions {
     f("rigid_start_gain", rigid_start_gain, "rigid start: kept when it lowers the component's truncated residual by at least this fraction");
     f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
     f("flow_pairs", flow_pairs, "each frame's first correspondence update from optical flow instead of nearest points (beyond the paper)");
-    f("flow_consistency_px", flow_consistency_px, "flow pairs: forward-backward disagreement tolerated [px]");
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
-    f("flow_max_motion", flow_max_motion, "flow pairs: pairs farther apart are dropped [m]");
     f("flow_scene_fraction", flow_scene_fraction, "flow pairs: a rigid motion that moves at least this fraction of the flow targets starts every point (camera motion; 0 = never)");
     f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
   }
