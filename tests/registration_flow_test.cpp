@@ -245,5 +245,25 @@ TEST(Tracker, FlowPairsWithoutTextureFallBackToThePapersSearch) {
   EXPECT_TRUE(paper.result.trajectories.positions == flow.result.trajectories.positions);
 }
 
+TEST(Tracker, AFrameWithoutDepthKeepsTheModelWhereItWas) {
+  const Camera cam;
+  std::vector<Frame> frames;
+  for (int f = 0; f <= 3; ++f) frames.push_back(RenderFrame(PlateScene(PlateOffset(f) * 0.2), cam, true));
+  std::fill(frames[2].images.depth.data.begin(), frames[2].images.depth.data.end(), 0.f);
+  BackProjectOptions bp;
+  bp.pixel_stride = 4;
+  const PointCloud model = BackProjectFrame(frames[0].images, cam, bp);
+  for (bool flow : {false, true}) {
+    TrackerOptions tracking;
+    tracking.flow_pairs = flow;
+    const TrackingResult r =
+        TrackSequence([&](int f) { return frames[f].images; }, cam, 0, 3, model, {}, tracking, bp);
+    ASSERT_EQ(r.frames.size(), 3u);
+    EXPECT_EQ(r.frames[1].frame_points, 0);
+    for (int i = 0; i < r.trajectories.points; ++i) ASSERT_EQ(r.trajectories.at(2, i), r.trajectories.at(1, i));
+    EXPECT_GT(r.frames[2].correspondences, 0);  // tracking goes on after it
+  }
+}
+
 }  // namespace
 }  // namespace cmx

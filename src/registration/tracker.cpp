@@ -221,6 +221,17 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     d.timestamp = tracked.images.timestamp;
     d.seconds_frame = tracked.seconds;
     d.frame_points = static_cast<int>(frame.size());
+    if (frame.size() < 3) {
+      // No valid depth: nothing to register to. The model stays (no motion), and the next
+      // frame's flow starts from the last frame that had depth.
+      LogWarning("tracking frame " + std::to_string(f) + ": " + std::to_string(frame.size()) +
+                 " points with valid depth; the model does not move in this frame");
+      for (int i = 0; i < n; ++i) out.trajectories.at(f - first_frame, i) = state.points[i];
+      last_params.clear();
+      out.frames.push_back(d);
+      if (callback) callback(out.frames.back(), f - first_frame, frames - 1);
+      continue;
+    }
     // Warm start: the previous frame's motion again (constant velocity). The same transform
     // T(p) = R (p - x_old) + x_old + d about the new state point x_new = x_old + d has
     // displacement R d.
