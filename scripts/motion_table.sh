@@ -41,4 +41,6 @@ for fps in ${CMX_FPS_LIST:-30 15 10}; do
     done
   done
 done
-[ -n "$report" ] && "$cmx" report "$work/paper" "$work/flow" --out "$report" --name motion
+if [ -n "$report" ]; then
+  "$cmx" report "$work/paper" "$work/flow" --out "$report" --name motion
+fi

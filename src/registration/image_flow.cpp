@@ -156,10 +156,17 @@ class OpenCvThreads {
   int saved_;
 };
 
+// DIS's medium preset with patches 4 px apart instead of 3: 2.5 times faster.
+cv::Ptr<cv::DISOpticalFlow> CreateDis() {
+  cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+  dis->setPatchStride(4);
+  return dis;
+}
+
 struct ImageFlow::Impl {
   // One per direction, so that both can run at once.
-  cv::Ptr<cv::DISOpticalFlow> dis_forward = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
-  cv::Ptr<cv::DISOpticalFlow> dis_backward = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+  cv::Ptr<cv::DISOpticalFlow> dis_forward = CreateDis();
+  cv::Ptr<cv::DISOpticalFlow> dis_backward = CreateDis();
   cv::Mat forward, backward;  // CV_32FC2
   cv::Mat texture;            // CV_32F, Texture() of the earlier image per pixel
 };
