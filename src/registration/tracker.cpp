@@ -149,11 +149,17 @@ class FlowPairing {
         if (targets_[i].frame_point >= 0) src.push_back(state.points[i]), dst.push_back(targets_[i].position);
       const RansacRigidResult fit = EstimateRigidRansac(src, dst, scene_ransac_);
       // Taken when it carries the median point by at least min_motion (the camera moved, not
-      // only the flow's noise about a static scene).
+      // only the flow's noise about a static scene) and hardly any target stands still (a
+      // door that swings across much of the view moves most targets, but its wall stays).
       std::vector<float> moved(src.size());
-      for (size_t k = 0; k < src.size(); ++k) moved[k] = ((fit.T_dst_src * src[k].cast<double>()).cast<float>() - src[k]).norm();
+      size_t still = 0;
+      for (size_t k = 0; k < src.size(); ++k) {
+        moved[k] = ((fit.T_dst_src * src[k].cast<double>()).cast<float>() - src[k]).norm();
+        still += (dst[k] - src[k]).norm() < scene_ransac_.inlier_threshold ? 1 : 0;
+      }
       std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
-      if (fit.success && fit.inliers.size() >= scene_fraction_ * src.size() && moved[moved.size() / 2] >= min_motion_) {
+      if (fit.success && fit.inliers.size() >= scene_fraction_ * src.size() && moved[moved.size() / 2] >= min_motion_ &&
+          still < kMaxStillFraction * src.size()) {
         initial->resize(n);
         for (int i = 0; i < n; ++i) (*initial)[i] = IsometryToWarpParams(fit.T_dst_src, state.points[i].cast<double>());
         d->scene_motion = true;
@@ -170,6 +176,7 @@ class FlowPairing {
 
  private:
   static constexpr int kMinPairs = 30;
+  static constexpr double kMaxStillFraction = 0.1;  // of the targets, for a camera motion
   bool enabled_;
   Camera camera_;
   float min_motion_;

@@ -61,7 +61,7 @@ struct TrackerOptions {
     f("rigid_start_iterations", rigid_start_iterations, "rigid start: rigid ICP iterations per component and frame");
     f("rigid_start_gain", rigid_start_gain, "rigid start: kept when it lowers the component's truncated residual by at least this fraction");
     f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
-    f("flow_pairs", flow_pairs, "each frame's first correspondence update from optical flow instead of nearest points (beyond the paper)");
+    f("flow_pairs", flow_pairs, "pair points that optical flow moves by at least flow_min_motion with the frame point they moved to (beyond the paper)");
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
     f("flow_scene_fraction", flow_scene_fraction, "flow pairs: a rigid motion that moves at least this fraction of the flow targets starts every point (camera motion; 0 = never)");
     f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
