@@ -145,24 +145,29 @@ class FlowPairing {
     }
     if (scene_fraction_ > 0 && count >= kMinPairs) {
       std::vector<Eigen::Vector3f> src, dst;
+      size_t still = 0;  // targets within RANSAC's threshold of their point
       for (int i = 0; i < n; ++i)
-        if (targets_[i].frame_point >= 0) src.push_back(state.points[i]), dst.push_back(targets_[i].position);
-      const RansacRigidResult fit = EstimateRigidRansac(src, dst, scene_ransac_);
-      // Taken when it carries the median point by at least min_motion (the camera moved, not
-      // only the flow's noise about a static scene) and hardly any target stands still (a
-      // door that swings across much of the view moves most targets, but its wall stays).
-      std::vector<float> moved(src.size());
-      size_t still = 0;
-      for (size_t k = 0; k < src.size(); ++k) {
-        moved[k] = ((fit.T_dst_src * src[k].cast<double>()).cast<float>() - src[k]).norm();
-        still += (dst[k] - src[k]).norm() < scene_ransac_.inlier_threshold ? 1 : 0;
-      }
-      std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
-      if (fit.success && fit.inliers.size() >= scene_fraction_ * src.size() && moved[moved.size() / 2] >= min_motion_ &&
-          still < kMaxStillFraction * src.size()) {
-        initial->resize(n);
-        for (int i = 0; i < n; ++i) (*initial)[i] = IsometryToWarpParams(fit.T_dst_src, state.points[i].cast<double>());
-        d->scene_motion = true;
+        if (targets_[i].frame_point >= 0) {
+          src.push_back(state.points[i]);
+          dst.push_back(targets_[i].position);
+          still += (dst.back() - src.back()).norm() < scene_ransac_.inlier_threshold ? 1 : 0;
+        }
+      // A camera motion leaves hardly any target standing still (a door that swings across
+      // much of the view moves most targets, but its wall stays); checked first, as it is
+      // cheaper than the fit and decides most frames of a static camera.
+      if (still < kMaxStillFraction * src.size()) {
+        const RansacRigidResult fit = EstimateRigidRansac(src, dst, scene_ransac_);
+        // Taken when it carries the median point by at least min_motion (the camera moved,
+        // not only the flow's noise about a static scene).
+        std::vector<float> moved(src.size());
+        for (size_t k = 0; k < src.size(); ++k)
+          moved[k] = ((fit.T_dst_src * src[k].cast<double>()).cast<float>() - src[k]).norm();
+        std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
+        if (fit.success && fit.inliers.size() >= scene_fraction_ * src.size() && moved[moved.size() / 2] >= min_motion_) {
+          initial->resize(n);
+          for (int i = 0; i < n; ++i) (*initial)[i] = IsometryToWarpParams(fit.T_dst_src, state.points[i].cast<double>());
+          d->scene_motion = true;
+        }
       }
     }
     // Each point's position at the registration's start: a target closer than min_motion to it
