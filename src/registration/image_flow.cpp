@@ -45,7 +45,7 @@ cv::Mat DepthSteps(const DepthImage& depth, float step, int radius) {
 }
 
 // A starting flow for DIS from ORB matches between the two images: each match that a second one
-// within kSeedRadius agrees with (a lone match may be wrong) sets the mean flow of the matches
+// within 2 kSeedRadius agrees with (a lone match may be wrong) sets the mean flow of the matches
 // covering a pixel within kSeedRadius of its keypoint; elsewhere zero. DIS refines coarse to fine
 // from its coarsest level, which holds a small object that moved far in a handful of pixels
 // mixed with what surrounds it: without a seed it keeps its surroundings' motion.
@@ -57,7 +57,7 @@ struct Seeds {
 };
 
 // Mutual nearest ORB descriptors among keypoints at most kMatchRadius apart: a bounded search
-// (a brute-force match of all against all costs five times the flow itself).
+// (a brute-force match of all against all costs more than the flow itself).
 constexpr float kMatchRadius = 100.f;  // [px]
 constexpr int kMaxMatchBits = 50;     // of 256
 
@@ -156,7 +156,7 @@ class OpenCvThreads {
   int saved_;
 };
 
-// DIS's medium preset with patches 4 px apart instead of 3: 2.5 times faster.
+// DIS's medium preset with patches 4 px apart instead of 3: much faster, as accurate here.
 cv::Ptr<cv::DISOpticalFlow> CreateDis() {
   cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
   dis->setPatchStride(4);
@@ -235,16 +235,6 @@ float ImageFlow::Texture(const Eigen::Vector2f& uv) const {
   const cv::Mat& t = impl_->texture;
   if (t.empty() || !Inside(t, uv.x(), uv.y())) return 0.f;
   return t.at<float>(static_cast<int>(uv.y() + 0.5f), static_cast<int>(uv.x() + 0.5f));
-}
-
-double ImageFlow::ConsistentFraction(float max_px) const {
-  const cv::Mat& fw = impl_->forward;
-  if (fw.empty()) return 0;
-  long long good = 0;
-  Eigen::Vector2f to;
-  for (int v = 0; v < fw.rows; ++v)
-    for (int u = 0; u < fw.cols; ++u) good += Map({static_cast<float>(u), static_cast<float>(v)}, max_px, &to) ? 1 : 0;
-  return static_cast<double>(good) / (static_cast<double>(fw.rows) * fw.cols);
 }
 
 int FlowTargets(const ImageFlow& flow, const PointCloud& state, const Camera& camera, const DepthImage& earlier_depth,

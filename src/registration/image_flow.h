@@ -1,8 +1,9 @@
 #pragma once
 // Image-space correspondences for the tracker (beyond the paper): dense optical flow between two
-// consecutive colour frames (OpenCV's DIS, both directions, kept where they agree) lifted to 3D
-// through both depth images. They pair each model point with the frame point its pixel moved
-// to, whatever the distance: a hand that moves farther in one frame than the ICP's gate.
+// consecutive colour frames (OpenCV's DIS seeded by ORB matches, both directions, kept where they
+// agree) lifted to 3D through both depth images. They pair each model point with the frame point
+// its pixel moved to, whatever the distance: a hand that moves farther in one frame than the
+// ICP's gate (docs/tracker.md).
 #include <Eigen/Core>
 #include <memory>
 #include <vector>
@@ -34,8 +35,6 @@ class ImageFlow {
   /// gradients' structure tensor over the 7x7 window about it [grey levels per pixel]. Low where
   /// there is no texture and along stripes: there, flow is interpolated, not measured.
   float Texture(const Eigen::Vector2f& uv) const;
-  /// Fraction of `from`'s pixels whose flow passes the check at max_px (for diagnostics).
-  double ConsistentFraction(float max_px) const;
 
  private:
   struct Impl;
