@@ -2,6 +2,7 @@
 add_library(cmx_synth STATIC
   mesh.cpp
   scene.cpp
+  scene_objects.cpp
   raycaster.cpp
   noise.cpp
   synth.cpp
