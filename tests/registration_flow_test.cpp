@@ -54,29 +54,14 @@ Frame RenderFrame(const std::vector<Rect>& rects, const Camera& cam, bool textur
   for (int v = 0; v < cam.height; ++v) {
     for (int u = 0; u < cam.width; ++u) {
       const Eigen::Vector3d d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
-      double best = 1e30, ba = 0, bb = 0;
-      int hit = -1;
-      for (size_t k = 0; k < rects.size(); ++k) {
-        const Rect& r = rects[k];
-        const Eigen::Vector3d n = r.edge_u.cross(r.edge_v).normalized();
-        const double nd = n.dot(d);
-        if (std::abs(nd) < 1e-9) continue;
-        const double t = n.dot(r.corner) / nd;
-        if (t <= 0 || t >= best) continue;
-        const Eigen::Vector3d p = t * d - r.corner;
-        const double a = p.dot(r.edge_u) / r.edge_u.squaredNorm(), b = p.dot(r.edge_v) / r.edge_v.squaredNorm();
-        if (a < 0 || a > 1 || b < 0 || b > 1) continue;
-        best = t;
-        hit = static_cast<int>(k);
-        ba = a * r.edge_u.norm();
-        bb = b * r.edge_v.norm();
-      }
-      if (hit < 0) continue;
-      const Rect& r = rects[hit];
+      const testscene::RayHit hit = testscene::CastRay(rects, d);
+      if (hit.rect < 0) continue;
+      const Rect& r = rects[hit.rect];
+      const double ba = hit.a * r.edge_u.norm(), bb = hit.b * r.edge_v.norm();
       const double shade = textured ? 0.35 + 0.65 * (0.6 * ValueNoise(ba, bb, 0.04, r.id) +
                                                      0.4 * ValueNoise(ba, bb, 0.01, 7 * r.id + 1))
                                     : 1.0;
-      *out.images.depth.at(u, v) = static_cast<float>(best * d.z());
+      *out.images.depth.at(u, v) = static_cast<float>(hit.t * d.z());
       for (int c = 0; c < 3; ++c)
         out.images.color.at(u, v)[c] = static_cast<uint8_t>(std::lround(255.0 * std::clamp(shade * r.color[c], 0.0, 1.0)));
       *out.ids.at(u, v) = static_cast<uint16_t>(r.id);

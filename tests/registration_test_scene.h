@@ -31,6 +31,31 @@ struct Rendered {
   std::vector<int> ids;  ///< rect id per point
 };
 
+/// The nearest rectangle on the ray t * d (t > 0): its index (-1 = none), t, the hit's
+/// coordinates (a, b) in [0, 1] along its edges, and its normal facing the camera.
+struct RayHit {
+  int rect = -1;
+  double t = 1e30, a = 0, b = 0;
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+};
+
+inline RayHit CastRay(const std::vector<Rect>& rects, const Eigen::Vector3d& d) {
+  RayHit hit;
+  for (size_t k = 0; k < rects.size(); ++k) {
+    const Rect& r = rects[k];
+    Eigen::Vector3d n = r.edge_u.cross(r.edge_v).normalized();
+    const double nd = n.dot(d);
+    if (std::abs(nd) < 1e-9) continue;
+    const double t = n.dot(r.corner) / nd;
+    if (t <= 0 || t >= hit.t) continue;
+    const Eigen::Vector3d p = t * d - r.corner;
+    const double a = p.dot(r.edge_u) / r.edge_u.squaredNorm(), b = p.dot(r.edge_v) / r.edge_v.squaredNorm();
+    if (a < 0 || a > 1 || b < 0 || b > 1) continue;
+    hit = RayHit{static_cast<int>(k), t, a, b, nd > 0 ? -n : n};
+  }
+  return hit;
+}
+
 /// Ray-casts every stride-th pixel (skipping `margin` pixels at the image border); the nearest
 /// rectangle hit gives the point, its normal (facing the camera) and color.
 inline Rendered Render(const std::vector<Rect>& rects, const Camera& cam, int stride = 1, int margin = 0) {
@@ -38,29 +63,13 @@ inline Rendered Render(const std::vector<Rect>& rects, const Camera& cam, int st
   for (int v = margin; v < cam.height - margin; v += stride) {
     for (int u = margin; u < cam.width - margin; u += stride) {
       const Eigen::Vector3d d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
-      double best = 1e30;
-      int hit = -1;
-      Eigen::Vector3d nb;
-      for (size_t k = 0; k < rects.size(); ++k) {
-        const Rect& r = rects[k];
-        Eigen::Vector3d n = r.edge_u.cross(r.edge_v).normalized();
-        const double nd = n.dot(d);
-        if (std::abs(nd) < 1e-9) continue;
-        const double t = n.dot(r.corner) / nd;
-        if (t <= 0 || t >= best) continue;
-        const Eigen::Vector3d p = t * d - r.corner;
-        const double a = p.dot(r.edge_u) / r.edge_u.squaredNorm(), b = p.dot(r.edge_v) / r.edge_v.squaredNorm();
-        if (a < 0 || a > 1 || b < 0 || b > 1) continue;
-        best = t;
-        hit = static_cast<int>(k);
-        nb = nd > 0 ? -n : n;
-      }
-      if (hit < 0) continue;
-      out.cloud.points.push_back((best * d).cast<float>());
-      out.cloud.normals.push_back(nb.cast<float>());
-      out.cloud.colors.push_back(rects[hit].color);
+      const RayHit hit = CastRay(rects, d);
+      if (hit.rect < 0) continue;
+      out.cloud.points.push_back((hit.t * d).cast<float>());
+      out.cloud.normals.push_back(hit.normal.cast<float>());
+      out.cloud.colors.push_back(rects[hit.rect].color);
       out.cloud.pixels.emplace_back(u, v);
-      out.ids.push_back(rects[hit].id);
+      out.ids.push_back(rects[hit.rect].id);
     }
   }
   return out;
