@@ -11,6 +11,7 @@ foreach(t ${CMX_FUZZ_TARGETS})
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
 # BuildScene and its geometry, without the ray caster.
-target_sources(fuzz_scene PRIVATE ${CMAKE_SOURCE_DIR}/synth/scene.cpp ${CMAKE_SOURCE_DIR}/synth/mesh.cpp)
+target_sources(fuzz_scene PRIVATE ${CMAKE_SOURCE_DIR}/synth/scene.cpp
+  ${CMAKE_SOURCE_DIR}/synth/scene_objects.cpp ${CMAKE_SOURCE_DIR}/synth/mesh.cpp)
 target_include_directories(fuzz_scene PRIVATE ${CMAKE_SOURCE_DIR})
 add_custom_target(fuzz_all DEPENDS ${CMX_FUZZ_TARGETS})
