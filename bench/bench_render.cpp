@@ -11,7 +11,7 @@
 #include <string>
 
 #include "render/figures.h"
-#include "render/synthetic_run.h"
+#include "support/synthetic_run.h"
 
 namespace {
 

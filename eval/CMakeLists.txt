@@ -9,7 +9,6 @@ add_library(cmx_eval STATIC
   sweep.cpp
 )
 target_include_directories(cmx_eval PUBLIC ${CMAKE_SOURCE_DIR})
-target_include_directories(cmx_eval SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
-target_link_libraries(cmx_eval PUBLIC cmxlib PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS})
+target_link_libraries(cmx_eval PUBLIC cmx_robot PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS})
 target_compile_definitions(cmx_eval PRIVATE CMX_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 cmx_warnings(cmx_eval)

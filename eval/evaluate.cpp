@@ -14,7 +14,7 @@
 #include "core/fs.h"
 #include "core/json_read.h"
 #include "core/log.h"
-#include "core/point_index.h"
+#include "core/point_kdtree.h"
 #include "core/run_folder.h"
 #include "core/sequence.h"
 #include "core/trajectory_io.h"
@@ -129,9 +129,13 @@ double MinDistance(const std::vector<Eigen::Vector3f>& a_in, const std::vector<E
   if (a_in.empty() || b_in.empty()) return NAN;
   const auto& S = a_in.size() <= b_in.size() ? a_in : b_in;
   const auto& L = a_in.size() <= b_in.size() ? b_in : a_in;
-  const detail::PointIndex tree(S);
+  const PointKdTree tree(S);
   float best2 = std::numeric_limits<float>::infinity();
-  auto query = [&](const Eigen::Vector3f& p) { best2 = std::min(best2, tree.Nearest(p).second); };
+  auto query = [&](const Eigen::Vector3f& p) {
+    float d2 = std::numeric_limits<float>::infinity();
+    tree.Nearest(p, std::numeric_limits<float>::infinity(), &d2);
+    best2 = std::min(best2, d2);
+  };
   const size_t stride = std::max<size_t>(1, L.size() / 256);
   for (size_t i = 0; i < L.size(); i += stride) query(L[i]);
   Eigen::Vector3f lo = S[0], hi = S[0];

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "core/point_index.h"
+#include "core/point_kdtree.h"
 
 namespace cmx {
 namespace {
@@ -82,11 +82,11 @@ double AddSMm(const Eigen::Isometry3d& T_est, const Eigen::Isometry3d& T_true, c
   // The nearest posed point by the kd-tree (in float: 1e-4 mm at these ranges), its distance in double.
   std::vector<Eigen::Vector3f> posed(points.size());
   for (size_t i = 0; i < points.size(); ++i) posed[i] = (T_true * points[i]).cast<float>();
-  const detail::PointIndex tree(posed);
+  const PointKdTree tree(posed);
   double sum = 0;
   for (const Eigen::Vector3d& p : points) {
     const Eigen::Vector3d q = T_est * p;
-    const int j = tree.Nearest(q.cast<float>()).first;
+    const int j = tree.Nearest(q.cast<float>());
     sum += (q - T_true * points[static_cast<size_t>(j)]).norm();
   }
   return 1000.0 * sum / static_cast<double>(points.size());

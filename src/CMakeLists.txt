@@ -1,4 +1,4 @@
-# libcmx: the method of the paper, one folder per stage.
+# The method of the paper: one folder and one library per stage.
 set(CMX_CORE_SOURCES
   core/camera.cpp
   core/image_io.cpp
@@ -16,10 +16,10 @@ set(CMX_CORE_SOURCES
   core/json_read.cpp
   core/run_folder.cpp
   core/proximity.cpp
+  core/point_kdtree.cpp
 )
 set(CMX_REGISTRATION_SOURCES
   registration/rigid_estimation.cpp
-  registration/kdtree.cpp
   registration/warp.cpp
   registration/stiffness_graph.cpp
   registration/cloud_check.cpp
@@ -69,19 +69,38 @@ target_link_libraries(cmx_core
   PRIVATE OpenImageIO::OpenImageIO)
 cmx_warnings(cmx_core)
 
-add_library(cmxlib STATIC
-  ${CMX_REGISTRATION_SOURCES}
-  ${CMX_SEGMENTATION_SOURCES}
-  ${CMX_CONTACT_SOURCES}
-  ${CMX_MOTION_SOURCES}
-  ${CMX_ROBOT_SOURCES}
-  ${CMX_INTERACTION_SOURCES}
-  ${CMX_PIPELINE_SOURCES}
-)
-set_target_properties(cmxlib PROPERTIES OUTPUT_NAME cmx)
-target_include_directories(cmxlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_include_directories(cmxlib SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR} ${SPECTRA_INCLUDE_DIR} ${PCL_INCLUDE_DIRS})
-target_link_libraries(cmxlib
-  PUBLIC cmx_core Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-  PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres)
-cmx_warnings(cmxlib)
+# One library per stage. The PUBLIC links follow the folder picture of docs/architecture.md, and
+# tests/CMakeLists.txt links each library whole with only these (link_check_*), so a call into a
+# stage a library does not list fails to build.
+function(cmx_stage_library name)
+  add_library(${name} STATIC ${ARGN})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  cmx_warnings(${name})
+endfunction()
+
+cmx_stage_library(cmx_registration ${CMX_REGISTRATION_SOURCES})
+target_link_libraries(cmx_registration PUBLIC cmx_core PRIVATE ${OpenCV_LIBS})
+
+cmx_stage_library(cmx_segmentation ${CMX_SEGMENTATION_SOURCES})
+target_include_directories(cmx_segmentation SYSTEM PRIVATE ${SPECTRA_INCLUDE_DIR})
+target_link_libraries(cmx_segmentation PUBLIC cmx_core PRIVATE ${OpenCV_LIBS})
+
+cmx_stage_library(cmx_contact ${CMX_CONTACT_SOURCES})
+target_link_libraries(cmx_contact PUBLIC cmx_core)
+
+cmx_stage_library(cmx_motion ${CMX_MOTION_SOURCES})
+target_link_libraries(cmx_motion PUBLIC cmx_registration cmx_segmentation)
+
+cmx_stage_library(cmx_robot ${CMX_ROBOT_SOURCES})
+target_include_directories(cmx_robot SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(cmx_robot PUBLIC cmx_core PRIVATE ${PCL_LIBRARIES} Ceres::ceres)
+
+cmx_stage_library(cmx_interaction ${CMX_INTERACTION_SOURCES})
+target_link_libraries(cmx_interaction PUBLIC cmx_contact cmx_motion cmx_segmentation)
+
+# The pipeline of `cmx run`: every stage above, wired.
+cmx_stage_library(cmx_pipeline ${CMX_PIPELINE_SOURCES})
+target_link_libraries(cmx_pipeline PUBLIC cmx_interaction cmx_registration cmx_robot)
+
+set(CMX_STAGE_LIBRARIES cmx_core cmx_registration cmx_segmentation cmx_contact cmx_motion cmx_robot
+    cmx_interaction cmx_pipeline PARENT_SCOPE)

@@ -30,7 +30,7 @@
 #include "support/temp_dir.h"
 #ifdef CMX_TEST_RENDER
 #include "render/figures.h"
-#include "render/synthetic_run.h"
+#include "support/synthetic_run.h"
 #endif
 
 // The largest single allocation while a guard is active, to assert that a refused input was

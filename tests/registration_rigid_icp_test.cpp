@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "registration/kdtree.h"
+#include "core/point_kdtree.h"
 #include "registration/rigid_icp.h"
 #include "tests/registration_test_scene.h"
 

@@ -13,7 +13,7 @@
 #include "core/image_io.h"
 #include "core/trajectory_io.h"
 #include "render/figures.h"
-#include "render/synthetic_run.h"
+#include "support/synthetic_run.h"
 #include "support/temp_dir.h"
 
 namespace cmx {

@@ -16,7 +16,7 @@ add_executable(cmx_app
 )
 set_target_properties(cmx_app PROPERTIES OUTPUT_NAME cmx RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_include_directories(cmx_app PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
-target_link_libraries(cmx_app PRIVATE cmxlib cmx_synth cmx_eval cmx_render CLI11::CLI11)
+target_link_libraries(cmx_app PRIVATE cmx_pipeline cmx_synth cmx_eval cmx_render CLI11::CLI11)
 cmx_warnings(cmx_app)
 # `cmx demo` finds the built-in default scene in the source tree.
 target_compile_definitions(cmx_app PRIVATE CMX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -7,7 +7,7 @@
 #include <utility>
 
 #include "core/check.h"
-#include "core/point_index.h"
+#include "core/point_kdtree.h"
 #include "core/proximity.h"
 
 namespace cmx {
@@ -204,7 +204,7 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
   for (int t = 0; t < frames; ++t) {
     std::vector<Eigen::Vector3f> a;
     const std::vector<int> kept = ActorPointsAt(traj, actor, t, options, &a, &res.actor_points_left_out[t]);
-    detail::PointIndex index(a);
+    const PointKdTree index(a);
     std::vector<Eigen::Vector3f> b(background.size());
     std::vector<float> d2(background.size());
     float best = std::numeric_limits<float>::infinity();
@@ -212,7 +212,8 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
     int best_j = 0;
     for (size_t k = 0; k < background.size(); ++k) {
       b[k] = traj.at(t, background[k]);
-      const auto [j, dd] = index.Nearest(b[k]);
+      float dd = 0;
+      const int j = index.Nearest(b[k], std::numeric_limits<float>::infinity(), &dd);
       d2[k] = dd;
       if (dd < best) {  // strict: the lowest index wins ties
         best = dd;
@@ -269,7 +270,7 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
     const int t = onset + f;
     std::vector<Eigen::Vector3f> a;
     ActorPointsAt(traj, actor, t, options, &a, nullptr);
-    detail::PointIndex index(a);
+    const PointKdTree index(a);
     const Eigen::Isometry3f T = motion[f].cast<float>();
     float best = std::numeric_limits<float>::infinity();
     Eigen::Vector3f pb = Eigen::Vector3f::Zero(), pa = pb;
@@ -277,7 +278,8 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
     std::vector<float> d2(segment.size());
     for (size_t k = 0; k < segment.size(); ++k) {
       posed[k] = T * traj.at(onset, segment[k]);
-      const auto [j, dd] = index.Nearest(posed[k]);
+      float dd = 0;
+      const int j = index.Nearest(posed[k], std::numeric_limits<float>::infinity(), &dd);
       d2[k] = dd;
       if (dd < best) {  // strict: the lowest index wins ties
         best = dd;

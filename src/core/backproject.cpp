@@ -2,10 +2,10 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
-#include <nanoflann.hpp>
 #include <unordered_map>
 
 #include "core/check.h"
+#include "core/point_kdtree.h"
 
 namespace cmx {
 
@@ -63,32 +63,21 @@ bool ImageNormal(const DepthImage& depth, const FastPinhole& cam, int u, int v, 
   return true;
 }
 
-struct CloudAdaptor {
-  const std::vector<Eigen::Vector3f>& pts;
-  size_t kdtree_get_point_count() const { return pts.size(); }
-  float kdtree_get_pt(size_t i, size_t d) const { return pts[i][static_cast<int>(d)]; }
-  template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
-};
-
 void KnnNormals(PointCloud& cloud, int k) {
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3>;
-  CloudAdaptor adaptor{cloud.points};
-  Tree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  tree.buildIndex();
+  const PointKdTree tree(cloud.points, 10);
   const int n = static_cast<int>(cloud.size());
-  const size_t kk = std::min<size_t>(k, cloud.size());
+  const int kk = std::min<int>(k, n);
   cloud.normals.assign(cloud.size(), Eigen::Vector3f::Zero());
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
-    std::vector<uint32_t> idx(kk);
+    std::vector<int> idx(kk);
     std::vector<float> d2(kk);
-    const size_t found = tree.knnSearch(cloud.points[i].data(), kk, idx.data(), d2.data());
+    const int found = tree.Knn(cloud.points[i], kk, idx.data(), d2.data());
     Eigen::Vector3f mean = Eigen::Vector3f::Zero();
-    for (size_t j = 0; j < found; ++j) mean += cloud.points[idx[j]];
+    for (int j = 0; j < found; ++j) mean += cloud.points[idx[j]];
     mean /= static_cast<float>(found);
     Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
-    for (size_t j = 0; j < found; ++j) {
+    for (int j = 0; j < found; ++j) {
       const Eigen::Vector3f d = cloud.points[idx[j]] - mean;
       cov += d * d.transpose();
     }

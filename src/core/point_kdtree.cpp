@@ -1,4 +1,4 @@
-#include "registration/kdtree.h"
+#include "core/point_kdtree.h"
 
 #include <nanoflann.hpp>
 
@@ -8,24 +8,24 @@ namespace {
 struct CloudAdaptor {
   const std::vector<Eigen::Vector3f>* points;
   size_t kdtree_get_point_count() const { return points->size(); }
-  float kdtree_get_pt(uint32_t i, size_t d) const { return (*points)[i][d]; }
+  float kdtree_get_pt(int i, size_t d) const { return (*points)[i][d]; }
   template <class B>
   bool kdtree_get_bbox(B&) const { return false; }
 };
 
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor, float, uint32_t>,
-                                                 CloudAdaptor, 3, uint32_t>;
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor, float, int>,
+                                                 CloudAdaptor, 3, int>;
 
 // 1-NN result set that starts with a finite radius, so the search prunes everything farther
 // than the rejection distance from the start.
 struct NearestWithin {
   float best_dist;
-  uint32_t best = 0;
+  int best = 0;
   bool found = false;
   explicit NearestWithin(float max_dist_sq) : best_dist(max_dist_sq) {}
   size_t size() const { return found ? 1 : 0; }
   bool full() const { return found; }
-  bool addPoint(float dist, uint32_t index) {
+  bool addPoint(float dist, int index) {
     // Ties go to the lower index, so the answer does not depend on the traversal.
     if (dist < best_dist || (found && dist == best_dist && index < best)) {
       best_dist = dist;
@@ -59,25 +59,21 @@ int PointKdTree::Nearest(const Eigen::Vector3f& query, float max_dist_sq, float*
   impl_->tree.findNeighbors(result, query.data(), nanoflann::SearchParams());
   if (!result.found) return -1;
   if (dist_sq) *dist_sq = result.best_dist;
-  return static_cast<int>(result.best);
+  return result.best;
 }
 
 int PointKdTree::Knn(const Eigen::Vector3f& query, int k, int* indices, float* dist_sq) const {
   if (impl_->adaptor.points->empty() || k <= 0) return 0;
-  // Small k (correspondence candidates) on the stack: this runs once per point per iteration.
-  uint32_t local[64];
-  std::vector<uint32_t> heap;
-  uint32_t* idx = local;
-  if (k > 64) {
-    heap.resize(static_cast<size_t>(k));
-    idx = heap.data();
-  }
-  nanoflann::KNNResultSet<float, uint32_t, size_t> result(static_cast<size_t>(k));
-  result.init(idx, dist_sq);
+  nanoflann::KNNResultSet<float, int, size_t> result(static_cast<size_t>(k));
+  result.init(indices, dist_sq);
   impl_->tree.findNeighbors(result, query.data(), nanoflann::SearchParams());
-  const int n = static_cast<int>(result.size());
-  for (int i = 0; i < n; ++i) indices[i] = static_cast<int>(idx[i]);
-  return n;
+  return static_cast<int>(result.size());
+}
+
+void PointKdTree::Radius(const Eigen::Vector3f& query, float radius, std::vector<std::pair<int, float>>* out) const {
+  out->clear();
+  if (impl_->adaptor.points->empty()) return;
+  impl_->tree.radiusSearch(query.data(), radius * radius, *out, nanoflann::SearchParams(32, 0.f, true));
 }
 
 }  // namespace cmx

@@ -1,8 +1,10 @@
 #pragma once
-// A 3D kd-tree over a point array (nanoflann inside the .cpp, so this header stays light).
-// Queries are const and thread-safe: run them from parallel loops.
+// The one 3D kd-tree of cmx, over a point array (nanoflann inside the .cpp, so this header
+// stays light). Queries are const and thread-safe: run them from parallel loops.
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
+#include <utility>
 #include <vector>
 
 namespace cmx {
@@ -17,9 +19,13 @@ class PointKdTree {
 
   int size() const;
   /// Index of the nearest point with squared distance below max_dist_sq, or -1 if none.
-  int Nearest(const Eigen::Vector3f& query, float max_dist_sq, float* dist_sq = nullptr) const;
+  /// Equidistant points go to the lower index.
+  int Nearest(const Eigen::Vector3f& query, float max_dist_sq = std::numeric_limits<float>::infinity(),
+              float* dist_sq = nullptr) const;
   /// Up to k nearest points, closest first; returns how many were found.
   int Knn(const Eigen::Vector3f& query, int k, int* indices, float* dist_sq) const;
+  /// Points within `radius`, closest first, as (index, squared distance).
+  void Radius(const Eigen::Vector3f& query, float radius, std::vector<std::pair<int, float>>* out) const;
 
  private:
   struct Impl;

@@ -6,7 +6,7 @@
 #include <string>
 #include <utility>
 
-#include "core/point_index.h"
+#include "core/point_kdtree.h"
 
 namespace cmx {
 
@@ -39,7 +39,7 @@ std::vector<int> ProximityComponents(const std::vector<Eigen::Vector3f>& points,
   std::vector<int> comp(n, -1);
   if (sizes) sizes->clear();
   if (n == 0) return comp;
-  detail::PointIndex index(points);
+  const PointKdTree index(points);
   // Neighbour lists in parallel (each point's list is independent), unions serially.
   std::vector<std::vector<int>> nbrs(n);
   const float r = static_cast<float>(threshold);
@@ -77,7 +77,7 @@ std::vector<int> ProximityComponents(const std::vector<Eigen::Vector3f>& points,
 std::vector<int> GrowRegion(const std::vector<Eigen::Vector3f>& points, int seed, double threshold) {
   const int n = static_cast<int>(points.size());
   if (seed < 0 || seed >= n) throw std::invalid_argument("GrowRegion: seed " + std::to_string(seed) + " out of range");
-  detail::PointIndex index(points);
+  const PointKdTree index(points);
   std::vector<uint8_t> seen(n, 0);
   std::vector<int> queue{seed}, region;
   seen[seed] = 1;

@@ -10,7 +10,7 @@
 
 #include "core/log.h"
 #include "motion/object_motion.h"
-#include "registration/kdtree.h"
+#include "core/point_kdtree.h"
 #include "registration/correspondence.h"
 #include "registration/rigid_icp.h"
 

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "registration/kdtree.h"
+#include "core/point_kdtree.h"
 
 namespace cmx {
 namespace {

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "core/check.h"
-#include "registration/kdtree.h"
+#include "core/point_kdtree.h"
 #include "registration/cloud_check.h"
 #include "registration/correspondence.h"
 

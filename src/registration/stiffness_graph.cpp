@@ -5,7 +5,7 @@
 #include <string>
 #include <utility>
 
-#include "registration/kdtree.h"
+#include "core/point_kdtree.h"
 
 namespace cmx {
 

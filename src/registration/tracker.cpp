@@ -9,7 +9,7 @@
 #include "core/proximity.h"
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
-#include "registration/kdtree.h"
+#include "core/point_kdtree.h"
 #include "registration/rigid_estimation.h"
 #include "registration/rigid_icp.h"
 

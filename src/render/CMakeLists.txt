@@ -8,8 +8,7 @@ add_library(cmx_render STATIC
   panels.cpp
   run_data.cpp
   views.cpp
-  synthetic_run.cpp
 )
 target_include_directories(cmx_render PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(cmx_render PUBLIC cmxlib PRIVATE PkgConfig::OSMESA OpenMP::OpenMP_CXX)
+target_link_libraries(cmx_render PUBLIC cmx_core PRIVATE PkgConfig::OSMESA OpenMP::OpenMP_CXX)
 cmx_warnings(cmx_render)

@@ -10,7 +10,7 @@
 
 #include "core/check.h"
 #include "core/log.h"
-#include "core/point_index.h"
+#include "core/point_kdtree.h"
 #include "core/proximity.h"
 
 namespace cmx {
@@ -221,13 +221,17 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
     if (t0 > 0) {
       std::vector<Eigen::Vector3f> actor_pts;
       for (int i : members[res.actor_component]) actor_pts.push_back(model.points[i]);
-      detail::PointIndex index(actor_pts);
+      const PointKdTree index(actor_pts);
       const float r2 = static_cast<float>(options.merge_radius * options.merge_radius);
       const int t_end = std::min(traj->frames - 1, t0 + options.merge_frames);
       for (int c = 0; c < nc; ++c) {
         if (c == res.actor_component) continue;
         float dmin = std::numeric_limits<float>::infinity();
-        for (int i : members[c]) dmin = std::min(dmin, index.Nearest(model.points[i]).second);
+        for (int i : members[c]) {
+          float d2 = std::numeric_limits<float>::infinity();
+          index.Nearest(model.points[i], std::numeric_limits<float>::infinity(), &d2);
+          dmin = std::min(dmin, d2);
+        }
         if (dmin > r2) continue;
         for (int t = 1; t <= t_end; ++t)
           if (median_displacement(c, t) > options.motion_threshold) {

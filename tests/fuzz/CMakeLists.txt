@@ -1,6 +1,6 @@
 # libFuzzer targets of every reader of outside input (-DCMX_FUZZ=ON with clang; see
 # scripts/fuzz_smoke.sh). The whole build is instrumented (fuzzer-no-link, ASan, UBSan); only
-# cmx_core and the scene reader are compiled for them.
+# cmx_core and the scene reader (cmx_synth_scene) are built for them.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "CMX_FUZZ needs clang (e.g. CXX=clang++ CC=clang)")
 endif()
@@ -11,7 +11,5 @@ foreach(t ${CMX_FUZZ_TARGETS})
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
 # BuildScene and its geometry, without the ray caster.
-target_sources(fuzz_scene PRIVATE ${CMAKE_SOURCE_DIR}/synth/scene.cpp
-  ${CMAKE_SOURCE_DIR}/synth/scene_objects.cpp ${CMAKE_SOURCE_DIR}/synth/mesh.cpp)
-target_include_directories(fuzz_scene PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(fuzz_scene PRIVATE cmx_synth_scene)
 add_custom_target(fuzz_all DEPENDS ${CMX_FUZZ_TARGETS})

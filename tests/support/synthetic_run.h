@@ -1,6 +1,6 @@
 #pragma once
-// A small analytic manipulation scene written as SEQ/ + RUN/ with the core writers, so tests,
-// benchmarks and demos of `cmx render` need no pipeline: a textured wall, a drawer front that
+// Test support: a small analytic manipulation scene written as SEQ/ + RUN/ with the core writers,
+// so tests and benchmarks of `cmx render` need no pipeline: a textured wall, a drawer front that
 // slides towards the camera while a spherical "hand" touches it, and a run that is exactly
 // right (trajectories, labels, contact points and object poses from the analytic motion).
 #include <Eigen/Core>

@@ -1,4 +1,4 @@
-#include "render/synthetic_run.h"
+#include "support/synthetic_run.h"
 
 #include <cmath>
 #include <filesystem>
