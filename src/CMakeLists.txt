@@ -17,6 +17,7 @@ set(CMX_CORE_SOURCES
   core/run_folder.cpp
   core/proximity.cpp
   core/point_kdtree.cpp
+  core/frame_store.cpp
 )
 set(CMX_REGISTRATION_SOURCES
   registration/rigid_estimation.cpp

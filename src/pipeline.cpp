@@ -116,7 +116,10 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
 
 }  // namespace
 
-PipelineResult RunTracking(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
+PipelineResult RunTracking(const FrameStore& frames, const PipelineOptions& options, const PipelineHooks& hooks) {
+  const RgbdSequenceReader& sequence = frames.sequence();
+  if (OptionsToJson(frames.cloud_options()) != OptionsToJson(options.frames))
+    throw std::invalid_argument("RunTracking: the frame store back-projects otherwise than options.frames");
   {
     PipelineOptions copy = options;
     OptionSet set;
@@ -156,7 +159,7 @@ PipelineResult RunTracking(const RgbdSequenceReader& sequence, const PipelineOpt
   }
 
   Stopwatch sw;
-  res.model = BackProjectFrame(sequence.ReadFrame(first), sequence.camera(), options.model);
+  res.model = BackProjectFrame(frames.Read(first).images, sequence.camera(), options.model);
   if (res.model.size() < 10)
     throw std::runtime_error("frame " + std::to_string(first) + " of " + sequence.folder() + " gives a model of " +
                              std::to_string(res.model.size()) + " points (no valid depth?)");
@@ -175,7 +178,7 @@ PipelineResult RunTracking(const RgbdSequenceReader& sequence, const PipelineOpt
       progress.Step(done);
       if (hooks.tracking_progress) hooks.tracking_progress(done, total_frames);
     };
-    TrackingResult tr = TrackSequence(sequence, first, last, res.model, options.nonrigid, options.tracker, options.frames, cb);
+    TrackingResult tr = TrackSequence(frames, first, last, res.model, options.nonrigid, options.tracker, cb);
     progress.Finish();
     res.trajectories = std::move(tr.trajectories);
     res.tracking = SummarizeTracking(tr.frames);
@@ -191,16 +194,15 @@ PipelineResult RunTracking(const RgbdSequenceReader& sequence, const PipelineOpt
   return res;
 }
 
-void RunAnalysis(const RgbdSequenceReader& sequence, const PipelineOptions& options, PipelineResult* result) {
+void RunAnalysis(const FrameStore& frames, const PipelineOptions& options, PipelineResult* result) {
+  const RgbdSequenceReader& sequence = frames.sequence();
   PipelineResult& res = *result;
   Stopwatch total, sw;
   const int first = res.first_frame;
   std::string stage = "actor";
   try {
-    const FrameDepthSource depth = [&](int f) { return sequence.ReadDepth(first + f); };
-    const FrameCloudSource frame_cloud = [&](int f) {
-      return BackProjectFrame(sequence.ReadFrame(first + f), sequence.camera(), options.frames);
-    };
+    const FrameDepthSource depth = [&](int f) { return *frames.Depth(first + f); };
+    const FrameCloudSource frame_cloud = [&](int f) { return *frames.Cloud(first + f); };
     res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, InteractionOptionsOf(options),
                                        &res.camera, depth, frame_cloud, &stage);
     for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
@@ -213,7 +215,7 @@ void RunAnalysis(const RgbdSequenceReader& sequence, const PipelineOptions& opti
       // cloud of the model's frame, which still shows the object at its onset pose as long as
       // nothing moved it before (true for the first interaction; later ones fall back to the
       // segment when the dense points near it do not fit).
-      const PointCloud dense = BackProjectFrame(sequence.ReadFrame(first), sequence.camera(), BackProjectOptions{});
+      const PointCloud dense = BackProjectFrame(frames.Read(first).images, sequence.camera(), BackProjectOptions{});
       for (size_t k = 0; k < a.interactions.size(); ++k) {
         const RobotInput in = MakeRobotInput(res, k, dense);
         RobotResult rr;
@@ -255,8 +257,9 @@ void RunAnalysis(const RgbdSequenceReader& sequence, const PipelineOptions& opti
 }
 
 PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
-  PipelineResult res = RunTracking(sequence, options, hooks);
-  RunAnalysis(sequence, options, &res);
+  const FrameStore frames(sequence, options.frames);
+  PipelineResult res = RunTracking(frames, options, hooks);
+  RunAnalysis(frames, options, &res);
   return res;
 }
 

@@ -10,6 +10,7 @@
 
 #include "core/backproject.h"
 #include "core/camera.h"
+#include "core/frame_store.h"
 #include "core/options.h"
 #include "core/point_cloud.h"
 #include "core/sequence.h"
@@ -100,13 +101,14 @@ struct PipelineHooks {
 PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options,
                            const PipelineHooks& hooks = {});
 /// The first two stages: the frame-0 model and its trajectories (labels all 0, analysis_status
-/// "not run"). Throws as RunPipeline for the frame range, the model and the frames.
-PipelineResult RunTracking(const RgbdSequenceReader& sequence, const PipelineOptions& options,
-                           const PipelineHooks& hooks = {});
+/// "not run"). `frames` back-projects with options.frames (std::invalid_argument if not); the
+/// clouds it keeps serve RunAnalysis. Throws as RunPipeline for the frame range, the model and
+/// the frames.
+PipelineResult RunTracking(const FrameStore& frames, const PipelineOptions& options, const PipelineHooks& hooks = {});
 /// The stages after tracking on `result` (interaction analysis, robot). On an error it sets
 /// result->analysis_status = "failed", failed_stage and error, leaves the tracking as it was
 /// (no labels, no interactions) and rethrows.
-void RunAnalysis(const RgbdSequenceReader& sequence, const PipelineOptions& options, PipelineResult* result);
+void RunAnalysis(const FrameStore& frames, const PipelineOptions& options, PipelineResult* result);
 
 /// result.json content (docs/formats.md §4 "result.json": parameters, seed, threads, version,
 /// commit, sequence, model_points, stage_seconds, interactions, plus actor / contact details).

@@ -122,6 +122,38 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
   for (int i : o.segment) EXPECT_EQ(a.labels[i], 2);
 }
 
+TEST_F(PipelineRun, TheAnalysisReadsNoFrameTheTrackingRead) {
+  const RgbdSequenceReader reader(*seq_);
+  const PipelineOptions opt = TestOptions();
+  const FrameStore frames(reader, opt.frames);
+  PipelineResult r = RunTracking(frames, opt, ExactTracking(*scene_));
+  for (int f = 0; f < reader.size(); ++f) frames.Read(f);  // what the non-rigid tracker reads
+  const long after_tracking = frames.images_read();
+  RunAnalysis(frames, opt, &r);
+  ASSERT_EQ(r.analysis.objects.size(), 1u);
+  // Only the robot stage's full-resolution cloud of the model's frame is read again.
+  EXPECT_EQ(frames.images_read(), after_tracking + 2);
+  // A store that keeps nothing: the analysis reads its frames through it, again.
+  const FrameStore none(reader, opt.frames, 0);
+  PipelineResult r0 = RunTracking(none, opt, ExactTracking(*scene_));
+  const long before = none.images_read();
+  RunAnalysis(none, opt, &r0);
+  EXPECT_GT(none.images_read(), before + 2);
+  EXPECT_EQ(r0.analysis.labels, r.analysis.labels);
+
+  const PipelineResult plain = RunPipeline(reader, opt, ExactTracking(*scene_));
+  EXPECT_EQ(r.analysis.labels, plain.analysis.labels);
+  ASSERT_EQ(plain.analysis.objects.size(), 1u);
+  const auto& a = r.analysis.objects[0].motion;
+  const auto& b = plain.analysis.objects[0].motion;
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t f = 0; f < a.size(); ++f) EXPECT_TRUE(a[f].matrix() == b[f].matrix()) << "frame " << f;
+
+  PipelineOptions other = opt;
+  other.frames.pixel_stride = 3;
+  EXPECT_THROW(RunTracking(frames, other, ExactTracking(*scene_)), std::invalid_argument);
+}
+
 TEST_F(PipelineRun, WritesTheRunFolder) {
   const RgbdSequenceReader reader(*seq_);
   const PipelineOptions opt = TestOptions();

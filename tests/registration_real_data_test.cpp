@@ -66,7 +66,7 @@ TEST_P(StaticSceneMovingCamera, FlowPairsFollowTheCameraMotion) {
   for (int flow = 0; flow < 2; ++flow) {
     PipelineOptions options;
     options.tracker.flow_pairs = flow == 1;
-    const PipelineResult r = RunTracking(seq, options);
+    const PipelineResult r = RunTracking(FrameStore(seq, options.frames, 0), options);
     std::vector<double> error, still;
     for (size_t i = 0; i < r.model.size(); ++i) {
       const Eigen::Vector3d p = r.model.points[i].cast<double>();

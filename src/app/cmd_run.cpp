@@ -30,9 +30,10 @@ void AddRunCommand(CLI::App& app) {
     // The output is checked (and locked) before the work, not after it.
     StagedOutputDir out(a.out, RunOutputSpec(a.folder, a.force));
     LogInfo("run: " + seq.folder() + " (" + std::to_string(seq.size()) + " frames) -> " + a.out);
-    PipelineResult result = RunTracking(seq, args->options);
+    const FrameStore frames(seq, args->options.frames);  // read once, for tracking and analysis
+    PipelineResult result = RunTracking(frames, args->options);
     try {
-      RunAnalysis(seq, args->options, &result);
+      RunAnalysis(frames, args->options, &result);
     } catch (const std::exception& e) {
       WriteRunFolder(out, result, args->options);  // finished work is never lost
       throw std::runtime_error("the " + result.failed_stage + " stage failed: " + e.what() + "; the tracking is in " + a.out);

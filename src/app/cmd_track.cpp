@@ -28,7 +28,8 @@ void AddTrackCommand(CLI::App& app) {
     const RgbdSequenceReader seq(a.folder, args->options.input.ToOpenOptions());
     StagedOutputDir out(a.out, RunOutputSpec(a.folder, a.force));
     LogInfo("track: " + seq.folder() + " (" + std::to_string(seq.size()) + " frames) -> " + a.out);
-    const PipelineResult result = RunTracking(seq, args->options);
+    const FrameStore frames(seq, args->options.frames, 0);  // nothing after tracking: keep no frame
+    const PipelineResult result = RunTracking(frames, args->options);
     WriteRunFolder(out, result, args->options);
     LogInfo("track: " + std::to_string(result.trajectories.frames) + " frames of " +
             std::to_string(result.trajectories.points) + " points in " + std::to_string(result.total_seconds) +

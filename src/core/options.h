@@ -43,6 +43,14 @@ void FieldFromJson(const Json& j, std::vector<double>& v);
 Json ParseSetValue(const std::string& text, const Json& like);
 }  // namespace detail
 
+/// The fields of an options struct as JSON (key -> value).
+template <class T>
+Json OptionsToJson(T options) {
+  Json j = Json::object();
+  options.ForEachField([&](const char* key, auto& member, const char*) { detail::FieldToJson(j[key], member); });
+  return j;
+}
+
 class OptionSet {
  public:
   /// Binds a stage name to an options struct (which must outlive the OptionSet).

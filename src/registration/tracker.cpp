@@ -320,13 +320,29 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
 TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame, int last_frame, const PointCloud& model,
                              const NonRigidIcpOptions& options, const TrackerOptions& tracking,
                              const BackProjectOptions& frame_options, const TrackingCallback& callback) {
-  if (last_frame >= sequence.size()) {
+  const FrameStore frames(sequence, frame_options, 0);  // keeps nothing
+  return TrackSequence(frames, first_frame, last_frame, model, options, tracking, callback);
+}
+
+TrackingResult TrackSequence(const FrameStore& frames, int first_frame, int last_frame, const PointCloud& model,
+                             const NonRigidIcpOptions& options, const TrackerOptions& tracking,
+                             const TrackingCallback& callback) {
+  if (last_frame >= frames.sequence().size()) {
     throw std::invalid_argument("tracking: last frame " + std::to_string(last_frame) + " beyond the sequence (" +
-                                std::to_string(sequence.size()) + " frames in " + sequence.folder() + ")");
+                                std::to_string(frames.sequence().size()) + " frames in " + frames.sequence().folder() +
+                                ")");
   }
-  auto frames = [&](int f) { return sequence.ReadFrame(f); };
-  return TrackSequence(frames, sequence.camera(), first_frame, last_frame, model, options, tracking, frame_options,
-                       callback);
+  auto next = [&](int f) {
+    Stopwatch sw;
+    TrackedFrame out;
+    FrameStore::Frame read = frames.Read(f);
+    out.images = std::move(read.images);
+    out.cloud = *read.cloud;  // a copy: the flow appends its targets to it
+    out.seconds = sw.seconds();
+    return out;
+  };
+  return Track(next, first_frame, last_frame, model, options, tracking, callback, &frames.camera(),
+               frames.cloud_options().pixel_stride);
 }
 
 TrackingResult TrackSequence(const std::function<RgbdFrame(int)>& frames, const Camera& camera, int first_frame,

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/backproject.h"
+#include "core/frame_store.h"
 #include "core/point_cloud.h"
 #include "core/sequence.h"
 #include "core/trajectories.h"
@@ -114,6 +115,11 @@ using TrackingCallback = std::function<void(const FrameDiagnostics&, int frames_
 TrackingResult TrackSequence(const RgbdSequenceReader& sequence, int first_frame, int last_frame, const PointCloud& model,
                              const NonRigidIcpOptions& options, const TrackerOptions& tracking,
                              const BackProjectOptions& frame_options, const TrackingCallback& callback = {});
+
+/// The same with the frames of a store: the clouds it keeps serve the later stages.
+TrackingResult TrackSequence(const FrameStore& frames, int first_frame, int last_frame, const PointCloud& model,
+                             const NonRigidIcpOptions& options, const TrackerOptions& tracking,
+                             const TrackingCallback& callback = {});
 
 /// The same with frames from a function (frame index -> depth and colour images seen by
 /// `camera`), e.g. frames held in memory.

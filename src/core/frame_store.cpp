@@ -1,0 +1,76 @@
+#include "core/frame_store.h"
+
+namespace cmx {
+namespace {
+
+size_t BytesOf(const DepthImage& d) { return d.data.size() * sizeof(float); }
+size_t BytesOf(const PointCloud& c) {
+  return c.points.size() * sizeof(Eigen::Vector3f) + c.normals.size() * sizeof(Eigen::Vector3f) +
+         c.colors.size() * sizeof(Eigen::Vector3f) + c.pixels.size() * sizeof(Eigen::Vector2i);
+}
+
+}  // namespace
+
+FrameStore::FrameStore(const RgbdSequenceReader& sequence, const BackProjectOptions& cloud_options, size_t budget_bytes)
+    : sequence_(sequence), cloud_options_(cloud_options), budget_bytes_(budget_bytes) {
+  cloud_options_.Check();
+}
+
+const FrameStore::Kept* FrameStore::Find(int i) const {
+  const auto it = kept_.find(i);
+  return it == kept_.end() ? nullptr : &it->second;
+}
+
+void FrameStore::Keep(int i, const Kept& k) const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (Find(i)) return;
+  const size_t bytes = BytesOf(*k.depth) + BytesOf(*k.cloud);
+  if (bytes_kept_ + bytes > budget_bytes_) return;
+  kept_.emplace(i, k);
+  bytes_kept_ += bytes;
+}
+
+FrameStore::Frame FrameStore::Read(int i) const {
+  Frame f;
+  f.images = sequence_.ReadFrame(i);
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    images_read_ += 2;
+    if (const Kept* k = Find(i)) {
+      f.cloud = k->cloud;
+      return f;
+    }
+  }
+  f.cloud = std::make_shared<const PointCloud>(BackProjectFrame(f.images, camera(), cloud_options_));
+  Keep(i, {std::make_shared<const DepthImage>(f.images.depth), f.cloud});
+  return f;
+}
+
+std::shared_ptr<const PointCloud> FrameStore::Cloud(int i) const {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (const Kept* k = Find(i)) return k->cloud;
+  }
+  return Read(i).cloud;
+}
+
+std::shared_ptr<const DepthImage> FrameStore::Depth(int i) const {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (const Kept* k = Find(i)) return k->depth;
+    ++images_read_;
+  }
+  return std::make_shared<const DepthImage>(sequence_.ReadDepth(i));
+}
+
+long FrameStore::images_read() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return images_read_;
+}
+
+size_t FrameStore::bytes_kept() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return bytes_kept_;
+}
+
+}  // namespace cmx

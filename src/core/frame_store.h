@@ -1,0 +1,60 @@
+#pragma once
+// The frames of one run, read once: the first stage to ask for a frame reads and back-projects
+// it, and its depth and cloud are kept (within a memory budget) for every later stage, so the
+// tracker, the object stage and the frame evidence share one read per frame. Frames beyond the
+// budget are read again on demand; the results are the same bytes either way.
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include "core/backproject.h"
+#include "core/point_cloud.h"
+#include "core/sequence.h"
+
+namespace cmx {
+
+class FrameStore {
+ public:
+  /// Frames of `sequence` (which must outlive the store), back-projected with `cloud_options`;
+  /// at most `budget_bytes` of depth images and clouds are kept.
+  FrameStore(const RgbdSequenceReader& sequence, const BackProjectOptions& cloud_options,
+             size_t budget_bytes = size_t{1} << 30);
+
+  const RgbdSequenceReader& sequence() const { return sequence_; }
+  const Camera& camera() const { return sequence_.camera(); }
+  const BackProjectOptions& cloud_options() const { return cloud_options_; }
+
+  struct Frame {
+    RgbdFrame images;                         ///< depth and colour
+    std::shared_ptr<const PointCloud> cloud;  ///< back-projected with cloud_options()
+  };
+  /// Frame i's images (always read from disk: the colour is not kept) and its cloud (kept).
+  Frame Read(int i) const;
+  /// Frame i's cloud: kept, or read and back-projected.
+  std::shared_ptr<const PointCloud> Cloud(int i) const;
+  /// Frame i's depth [m]: kept, or read.
+  std::shared_ptr<const DepthImage> Depth(int i) const;
+
+  /// Image files decoded so far (a depth image or a colour image counts one each).
+  long images_read() const;
+  size_t bytes_kept() const;
+
+ private:
+  struct Kept {
+    std::shared_ptr<const DepthImage> depth;
+    std::shared_ptr<const PointCloud> cloud;
+  };
+  void Keep(int i, const Kept& k) const;
+  const Kept* Find(int i) const;  // with mutex_ held
+
+  const RgbdSequenceReader& sequence_;
+  BackProjectOptions cloud_options_;
+  size_t budget_bytes_;
+  mutable std::mutex mutex_;
+  mutable std::map<int, Kept> kept_;
+  mutable size_t bytes_kept_ = 0;
+  mutable long images_read_ = 0;
+};
+
+}  // namespace cmx
