@@ -33,16 +33,49 @@ PipelineOptions::PipelineOptions() {
   frames.pixel_stride = 2;
 }
 
+// The roles of the keys (core/options.h): the paper's parameters, and the limits and internals
+// that `cmx run --help` leaves to `cmx options`.
 void BindOptions(OptionSet& set, PipelineOptions& o) {
+  const std::vector<std::string> normals_limits = {"normals", "normal_radius_px", "max_depth_jump", "knn"};
   set.Add("input", &o.input, "intrinsics for sequences without camera.json");
-  set.Add("model", &o.model, "back-projection of the frame-0 model (downsampled)");
-  set.Add("frames", &o.frames, "back-projection of every tracked frame");
-  set.Add("nonrigid", &o.nonrigid, "non-rigid ICP (paper 3.2)");
-  set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing");
-  set.Add("actor", &o.actor, "actor segmentation (paper 3.3)");
-  set.Add("contact", &o.contact, "contact detection (paper 3.4)");
-  set.Add("object", &o.object, "object segmentation and motion (paper 3.5)");
-  set.Add("robot", &o.robot, "grasp primitive, articulation model and robot exports (paper 5)");
+  set.Add("model", &o.model, "back-projection of the frame-0 model (downsampled)", {{}, normals_limits});
+  std::vector<std::string> frames_limits = normals_limits;
+  frames_limits.push_back("voxel_size");
+  set.Add("frames", &o.frames, "back-projection of every tracked frame", {{}, frames_limits});
+  set.Add("nonrigid", &o.nonrigid, "non-rigid ICP (paper 3.2)",
+          {{"point_to_point_weight", "stiffness_weight", "huber_delta", "neighbours", "sigma_reg", "max_distance",
+            "max_normal_angle_deg", "max_color_difference", "max_icp_iterations", "gauss_newton_iterations"},
+           {"neighbour_radius", "color_space", "correspondence_candidates", "occlusion_margin", "cg_tolerance",
+            "convergence_threshold", "convergence_energy_ratio", "max_step_rotation_deg", "catch_up_step",
+            "catch_up_fraction", "damping", "lm_lambda", "coarse_cluster_size"}});
+  set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing",
+          {{},
+           {"rigid_start_proximity", "rigid_start_min_points", "rigid_start_iterations", "rigid_start_gain",
+            "rigid_start_clearance", "flow_min_motion", "flow_scene_fraction", "flow_min_texture"}});
+  set.Add("actor", &o.actor, "actor segmentation (paper 3.3)",
+          {{"proximity_threshold", "seed_pixel"},
+           {"seed_max_pixel_distance", "motion_threshold", "motion_window_frames", "min_skin_fraction", "merge_frames",
+            "merge_radius"}});
+  set.Add("contact", &o.contact, "contact detection (paper 3.4)",
+          {{"enter_threshold"},
+           {"refine_ends", "hold_margin", "release_window_frames", "offset_from_second_half", "posed_hold_beyond_exit",
+            "offset_to_release", "point_band", "min_actor_component", "actor_proximity"}});
+  set.Add("object", &o.object, "object segmentation and motion (paper 3.5)",
+          {{"neighbourhood_radius", "similarity_sigma", "ransac_threshold", "inlier_threshold", "min_inlier_fraction"},
+           {"max_cluster_points", "kmeans_restarts", "min_cluster_fraction", "fragment_motion_ratio",
+            "max_fragment_splits", "ransac_iterations", "closer_to_motion_ratio", "closer_to_motion_on_hold",
+            "refit_poses", "evidence_frames", "evidence_threshold", "evidence_min_votes", "evidence_tangent_plane",
+            "track_iterations", "track_max_distance", "track_max_correction", "track_max_color_difference",
+            "hold_contact_on_pose", "track_grow_spacing", "track_grow_distance", "track_clear_distance",
+            "track_min_constraint", "track_min_pairs", "track_max_points"}});
+  set.Add("robot", &o.robot, "grasp primitive, articulation model and robot exports (paper 5)",
+          {{},
+           {"seed", "plane_distance_threshold", "plane_iterations", "plane_max_points", "planar_min_inlier_fraction",
+            "off_plane_min_distance", "off_plane_max_distance", "cluster_tolerance", "min_handle_points",
+            "contact_radius", "near_contact_radius", "cylinder_distance_threshold", "noise_factor",
+            "cylinder_normal_weight", "cylinder_iterations", "cylinder_min_inlier_fraction", "refine_cylinder",
+            "length_percentile", "dense_radius", "min_frames", "trim_frames", "outlier_sigma", "position_tolerance",
+            "rotation_tolerance_deg", "prismatic_max_rotation_deg", "min_motion", "range_smoothing"}});
   set.Add("run", &o.run, "seed, threads, frame range");
 }
 

@@ -44,6 +44,46 @@ TEST(Cli, HelpListsSubcommands) {
   }
 }
 
+// Counts the "  stage.key = value" lines of a listing.
+int KeyLines(const std::string& text) {
+  int n = 0;
+  size_t at = 0;
+  while ((at = text.find("\n  ", at)) != std::string::npos) {
+    at += 3;
+    const size_t eol = text.find('\n', at), eq = text.find(" = ", at);
+    if (eq < eol && text.substr(at, eq - at).find('.') != std::string::npos && text[at] != '-') ++n;
+  }
+  return n;
+}
+
+TEST(Cli, RunHelpListsTheKeysAUserSetsAndOptionsListsAll) {
+  const Output help = RunCmx("run --help");
+  ASSERT_EQ(help.code, 0) << help.text;
+  const int shown = KeyLines(help.text);
+  EXPECT_GE(shown, 40) << help.text;
+  EXPECT_LE(shown, 70) << help.text;
+  EXPECT_NE(help.text.find("nonrigid.stiffness_weight = 200.0  [paper]"), std::string::npos) << help.text;
+  EXPECT_EQ(help.text.find("nonrigid.damping"), std::string::npos) << "a limit in the short list";
+
+  const Output all = RunCmx("options");
+  ASSERT_EQ(all.code, 0) << all.text;
+  EXPECT_NE(all.text.find("nonrigid.damping = 1e-06  [limit]"), std::string::npos) << all.text;
+  const Output json = RunCmx("options --json --set nonrigid.stiffness_weight=50");
+  ASSERT_EQ(json.code, 0) << json.text;
+  int keys = 0;
+  for (size_t at = 0; (at = json.text.find("\n    \"", at)) != std::string::npos; ++at) ++keys;
+  EXPECT_EQ(KeyLines(all.text), keys) << "cmx options lists every key";
+  EXPECT_NE(json.text.find("\"stiffness_weight\": 50.0"), std::string::npos) << json.text;
+
+  // The JSON is a config file that --config reads back.
+  const cmx::testing::TempDir t;
+  const std::string config = t / "options.json";
+  std::ofstream(config) << json.text;
+  const Output back = RunCmx("options --config " + config);
+  ASSERT_EQ(back.code, 0) << back.text;
+  EXPECT_NE(back.text.find("nonrigid.stiffness_weight = 50.0"), std::string::npos) << back.text;
+}
+
 TEST(Cli, VersionPrintsVersion) {
   const Output o = RunCmx("version");
   EXPECT_EQ(o.code, 0);

@@ -103,6 +103,31 @@ TEST_F(Fixture, ConfigFileThenSetOverrides) {
   EXPECT_EQ(again.ToJson(), j);
 }
 
+TEST(OptionRoles, MarksThePapersKeysAndLeavesLimitsToTheFullList) {
+  DemoOptions demo;
+  OptionSet set;
+  set.Add("demo", &demo, "", {{"weight"}, {"iterations", "factors"}});
+  EXPECT_EQ(set.KeyCount(), 6);
+  EXPECT_EQ(set.LimitCount(), 2);
+  const std::string full = set.Describe(true), short_list = set.Describe(false);
+  EXPECT_NE(full.find("demo.weight = 200.0  [paper] a weight"), std::string::npos) << full;
+  EXPECT_NE(full.find("demo.iterations = 5  [limit] iteration cap"), std::string::npos) << full;
+  EXPECT_NE(full.find("demo.mode = \"fast\"  fast | exact"), std::string::npos) << full;
+  EXPECT_EQ(short_list.find("demo.iterations"), std::string::npos) << short_list;
+  EXPECT_EQ(short_list.find("demo.factors"), std::string::npos) << short_list;
+  EXPECT_NE(short_list.find("demo.weight = 200.0  [paper]"), std::string::npos) << short_list;
+  // A limit is still a key: --set reaches it.
+  set.Set("demo.iterations=7");
+  EXPECT_EQ(demo.iterations, 7);
+}
+
+TEST(OptionRoles, ARoleNamingNoKeyIsAProgrammingError) {
+  DemoOptions demo;
+  OptionSet set;
+  EXPECT_THROW(set.Add("demo", &demo, "", {{"wieght"}, {}}), std::logic_error);
+  EXPECT_THROW(set.Add("demo", &demo, "", {{"weight"}, {"weight"}}), std::logic_error);
+}
+
 TEST_F(Fixture, MalformedConfigFileNamesTheFile) {
   testing::TempDir dir;
   WriteTextFile(dir / "c.json", "{ not json");

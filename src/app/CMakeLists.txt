@@ -6,7 +6,7 @@ add_executable(cmx_app
   cmd_demo.cpp
   cmd_run.cpp
   cmd_track.cpp
-  cmd_track.cpp
+  cmd_options.cpp
   cmd_eval.cpp
   cmd_report.cpp
   cmd_synth.cpp

@@ -49,11 +49,13 @@ void AddPipelineArgs(CLI::App* sub, PipelineArgs* args, const std::string& write
   sub->add_flag("--force", args->force, "replace --out even when it is a non-empty folder that cmx did not write");
   sub->add_option("--frames", args->frames, "frame range A:B (B exclusive; A: to the end)");
   AddConfigArgs(sub, &args->config);
-  // The footer lists every key with its default (docs/pipeline.md explains the stages).
+  // The footer lists the keys a user sets, with their defaults; `cmx options` lists all.
   PipelineOptions defaults;
   OptionSet set;
   BindOptions(set, defaults);
-  sub->footer(writes + "\n\nOptions (--set stage.key=value, --config FILE.json):\n" + set.Describe());
+  sub->footer(writes + "\n\nOptions (--set stage.key=value, --config FILE.json; [paper]: the paper's parameters):\n" +
+              set.Describe(false) + "and " + std::to_string(set.LimitCount()) +
+              " engineering limits and solver internals: cmx options");
 }
 
 void ResolvePipelineOptions(const PipelineArgs& args, PipelineOptions* options) {

@@ -42,6 +42,7 @@ void AddInfoCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
 void AddRunCommand(CLI::App& app);
 void AddTrackCommand(CLI::App& app);
+void AddOptionsCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddSynthCommand(CLI::App& app);

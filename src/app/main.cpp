@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   cmx::app::AddDemoCommand(app);
   cmx::app::AddRunCommand(app);
   cmx::app::AddTrackCommand(app);
+  cmx::app::AddOptionsCommand(app);
   cmx::app::AddEvalCommand(app);
   cmx::app::AddReportCommand(app);
   cmx::app::AddSynthCommand(app);

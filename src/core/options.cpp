@@ -1,5 +1,6 @@
 #include "core/options.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -166,14 +167,46 @@ void OptionSet::Check() const {
   }
 }
 
-std::string OptionSet::Describe() const {
+namespace {
+bool Contains(const std::vector<std::string>& v, const std::string& k) { return std::find(v.begin(), v.end(), k) != v.end(); }
+}  // namespace
+
+void OptionSet::CheckRoles(const Stage& s) {
+  const auto docs = s.docs();
+  for (const auto* list : {&s.roles.paper, &s.roles.limits})
+    for (const std::string& k : *list) {
+      const bool known = std::any_of(docs.begin(), docs.end(), [&](const auto& d) { return d.first == k; });
+      if (!known) throw std::logic_error("option roles of stage " + s.name + " name no key " + k);
+      if (Contains(s.roles.paper, k) && Contains(s.roles.limits, k))
+        throw std::logic_error("option " + s.name + "." + k + " is both a paper parameter and a limit");
+    }
+}
+
+std::string OptionSet::Describe(bool with_limits) const {
   std::ostringstream out;
   for (const Stage& s : stages_) {
     out << s.name << (s.description.empty() ? "" : "  (" + s.description + ")") << "\n";
     const Json values = s.to_json();
-    for (const auto& [key, doc] : s.docs()) out << "  " << s.name << "." << key << " = " << values.at(key).dump() << "  " << doc << "\n";
+    for (const auto& [key, doc] : s.docs()) {
+      const bool limit = Contains(s.roles.limits, key);
+      if (limit && !with_limits) continue;
+      const char* mark = Contains(s.roles.paper, key) ? "[paper] " : limit ? "[limit] " : "";
+      out << "  " << s.name << "." << key << " = " << values.at(key).dump() << "  " << mark << doc << "\n";
+    }
   }
   return out.str();
+}
+
+int OptionSet::KeyCount() const {
+  int n = 0;
+  for (const Stage& s : stages_) n += static_cast<int>(s.docs().size());
+  return n;
+}
+
+int OptionSet::LimitCount() const {
+  int n = 0;
+  for (const Stage& s : stages_) n += static_cast<int>(s.roles.limits.size());
+  return n;
 }
 
 }  // namespace cmx

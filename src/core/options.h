@@ -51,14 +51,24 @@ Json OptionsToJson(T options) {
   return j;
 }
 
+/// What a stage's keys are to a reader: the parameters the paper defines (marked "[paper]") and
+/// the engineering limits and solver internals (marked "[limit]", listed only in full). Every
+/// other key is a setting a user tunes.
+struct OptionRoles {
+  std::vector<std::string> paper;
+  std::vector<std::string> limits;
+};
+
 class OptionSet {
  public:
-  /// Binds a stage name to an options struct (which must outlive the OptionSet).
+  /// Binds a stage name to an options struct (which must outlive the OptionSet). Throws
+  /// std::logic_error when `roles` names a key the struct does not have.
   template <class T>
-  void Add(const std::string& stage, T* options, const std::string& description = "") {
+  void Add(const std::string& stage, T* options, const std::string& description = "", const OptionRoles& roles = {}) {
     Stage s;
     s.name = stage;
     s.description = description;
+    s.roles = roles;
     s.to_json = [options]() {
       Json j = Json::object();
       options->ForEachField([&](const char* key, auto& member, const char*) { detail::FieldToJson(j[key], member); });
@@ -83,6 +93,7 @@ class OptionSet {
       return d;
     };
     s.check = [options]() { options->Check(); };
+    CheckRoles(s);
     stages_.push_back(std::move(s));
   }
 
@@ -95,8 +106,12 @@ class OptionSet {
   void Set(const std::string& assignment);
   /// Runs every stage's Check(); errors are prefixed with the stage name.
   void Check() const;
-  /// Human-readable list of keys, current values and docs (for --help and `cmx options`).
-  std::string Describe() const;
+  /// Human-readable list of keys by stage: current values, role marks and docs (for --help and
+  /// `cmx options`); without limits, the keys marked as limits are left out.
+  std::string Describe(bool with_limits = true) const;
+  /// Keys in all and keys marked as limits.
+  int KeyCount() const;
+  int LimitCount() const;
   bool HasStage(const std::string& stage) const;
 
  private:
@@ -106,7 +121,9 @@ class OptionSet {
     std::function<void(const std::string&, const Json&)> set;
     std::function<std::vector<std::pair<std::string, std::string>>()> docs;
     std::function<void()> check;
+    OptionRoles roles;
   };
+  static void CheckRoles(const Stage& s);
   const Stage& Find(const std::string& stage) const;
   std::vector<Stage> stages_;
 };
