@@ -31,6 +31,7 @@ set(CMX_REGISTRATION_SOURCES
   registration/nonrigid_icp.cpp
   registration/rigid_icp.cpp
   registration/image_flow.cpp
+  registration/coarse_level.cpp
   registration/tracker.cpp
 )
 set(CMX_SEGMENTATION_SOURCES

@@ -51,7 +51,8 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
   set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing",
           {{},
            {"rigid_start_proximity", "rigid_start_min_points", "rigid_start_iterations", "rigid_start_gain",
-            "rigid_start_clearance", "flow_min_motion", "flow_scene_fraction", "flow_min_texture"}});
+            "rigid_start_clearance", "flow_min_motion", "flow_scene_fraction", "flow_min_texture",
+            "coarse_max_distance"}});
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)",
           {{"proximity_threshold", "seed_pixel"},
            {"seed_max_pixel_distance", "motion_threshold", "motion_window_frames", "min_skin_fraction", "merge_frames",
@@ -95,14 +96,15 @@ namespace {
 Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   Json j;
   j["frames"] = frames.size();
-  double total = 0, frame = 0, flow = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
+  double total = 0, frame = 0, flow = 0, coarse_level = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
-  std::vector<int> icp, gauss_newton, cg, correspondences, converged, flow_pairs;
+  std::vector<int> icp, gauss_newton, cg, correspondences, converged, flow_pairs, coarse_pairs;
   int caught_up = 0, rigid_started = 0, flow_paired = 0, scene_moved = 0;
   for (const FrameDiagnostics& d : frames) {
     total += d.seconds_total;
     frame += d.seconds_frame;
     flow += d.seconds_flow;
+    coarse_level += d.seconds_coarse_level;
     index += d.seconds_index;
     corr += d.seconds_correspondences;
     assembly += d.seconds_assembly;
@@ -120,15 +122,17 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
     caught_up += d.catch_up_iterations > 0 ? 1 : 0;
     rigid_started += d.rigid_starts > 0 ? 1 : 0;
     flow_pairs.push_back(d.flow_pairs);
+    coarse_pairs.push_back(d.coarse_correspondences);
     flow_paired += d.flow_pairs > 0 ? 1 : 0;
     scene_moved += d.scene_motion ? 1 : 0;
   }
   j["seconds_total"] = total;
   j["seconds_per_frame"] = frames.empty() ? 0.0 : total / frames.size();
-  // Where the registration time goes, summed over frames (reading + back-projection and the
-  // optical flow apart).
-  j["seconds_by_phase"] = {{"read_backproject", frame}, {"flow", flow}, {"kdtree", index}, {"correspondences", corr},
-                           {"assembly", assembly}, {"coarse", coarse}, {"cg", cg_s}};
+  // Where the registration time goes, summed over frames (reading + back-projection, the
+  // optical flow and the coarse level apart).
+  j["seconds_by_phase"] = {{"read_backproject", frame}, {"flow", flow},        {"coarse_level", coarse_level},
+                           {"kdtree", index},           {"correspondences", corr}, {"assembly", assembly},
+                           {"coarse", coarse},          {"cg", cg_s}};
   j["converged_frames"] = std::count(converged.begin(), converged.end(), 1);
   j["catch_up_frames"] = caught_up;  // frames that took updates past nonrigid.max_icp_iterations
   j["rigid_start_frames"] = rigid_started;  // frames where a component started from its rigid motion
@@ -144,6 +148,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   j["correspondences"] = correspondences;
   j["converged"] = converged;
   j["flow_pairs"] = flow_pairs;
+  j["coarse_correspondences"] = coarse_pairs;  // pairs of the coarse level (tracker.coarse_spacing)
   return j;
 }
 

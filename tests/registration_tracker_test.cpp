@@ -1,5 +1,6 @@
 // Tracking through a sequence: the frame-0 model warped frame by frame.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <filesystem>
@@ -147,11 +148,12 @@ struct SlideErrors {
   int rigid_start_frames = 0;
 };
 
-SlideErrors TrackSlidingBox(const TrackerOptions& tracking, double step) {
+SlideErrors TrackSlidingBox(const TrackerOptions& tracking, double step, TrackingResult* result = nullptr) {
   const Camera cam = testscene::SmallCamera();
   const testscene::Rendered model = testscene::Render(FloatingBox(0), cam, 2);
   auto frame = [&](int f) { return testscene::Render(FloatingBox(f * step), cam, 1).cloud; };
   const TrackingResult r = TrackSequence(frame, 0, kSlideFrames, model.cloud, NonRigidIcpOptions{}, tracking);
+  if (result) *result = r;
   std::vector<double> box, wall;
   const Eigen::Vector3f shift(static_cast<float>(kSlideFrames * step), 0, 0);
   for (size_t i = 0; i < model.cloud.size(); ++i) {
@@ -186,6 +188,30 @@ TEST(Tracker, RigidStartCatchesAComponentTheUpdatesLeaveBehind) {
   const SlideErrors held = TrackSlidingBox(near, kSlideStep);
   EXPECT_EQ(held.rigid_start_frames, 0);
   EXPECT_NEAR(held.box_mm, off.box_mm, 0.5);
+}
+
+TEST(Tracker, CoarseLevelFollowsABoxMovingPastTheGate) {
+  // 5 cm per frame: beyond the 3 cm gate of the paper's search, within the coarse level's 9 cm.
+  const double step = 0.05;
+  TrackerOptions coarse;
+  coarse.coarse_spacing = 0.03;
+  TrackingResult two_threads;
+  const SlideErrors on = TrackSlidingBox(coarse, step, &two_threads), off = TrackSlidingBox({}, step);
+  std::printf("box slid %.0f mm: median error %.2f mm coarse to fine, %.2f mm with the paper's search; wall max "
+              "%.2f / %.2f mm\n", 1e3 * kSlideFrames * step, on.box_mm, off.box_mm, on.wall_max_mm, off.wall_max_mm);
+  EXPECT_LT(on.box_mm, 2.0);
+  EXPECT_GT(off.box_mm, 10.0 * on.box_mm);
+  EXPECT_LT(on.wall_max_mm, 1.0);
+  const SlideErrors still = TrackSlidingBox(coarse, 0.0);
+  EXPECT_LT(still.box_mm, 0.5);
+  EXPECT_LT(still.wall_max_mm, 0.5);
+  // The same bits on one thread.
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  TrackingResult one_thread;
+  TrackSlidingBox(coarse, step, &one_thread);
+  omp_set_num_threads(saved);
+  EXPECT_TRUE(one_thread.trajectories.positions == two_threads.trajectories.positions);
 }
 
 TEST(Tracker, WarmStartSavesIterations) {

@@ -11,6 +11,7 @@
 #include "registration/image_flow.h"
 #include "core/point_kdtree.h"
 #include "registration/rigid_estimation.h"
+#include "registration/coarse_level.h"
 #include "registration/rigid_icp.h"
 
 namespace cmx {
@@ -25,6 +26,8 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.flow_min_motion", flow_min_motion, 0.0, 10.0);
   CheckRange("tracker.flow_scene_fraction", flow_scene_fraction, 0.0, 1.0);
   CheckRange("tracker.flow_min_texture", flow_min_texture, 0.0, 255.0);
+  if (coarse_spacing != 0) CheckRange("tracker.coarse_spacing", coarse_spacing, 0.005, 0.5);
+  CheckRange("tracker.coarse_max_distance", coarse_max_distance, 1e-3, 1.0);
 }
 
 namespace {
@@ -222,6 +225,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
   std::vector<char> edge_cut(icp.graph().edges(), 0);
   const std::vector<std::vector<int>> rigid_start_groups = RigidStartGroups(model, tracking);
   FlowPairing flow(tracking, options, camera, pixel_stride);
+  CoarseLevel coarse(model, options, tracking.coarse_spacing, tracking.coarse_max_distance, camera, pixel_stride);
   RgbdFrame earlier;  // the previous frame's images, for the flow
   if (flow.enabled()) earlier = next(first_frame).images;
   std::vector<int> flow_pairs;
@@ -261,6 +265,11 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     const bool from_flow = flow.Pair(state, earlier, tracked, f, &initial, &flow_pairs, &d);
     d.seconds_flow = flow_time.seconds();
     if (flow.enabled()) earlier = std::move(tracked.images);
+    if (coarse.enabled()) {
+      Stopwatch coarse_time;
+      d.coarse_correspondences = coarse.Start(state, frame, &initial);
+      d.seconds_coarse_level = coarse_time.seconds();
+    }
     NonRigidIcpResult r;
     try {
       r = from_flow ? icp.RegisterWithPairs(state, frame, flow_pairs, initial) : icp.Register(state, frame, initial);
@@ -287,6 +296,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
         if ((T_acc[a] * mid - T_acc[b] * mid).norm() > limit) edge_cut[e] = 1;
       }
       icp.TearEdges(edge_cut);
+      coarse.Tear(T_acc, limit);
     }
     d.correspondences = r.correspondences;
     d.icp_iterations = r.icp_iterations;

@@ -51,6 +51,11 @@ struct TrackerOptions {
   /// Texture (ImageFlow::Texture: the weaker direction of the grey gradients over 7x7) below
   /// which a pixel's flow is not trusted [grey levels per pixel].
   double flow_min_texture = 1.0;
+  /// Beyond the paper, coarse to fine (registration/coarse_level.h): each frame is first
+  /// registered on one model point per coarse_spacing voxel with pairs up to
+  /// coarse_max_distance apart; the full registration starts from that motion. 0 = off [m].
+  double coarse_spacing = 0;
+  double coarse_max_distance = 0.09;  ///< [m]
 
   template <class F>
   void ForEachField(F&& f) {
@@ -66,6 +71,8 @@ struct TrackerOptions {
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
     f("flow_scene_fraction", flow_scene_fraction, "flow pairs: a rigid motion that moves at least this fraction of the flow targets starts every point (camera motion; 0 = never)");
     f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
+    f("coarse_spacing", coarse_spacing, "coarse to fine: first register one model point per voxel of this edge with a wide gate, then all (0 = off; beyond the paper) [m]");
+    f("coarse_max_distance", coarse_max_distance, "coarse to fine: the coarse level's correspondence rejection distance [m]");
   }
   void Check() const;
 };
@@ -81,6 +88,7 @@ struct FrameDiagnostics {
   int rigid_starts = 0;             ///< components started from their rigid motion (TrackerOptions::rigid_start)
   int flow_pairs = 0;               ///< model points paired by optical flow (TrackerOptions::flow_pairs)
   bool scene_motion = false;        ///< every point started from the flow's dominant rigid motion
+  int coarse_correspondences = 0;   ///< pairs of the coarse level (TrackerOptions::coarse_spacing)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
@@ -90,6 +98,7 @@ struct FrameDiagnostics {
   bool converged = false;
   double seconds_frame = 0;  ///< reading + back-projection of the frame
   double seconds_flow = 0;   ///< optical flow and its pairs
+  double seconds_coarse_level = 0;  ///< the coarse level's registration
   double seconds_index = 0, seconds_correspondences = 0, seconds_assembly = 0, seconds_coarse = 0, seconds_cg = 0;
   double seconds_total = 0;  ///< registration
 };
