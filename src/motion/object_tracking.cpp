@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "core/log.h"
-#include "motion/object_motion.h"
 #include "core/point_kdtree.h"
+#include "motion/object_motion.h"
 #include "registration/correspondence.h"
 #include "registration/rigid_icp.h"
 

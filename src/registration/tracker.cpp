@@ -6,12 +6,12 @@
 
 #include "core/check.h"
 #include "core/log.h"
+#include "core/point_kdtree.h"
 #include "core/proximity.h"
+#include "registration/coarse_level.h"
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
-#include "core/point_kdtree.h"
 #include "registration/rigid_estimation.h"
-#include "registration/coarse_level.h"
 #include "registration/rigid_icp.h"
 
 namespace cmx {
