@@ -20,6 +20,7 @@ namespace cmx {
 void RunOptions::Check() const {
   CheckThreadCount("threads", threads, 0);
   CheckNonNegative("first_frame", first_frame);
+  CheckRange("frame_memory_mb", frame_memory_mb, 0, 1 << 20);
   if (end_frame != -1 && end_frame <= first_frame)
     throw std::invalid_argument("end_frame must be -1 or > first_frame (" + std::to_string(first_frame) + ", got " +
                                 std::to_string(end_frame) + ")");
@@ -77,7 +78,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
             "cylinder_normal_weight", "cylinder_iterations", "cylinder_min_inlier_fraction", "refine_cylinder",
             "length_percentile", "dense_radius", "min_frames", "trim_frames", "outlier_sigma", "position_tolerance",
             "rotation_tolerance_deg", "prismatic_max_rotation_deg", "min_motion", "range_smoothing"}});
-  set.Add("run", &o.run, "seed, threads, frame range");
+  set.Add("run", &o.run, "seed, threads, frame range", {{}, {"frame_memory_mb"}});
 }
 
 InteractionOptions InteractionOptionsOf(const PipelineOptions& o) {
@@ -295,7 +296,7 @@ void RunAnalysis(const FrameStore& frames, const PipelineOptions& options, Pipel
 }
 
 PipelineResult RunPipeline(const RgbdSequenceReader& sequence, const PipelineOptions& options, const PipelineHooks& hooks) {
-  const FrameStore frames(sequence, options.frames);
+  const FrameStore frames(sequence, options.frames, static_cast<size_t>(options.run.frame_memory_mb) << 20);
   PipelineResult res = RunTracking(frames, options, hooks);
   RunAnalysis(frames, options, &res);
   return res;

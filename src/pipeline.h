@@ -30,6 +30,9 @@ struct RunOptions {
   int first_frame = 0;       ///< first sequence frame processed (its cloud is the model)
   int end_frame = -1;        ///< one past the last frame processed (-1 = the sequence's end)
   bool keep_static_contacts = false;  ///< report contacts that move nothing as interactions too
+  /// Memory for the frames the tracking read and the analysis reads again (FrameStore); beyond
+  /// it, frames are read again from disk [MiB].
+  int frame_memory_mb = 1024;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -38,6 +41,7 @@ struct RunOptions {
     f("first_frame", first_frame, "first frame processed (the model's frame)");
     f("end_frame", end_frame, "one past the last frame processed (-1 = end)");
     f("keep_static_contacts", keep_static_contacts, "keep contacts whose object does not move");
+    f("frame_memory_mb", frame_memory_mb, "memory for tracked frames kept for the analysis; beyond it they are read again (0 = none) [MiB]");
   }
   void Check() const;
 };

@@ -30,7 +30,8 @@ void AddRunCommand(CLI::App& app) {
     // The output is checked (and locked) before the work, not after it.
     StagedOutputDir out(a.out, RunOutputSpec(a.folder, a.force));
     LogInfo("run: " + seq.folder() + " (" + std::to_string(seq.size()) + " frames) -> " + a.out);
-    const FrameStore frames(seq, args->options.frames);  // read once, for tracking and analysis
+    // Read once, for tracking and analysis.
+    const FrameStore frames(seq, args->options.frames, static_cast<size_t>(args->options.run.frame_memory_mb) << 20);
     PipelineResult result = RunTracking(frames, args->options);
     try {
       RunAnalysis(frames, args->options, &result);
