@@ -53,7 +53,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
           {{},
            {"rigid_start_proximity", "rigid_start_min_points", "rigid_start_iterations", "rigid_start_gain",
             "rigid_start_clearance", "flow_min_motion", "flow_scene_fraction", "flow_min_texture",
-            "coarse_max_distance"}});
+            "coarse_max_distance", "coarse_min_motion"}});
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)",
           {{"proximity_threshold", "seed_pixel"},
            {"seed_max_pixel_distance", "motion_threshold", "motion_window_frames", "min_skin_fraction", "merge_frames",

@@ -202,9 +202,12 @@ TEST(Tracker, CoarseLevelFollowsABoxMovingPastTheGate) {
   EXPECT_LT(on.box_mm, 2.0);
   EXPECT_GT(off.box_mm, 10.0 * on.box_mm);
   EXPECT_LT(on.wall_max_mm, 1.0);
-  const SlideErrors still = TrackSlidingBox(coarse, 0.0);
+  // At rest the level moves no point by coarse_min_motion: the paper's search, bit for bit.
+  TrackingResult still_coarse, still_paper;
+  const SlideErrors still = TrackSlidingBox(coarse, 0.0, &still_coarse);
+  TrackSlidingBox({}, 0.0, &still_paper);
   EXPECT_LT(still.box_mm, 0.5);
-  EXPECT_LT(still.wall_max_mm, 0.5);
+  EXPECT_TRUE(still_coarse.trajectories.positions == still_paper.trajectories.positions);
   // The same bits on one thread.
   const int saved = omp_get_max_threads();
   omp_set_num_threads(1);

@@ -45,7 +45,8 @@ std::vector<int> VoxelSubset(const std::vector<Eigen::Vector3f>& points, double 
 }  // namespace
 
 CoarseLevel::CoarseLevel(const PointCloud& model, const NonRigidIcpOptions& fine, double spacing, double max_distance,
-                         const Camera* camera, int pixel_stride) {
+                         double min_motion, const Camera* camera, int pixel_stride)
+    : min_motion_(min_motion) {
   if (!(spacing > 0)) return;
   subset_ = VoxelSubset(model.points, spacing);
   if (subset_.size() < 10) {  // too small to register: no level
@@ -106,9 +107,11 @@ int CoarseLevel::Start(const PointCloud& state, const PointCloud& frame, std::ve
   std::vector<Eigen::Matrix3d> R(m);
   for (int k = 0; k < m; ++k) R[k] = EulerToRotation(r.parameters[k][0], r.parameters[k][1], r.parameters[k][2]);
   const int n = static_cast<int>(state.size());
-  initial->resize(n);
+  if (initial->empty()) initial->assign(n, Vector6d::Zero());
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
+    // A level point's own displacement is its translation (its rotation is about itself).
+    if (r.parameters[anchor_[i][0]].tail<3>().norm() < min_motion_) continue;
     const Eigen::Vector3d y = state.points[i].cast<double>();
     Eigen::Vector3d target = Eigen::Vector3d::Zero();
     for (int k = 0; k < kAnchors; ++k) {

@@ -18,7 +18,7 @@ class CoarseLevel {
   /// The level of `model` (the frame-0 model): one point per `spacing` voxel, registered with
   /// `fine`'s energy but pairs up to `max_distance` apart. spacing 0 = no level (enabled() false).
   CoarseLevel(const PointCloud& model, const NonRigidIcpOptions& fine, double spacing, double max_distance,
-              const Camera* camera, int pixel_stride);
+              double min_motion, const Camera* camera, int pixel_stride);
   ~CoarseLevel();
   bool enabled() const { return icp_ != nullptr; }
   int size() const { return static_cast<int>(subset_.size()); }
@@ -26,9 +26,10 @@ class CoarseLevel {
   const std::vector<int>& subset() const { return subset_; }
 
   /// Registers the level's points of `state` (the model's previous state) to `frame`, starting
-  /// from *initial (per model point about its state point; empty = identity), and replaces
-  /// *initial with every model point's start from the level's motion. Returns the level's pairs
-  /// (0 when it could not register: *initial is then unchanged).
+  /// from *initial (per model point about its state point; empty = identity), and replaces the
+  /// start of every model point whose nearest level point moved at least `min_motion` with the
+  /// level's motion there (slower points are inside the paper's basin and keep their start).
+  /// Returns the level's pairs (0 when it could not register: *initial is then unchanged).
   int Start(const PointCloud& state, const PointCloud& frame, std::vector<Vector6d>* initial);
   /// Removes the level's graph edges whose ends' motions so far (T_acc, per model point) move
   /// the edge's midpoint apart by more than `limit` (the tracker's tearing, on this level).
@@ -36,6 +37,7 @@ class CoarseLevel {
 
  private:
   static constexpr int kAnchors = 4;
+  double min_motion_ = 0;
   std::vector<int> subset_;
   std::vector<Eigen::Vector3f> model_points_;              // the level's frame-0 positions
   std::vector<std::array<int, kAnchors>> anchor_;          // per model point: level points, nearest first

@@ -28,6 +28,7 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.flow_min_texture", flow_min_texture, 0.0, 255.0);
   if (coarse_spacing != 0) CheckRange("tracker.coarse_spacing", coarse_spacing, 0.005, 0.5);
   CheckRange("tracker.coarse_max_distance", coarse_max_distance, 1e-3, 1.0);
+  CheckRange("tracker.coarse_min_motion", coarse_min_motion, 0.0, 1.0);
 }
 
 namespace {
@@ -225,7 +226,8 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
   std::vector<char> edge_cut(icp.graph().edges(), 0);
   const std::vector<std::vector<int>> rigid_start_groups = RigidStartGroups(model, tracking);
   FlowPairing flow(tracking, options, camera, pixel_stride);
-  CoarseLevel coarse(model, options, tracking.coarse_spacing, tracking.coarse_max_distance, camera, pixel_stride);
+  CoarseLevel coarse(model, options, tracking.coarse_spacing, tracking.coarse_max_distance, tracking.coarse_min_motion,
+                     camera, pixel_stride);
   RgbdFrame earlier;  // the previous frame's images, for the flow
   if (flow.enabled()) earlier = next(first_frame).images;
   std::vector<int> flow_pairs;

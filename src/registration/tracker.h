@@ -56,6 +56,9 @@ struct TrackerOptions {
   /// coarse_max_distance apart; the full registration starts from that motion. 0 = off [m].
   double coarse_spacing = 0;
   double coarse_max_distance = 0.09;  ///< [m]
+  /// Only points whose nearest coarse point moved at least this start from the level's motion;
+  /// slower ones are inside the paper's basin and keep their start [m].
+  double coarse_min_motion = 0.01;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -73,6 +76,7 @@ struct TrackerOptions {
     f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
     f("coarse_spacing", coarse_spacing, "coarse to fine: first register one model point per voxel of this edge with a wide gate, then all (0 = off; beyond the paper) [m]");
     f("coarse_max_distance", coarse_max_distance, "coarse to fine: the coarse level's correspondence rejection distance [m]");
+    f("coarse_min_motion", coarse_min_motion, "coarse to fine: only points the level moved at least this start from its motion [m]");
   }
   void Check() const;
 };
