@@ -31,8 +31,9 @@ struct RunOptions {
   int end_frame = -1;        ///< one past the last frame processed (-1 = the sequence's end)
   bool keep_static_contacts = false;  ///< report contacts that move nothing as interactions too
   /// Memory for the frames the tracking read and the analysis reads again (FrameStore); beyond
-  /// it, frames are read again from disk [MiB].
-  int frame_memory_mb = 1024;
+  /// it, frames are read again from disk. 0: the page faults of keeping them cost more than the
+  /// reading they save on the standard scenes [MiB].
+  int frame_memory_mb = 0;
 
   template <class F>
   void ForEachField(F&& f) {

@@ -14,6 +14,7 @@ namespace cmx {
 namespace {
 
 constexpr int kFrames = 4;
+constexpr size_t kAll = size_t{1} << 30;  // a budget every test sequence fits
 
 // A slanted, textured plane that moves 1 cm per frame, with a hole of missing depth.
 std::string WritePlaneSequence(const testing::TempDir& dir) {
@@ -53,7 +54,7 @@ TEST(FrameStore, KeepsEachFrameItReadForTheLaterStages) {
   const RgbdSequenceReader seq(WritePlaneSequence(dir));
   BackProjectOptions bp;
   bp.pixel_stride = 1;
-  const FrameStore store(seq, bp);
+  const FrameStore store(seq, bp, kAll);
   for (int i = 0; i < kFrames; ++i) store.Read(i);
   EXPECT_EQ(store.images_read(), 2 * kFrames);  // a depth and a colour image per frame
   for (int i = 0; i < kFrames; ++i) {
@@ -69,7 +70,7 @@ TEST(FrameStore, FramesBeyondTheBudgetAreReadAgainWithTheSameBytes) {
   const testing::TempDir dir;
   const RgbdSequenceReader seq(WritePlaneSequence(dir));
   const BackProjectOptions bp;
-  const FrameStore all(seq, bp);
+  const FrameStore all(seq, bp, kAll);
   const PointCloud first = *all.Cloud(1);
   const size_t one_frame = all.bytes_kept();
   ASSERT_GT(one_frame, 0u);
@@ -96,7 +97,7 @@ TEST(FrameStore, ParallelCallersGetTheSameClouds) {
   const testing::TempDir dir;
   const RgbdSequenceReader seq(WritePlaneSequence(dir));
   const BackProjectOptions bp;
-  const FrameStore store(seq, bp);
+  const FrameStore store(seq, bp, kAll);
   std::vector<PointCloud> got(4 * kFrames);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(4)
   for (int k = 0; k < 4 * kFrames; ++k) got[k] = *store.Cloud(k % kFrames);
@@ -108,12 +109,12 @@ TEST(FrameStore, ParallelCallersGetTheSameClouds) {
 TEST(FrameStore, AFrameOutsideTheSequenceIsRefused) {
   const testing::TempDir dir;
   const RgbdSequenceReader seq(WritePlaneSequence(dir));
-  const FrameStore store(seq, BackProjectOptions{});
+  const FrameStore store(seq, BackProjectOptions{}, kAll);
   EXPECT_THROW(store.Cloud(kFrames), std::out_of_range);
   EXPECT_THROW(store.Depth(-1), std::out_of_range);
   BackProjectOptions bad;
   bad.pixel_stride = 0;
-  EXPECT_THROW(FrameStore(seq, bad), std::invalid_argument);
+  EXPECT_THROW(FrameStore(seq, bad, kAll), std::invalid_argument);
 }
 
 }  // namespace

@@ -125,7 +125,7 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
 TEST_F(PipelineRun, TheAnalysisReadsNoFrameTheTrackingRead) {
   const RgbdSequenceReader reader(*seq_);
   const PipelineOptions opt = TestOptions();
-  const FrameStore frames(reader, opt.frames);
+  const FrameStore frames(reader, opt.frames, size_t{1} << 30);
   PipelineResult r = RunTracking(frames, opt, ExactTracking(*scene_));
   for (int f = 0; f < reader.size(); ++f) frames.Read(f);  // what the non-rigid tracker reads
   const long after_tracking = frames.images_read();

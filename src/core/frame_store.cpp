@@ -21,12 +21,12 @@ const FrameStore::Kept* FrameStore::Find(int i) const {
   return it == kept_.end() ? nullptr : &it->second;
 }
 
-void FrameStore::Keep(int i, const Kept& k) const {
+void FrameStore::Keep(int i, const DepthImage& depth, const std::shared_ptr<const PointCloud>& cloud) const {
   const std::lock_guard<std::mutex> lock(mutex_);
   if (Find(i)) return;
-  const size_t bytes = BytesOf(*k.depth) + BytesOf(*k.cloud);
-  if (bytes_kept_ + bytes > budget_bytes_) return;
-  kept_.emplace(i, k);
+  const size_t bytes = BytesOf(depth) + BytesOf(*cloud);
+  if (bytes_kept_ + bytes > budget_bytes_) return;  // checked before the depth is copied
+  kept_.emplace(i, Kept{std::make_shared<const DepthImage>(depth), cloud});
   bytes_kept_ += bytes;
 }
 
@@ -42,7 +42,7 @@ FrameStore::Frame FrameStore::Read(int i) const {
     }
   }
   f.cloud = std::make_shared<const PointCloud>(BackProjectFrame(f.images, camera(), cloud_options_));
-  Keep(i, {std::make_shared<const DepthImage>(f.images.depth), f.cloud});
+  Keep(i, f.images.depth, f.cloud);
   return f;
 }
 

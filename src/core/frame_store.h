@@ -1,8 +1,8 @@
 #pragma once
-// The frames of one run, read once: the first stage to ask for a frame reads and back-projects
-// it, and its depth and cloud are kept (within a memory budget) for every later stage, so the
-// tracker, the object stage and the frame evidence share one read per frame. Frames beyond the
-// budget are read again on demand; the results are the same bytes either way.
+// The frames of one run, one source for every stage: the first stage to ask for a frame reads
+// and back-projects it, and its depth and cloud are kept (within a memory budget) for every later
+// stage, so the tracker, the object stage and the frame evidence can share one read per frame.
+// Frames beyond the budget are read again on demand; the results are the same bytes either way.
 #include <cstddef>
 #include <map>
 #include <memory>
@@ -18,8 +18,7 @@ class FrameStore {
  public:
   /// Frames of `sequence` (which must outlive the store), back-projected with `cloud_options`;
   /// at most `budget_bytes` of depth images and clouds are kept.
-  FrameStore(const RgbdSequenceReader& sequence, const BackProjectOptions& cloud_options,
-             size_t budget_bytes = size_t{1} << 30);
+  FrameStore(const RgbdSequenceReader& sequence, const BackProjectOptions& cloud_options, size_t budget_bytes);
 
   const RgbdSequenceReader& sequence() const { return sequence_; }
   const Camera& camera() const { return sequence_.camera(); }
@@ -45,7 +44,7 @@ class FrameStore {
     std::shared_ptr<const DepthImage> depth;
     std::shared_ptr<const PointCloud> cloud;
   };
-  void Keep(int i, const Kept& k) const;
+  void Keep(int i, const DepthImage& depth, const std::shared_ptr<const PointCloud>& cloud) const;
   const Kept* Find(int i) const;  // with mutex_ held
 
   const RgbdSequenceReader& sequence_;
