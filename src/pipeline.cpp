@@ -240,8 +240,8 @@ void RunAnalysis(const FrameStore& frames, const PipelineOptions& options, Pipel
   const int first = res.first_frame;
   std::string stage = "actor";
   try {
-    const FrameDepthSource depth = [&](int f) { return *frames.Depth(first + f); };
-    const FrameCloudSource frame_cloud = [&](int f) { return *frames.Cloud(first + f); };
+    const FrameDepthSource depth = [&](int f) { return frames.Depth(first + f); };
+    const FrameCloudSource frame_cloud = [&](int f) { return frames.Cloud(first + f); };
     res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, InteractionOptionsOf(options),
                                        &res.camera, depth, frame_cloud, &stage);
     for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);

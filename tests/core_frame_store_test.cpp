@@ -59,8 +59,8 @@ TEST(FrameStore, KeepsEachFrameItReadForTheLaterStages) {
   EXPECT_EQ(store.images_read(), 2 * kFrames);  // a depth and a colour image per frame
   for (int i = 0; i < kFrames; ++i) {
     const RgbdFrame direct = seq.ReadFrame(i);
-    ExpectSameCloud(*store.Cloud(i), BackProjectFrame(direct, seq.camera(), bp));
-    EXPECT_EQ(store.Depth(i)->data, direct.depth.data);
+    ExpectSameCloud(store.Cloud(i), BackProjectFrame(direct, seq.camera(), bp));
+    EXPECT_EQ(store.Depth(i).data, direct.depth.data);
   }
   EXPECT_EQ(store.images_read(), 2 * kFrames) << "a kept frame was read again";
   EXPECT_GT(store.bytes_kept(), 0u);
@@ -71,13 +71,13 @@ TEST(FrameStore, FramesBeyondTheBudgetAreReadAgainWithTheSameBytes) {
   const RgbdSequenceReader seq(WritePlaneSequence(dir));
   const BackProjectOptions bp;
   const FrameStore all(seq, bp, kAll);
-  const PointCloud first = *all.Cloud(1);
+  const PointCloud first = all.Cloud(1);
   const size_t one_frame = all.bytes_kept();
   ASSERT_GT(one_frame, 0u);
 
   const FrameStore none(seq, bp, 0);
-  ExpectSameCloud(*none.Cloud(1), first);
-  ExpectSameCloud(*none.Cloud(1), first);
+  ExpectSameCloud(none.Cloud(1), first);
+  ExpectSameCloud(none.Cloud(1), first);
   EXPECT_EQ(none.images_read(), 4);
   EXPECT_EQ(none.bytes_kept(), 0u);
 
@@ -100,7 +100,7 @@ TEST(FrameStore, ParallelCallersGetTheSameClouds) {
   const FrameStore store(seq, bp, kAll);
   std::vector<PointCloud> got(4 * kFrames);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(4)
-  for (int k = 0; k < 4 * kFrames; ++k) got[k] = *store.Cloud(k % kFrames);
+  for (int k = 0; k < 4 * kFrames; ++k) got[k] = store.Cloud(k % kFrames);
   for (int k = 0; k < 4 * kFrames; ++k)
     ExpectSameCloud(got[k], BackProjectFrame(seq.ReadFrame(k % kFrames), seq.camera(), bp));
   EXPECT_LE(store.images_read(), 2 * 4 * kFrames);

@@ -21,12 +21,12 @@ const FrameStore::Kept* FrameStore::Find(int i) const {
   return it == kept_.end() ? nullptr : &it->second;
 }
 
-void FrameStore::Keep(int i, const DepthImage& depth, const std::shared_ptr<const PointCloud>& cloud) const {
+void FrameStore::Keep(int i, const DepthImage& depth, const PointCloud& cloud) const {
   const std::lock_guard<std::mutex> lock(mutex_);
   if (Find(i)) return;
-  const size_t bytes = BytesOf(depth) + BytesOf(*cloud);
-  if (bytes_kept_ + bytes > budget_bytes_) return;  // checked before the depth is copied
-  kept_.emplace(i, Kept{std::make_shared<const DepthImage>(depth), cloud});
+  const size_t bytes = BytesOf(depth) + BytesOf(cloud);
+  if (bytes_kept_ + bytes > budget_bytes_) return;  // checked before anything is copied
+  kept_.emplace(i, Kept{depth, cloud});
   bytes_kept_ += bytes;
 }
 
@@ -41,26 +41,26 @@ FrameStore::Frame FrameStore::Read(int i) const {
       return f;
     }
   }
-  f.cloud = std::make_shared<const PointCloud>(BackProjectFrame(f.images, camera(), cloud_options_));
+  f.cloud = BackProjectFrame(f.images, camera(), cloud_options_);
   Keep(i, f.images.depth, f.cloud);
   return f;
 }
 
-std::shared_ptr<const PointCloud> FrameStore::Cloud(int i) const {
+PointCloud FrameStore::Cloud(int i) const {
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     if (const Kept* k = Find(i)) return k->cloud;
   }
-  return Read(i).cloud;
+  return std::move(Read(i).cloud);
 }
 
-std::shared_ptr<const DepthImage> FrameStore::Depth(int i) const {
+DepthImage FrameStore::Depth(int i) const {
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     if (const Kept* k = Find(i)) return k->depth;
     ++images_read_;
   }
-  return std::make_shared<const DepthImage>(sequence_.ReadDepth(i));
+  return sequence_.ReadDepth(i);
 }
 
 long FrameStore::images_read() const {

@@ -5,7 +5,6 @@
 // Frames beyond the budget are read again on demand; the results are the same bytes either way.
 #include <cstddef>
 #include <map>
-#include <memory>
 #include <mutex>
 
 #include "core/backproject.h"
@@ -25,15 +24,16 @@ class FrameStore {
   const BackProjectOptions& cloud_options() const { return cloud_options_; }
 
   struct Frame {
-    RgbdFrame images;                         ///< depth and colour
-    std::shared_ptr<const PointCloud> cloud;  ///< back-projected with cloud_options()
+    RgbdFrame images;  ///< depth and colour
+    PointCloud cloud;  ///< back-projected with cloud_options()
   };
-  /// Frame i's images (always read from disk: the colour is not kept) and its cloud (kept).
+  /// Frame i's images (always read from disk: the colour is not kept) and its cloud (a copy of
+  /// the kept one, or back-projected and kept when it fits).
   Frame Read(int i) const;
-  /// Frame i's cloud: kept, or read and back-projected.
-  std::shared_ptr<const PointCloud> Cloud(int i) const;
-  /// Frame i's depth [m]: kept, or read.
-  std::shared_ptr<const DepthImage> Depth(int i) const;
+  /// Frame i's cloud: a copy of the kept one, or read and back-projected.
+  PointCloud Cloud(int i) const;
+  /// Frame i's depth [m]: a copy of the kept one, or read.
+  DepthImage Depth(int i) const;
 
   /// Image files decoded so far (a depth image or a colour image counts one each).
   long images_read() const;
@@ -41,10 +41,10 @@ class FrameStore {
 
  private:
   struct Kept {
-    std::shared_ptr<const DepthImage> depth;
-    std::shared_ptr<const PointCloud> cloud;
+    DepthImage depth;
+    PointCloud cloud;
   };
-  void Keep(int i, const DepthImage& depth, const std::shared_ptr<const PointCloud>& cloud) const;
+  void Keep(int i, const DepthImage& depth, const PointCloud& cloud) const;
   const Kept* Find(int i) const;  // with mutex_ held
 
   const RgbdSequenceReader& sequence_;

@@ -349,7 +349,7 @@ TrackingResult TrackSequence(const FrameStore& frames, int first_frame, int last
     TrackedFrame out;
     FrameStore::Frame read = frames.Read(f);
     out.images = std::move(read.images);
-    out.cloud = *read.cloud;  // a copy: the flow appends its targets to it
+    out.cloud = std::move(read.cloud);  // the flow appends its targets to it
     out.seconds = sw.seconds();
     return out;
   };
