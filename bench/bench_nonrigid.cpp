@@ -8,7 +8,8 @@
 // search when `radius` > 0, else the kd-tree). `icp` and `cg`: the solver's budget per frame
 // (max_icp_iterations, max_cg_iterations; defaults 5 and 10), for the speed-accuracy trade-off;
 // `catch_up`: nonrigid.catch_up_icp_iterations (default 0), more updates past the cap while
-// points still move.
+// points still move; `node_mm`: nonrigid.node_spacing in mm (0: one transform per point, the
+// paper; else the deformation graph).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -35,9 +36,9 @@ struct Setup {
 
 // frame_stride: every pixel (307k points) or every 2nd, as `cmx run` back-projects its frames
 // (frames.pixel_stride = 2, 77k points).
-Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int catch_up) {
-  static std::map<std::tuple<int, int, int, int, int, int>, std::unique_ptr<Setup>> cache;
-  auto& s = cache[{stride, frame_stride, radius, icp, cg, catch_up}];
+Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int catch_up, int node_mm) {
+  static std::map<std::tuple<int, int, int, int, int, int, int>, std::unique_ptr<Setup>> cache;
+  auto& s = cache[{stride, frame_stride, radius, icp, cg, catch_up, node_mm}];
   if (s) return *s;
   s = std::make_unique<Setup>();
   const Camera cam;  // 640x480, fx 525
@@ -49,6 +50,7 @@ Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int c
   options.max_icp_iterations = icp;
   options.max_cg_iterations = cg;
   options.catch_up_icp_iterations = catch_up;
+  options.node_spacing = 1e-3 * node_mm;
   s->icp = std::make_unique<NonRigidIcp>(s->model.cloud, options);
   s->icp->SetCamera(cam, frame_stride);
   const NonRigidIcpResult r1 = s->icp->Register(s->model.cloud, frame1);
@@ -68,7 +70,7 @@ void BM_NonRigidFrame(benchmark::State& state) {
   omp_set_num_threads(static_cast<int>(state.range(1)));
   Setup& s = GetSetup(stride, static_cast<int>(state.range(2)), static_cast<int>(state.range(3)),
                       static_cast<int>(state.range(4)), static_cast<int>(state.range(5)),
-                      static_cast<int>(state.range(7)));
+                      static_cast<int>(state.range(7)), static_cast<int>(state.range(8)));
   NonRigidIcpResult r;
   std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
   for (auto _ : state) {
@@ -88,6 +90,7 @@ void BM_NonRigidFrame(benchmark::State& state) {
     if (s.model.ids[i] == testscene::kWall) wall.push_back(1e3 * (r.warped_points[i].cast<double>() - p).norm());
   }
   state.counters["points"] = static_cast<double>(s.model.cloud.size());
+  state.counters["graph_vertices"] = static_cast<double>(s.icp->graph().points);
   state.counters["frame_points"] = static_cast<double>(s.frame2.size());
   state.counters["door_epe_median_mm"] = testscene::Median(door);
   state.counters["wall_drift_max_mm"] = testscene::Percentile(wall, 1.0);
@@ -102,45 +105,57 @@ void BM_NonRigidFrame(benchmark::State& state) {
   state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
 }
 BENCHMARK(BM_NonRigidFrame)
-    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg", "warm", "catch_up"})
-    ->Args({8, 1, 1, 0, 5, 10, 1, 0})
-    ->Args({8, 2, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 1, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 2, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 1, 2, 0, 5, 10, 1, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 1, 0})
-    ->Args({2, 1, 1, 0, 5, 10, 1, 0})
-    ->Args({2, 2, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 1, 1, 3, 5, 10, 1, 0})
-    ->Args({4, 2, 1, 3, 5, 10, 1, 0})
-    ->Args({4, 1, 2, 3, 5, 10, 1, 0})
-    ->Args({4, 2, 2, 3, 5, 10, 1, 0})
+    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg", "warm", "catch_up", "node_mm"})
+    ->Args({8, 1, 1, 0, 5, 10, 1, 0, 0})
+    ->Args({8, 2, 1, 0, 5, 10, 1, 0, 0})
+    ->Args({4, 1, 1, 0, 5, 10, 1, 0, 0})
+    ->Args({4, 2, 1, 0, 5, 10, 1, 0, 0})
+    ->Args({4, 1, 2, 0, 5, 10, 1, 0, 0})
+    ->Args({4, 2, 2, 0, 5, 10, 1, 0, 0})
+    ->Args({2, 1, 1, 0, 5, 10, 1, 0, 0})
+    ->Args({2, 2, 1, 0, 5, 10, 1, 0, 0})
+    ->Args({4, 1, 1, 3, 5, 10, 1, 0, 0})
+    ->Args({4, 2, 1, 3, 5, 10, 1, 0, 0})
+    ->Args({4, 1, 2, 3, 5, 10, 1, 0, 0})
+    ->Args({4, 2, 2, 3, 5, 10, 1, 0, 0})
     // As `cmx run` tracks: no warm start.
-    ->Args({4, 1, 1, 0, 5, 10, 0, 0})
-    ->Args({4, 2, 1, 0, 5, 10, 0, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0})
-    ->Args({4, 2, 1, 3, 5, 10, 0, 0})
+    ->Args({4, 1, 1, 0, 5, 10, 0, 0, 0})
+    ->Args({4, 2, 1, 0, 5, 10, 0, 0, 0})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 0})
+    ->Args({4, 2, 1, 3, 5, 10, 0, 0, 0})
     // The budget: fewer correspondence updates and CG iterations (20k points, 2 threads).
-    ->Args({4, 2, 1, 0, 3, 10, 1, 0})
-    ->Args({4, 2, 1, 3, 3, 10, 1, 0})
-    ->Args({4, 2, 1, 0, 2, 10, 1, 0})
-    ->Args({4, 2, 1, 3, 2, 10, 1, 0})
-    ->Args({4, 2, 1, 0, 5, 5, 1, 0})
-    ->Args({4, 2, 1, 3, 5, 5, 1, 0})
-    ->Args({4, 2, 1, 0, 3, 5, 1, 0})
-    ->Args({4, 2, 1, 3, 3, 5, 1, 0})
-    ->Args({4, 2, 1, 0, 2, 5, 1, 0})
-    ->Args({4, 2, 1, 3, 2, 5, 1, 0})
+    ->Args({4, 2, 1, 0, 3, 10, 1, 0, 0})
+    ->Args({4, 2, 1, 3, 3, 10, 1, 0, 0})
+    ->Args({4, 2, 1, 0, 2, 10, 1, 0, 0})
+    ->Args({4, 2, 1, 3, 2, 10, 1, 0, 0})
+    ->Args({4, 2, 1, 0, 5, 5, 1, 0, 0})
+    ->Args({4, 2, 1, 3, 5, 5, 1, 0, 0})
+    ->Args({4, 2, 1, 0, 3, 5, 1, 0, 0})
+    ->Args({4, 2, 1, 3, 3, 5, 1, 0, 0})
+    ->Args({4, 2, 1, 0, 2, 5, 1, 0, 0})
+    ->Args({4, 2, 1, 3, 2, 5, 1, 0, 0})
     // A low cap with catch-up updates behind it (up to 5 in all).
-    ->Args({4, 2, 1, 0, 2, 10, 1, 3})
-    ->Args({4, 2, 1, 3, 2, 10, 1, 3})
-    ->Args({4, 2, 1, 3, 2, 10, 0, 3})
-    ->Args({4, 2, 1, 3, 3, 10, 1, 2})
-    ->Args({4, 2, 1, 3, 3, 10, 0, 2})
-    ->Args({4, 2, 1, 3, 2, 6, 1, 3})
-    ->Args({4, 2, 1, 3, 2, 7, 1, 3})
-    ->Args({4, 2, 1, 3, 2, 8, 1, 3})
-    ->Args({4, 2, 1, 3, 2, 9, 1, 3})
+    ->Args({4, 2, 1, 0, 2, 10, 1, 3, 0})
+    ->Args({4, 2, 1, 3, 2, 10, 1, 3, 0})
+    ->Args({4, 2, 1, 3, 2, 10, 0, 3, 0})
+    ->Args({4, 2, 1, 3, 3, 10, 1, 2, 0})
+    ->Args({4, 2, 1, 3, 3, 10, 0, 2, 0})
+    ->Args({4, 2, 1, 3, 2, 6, 1, 3, 0})
+    ->Args({4, 2, 1, 3, 2, 7, 1, 3, 0})
+    ->Args({4, 2, 1, 3, 2, 8, 1, 3, 0})
+    ->Args({4, 2, 1, 3, 2, 9, 1, 3, 0})
+    // As `cmx run` tracks (frames every 2nd pixel, no warm start), dense and graph mode.
+    ->Args({4, 1, 2, 0, 5, 10, 0, 0, 0})
+    ->Args({4, 1, 2, 0, 5, 10, 0, 0, 30})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 30})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 20})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 50})
+    ->Args({4, 2, 2, 0, 3, 10, 0, 0, 30})
+    ->Args({4, 2, 2, 0, 3, 10, 0, 0, 50})
+    ->Args({4, 2, 2, 0, 3, 20, 0, 0, 50})
+    ->Args({8, 2, 2, 0, 5, 10, 0, 0, 30})
+    ->Args({2, 2, 2, 0, 5, 10, 0, 0, 30})
+    ->Args({1, 2, 2, 0, 5, 10, 0, 0, 30})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -31,6 +31,10 @@ set(CMX_REGISTRATION_SOURCES
   registration/nonrigid_icp.cpp
   registration/rigid_icp.cpp
   registration/image_flow.cpp
+  registration/voxel_subset.cpp
+  registration/graph_blend.cpp
+  registration/graph_preconditioner.cpp
+  registration/deformation_graph.cpp
   registration/coarse_level.cpp
   registration/tracker.cpp
 )

@@ -48,7 +48,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
             "max_normal_angle_deg", "max_color_difference", "max_icp_iterations", "gauss_newton_iterations"},
            {"neighbour_radius", "color_space", "correspondence_candidates", "occlusion_margin", "cg_tolerance",
             "convergence_threshold", "convergence_energy_ratio", "max_step_rotation_deg", "catch_up_step",
-            "catch_up_fraction", "damping", "lm_lambda", "coarse_cluster_size"}});
+            "catch_up_fraction", "damping", "lm_lambda", "coarse_cluster_size", "node_cg_iterations"}});
   set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing",
           {{},
            {"rigid_start_proximity", "rigid_start_min_points", "rigid_start_iterations", "rigid_start_gain",

@@ -9,6 +9,7 @@
 #include "core/log.h"
 #include "registration/cloud_check.h"
 #include "registration/correspondence.h"
+#include "registration/deformation_graph.h"
 #include "registration/normal_equations.h"
 #include "registration/parallel_chunks.h"
 #include "registration/pcg.h"
@@ -334,17 +335,30 @@ struct NonRigidIcp::Impl {
   }
 };
 
-NonRigidIcp::NonRigidIcp(const PointCloud& model, const NonRigidIcpOptions& options)
-    : impl_(std::make_unique<Impl>(model, options)) {}
+NonRigidIcp::NonRigidIcp(const PointCloud& model, const NonRigidIcpOptions& options) {
+  if (options.node_spacing > 0) {
+    graph_ = std::make_unique<DeformationGraphIcp>(model, options);
+    graph_points_ = graph_->nodes();
+  } else {
+    impl_ = std::make_unique<Impl>(model, options);
+    graph_points_.resize(impl_->n);
+    for (int i = 0; i < impl_->n; ++i) graph_points_[i] = i;
+  }
+}
 NonRigidIcp::~NonRigidIcp() = default;
 
-const NonRigidIcpOptions& NonRigidIcp::options() const { return impl_->opt; }
+const NonRigidIcpOptions& NonRigidIcp::options() const { return graph_ ? graph_->options() : impl_->opt; }
 void NonRigidIcp::SetCamera(const Camera& camera, int pixel_stride) {
   camera.Check();
   CheckPositive("pixel_stride", pixel_stride);
-  impl_->search.SetCamera(camera, pixel_stride);
+  if (graph_) {
+    graph_->SetCamera(camera, pixel_stride);
+  } else {
+    impl_->search.SetCamera(camera, pixel_stride);
+  }
 }
 void NonRigidIcp::TearEdges(const std::vector<char>& torn) {
+  if (graph_) return graph_->TearEdges(torn);
   Impl& m = *impl_;
   if (torn.size() != m.graph.edges()) {
     throw std::invalid_argument("non-rigid ICP: " + std::to_string(torn.size()) + " edge flags for " +
@@ -356,28 +370,35 @@ void NonRigidIcp::TearEdges(const std::vector<char>& torn) {
   m.torn_edges = torn;
   m.BuildCoarse(&m.torn_edges);
 }
-const StiffnessGraph& NonRigidIcp::graph() const { return impl_->graph; }
-const std::vector<int>& NonRigidIcp::aggregates() const { return impl_->pre.aggregates(); }
+const StiffnessGraph& NonRigidIcp::graph() const { return graph_ ? graph_->graph() : impl_->graph; }
+const std::vector<int>& NonRigidIcp::aggregates() const {
+  static const std::vector<int> none;
+  return graph_ ? none : impl_->pre.aggregates();
+}
 
 NonRigidIcpResult NonRigidIcp::Register(const PointCloud& state, const PointCloud& frame,
                                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
+  if (graph_) return graph_->Run(state, frame, nullptr, initial, callback, nullptr);
   return impl_->Run(state, frame, nullptr, initial, callback);
 }
 
 NonRigidIcpResult NonRigidIcp::RegisterWithPairs(const PointCloud& state, const PointCloud& frame,
                                                 const std::vector<int>& given_pairs,
                                                 const std::vector<Vector6d>& initial, const NonRigidCallback& callback) {
+  if (graph_) return graph_->Run(state, frame, nullptr, initial, callback, &given_pairs);
   return impl_->Run(state, frame, nullptr, initial, callback, &given_pairs);
 }
 
 NonRigidIcpResult NonRigidIcp::Solve(const PointCloud& state, const PointCloud& frame,
                                      const std::vector<int>& correspondence, const std::vector<Vector6d>& initial,
                                      const NonRigidCallback& callback) {
+  if (graph_) return graph_->Run(state, frame, &correspondence, initial, callback, nullptr);
   return impl_->Run(state, frame, &correspondence, initial, callback);
 }
 
 double NonRigidIcp::Energy(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
                            const std::vector<Vector6d>& parameters) const {
+  if (graph_) return graph_->Energy(state, frame, correspondence, parameters);
   impl_->CheckInput(state, frame);
   impl_->CheckCorrespondences(correspondence, frame);
   if (static_cast<int>(parameters.size()) != impl_->n) {

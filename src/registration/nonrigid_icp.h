@@ -9,6 +9,8 @@
 // steps on the Gauss-Newton normal equations (registration/normal_equations.h), solved by
 // conjugate gradient (registration/pcg.h) with a two-level preconditioner
 // (registration/two_level_preconditioner.h). docs/nonrigid.md says why each piece is what it is.
+// With options.node_spacing > 0 the warp is a deformation graph instead
+// (registration/deformation_graph.h), behind the same interface.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
@@ -22,6 +24,8 @@
 #include "registration/warp.h"
 
 namespace cmx {
+
+class DeformationGraphIcp;
 
 /// One Gauss-Newton step, for the callback and the result.
 struct NonRigidIteration {
@@ -80,7 +84,10 @@ class NonRigidIcp {
   /// Enables the visibility test (options.occlusion_margin): frames come from this camera,
   /// back-projected every `pixel_stride` pixels (PointCloud::pixels are full-image pixels).
   void SetCamera(const Camera& camera, int pixel_stride);
+  /// The stiffness term's graph: between model points, or between the nodes in graph mode.
   const StiffnessGraph& graph() const;
+  /// Model index of each vertex of graph() (0 .. n-1, or the nodes' points in graph mode).
+  const std::vector<int>& graph_points() const { return graph_points_; }
   /// Removes the flagged graph edges (one flag per edge of graph(); unflagged ones are
   /// restored) from the stiffness term and from the coarse aggregates, e.g. where the motion
   /// tracked so far has torn the model apart: the Huber term's constant pull across a door's
@@ -105,16 +112,19 @@ class NonRigidIcp {
   NonRigidIcpResult Solve(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
                           const std::vector<Vector6d>& initial = {}, const NonRigidCallback& callback = {});
 
-  /// E(parameters) for fixed correspondences.
+  /// E(parameters) for fixed correspondences (graph mode: the nodes at their points' parameters).
   double Energy(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
                 const std::vector<Vector6d>& parameters) const;
 
-  /// Aggregates of the coarse preconditioner level (aggregate id per point; empty when off).
+  /// Aggregates of the coarse preconditioner level (aggregate id per point; empty when off or
+  /// in graph mode).
   const std::vector<int>& aggregates() const;
 
  private:
   struct Impl;
-  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Impl> impl_;                 // the paper's warp, one transform per point
+  std::unique_ptr<DeformationGraphIcp> graph_;  // or the deformation graph (node_spacing > 0)
+  std::vector<int> graph_points_;
 };
 
 /// Convenience: graph on `model`, one registration of the model to the frame.

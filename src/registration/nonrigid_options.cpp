@@ -14,6 +14,8 @@ void NonRigidIcpOptions::Check() const {
   CheckPositiveUpTo("nonrigid.sigma_reg", sigma_reg, 1.0);
   CheckPositiveUpTo("nonrigid.neighbour_radius", neighbour_radius, 0.5);
   CheckRange("nonrigid.concave_crease_deg", concave_crease_deg, 0.0, 180.0);
+  if (node_spacing != 0) CheckRange("nonrigid.node_spacing", node_spacing, 0.002, 0.5);
+  CheckRange("nonrigid.node_cg_iterations", node_cg_iterations, 1, 100000);
   CheckPositiveUpTo("nonrigid.max_distance", max_distance, 1.0);
   CheckRange("nonrigid.correspondence_candidates", correspondence_candidates, 1, kMaxCorrespondenceCandidates);
   CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);

@@ -21,6 +21,13 @@ struct NonRigidIcpOptions {
   /// Where one object rests on another (a pitcher on a table) the surfaces meet in a concave
   /// crease; an object's own edges are mostly convex (n_j - n_i).(x_j - x_i) > 0.
   double concave_crease_deg = 30;
+  /// Deformation-graph mode (registration/deformation_graph.h): one 6DOF node per voxel of this
+  /// edge, every point moved by a blend of its nearest nodes, the stiffness term between nodes;
+  /// 0 = one transform per point, the paper [m].
+  double node_spacing = 0;
+  /// Graph mode: conjugate-gradient iterations per Gauss-Newton step (its unknowns are few, so
+  /// each iteration is cheap; the stiff node graph needs more of them than the paper mode's).
+  int node_cg_iterations = 30;
   // Correspondences: each warped model point -> the closest of its nearest frame points that
   // passes the distance, normal and colour tests (and the visibility test with a camera).
   double max_distance = 0.03;         ///< reject pairs farther apart than this [m]
@@ -80,6 +87,8 @@ struct NonRigidIcpOptions {
     f("sigma_reg", sigma_reg, "stiffness weight radius sigma_reg [m]");
     f("neighbour_radius", neighbour_radius, "drop graph edges longer than this [m]");
     f("concave_crease_deg", concave_crease_deg, "drop graph edges across concave creases sharper than this (0 = off) [deg]");
+    f("node_spacing", node_spacing, "deformation-graph mode: one node per voxel of this edge moves the points near it (0 = a transform per point, the paper) [m]");
+    f("node_cg_iterations", node_cg_iterations, "graph mode: conjugate-gradient iterations per Gauss-Newton step");
     f("max_distance", max_distance, "correspondence rejection distance [m]");
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
     f("max_color_difference", max_color_difference, "correspondence rejection colour distance in color_space (>= 1.8 off)");

@@ -289,11 +289,12 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
       // Where the motion so far tears the model (a panel swinging away from its wall), the
       // edges across the tear go for good (once torn, always torn).
       const StiffnessGraph& g = icp.graph();
+      const std::vector<int>& vertex = icp.graph_points();
       const double limit = tracking.tear_distance;
 #pragma omp parallel for schedule(static)
       for (int e = 0; e < static_cast<int>(g.edges()); ++e) {
         if (edge_cut[e]) continue;  // once torn, always torn
-        const int a = g.edge_i[e], b = g.edge_j[e];
+        const int a = vertex[g.edge_i[e]], b = vertex[g.edge_j[e]];
         const Eigen::Vector3d mid = 0.5 * (model.points[a] + model.points[b]).cast<double>();
         if ((T_acc[a] * mid - T_acc[b] * mid).norm() > limit) edge_cut[e] = 1;
       }
