@@ -4,6 +4,7 @@ add_library(cmx_eval STATIC
   articulation_metrics.cpp
   ground_truth.cpp
   evaluate.cpp
+  external.cpp
   report.cpp
   plot.cpp
   sweep.cpp

@@ -25,6 +25,16 @@
 
 namespace cmx {
 
+Json StatsJson(const SummaryStats& s, bool with_max, bool with_p90) {
+  auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
+  Json j = Json::object();
+  j["mean"] = s.count ? num(s.mean) : Json(nullptr);
+  j["median"] = s.count ? num(s.median) : Json(nullptr);
+  if (with_max) j["max"] = s.count ? num(s.max) : Json(nullptr);
+  if (with_p90) j["p90"] = s.count ? num(s.p90) : Json(nullptr);
+  return j;
+}
+
 void EvalOptions::Check() const {
   CheckRange("eval.recall_fraction", recall_fraction, 1e-6, 10.0);
   CheckPositive("eval.max_depth_mismatch", max_depth_mismatch);
@@ -38,32 +48,7 @@ namespace {
 
 Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
-Json StatsJson(const SummaryStats& s, bool with_max = true, bool with_p90 = false) {
-  Json j = Json::object();
-  j["mean"] = s.count ? Num(s.mean) : Json(nullptr);
-  j["median"] = s.count ? Num(s.median) : Json(nullptr);
-  if (with_max) j["max"] = s.count ? Num(s.max) : Json(nullptr);
-  if (with_p90) j["p90"] = s.count ? Num(s.p90) : Json(nullptr);
-  return j;
-}
-
 Json NullStats(bool with_max = true, bool with_p90 = false) { return StatsJson(SummaryStats{}, with_max, with_p90); }
-
-// Frame index of a timestamp (nearest SEQ timestamp within the tolerance), -1 if none.
-int FrameOfTimestamp(const std::vector<double>& timestamps, double t, double tol) {
-  const auto it = std::lower_bound(timestamps.begin(), timestamps.end(), t);
-  int best = -1;
-  double best_d = tol;
-  for (auto c : {it, it == timestamps.begin() ? it : it - 1}) {
-    if (c == timestamps.end()) continue;
-    const double d = std::abs(*c - t);
-    if (d <= best_d) {
-      best_d = d;
-      best = static_cast<int>(c - timestamps.begin());
-    }
-  }
-  return best;
-}
 
 // Per-frame poses of a run's TUM file (`path`, as the run folder read it) keyed by SEQ frame
 // index; `present` false: the file is missing.
@@ -71,18 +56,7 @@ std::vector<std::pair<int, Eigen::Isometry3d>> FramePoses(const std::vector<Stam
                                                           const std::string& path, const std::vector<double>& timestamps,
                                                           double tol) {
   if (!present) Fail(path, "missing (the run is incomplete; rerun cmx run)");
-  std::vector<std::pair<int, Eigen::Isometry3d>> out;
-  for (const StampedPose& sp : poses) {
-    const int f = FrameOfTimestamp(timestamps, sp.timestamp, tol);
-    if (f < 0) {
-      std::ostringstream s;
-      s << "timestamp " << std::fixed << std::setprecision(6) << sp.timestamp << " is not a frame of the sequence (a run of another sequence?)";
-      Fail(path, s.str());
-    }
-    out.emplace_back(f, sp.pose);
-  }
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  return out;
+  return PosesByFrame(poses, path, timestamps, tol);
 }
 
 // Truth of the robot stage for interaction k, in the camera frame (the run's frame). The joint

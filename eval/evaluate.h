@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/options.h"
+#include "eval/metrics.h"
 
 namespace cmx {
 
@@ -41,6 +42,9 @@ Json EvaluateRun(const std::string& seq_dir, const std::string& run_dir, const E
 
 /// Writes RUN/metrics.json and RUN/metrics_frames.json (each atomically: temp file + rename).
 void WriteEvaluation(const std::string& run_dir, const EvaluationResult& result);
+
+/// {mean, median[, max][, p90]} of a summary; null values when it has no samples.
+Json StatsJson(const SummaryStats& s, bool with_max = true, bool with_p90 = false);
 
 /// A short human-readable table of the headline metrics (what `cmx eval` prints).
 std::string FormatMetricsTable(const Json& metrics);

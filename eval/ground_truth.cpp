@@ -1,8 +1,11 @@
 #include "eval/ground_truth.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 #include "core/fs.h"
@@ -246,6 +249,38 @@ Eigen::Vector3d TruePointCam(const GroundTruth& gt, const ModelPointTruth& truth
   const Eigen::Isometry3d& R = part.T_world_part.at(static_cast<size_t>(truth.reference_frame));
   const Eigen::Isometry3d& F = part.T_world_part.at(static_cast<size_t>(frame));
   return gt.T_world_cam.inverse() * (F * (R.inverse() * truth.p_world[i]));
+}
+
+int FrameOfTimestamp(const std::vector<double>& timestamps, double t, double tol) {
+  const auto it = std::lower_bound(timestamps.begin(), timestamps.end(), t);
+  int best = -1;
+  double best_d = tol;
+  for (auto c : {it, it == timestamps.begin() ? it : it - 1}) {
+    if (c == timestamps.end()) continue;
+    const double d = std::abs(*c - t);
+    if (d <= best_d) {
+      best_d = d;
+      best = static_cast<int>(c - timestamps.begin());
+    }
+  }
+  return best;
+}
+
+std::vector<std::pair<int, Eigen::Isometry3d>> PosesByFrame(const std::vector<StampedPose>& poses, const std::string& path,
+                                                            const std::vector<double>& timestamps, double tol) {
+  std::vector<std::pair<int, Eigen::Isometry3d>> out;
+  for (const StampedPose& sp : poses) {
+    const int f = FrameOfTimestamp(timestamps, sp.timestamp, tol);
+    if (f < 0) {
+      std::ostringstream s;
+      s << "timestamp " << std::fixed << std::setprecision(6) << sp.timestamp
+        << " is not a frame of the sequence (a result of another sequence?)";
+      throw std::runtime_error(path + ": " + s.str());
+    }
+    out.emplace_back(f, sp.pose);
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return out;
 }
 
 }  // namespace cmx

@@ -3,10 +3,12 @@
 // the true trajectory of a model point derived from its reference-frame pixel.
 #include <Eigen/Geometry>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/camera.h"
 #include "core/image.h"
+#include "core/trajectory_io.h"
 
 namespace cmx {
 
@@ -56,6 +58,13 @@ struct GroundTruth {
 /// Reads SEQ/groundtruth/{parts,interactions,camera}.json (not the images). Throws
 /// std::runtime_error naming the file and the problem (a sequence without groundtruth/ included).
 GroundTruth LoadGroundTruth(const std::string& seq_dir);
+
+/// Index of the SEQ frame whose timestamp is nearest `t` within `tol` [s], -1 if none.
+int FrameOfTimestamp(const std::vector<double>& timestamps, double t, double tol);
+/// A TUM trajectory's poses keyed by SEQ frame index, in frame order. Throws naming `path` when a
+/// timestamp is no frame of the sequence.
+std::vector<std::pair<int, Eigen::Isometry3d>> PosesByFrame(const std::vector<StampedPose>& poses, const std::string& path,
+                                                            const std::vector<double>& timestamps, double tol);
 
 /// Paths of the per-frame ground-truth images (NNNNNN = frame index, 6 digits).
 std::string GtLabelPath(const std::string& seq_dir, int frame);

@@ -35,8 +35,10 @@ for cell in "${cells[@]}"; do
   while IFS= read -r f; do
     cmp -s "$d/a/seq/$f" "$d/b/seq/$f" || bad+=("seq/$f")
   done < <(cd "$d/a/seq" && find . -type f ! -name .cmx-output | sort)
-  [ "$(cd "$d/a/seq" && find . -type f ! -name .cmx-output | wc -l)" = "$(cd "$d/b/seq" && find . -type f ! -name .cmx-output | wc -l)" ] ||
-    bad+=("seq: file count")
+  # Files only B writes (a newer build may add ground truth) are listed, not failed.
+  extra=$(comm -13 <(cd "$d/a/seq" && find . -type f ! -name .cmx-output | sort) \
+                   <(cd "$d/b/seq" && find . -type f ! -name .cmx-output | sort) | wc -l)
+  ((extra == 0)) || echo "$name: B writes $extra sequence files A does not" >&2
   # The run's results (result.json and model.ply carry times and the commit).
   n=0
   for f in $(cd "$d/a/run" 2>/dev/null && ls trajectories.npy labels.npy contact_*.txt object_*_poses.txt object_*_cluster.npy robot*.json grasp_* waypoints_* action_graph_* 2>/dev/null); do

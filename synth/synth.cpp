@@ -3,6 +3,7 @@
 #include <OpenImageIO/imageio.h>
 #include <omp.h>
 
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -17,11 +18,19 @@
 #include "core/image_io.h"
 #include "core/log.h"
 #include "core/sequence.h"
+#include "core/trajectory_io.h"
 #include "core/threads.h"
 #include "synth/noise.h"
 #include "synth/raycaster.h"
 
 namespace cmx::synth {
+
+std::string PartPosesPath(const std::string& groundtruth, int id, const std::string& name) {
+  std::string safe = name;
+  for (char& c : safe)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-') c = '_';
+  return groundtruth + "/poses/part_" + std::to_string(id) + "_" + safe + ".txt";
+}
 
 void SynthOptions::Check() const { CheckThreadCount("threads", threads, 0); }
 
@@ -121,6 +130,14 @@ void WriteGroundTruthJson(const SceneModel& m, const std::string& gt) {
   }
   parts["parts"] = std::move(list);
   WriteJsonFile(gt + "/parts.json", parts);
+  // The same poses as TUM trajectories of each part in the camera frame (evo reads them).
+  std::filesystem::create_directories(gt + "/poses");
+  const Eigen::Isometry3d T_cam_world = m.T_world_cam.inverse();
+  for (size_t k = 0; k < m.parts.size(); ++k) {
+    std::vector<StampedPose> track(static_cast<size_t>(m.frames));
+    for (int i = 0; i < m.frames; ++i) track[static_cast<size_t>(i)] = {m.timestamps[i], T_cam_world * m.T_world_part[i][k]};
+    WriteTumTrajectory(PartPosesPath(gt, m.parts[k].id, m.parts[k].name), track);
+  }
 
   Json inter = Json::object();
   inter["contact_threshold"] = m.contact_threshold;

@@ -50,6 +50,11 @@ struct SynthSummary {
 SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads,
                              const std::string& source = "scene", const SynthOptions& options = {}, bool force = false);
 
+/// SEQ/groundtruth/poses/part_<id>_<name>.txt: the TUM trajectory of a part in the camera frame
+/// (T_cam_part per frame), written beside parts.json; characters of the name other than letters,
+/// digits, '_' and '-' become '_'. `groundtruth`: the SEQ/groundtruth folder.
+std::string PartPosesPath(const std::string& groundtruth, int id, const std::string& name);
+
 /// LoadSceneFile(path), then ApplySceneOverride for each override ("frames=40", ...), then
 /// SynthesizeScene. The convenience entry point for tests, `cmx demo` and the pipeline tests.
 SynthSummary SynthesizeSceneFile(const std::string& path, const std::string& out_dir, int threads,

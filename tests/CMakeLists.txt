@@ -64,6 +64,7 @@ target_compile_definitions(core_output_dir_test PRIVATE CMX_FAULT_HELPER="$<TARG
 target_link_libraries(core_sequence_test PRIVATE OpenImageIO::OpenImageIO)
 cmx_add_test(eval_metrics_test)
 cmx_add_test(eval_evaluate_test)
+cmx_add_test(eval_external_test)
 cmx_add_test(eval_report_test)
 cmx_add_test(registration_rigid_estimation_test)
 cmx_add_test(registration_deformation_graph_test)

@@ -51,6 +51,11 @@ void WriteNpyUint8(const std::string& path, const std::vector<uint8_t>& data, co
   WriteNpy(path, "|u1", data.data(), data.size(), shape);
 }
 
+void WriteNpyInt32(const std::string& path, const std::vector<int32_t>& data, const std::vector<size_t>& shape) {
+  if (Count(shape) != data.size()) throw std::invalid_argument(path + ": npy shape does not match the data size");
+  WriteNpy(path, "<i4", data.data(), data.size() * sizeof(int32_t), shape);
+}
+
 NpyArray ReadNpy(const std::string& path) {
   const std::string bytes = ReadTextFile(path);
   if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0) throw std::runtime_error(path + ": not a .npy file");
@@ -59,8 +64,9 @@ NpyArray ReadNpy(const std::string& path) {
   const std::string header = bytes.substr(10, len);
   NpyArray a;
   if (header.find("'<f4'") != std::string::npos) a.dtype = "<f4";
+  else if (header.find("'<i4'") != std::string::npos) a.dtype = "<i4";
   else if (header.find("'|u1'") != std::string::npos) a.dtype = "|u1";
-  else throw std::runtime_error(path + ": only float32 and uint8 .npy arrays are supported");
+  else throw std::runtime_error(path + ": only float32, int32 and uint8 .npy arrays are supported");
   if (header.find("'fortran_order': False") == std::string::npos) throw std::runtime_error(path + ": Fortran order not supported");
   const auto open = header.find('(', header.find("'shape'"));
   const auto close = header.find(')', open);
@@ -91,12 +97,15 @@ NpyArray ReadNpy(const std::string& path) {
   }
   if (a.shape.empty() && dims.find(',') != std::string::npos)
     throw std::runtime_error(path + ": malformed .npy shape " + shape_text);
-  const size_t elem = a.dtype == "<f4" ? 4 : 1;
+  const size_t elem = a.dtype == "|u1" ? 1 : 4;
   if (bytes.size() - 10 - len != n * elem)
     throw std::runtime_error(path + ": data size does not match the shape " + shape_text + " (truncated?)");
-  if (elem == 4) {
+  if (a.dtype == "<f4") {
     a.f32.resize(n);
     if (n > 0) std::memcpy(a.f32.data(), bytes.data() + 10 + len, n * 4);  // an empty array's data() may be null
+  } else if (a.dtype == "<i4") {
+    a.i32.resize(n);
+    if (n > 0) std::memcpy(a.i32.data(), bytes.data() + 10 + len, n * 4);
   } else {
     a.u8.assign(bytes.begin() + 10 + static_cast<long>(len), bytes.end());
   }

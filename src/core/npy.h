@@ -9,14 +9,16 @@ namespace cmx {
 
 void WriteNpyFloat32(const std::string& path, const std::vector<float>& data, const std::vector<size_t>& shape);
 void WriteNpyUint8(const std::string& path, const std::vector<uint8_t>& data, const std::vector<size_t>& shape);
+void WriteNpyInt32(const std::string& path, const std::vector<int32_t>& data, const std::vector<size_t>& shape);
 
 struct NpyArray {
-  std::string dtype;  ///< "<f4" or "|u1"
+  std::string dtype;  ///< "<f4", "<i4" or "|u1"
   std::vector<size_t> shape;
   std::vector<float> f32;
+  std::vector<int32_t> i32;
   std::vector<uint8_t> u8;
 };
-/// Reads float32 or uint8 arrays written as above; throws naming the file otherwise.
+/// Reads float32, int32 or uint8 arrays written as above; throws naming the file otherwise.
 NpyArray ReadNpy(const std::string& path);
 
 }  // namespace cmx

@@ -1,0 +1,214 @@
+// Scoring of another tool's results (eval/external.h) against a reduced drawer sequence, and the
+// generator's ground truth as TUM trajectories: the truth scores 0, planted errors are measured.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <tuple>
+
+#include "core/fs.h"
+#include "core/npy.h"
+#include "core/trajectory_io.h"
+#include "eval/external.h"
+#include "eval/ground_truth.h"
+#include "synth/synth.h"
+#include "tests/support/temp_dir.h"
+
+namespace cmx {
+namespace {
+
+struct Sequence {
+  testing::TempDir dir;
+  std::string seq;
+  GroundTruth gt;
+};
+
+// One reduced drawer sequence (80x60, 10 fps) shared by the tests of this file.
+const Sequence& Drawer() {
+  static std::unique_ptr<Sequence> s;
+  if (!s) {
+    s = std::make_unique<Sequence>();
+    s->seq = s->dir / "seq";
+    Json scene = synth::LoadSceneFile(std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json");
+    synth::ApplySceneOverride(scene, "image_scale=0.125");
+    synth::ApplySceneOverride(scene, "fps=10");
+    synth::ApplySceneOverride(scene, "frames=" + std::to_string(scene["frames"].get<int>() / 3));
+    synth::SynthesizeScene(scene, s->seq, 2, "drawer_open");
+    s->gt = LoadGroundTruth(s->seq);
+  }
+  return *s;
+}
+
+const GtPart& MovedPart(const GroundTruth& gt) { return *gt.FindPart(gt.interactions.at(0).moved_part_ids.at(0)); }
+
+std::string PartTum(const GroundTruth& gt, const GtPart& p) { return synth::PartPosesPath(gt.folder, p.id, p.name); }
+
+TEST(GroundTruthTum, EveryPartHasItsCameraFramePoses) {
+  const Sequence& s = Drawer();
+  const Eigen::Isometry3d T_cam_world = s.gt.T_world_cam.inverse();
+  for (const GtPart& p : s.gt.parts) {
+    const std::vector<StampedPose> poses = ReadTumTrajectory(PartTum(s.gt, p));
+    ASSERT_EQ(static_cast<int>(poses.size()), s.gt.frames) << p.name;
+    for (int f = 0; f < s.gt.frames; ++f) {
+      EXPECT_NEAR(poses[f].timestamp, s.gt.timestamps[f], 1e-6);
+      const Eigen::Isometry3d truth = T_cam_world * p.T_world_part[f];
+      EXPECT_LT((poses[f].pose.matrix() - truth.matrix()).cwiseAbs().maxCoeff(), 1e-5) << p.name << " frame " << f;
+    }
+  }
+}
+
+// A folder with poses.json naming the drawer's TUM file, `frame` and `motion` as given.
+std::string PosesFolder(const testing::TempDir& dir, const std::string& name, const std::vector<StampedPose>& poses,
+                        const std::string& frame, const std::string& motion) {
+  const std::string folder = dir / name;
+  std::filesystem::create_directories(folder);
+  WriteTumTrajectory(folder + "/drawer.txt", poses);
+  WriteJsonFile(folder + "/poses.json",
+                Json{{"frame", frame}, {"motion", motion}, {"objects", {{Drawer().gt.interactions[0].object, "drawer.txt"}}}});
+  return folder;
+}
+
+TEST(EvaluateExternal, TheTruthAsTumPosesScoresZero) {
+  const Sequence& s = Drawer();
+  testing::TempDir dir;
+  const std::vector<StampedPose> camera = ReadTumTrajectory(PartTum(s.gt, MovedPart(s.gt)));
+  std::vector<StampedPose> world = camera;
+  for (StampedPose& p : world) p.pose = s.gt.T_world_cam * p.pose;
+  for (const auto& [name, poses, frame] : {std::make_tuple("cam", camera, "camera"), std::make_tuple("world", world, "world")}) {
+    const Json m = EvaluateExternal(s.seq, PosesFolder(dir, name, poses, frame, "absolute"));
+    const Json& p = m["poses"][s.gt.interactions[0].object];
+    EXPECT_EQ(p["frames_scored"].get<int>(), s.gt.frames - 1) << name;
+    EXPECT_LT(p["rotation_error_deg"]["max"].get<double>(), 1e-3) << name;
+    EXPECT_LT(p["translation_error_mm"]["max"].get<double>(), 1e-2) << name;
+    EXPECT_EQ(m["scored"], Json::array({"poses"}));
+    EXPECT_TRUE(m["not_scored"].contains("tracks"));
+    EXPECT_TRUE(m["not_scored"].contains("contacts"));
+  }
+}
+
+TEST(EvaluateExternal, PoseErrorsAreTakenAtTheObjectNotTheCamera) {
+  const Sequence& s = Drawer();
+  const GtPart& part = MovedPart(s.gt);
+  testing::TempDir dir;
+  // Relative motions since frame 0, each turned 2 degrees more about the part's own origin: 2 deg
+  // and no translation at the object; the camera origin, about 1 m away, moves by the lever.
+  const Eigen::Vector3d origin = (s.gt.T_world_cam.inverse() * part.T_world_part[0]).translation();
+  Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+  turn.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  turn.translation() = origin - turn.linear() * origin;
+  std::vector<StampedPose> poses;
+  for (int f = 0; f < s.gt.frames; ++f)
+    poses.push_back({s.gt.timestamps[f], f == 0 ? Eigen::Isometry3d::Identity() : s.gt.PartMotionCam(part, 0, f) * turn});
+  const Json m = EvaluateExternal(s.seq, PosesFolder(dir, "rel", poses, "camera", "relative"));
+  const Json& p = m["poses"][s.gt.interactions[0].object];
+  EXPECT_NEAR(p["rotation_error_deg"]["median"].get<double>(), 2.0, 1e-3);
+  EXPECT_LT(p["translation_error_mm"]["max"].get<double>(), 1e-2);
+  EXPECT_GT(p["translation_error_camera_origin_mm"]["median"].get<double>(), 10.0);
+}
+
+TEST(EvaluateExternal, DenseTracksOfTheTruthOffsetByFiveMillimetres) {
+  const Sequence& s = Drawer();
+  testing::TempDir dir;
+  const std::string folder = dir / "tracks";
+  std::filesystem::create_directories(folder);
+  const Camera& cam = s.gt.camera;
+  std::vector<Eigen::Vector2i> pixels;
+  std::vector<int32_t> pix;
+  for (int v = 0; v < cam.height; v += 3)
+    for (int u = 0; u < cam.width; u += 3) {
+      pixels.emplace_back(u, v);
+      pix.push_back(u);
+      pix.push_back(v);
+    }
+  const ModelPointTruth truth = ComputeModelPointTruth(s.gt, pixels, s.seq, 0);
+  const size_t n = pixels.size(), frames = static_cast<size_t>(s.gt.frames);
+  std::vector<float> tracks(frames * n * 3, std::numeric_limits<float>::quiet_NaN());
+  size_t valid = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!truth.valid(i)) continue;
+    ++valid;
+    for (size_t f = 0; f < frames; ++f) {
+      const Eigen::Vector3d p = TruePointCam(s.gt, truth, i, static_cast<int>(f)) + Eigen::Vector3d(0, 0, 0.005);
+      for (int c = 0; c < 3; ++c) tracks[(f * n + i) * 3 + c] = static_cast<float>(p[c]);
+    }
+  }
+  WriteNpyInt32(folder + "/tracks_pixels.npy", pix, {n, 2});
+  WriteNpyFloat32(folder + "/tracks.npy", tracks, {frames, n, 3});
+  WriteJsonFile(folder + "/tracks.json", Json{{"reference_frame", 0}, {"first_frame", 0}});
+  const Json m = EvaluateExternal(s.seq, folder);
+  const Json& t = m["tracks"];
+  EXPECT_EQ(t["estimates_scored"].get<long long>(), static_cast<long long>(valid * frames));
+  EXPECT_EQ(t["points_without_truth"].get<int>(), static_cast<int>(n - valid));
+  EXPECT_NEAR(t["epe_mm"]["median"].get<double>(), 5.0, 0.01);
+  EXPECT_NEAR(t["epe_mm"]["max"].get<double>(), 5.0, 0.01);
+  EXPECT_EQ(t["fraction_below_20mm"].get<double>(), 1.0);
+  // A track of the wrong length is refused, naming the file.
+  WriteNpyFloat32(folder + "/tracks.npy", std::vector<float>(3 * (n - 1), 0.f), {1, n - 1, 3});
+  try {
+    EvaluateExternal(s.seq, folder);
+    ADD_FAILURE() << "accepted tracks of the wrong shape";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("tracks.npy"), std::string::npos) << e.what();
+  }
+}
+
+TEST(EvaluateExternal, ContactIntervalsAreMatchedAndTimed) {
+  const Sequence& s = Drawer();
+  testing::TempDir dir;
+  const GtInteraction& it = s.gt.interactions.at(0);
+  ASSERT_GE(it.offset_frame - it.onset_frame, 4);
+  WriteJsonFile(dir / "contacts.json",
+                Json{{"interactions", {{{"onset_frame", it.onset_frame + 2}, {"offset_frame", it.offset_frame - 1}},
+                                       {{"onset_frame", 0}, {"offset_frame", 0}}}}});
+  const Json m = EvaluateExternal(s.seq, dir.path());
+  const Json& c = m["contacts"];
+  EXPECT_EQ(c["detected_interactions"].get<int>(), 1);
+  EXPECT_EQ(c["false_interactions"].get<int>(), it.onset_frame > 0 ? 1 : 0);
+  EXPECT_EQ(c["interactions"][0]["onset_error_frames"].get<int>(), 2);
+  EXPECT_EQ(c["interactions"][0]["offset_error_frames"].get<int>(), -1);
+  EXPECT_FALSE(FormatExternalMetrics(m).empty());
+}
+
+TEST(EvaluateExternal, BadFoldersAreRefusedNamingTheFile) {
+  const Sequence& s = Drawer();
+  testing::TempDir dir;
+  EXPECT_FALSE(HasExternalResults(dir.path()));
+  EXPECT_THROW(EvaluateExternal(s.seq, dir.path()), std::runtime_error);
+  WriteJsonFile(dir / "poses.json", Json{{"frame", "cam"}, {"motion", "absolute"}, {"objects", {{"drawer", "x.txt"}}}});
+  try {
+    EvaluateExternal(s.seq, dir.path());
+    ADD_FAILURE() << "accepted frame \"cam\"";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("poses.json"), std::string::npos) << e.what();
+  }
+  // An object the ground truth does not have is named as not scored; a pose at a timestamp of no
+  // frame is an error naming its file.
+  WriteTextFile(dir / "x.txt", "0.0 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 0 1\n");
+  WriteJsonFile(dir / "poses.json", Json{{"frame", "camera"}, {"motion", "absolute"}, {"objects", {{"teapot", "x.txt"}}}});
+  EXPECT_TRUE(EvaluateExternal(s.seq, dir.path())["not_scored"].contains("poses.teapot"));
+  WriteTextFile(dir / "x.txt", "0.0 0 0 0 0 0 0 1\n0.05 0 0 0 0 0 0 1\n");
+  WriteJsonFile(dir / "poses.json", Json{{"frame", "camera"}, {"motion", "absolute"}, {"objects", {{s.gt.interactions[0].object, "x.txt"}}}});
+  try {
+    EvaluateExternal(s.seq, dir.path());
+    ADD_FAILURE() << "accepted a timestamp between frames";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("x.txt"), std::string::npos) << e.what();
+  }
+}
+
+TEST(EvaluateExternal, CmxEvalScoresAForeignFolder) {
+  const Sequence& s = Drawer();
+  testing::TempDir dir;
+  const std::string folder = PosesFolder(dir, "cli", ReadTumTrajectory(PartTum(s.gt, MovedPart(s.gt))), "camera", "absolute");
+  const std::string cmd = std::string(CMX_BINARY) + " -q eval " + s.seq + " " + folder + " > " + (dir / "out.txt");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const Json m = ReadJsonFile(folder + "/metrics.json");
+  EXPECT_EQ(m["scored"], Json::array({"poses"}));
+  EXPECT_NE(ReadTextFile(dir / "out.txt").find("poses"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cmx
