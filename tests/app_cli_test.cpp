@@ -112,6 +112,24 @@ TEST(Cli, InfoSummarizesARecording) {
   EXPECT_EQ(given.text.find("TUM defaults"), std::string::npos) << given.text;
 }
 
+// A static scene seen by a hand-held camera: the whole scene moves with the camera, which is
+// not the actor (before, 99 % and 64 % of these models were called the actor).
+TEST(Cli, RunOnAMovingCameraDoesNotCallTheSceneTheActor) {
+  CMX_REQUIRE_REAL_DATA();
+  cmx::testing::TempDir t;
+  for (const std::string folder : {"pcl_grabber_static", "tum_fr2_desk_pair"}) {
+    const std::string intrinsics = folder == "tum_fr2_desk_pair" ? " --set input.intrinsics=520.9,521,325.1,249.7" : "";
+    const Output o = RunCmx("run " + std::string(CMX_SHARED_DATA) + "/real/" + folder + " --out " + (t / folder) + intrinsics);
+    EXPECT_EQ(o.code, 0) << o.text;
+    EXPECT_NE(o.text.find("most of the scene moves together"), std::string::npos) << o.text;
+    const cmx::Json r = cmx::ReadJsonFile(t / folder + "/result.json");
+    const double points = r["model_points"].get<double>();
+    const double actor = r["actor"].contains("points") ? r["actor"]["points"].get<double>() : 0.0;
+    EXPECT_LT(actor, 0.05 * points) << folder << ": " << actor << " of " << points << " points called the actor";
+    EXPECT_TRUE(r["interactions"].empty()) << folder;
+  }
+}
+
 TEST(Cli, InfoOnMissingFolderFailsNamingIt) {
   const Output o = RunCmx("info /nonexistent/seq");
   EXPECT_NE(o.code, 0);

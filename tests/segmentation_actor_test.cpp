@@ -3,6 +3,8 @@
 // manual seed pixel overrides).
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <functional>
 
 #include "core/camera.h"
@@ -194,6 +196,39 @@ TEST(ActorSegmentation, NoCandidateIsAClearError) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("no actor candidate"), std::string::npos) << e.what();
   }
+}
+
+// The scene of PicksTheComponentThatMovesFirst seen by a camera that turns and slides (every
+// point moves by 2-6 cm by the last frame): the actor is what moves against the scene; with
+// only the camera moving there is none.
+TEST(ActorSegmentation, AMovingCameraIsNotTheActor) {
+  Scene s = MakeScene();
+  auto camera_motion = [](int t) {
+    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+    T.linear() = Eigen::AngleAxisf(0.004f * t, Eigen::Vector3f(0.2f, 1.0f, 0.1f).normalized()).toRotationMatrix();
+    T.translation() = Eigen::Vector3f(0.004f * t, -0.002f * t, 0.001f * t);
+    return T;
+  };
+  for (int t = 0; t < s.traj.frames; ++t)
+    for (int i = 0; i < s.traj.points; ++i) s.traj.at(t, i) = camera_motion(t) * s.traj.at(t, i);
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  o.rule = "motion";
+  const ActorSegmentationResult r = SegmentActor({&s.model, &s.traj, 640, 480}, o);
+  EXPECT_GT(r.scene_motion, 0.02);
+  EXPECT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(s, 2) + CountPart(s, 4));
+  EXPECT_EQ(r.component_motion_onset[r.actor_component], 1);
+  // Nothing but the camera moves: no actor.
+  Scene still = MakeScene();
+  for (auto& c : still.model.colors) c = Eigen::Vector3f(0.2f, 0.3f, 0.9f);
+  for (int t = 0; t < still.traj.frames; ++t)
+    for (int i = 0; i < still.traj.points; ++i) still.traj.at(t, i) = camera_motion(t) * still.model.points[i];
+  EXPECT_THROW(SegmentActor({&still.model, &still.traj, 640, 480}, o), NoActorFound);
+  // A static camera: no scene motion, the same result as before.
+  const Scene fixed = MakeScene();
+  const ActorSegmentationResult f = SegmentActor({&fixed.model, &fixed.traj, 640, 480}, o);
+  EXPECT_EQ(f.scene_motion, 0.0);
+  EXPECT_EQ(f.actor_indices, r.actor_indices);
 }
 
 TEST(ActorSegmentation, SeedPixelOverrides) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -60,6 +61,50 @@ std::vector<float> SkinResponse(const std::vector<Eigen::Vector3f>& colors) {
   return out;
 }
 
+namespace {
+
+// The scene's dominant rigid motion from frame 0 to each frame (p_t ~ T_t p_0), fitted to the
+// tracked points (at most 4096, evenly spaced) by least squares trimmed to the better-fitting
+// half, three times. Frames where the median point moves less than `still` are left at the
+// identity (a static camera: no fit). *largest: the most it moves the median point [m].
+std::vector<Eigen::Isometry3d> DominantMotion(const PointTrajectories& traj, double still, double* largest) {
+  const int n = traj.points, step = std::max(1, n / 4096);
+  std::vector<int> sample;
+  for (int i = 0; i < n; i += step) sample.push_back(i);
+  const int m = static_cast<int>(sample.size());
+  std::vector<Eigen::Isometry3d> T(traj.frames, Eigen::Isometry3d::Identity());
+  *largest = 0;
+  Eigen::Matrix3Xd src(3, m), dst(3, m);
+  for (int k = 0; k < m; ++k) src.col(k) = traj.at(0, sample[k]).cast<double>();
+  std::vector<std::pair<double, int>> residual(m);
+  std::vector<double> moved(m);
+  for (int t = 1; t < traj.frames; ++t) {
+    for (int k = 0; k < m; ++k) dst.col(k) = traj.at(t, sample[k]).cast<double>();
+    for (int k = 0; k < m; ++k) moved[k] = (dst.col(k) - src.col(k)).norm();
+    std::nth_element(moved.begin(), moved.begin() + m / 2, moved.end());
+    if (moved[m / 2] < still) continue;
+    std::vector<int> keep(m);
+    std::iota(keep.begin(), keep.end(), 0);
+    Eigen::Isometry3d fit = Eigen::Isometry3d::Identity();
+    for (int round = 0; round < 4; ++round) {
+      Eigen::Matrix3Xd a(3, keep.size()), b(3, keep.size());
+      for (size_t k = 0; k < keep.size(); ++k) a.col(k) = src.col(keep[k]), b.col(k) = dst.col(keep[k]);
+      fit.matrix() = Eigen::umeyama(a, b, false);
+      for (int k = 0; k < m; ++k) residual[k] = {(fit * src.col(k) - dst.col(k)).squaredNorm(), k};
+      std::sort(residual.begin(), residual.end());
+      keep.resize(std::max(3, m / 2));
+      for (size_t k = 0; k < keep.size(); ++k) keep[k] = residual[k].second;
+    }
+    T[t] = fit;
+    for (int k = 0; k < m; ++k) moved[k] = (fit * src.col(k) - src.col(k)).norm();
+    std::nth_element(moved.begin(), moved.begin() + m / 2, moved.end());
+    *largest = std::max(*largest, moved[m / 2]);
+  }
+  return T;
+}
+
+}  // namespace
+
 ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options) {
   options.Check();
   if (!input.model) throw std::invalid_argument("SegmentActor: no model");
@@ -72,6 +117,24 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
                                 " points, the model " + std::to_string(n));
 
   ActorSegmentationResult res;
+  // A moving camera moves the whole scene: where one rigid motion moves most of the tracked
+  // points, motion is taken relative to it (the actor is what moves against the scene).
+  std::vector<Eigen::Isometry3f> T_undo;  // per frame: undoes the scene's motion; empty = none
+  if (traj && traj->frames >= 2) {
+    const std::vector<Eigen::Isometry3d> T = DominantMotion(*traj, 0.5 * options.motion_threshold, &res.scene_motion);
+    if (res.scene_motion > options.motion_threshold) {
+      for (const Eigen::Isometry3d& Tt : T) T_undo.push_back(Tt.inverse().cast<float>());
+      std::ostringstream s;
+      s << "actor segmentation: most of the scene moves together (by up to " << 1000 * res.scene_motion
+        << " mm: a moving camera?); the actor is what moves against it";
+      LogWarning(s.str());
+    }
+  }
+  // Displacement of model point i from frame 0 to frame t, against the scene's motion.
+  auto displacement = [&](int t, int i) {
+    const Eigen::Vector3f p = T_undo.empty() ? traj->at(t, i) : Eigen::Vector3f(T_undo[t] * traj->at(t, i));
+    return (p - traj->at(0, i)).norm();
+  };
   res.component = ProximityComponents(model.points, options.proximity_threshold, &res.component_sizes);
   const int nc = static_cast<int>(res.component_sizes.size());
   std::vector<std::vector<int>> members(nc);
@@ -108,7 +171,7 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
       for (int c = 0; c < nc; ++c) {
         if (static_cast<int>(members[c].size()) < std::max(1, options.min_component_points)) continue;
         d.clear();
-        for (int i : members[c]) d.push_back((traj->at(t, i) - traj->at(0, i)).norm());
+        for (int i : members[c]) d.push_back(displacement(t, i));
         std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
         med[c] = d[d.size() / 2];
         if (med[c] > options.motion_threshold) {
@@ -187,8 +250,8 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
       std::ostringstream s;
       s << "actor segmentation: no actor candidate among " << nc << " components (rule " << options.rule
         << ": none with >= " << options.min_component_points << " points moves by more than "
-        << options.motion_threshold << " m or is >= " << options.min_skin_fraction * 100
-        << " % skin-coloured); set actor.seed_pixel=u,v";
+        << options.motion_threshold << " m" << (T_undo.empty() ? "" : " against the scene's motion") << " or is >= "
+        << options.min_skin_fraction * 100 << " % skin-coloured); set actor.seed_pixel=u,v";
       throw NoActorFound(s.str());
     }
     // Seed = the strongest skin response inside the actor (informative; the component is the result).
@@ -210,7 +273,7 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
   res.actor_indices = members[res.actor_component];
   auto median_displacement = [&](int c, int t) {
     std::vector<float> d;
-    for (int i : members[c]) d.push_back((traj->at(t, i) - traj->at(0, i)).norm());
+    for (int i : members[c]) d.push_back(displacement(t, i));
     std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
     return static_cast<double>(d[d.size() / 2]);
   };

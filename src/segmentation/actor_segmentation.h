@@ -63,6 +63,9 @@ struct ActorSegmentationResult {
   std::vector<int> component_motion_onset;     ///< per component: first frame its median exceeds motion_threshold (-1 = not by the frame the motion rule decided on)
   std::vector<double> component_motion;        ///< per component: median displacement at the frame the motion rule decided on [m] (0 = not moving then)
   std::vector<double> component_skin_fraction; ///< per component: fraction of skin-coloured points
+  /// The most the scene's dominant rigid motion (fitted to all tracked points) moves the median
+  /// point from frame 0 [m]; above motion_threshold (a moving camera) motions are taken against it.
+  double scene_motion = 0;
 };
 
 /// Skin-colour response per RGB colour in [0, 1]: 1 inside the YCrCb skin box (Chai & Ngan:
