@@ -14,6 +14,7 @@
 #include "registration/correspondence.h"
 #include "registration/graph_blend.h"
 #include "registration/graph_preconditioner.h"
+#include "registration/icp_loop.h"
 #include "registration/parallel_chunks.h"
 #include "registration/pcg.h"
 #include "registration/voxel_subset.h"
@@ -434,6 +435,57 @@ struct DeformationGraphIcp::Impl {
     return mx;
   }
 
+  // The loop's steps (registration/icp_loop.h) on this solver's state.
+  struct LoopHooks {
+    Impl& m;
+    const PointCloud& state;
+    const PointCloud& frame;
+    const std::vector<int>* given_pairs;
+    bool solved = false;
+    int UpdatePairs() {
+      m.Rotations(false);
+      m.Warp(state, true);
+      int count = m.search.Update(m.warped, m.warped_n, state, frame, &m.corr);
+      if (given_pairs) {
+        for (int i = 0; i < m.n; ++i)
+          if ((*given_pairs)[i] >= 0) m.corr[i] = (*given_pairs)[i];
+        count = static_cast<int>(std::count_if(m.corr.begin(), m.corr.end(), [](int j) { return j >= 0; }));
+      }
+      return count;
+    }
+    double Linearize(double lm, NonRigidIcpResult* res) {
+      Stopwatch sa;
+      m.Rotations(true);
+      m.Warp(state, false);
+      const double energy = m.Energy(frame, m.corr);
+      m.Assemble(state, frame, m.corr, lm);
+      res->seconds_assembly += sa.seconds();
+      Stopwatch sk;
+      m.pre.Factor(m.blocks, m.diagonal_block);
+      res->seconds_coarse += sk.seconds();
+      return energy;
+    }
+    PcgResult SolveStep(NonRigidIcpResult* res) {
+      Stopwatch sc;
+      System system{m};
+      const PcgResult cg = SolvePcg(system, m.g, m.pcg_options, &m.pcg);
+      solved = m.pcg.x.allFinite();
+      res->seconds_cg += sc.seconds();
+      return cg;
+    }
+    double TakeStep(NonRigidIteration* it) {
+      m.theta_saved = m.theta;
+      m.warped_before = m.warped;
+      if (!solved) return std::numeric_limits<double>::infinity();
+      it->max_step_rotation_deg = m.ApplyStep() * 180.0 / M_PI;
+      m.Rotations(false);
+      m.Warp(state, false);
+      it->max_step = m.StepSize(&it->points_moving);
+      return m.Energy(frame, m.corr);
+    }
+    void UndoStep() { m.theta = m.theta_saved; }
+  };
+
   NonRigidIcpResult Run(const PointCloud& state, const PointCloud& frame, const std::vector<int>* fixed_corr,
                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback,
                         const std::vector<int>* given_pairs) {
@@ -452,87 +504,9 @@ struct DeformationGraphIcp::Impl {
       res.projective_search = search.Prepare(state, frame);
       res.seconds_index = sw.seconds();
     }
-    double lm = opt.lm_lambda;
-    int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
-    int step = 0;
-    const int catch_up_points = static_cast<int>(std::ceil(opt.catch_up_fraction * n));
-    bool catching_up = false;
-    for (int icp = 0; !res.converged; ++icp) {
-      if (icp >= opt.max_icp_iterations) {
-        if (fixed_corr || !catching_up || icp >= opt.max_icp_iterations + opt.catch_up_icp_iterations) break;
-        ++res.catch_up_iterations;
-      }
-      if (!fixed_corr) {
-        Stopwatch sw;
-        Rotations(false);
-        Warp(state, true);
-        count = search.Update(warped, warped_n, state, frame, &corr);
-        if (given_pairs) {
-          for (int i = 0; i < n; ++i)
-            if ((*given_pairs)[i] >= 0) corr[i] = (*given_pairs)[i];
-          count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
-        }
-        res.seconds_correspondences += sw.seconds();
-      }
-      res.icp_iterations = icp + 1;
-      if (count == 0) break;  // nothing to pull on: keep the start
-      for (int gn = 0; gn < opt.gauss_newton_iterations; ++gn) {
-        NonRigidIteration it;
-        it.icp_iteration = icp;
-        it.gauss_newton_iteration = step++;
-        it.correspondences = count;
-        it.lm_lambda = lm;
-        Stopwatch sa;
-        Rotations(true);
-        Warp(state, false);
-        it.energy = Energy(frame, corr);
-        Assemble(state, frame, corr, lm);
-        res.seconds_assembly += sa.seconds();
-        Stopwatch sk;
-        pre.Factor(blocks, diagonal_block);
-        res.seconds_coarse += sk.seconds();
-        Stopwatch sc;
-        System system{*this};
-        const PcgResult cg = SolvePcg(system, g, pcg_options, &pcg);
-        it.cg_iterations = cg.iterations;
-        it.cg_relative_residual = cg.relative_residual;
-        const bool solved = pcg.x.allFinite();
-        res.seconds_cg += sc.seconds();
-        Stopwatch se;
-        theta_saved = theta;
-        warped_before = warped;
-        if (solved) {
-          it.max_step_rotation_deg = ApplyStep() * 180.0 / M_PI;
-          Rotations(false);
-          Warp(state, false);
-          it.max_step = StepSize(&it.points_moving);
-          it.energy_after = Energy(frame, corr);
-        } else {
-          it.energy_after = std::numeric_limits<double>::infinity();
-        }
-        catching_up = it.points_moving >= catch_up_points;
-        res.seconds_assembly += se.seconds();
-        if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
-          theta = theta_saved;  // the linear model was wrong over this step: undo it, damp harder
-          it.accepted = false;
-          lm = std::max(lm * 5.0, 1e-6);
-        } else {
-          lm = lm / 3.0;
-        }
-        res.energy.push_back(it.energy);
-        res.iterations.push_back(it);
-        res.cg_iterations += it.cg_iterations;
-        res.cg_relative_residual = it.cg_relative_residual;
-        res.gauss_newton_iterations = step;
-        if (callback) callback(it);
-        const bool negligible_change = std::abs(it.energy - it.energy_after) < opt.convergence_energy_ratio * it.energy;
-        if (it.max_step < opt.convergence_threshold || negligible_change) {
-          res.converged = true;
-          break;
-        }
-        if (lm > 1e8) break;  // no descent found
-      }
-    }
+    const int start = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
+    LoopHooks hooks{*this, state, frame, given_pairs};
+    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, start, callback, &res);
     search.Release();
     res.correspondences = count;
     Rotations(false);

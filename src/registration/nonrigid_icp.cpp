@@ -10,6 +10,7 @@
 #include "registration/cloud_check.h"
 #include "registration/correspondence.h"
 #include "registration/deformation_graph.h"
+#include "registration/icp_loop.h"
 #include "registration/normal_equations.h"
 #include "registration/parallel_chunks.h"
 #include "registration/pcg.h"
@@ -63,7 +64,6 @@ struct NonRigidIcp::Impl {
   std::vector<Vector6d> theta_saved;
   std::vector<Matrix3d> Rbuf;     // rotations for energy evaluation
   bool rbuf_at_theta = false;     // Rbuf holds theta's rotations (the warp reuses them)
-  double lm = 0;                  // current Levenberg-Marquardt factor
   std::vector<double> partial_a, partial_b;
   std::vector<int> partial_count;
   std::vector<int> corr;
@@ -182,6 +182,51 @@ struct NonRigidIcp::Impl {
     return mx;
   }
 
+  // The loop's steps (registration/icp_loop.h) on this solver's state.
+  struct LoopHooks {
+    Impl& m;
+    const PointCloud& state;
+    const PointCloud& frame;
+    const std::vector<int>* given_pairs;
+    int UpdatePairs() {
+      m.ComputeWarp(state);
+      int count = m.search.Update(m.warped, m.warped_n, state, frame, &m.corr);
+      if (given_pairs) {
+        for (int i = 0; i < m.n; ++i)
+          if ((*given_pairs)[i] >= 0) m.corr[i] = (*given_pairs)[i];
+        count = static_cast<int>(std::count_if(m.corr.begin(), m.corr.end(), [](int j) { return j >= 0; }));
+      }
+      return count;
+    }
+    double Linearize(double lm, NonRigidIcpResult* res) {
+      Stopwatch sa;
+      const double energy = m.eq.Linearize(state, frame, m.corr, m.theta, lm, &m.pre);
+      res->seconds_assembly += sa.seconds();
+      Stopwatch sk;
+      m.pre.Factor(m.graph, m.eq.half_edges(), m.eq.edge_weights(), m.eq.data_blocks(), m.eq.diagonal());
+      res->seconds_coarse += sk.seconds();
+      return energy;
+    }
+    PcgResult SolveStep(NonRigidIcpResult* res) {
+      Stopwatch sc;
+      NewtonSystem system{m.eq, m.pre, state, m.n};
+      const PcgResult cg = SolvePcg(system, m.eq.gradient(), m.pcg_options, &m.pcg);
+      res->seconds_cg += sc.seconds();
+      return cg;
+    }
+    double TakeStep(NonRigidIteration* it) {
+      m.theta_saved = m.theta;
+      double max_turn = 0;
+      it->max_step = m.ApplyStep(&max_turn, &it->points_moving);
+      it->max_step_rotation_deg = max_turn * 180.0 / M_PI;
+      return m.EnergyAt(state, frame, m.corr, m.theta);
+    }
+    void UndoStep() {
+      m.theta = m.theta_saved;
+      m.rbuf_at_theta = false;
+    }
+  };
+
   // fixed_corr: Solve's pairs for every step; given_pairs: pairs that replace the searched ones
   // where given, in every update (not with fixed_corr).
   NonRigidIcpResult Run(const PointCloud& state, const PointCloud& frame, const std::vector<int>* fixed_corr,
@@ -223,83 +268,9 @@ struct NonRigidIcp::Impl {
       BuildCoarse(torn_edges.empty() ? nullptr : &torn_edges);
     }
     pre.CentreAggregates(state);
-    lm = opt.lm_lambda;
-    int count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
-    int step = 0;
-    // Catch-up: past the cap, more correspondence updates while the last step still moved a
-    // share of the points by more than catch_up_step (a reaching hand behind its frame), up to
-    // catch_up_icp_iterations more. Not with fixed correspondences (Solve runs a fixed budget).
-    const int catch_up_points = static_cast<int>(std::ceil(opt.catch_up_fraction * n));
-    bool catching_up = false;
-    for (int icp = 0; !res.converged; ++icp) {
-      if (icp >= opt.max_icp_iterations) {
-        if (fixed_corr || !catching_up || icp >= opt.max_icp_iterations + opt.catch_up_icp_iterations) break;
-        ++res.catch_up_iterations;
-      }
-      if (!fixed_corr) {
-        Stopwatch sw;
-        ComputeWarp(state);
-        count = search.Update(warped, warped_n, state, frame, &corr);
-        if (given_pairs) {
-          for (int i = 0; i < n; ++i)
-            if ((*given_pairs)[i] >= 0) corr[i] = (*given_pairs)[i];
-          count = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
-        }
-        res.seconds_correspondences += sw.seconds();
-      }
-      res.icp_iterations = icp + 1;
-      if (count == 0) break;  // nothing to pull on: keep the start
-      for (int gn = 0; gn < opt.gauss_newton_iterations; ++gn) {
-        NonRigidIteration it;
-        it.icp_iteration = icp;
-        it.gauss_newton_iteration = step++;
-        it.correspondences = count;
-        it.lm_lambda = lm;
-        Stopwatch sa;
-        it.energy = eq.Linearize(state, frame, corr, theta, lm, &pre);
-        res.seconds_assembly += sa.seconds();
-        Stopwatch sk;
-        pre.Factor(graph, eq.half_edges(), eq.edge_weights(), eq.data_blocks(), eq.diagonal());
-        res.seconds_coarse += sk.seconds();
-        Stopwatch sc;
-        NewtonSystem system{eq, pre, state, n};
-        const PcgResult cg = SolvePcg(system, eq.gradient(), pcg_options, &pcg);
-        it.cg_iterations = cg.iterations;
-        it.cg_relative_residual = cg.relative_residual;
-        res.seconds_cg += sc.seconds();
-        Stopwatch se;
-        theta_saved = theta;
-        double max_turn = 0;
-        it.max_step = ApplyStep(&max_turn, &it.points_moving);
-        it.max_step_rotation_deg = max_turn * 180.0 / M_PI;
-        catching_up = it.points_moving >= catch_up_points;
-        it.energy_after = EnergyAt(state, frame, corr, theta);
-        res.seconds_assembly += se.seconds();
-        if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
-          // The linear model was wrong over this step: undo it, damp harder.
-          theta = theta_saved;
-          rbuf_at_theta = false;
-          it.accepted = false;
-          lm = std::max(lm * 5.0, 1e-6);
-        } else {
-          lm = lm / 3.0;
-        }
-        res.energy.push_back(it.energy);
-        res.iterations.push_back(it);
-        res.cg_iterations += it.cg_iterations;
-        res.cg_relative_residual = it.cg_relative_residual;
-        res.gauss_newton_iterations = step;
-        if (callback) callback(it);
-        // Converged: no point moves (accepted, or even tiny steps raise E: at the minimum
-        // within rounding), or the step changes E by a negligible fraction, either way.
-        const bool negligible_change = std::abs(it.energy - it.energy_after) < opt.convergence_energy_ratio * it.energy;
-        if (it.max_step < opt.convergence_threshold || negligible_change) {
-          res.converged = true;
-          break;
-        }
-        if (lm > 1e8) break;  // no descent found
-      }
-    }
+    const int start = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
+    LoopHooks hooks{*this, state, frame, given_pairs};
+    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, start, callback, &res);
     search.Release();
     res.correspondences = count;
     ComputeWarp(state);
