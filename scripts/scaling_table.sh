@@ -20,12 +20,12 @@ import json, sys
 src, out, commit = sys.argv[1:]
 data = json.load(open(src))
 # No machine paths in the committed JSON: keep the context's host facts and the medians.
-ctx = {k: data["context"].get(k) for k in ("date", "num_cpus", "mhz_per_cpu", "library_build_type")}
+ctx = {k: data["context"].get(k) for k in ("date", "num_cpus", "mhz_per_cpu")}
 rows, seen = [], set()
 for b in data["benchmarks"]:
     if b.get("aggregate_name") != "median":
         continue
-    args = dict(a.split(":") for a in b["run_name"].split("/")[1:])
+    args = dict(a.split(":") for a in b["run_name"].split("/")[1:] if ":" in a)
     key = (args["stride"], args["node_mm"])
     if key in seen:
         continue
