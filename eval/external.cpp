@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 #include <stdexcept>
 
 #include "core/fs.h"
 #include "core/json_read.h"
 #include "core/npy.h"
+#include "core/scene_flow.h"
 #include "core/trajectory_io.h"
 #include "eval/ground_truth.h"
 #include "eval/metrics.h"
@@ -20,6 +22,7 @@ namespace {
 const char* const kPoses = "poses.json";
 const char* const kTracks = "tracks.json";
 const char* const kContacts = "contacts.json";
+const char* const kSceneFlow = "scene_flow";  // a folder of NNNNNN.sflow
 
 // The part whose motion an estimate named `name` is scored against: the first moved part of the
 // interaction with that object, else the part of that name; null when neither exists.
@@ -186,19 +189,66 @@ Json ScoreContacts(const GroundTruth& gt, const std::string& folder) {
   return {{"detected_interactions", found}, {"false_interactions", match.false_interactions}, {"interactions", list}};
 }
 
+// EXT/scene_flow/NNNNNN.sflow: the tool's scene flow from frame N to N + 1, against
+// SEQ/groundtruth/scene_flow/NNNNNN.sflow, at every pixel the truth has.
+Json ScoreSceneFlow(const std::string& seq_dir, const std::string& folder, Json* not_scored) {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(folder + "/" + kSceneFlow)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() == 12 && name.substr(6) == ".sflow" && name.find_first_not_of("0123456789") == 6) names.push_back(name);
+  }
+  std::sort(names.begin(), names.end());
+  std::vector<double> err;
+  long long missing = 0;
+  int frames = 0;
+  for (const std::string& name : names) {
+    const std::string est_file = folder + "/" + kSceneFlow + "/" + name;
+    const std::string truth_file = seq_dir + "/groundtruth/scene_flow/" + name;
+    if (!PathExists(truth_file)) {
+      (*not_scored)[std::string(kSceneFlow) + "." + name] = "no " + truth_file + " (cmx synth --set synth.scene_flow=true writes it)";
+      continue;
+    }
+    const SceneFlow truth = ReadSceneFlow(truth_file), est = ReadSceneFlow(est_file);
+    if (est.width != truth.width || est.height != truth.height)
+      Fail(est_file, std::to_string(est.width) + "x" + std::to_string(est.height) + ", the sequence's frames are " +
+                         std::to_string(truth.width) + "x" + std::to_string(truth.height));
+    ++frames;
+    for (int v = 0; v < truth.height; ++v)
+      for (int u = 0; u < truth.width; ++u) {
+        if (!truth.Valid(u, v)) continue;
+        if (!est.Valid(u, v)) {
+          ++missing;
+          continue;
+        }
+        err.push_back(1000.0 * (est.At(u, v) - truth.At(u, v)).cast<double>().norm());
+      }
+  }
+  if (frames == 0) return Json();
+  auto below = [&](double mm) {
+    return err.empty() ? Json(nullptr) : Json(static_cast<double>(std::count_if(err.begin(), err.end(), [mm](double e) { return e < mm; })) / err.size());
+  };
+  Json out = {{"frames", frames},
+              {"pixels_scored", static_cast<long long>(err.size())},
+              {"pixels_missing", missing},
+              {"fraction_below_20mm", below(20.0)},
+              {"fraction_below_50mm", below(50.0)}};
+  out["epe_mm"] = StatsJson(Summarize(err), true, true);
+  return out;
+}
+
 }  // namespace
 
 bool HasExternalResults(const std::string& folder) {
   for (const char* f : {kPoses, kTracks, kContacts})
     if (PathExists(folder + "/" + f)) return true;
-  return false;
+  return IsDirectory(folder + "/" + kSceneFlow);
 }
 
 Json EvaluateExternal(const std::string& seq_dir, const std::string& folder, const EvalOptions& options) {
   options.Check();
   if (!HasExternalResults(folder))
     Fail(folder, std::string("holds no result to score: a cmx run (result.json) or another tool's ") + kPoses + ", " +
-                     kTracks + " or " + kContacts + " (docs/formats.md, results of other tools)");
+                     kTracks + ", " + kContacts + " or " + kSceneFlow + "/ (docs/formats.md, results of other tools)");
   const GroundTruth gt = LoadGroundTruth(seq_dir);
   Json m = Json::object();
   Json scored = Json::array(), not_scored = Json::object();
@@ -220,6 +270,15 @@ Json EvaluateExternal(const std::string& seq_dir, const std::string& folder, con
     scored.push_back("contacts");
   } else {
     not_scored["contacts"] = std::string("no ") + kContacts;
+  }
+  if (IsDirectory(folder + "/" + kSceneFlow)) {
+    const Json flow = ScoreSceneFlow(seq_dir, folder, &not_scored);
+    if (!flow.is_null()) {
+      m["scene_flow"] = flow;
+      scored.push_back("scene_flow");
+    }
+  } else {
+    not_scored["scene_flow"] = std::string("no ") + kSceneFlow + "/";
   }
   m["scored"] = scored;
   m["not_scored"] = not_scored;
@@ -253,6 +312,9 @@ std::string FormatExternalMetrics(const Json& m) {
           << it["offset_error_frames"].get<int>();
     s << "\n";
   }
+  if (m.contains("scene_flow"))
+    s << "scene flow: EPE median " << num(m["scene_flow"]["epe_mm"]["median"]) << " mm, mean "
+      << num(m["scene_flow"]["epe_mm"]["mean"]) << " mm over " << m["scene_flow"]["frames"].get<int>() << " frames\n";
   for (const auto& [what, why] : m["not_scored"].items()) s << "not scored: " << what << " (" << why.get<std::string>() << ")\n";
   return s.str();
 }

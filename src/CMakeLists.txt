@@ -8,6 +8,7 @@ set(CMX_CORE_SOURCES
   core/options.cpp
   core/log.cpp
   core/npy.cpp
+  core/scene_flow.cpp
   core/ply.cpp
   core/trajectory_io.cpp
   core/fs.cpp

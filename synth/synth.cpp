@@ -25,6 +25,25 @@
 
 namespace cmx::synth {
 
+SceneFlow TrueSceneFlow(const SceneModel& m, const DepthImage& depth, const LabelImage& labels, int i) {
+  SceneFlow flow;
+  flow.Resize(depth.width, depth.height);
+  const Eigen::Isometry3d T_cam_world = m.T_world_cam.inverse();
+  std::vector<Eigen::Isometry3d> motion(m.parts.size());  // camera frame, frame i -> i + 1
+  for (size_t k = 0; k < m.parts.size(); ++k)
+    motion[k] = T_cam_world * m.T_world_part[i + 1][k] * m.T_world_part[i][k].inverse() * m.T_world_cam;
+  const Camera& c = m.camera;
+  for (int v = 0; v < depth.height; ++v)
+    for (int u = 0; u < depth.width; ++u) {
+      const float z = *depth.at(u, v);
+      const int label = *labels.at(u, v);
+      if (!(z > 0) || label < 1 || label > static_cast<int>(m.parts.size())) continue;
+      const Eigen::Vector3d p((u - c.cx) / c.fx * z, (v - c.cy) / c.fy * z, z);
+      flow.Set(u, v, (motion[label - 1] * p - p).cast<float>());
+    }
+  return flow;
+}
+
 std::string PartPosesPath(const std::string& groundtruth, int id, const std::string& name) {
   std::string safe = name;
   for (char& c : safe)
@@ -197,7 +216,11 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
   if (options.groundtruth) {
     std::filesystem::create_directories(gt + "/labels");
     std::filesystem::create_directories(gt + "/depth");
+    if (options.scene_flow) std::filesystem::create_directories(gt + "/scene_flow");
   }
+  const bool with_flow = options.groundtruth && options.scene_flow;
+  std::shared_ptr<LabelImage> prev_labels;  // frame i - 1's truth, for the scene flow to frame i
+  std::shared_ptr<DepthImage> prev_exact;
   SynthSummary summary;
   Progress progress("synth", m.frames);
   // Files of frame i are written in the background while frame i + 1 renders (one writer task
@@ -230,13 +253,17 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
     auto labels = std::make_shared<LabelImage>(std::move(r.labels));
     auto exact = std::make_shared<DepthImage>(std::move(r.depth));
     const bool with_gt = options.groundtruth;
-    pending = std::async(std::launch::async, [&writer, f, labels, exact, with_gt, gt, i] {
+    pending = std::async(std::launch::async, [&writer, &m, f, labels, exact, prev_labels, prev_exact, with_gt, with_flow, gt, i] {
       writer.Write(*f);
       if (with_gt) {
         WriteUint16Png(gt + "/labels/" + FrameName(i) + ".png", *labels);
         WriteFloatExr(gt + "/depth/" + FrameName(i) + ".exr", *exact);
       }
+      if (with_flow && i > 0)
+        WriteSceneFlow(gt + "/scene_flow/" + FrameName(i - 1) + ".sflow", TrueSceneFlow(m, *prev_exact, *prev_labels, i - 1));
     });
+    prev_labels = labels;
+    prev_exact = exact;
     progress.Step(i + 1);
   }
   if (pending.valid()) pending.get();

@@ -8,7 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "core/image.h"
 #include "core/options.h"
+#include "core/scene_flow.h"
 #include "synth/scene.h"
 
 namespace cmx::synth {
@@ -17,11 +19,15 @@ namespace cmx::synth {
 struct SynthOptions {
   int threads = 0;              ///< OpenMP threads for rendering (0 = all cores)
   bool groundtruth = true;      ///< write SEQ/groundtruth/
+  /// Also write SEQ/groundtruth/scene_flow/NNNNNN.sflow: each pixel's motion from frame N to N+1
+  /// (core/scene_flow.h; 3.7 MB a frame at 640x480, so only on request).
+  bool scene_flow = false;
 
   template <class F>
   void ForEachField(F&& f) {
     f("threads", threads, "OpenMP threads for rendering, in [0, hardware threads] (0 = all cores)");
     f("groundtruth", groundtruth, "write SEQ/groundtruth/ (labels, exact depth, poses, interactions)");
+    f("scene_flow", scene_flow, "with groundtruth: also the true scene flow from each frame to the next (groundtruth/scene_flow/)");
   }
   void Check() const;
 };
@@ -49,6 +55,10 @@ struct SynthSummary {
 /// Throws naming `source` on an invalid scene.
 SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads,
                              const std::string& source = "scene", const SynthOptions& options = {}, bool force = false);
+
+/// The true scene flow from frame i to frame i + 1 of `m` at every pixel of frame i's exact depth
+/// and labels (-inf where nothing was hit).
+SceneFlow TrueSceneFlow(const SceneModel& m, const DepthImage& depth, const LabelImage& labels, int i);
 
 /// SEQ/groundtruth/poses/part_<id>_<name>.txt: the TUM trajectory of a part in the camera frame
 /// (T_cam_part per frame), written beside parts.json; characters of the name other than letters,

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
@@ -10,7 +11,9 @@
 #include <tuple>
 
 #include "core/fs.h"
+#include "core/image_io.h"
 #include "core/npy.h"
+#include "core/scene_flow.h"
 #include "core/trajectory_io.h"
 #include "eval/external.h"
 #include "eval/ground_truth.h"
@@ -36,7 +39,9 @@ const Sequence& Drawer() {
     synth::ApplySceneOverride(scene, "image_scale=0.125");
     synth::ApplySceneOverride(scene, "fps=10");
     synth::ApplySceneOverride(scene, "frames=" + std::to_string(scene["frames"].get<int>() / 3));
-    synth::SynthesizeScene(scene, s->seq, 2, "drawer_open");
+    synth::SynthOptions with_flow;
+    with_flow.scene_flow = true;
+    synth::SynthesizeScene(scene, s->seq, 2, "drawer_open", with_flow);
     s->gt = LoadGroundTruth(s->seq);
   }
   return *s;
@@ -69,6 +74,78 @@ std::string PosesFolder(const testing::TempDir& dir, const std::string& name, co
   WriteJsonFile(folder + "/poses.json",
                 Json{{"frame", frame}, {"motion", motion}, {"objects", {{Drawer().gt.interactions[0].object, "drawer.txt"}}}});
   return folder;
+}
+
+std::string FlowName(int i) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%06d.sflow", i);
+  return b;
+}
+
+// Each pixel moved by the true scene flow lands where frame i + 1's own exact depth sees a
+// surface at that depth (unless something hides it there): the flow agrees with the rendering.
+TEST(GroundTruthSceneFlow, FlowCarriesPixelsOntoTheNextFramesSurface) {
+  const Sequence& s = Drawer();
+  const Camera& c = s.gt.camera;
+  long checked = 0, agree = 0, moving = 0;
+  for (int i = 0; i + 1 < s.gt.frames; ++i) {
+    const SceneFlow flow = ReadSceneFlow(s.gt.folder + "/scene_flow/" + FlowName(i));
+    ASSERT_EQ(flow.width, c.width);
+    ASSERT_EQ(flow.height, c.height);
+    const DepthImage here = ReadFloatExr(GtDepthPath(s.seq, i)), next = ReadFloatExr(GtDepthPath(s.seq, i + 1));
+    for (int v = 0; v < c.height; ++v)
+      for (int u = 0; u < c.width; ++u) {
+        const float z = *here.at(u, v);
+        ASSERT_EQ(flow.Valid(u, v), z > 0) << "frame " << i << " pixel " << u << "," << v;
+        if (!(z > 0)) continue;
+        const Eigen::Vector3f p((u - c.cx) / c.fx * z, (v - c.cy) / c.fy * z, z);
+        const Eigen::Vector3f q = p + flow.At(u, v);
+        moving += flow.At(u, v).norm() > 1e-3f ? 1 : 0;
+        const int u2 = static_cast<int>(std::lround(c.fx * q.x() / q.z() + c.cx)), v2 = static_cast<int>(std::lround(c.fy * q.y() / q.z() + c.cy));
+        if (u2 < 0 || v2 < 0 || u2 >= c.width || v2 >= c.height || !(*next.at(u2, v2) > 0)) continue;
+        ++checked;
+        // Not hidden and on the surface: within 2 cm (a pixel is about 1.5 cm here); hidden: the
+        // next frame sees something nearer.
+        agree += std::abs(*next.at(u2, v2) - q.z()) < 0.02f || *next.at(u2, v2) < q.z() - 0.02f ? 1 : 0;
+      }
+  }
+  std::printf("scene flow: %ld pixels landed in view, %.2f %% agree with the next depth; %ld moving\n", checked,
+              100.0 * agree / checked, moving);
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(moving, 100);
+  EXPECT_GT(static_cast<double>(agree) / checked, 0.97);
+}
+
+TEST(EvaluateExternal, SceneFlowOfTheTruthOffsetByFiveMillimetres) {
+  const Sequence& s = Drawer();
+  testing::TempDir dir;
+  std::filesystem::create_directories(dir / "scene_flow");
+  for (int i : {0, 5, 10}) {
+    SceneFlow f = ReadSceneFlow(s.gt.folder + "/scene_flow/" + FlowName(i));
+    for (int v = 0; v < f.height; ++v)
+      for (int u = 0; u < f.width; ++u)
+        if (f.Valid(u, v)) f.Set(u, v, f.At(u, v) + Eigen::Vector3f(0.003f, 0, 0.004f));
+    WriteSceneFlow(dir / "scene_flow" + "/" + FlowName(i), f);
+  }
+  const Json m = EvaluateExternal(s.seq, dir.path());
+  EXPECT_EQ(m["scene_flow"]["frames"].get<int>(), 3);
+  EXPECT_NEAR(m["scene_flow"]["epe_mm"]["median"].get<double>(), 5.0, 1e-3);
+  EXPECT_EQ(m["scene_flow"]["pixels_missing"].get<long long>(), 0);
+  EXPECT_EQ(m["scene_flow"]["fraction_below_20mm"].get<double>(), 1.0);
+  // A flow of another size is refused, naming its file; a frame the truth lacks is not scored.
+  SceneFlow small;
+  small.Resize(4, 3);
+  WriteSceneFlow(dir / "scene_flow" + "/" + FlowName(99999), small);
+  EXPECT_TRUE(EvaluateExternal(s.seq, dir.path())["not_scored"].contains("scene_flow." + FlowName(99999)));
+  WriteSceneFlow(dir / "scene_flow" + "/" + FlowName(1), small);
+  try {
+    EvaluateExternal(s.seq, dir.path());
+    ADD_FAILURE() << "accepted a scene flow of the wrong size";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(FlowName(1)), std::string::npos) << e.what();
+  }
+  WriteTextFile(dir / "scene_flow" + "/" + FlowName(1), "abc");
+  EXPECT_THROW(EvaluateExternal(s.seq, dir.path()), std::runtime_error);
 }
 
 TEST(EvaluateExternal, TheTruthAsTumPosesScoresZero) {
