@@ -4,7 +4,8 @@
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "CMX_FUZZ needs clang (e.g. CXX=clang++ CC=clang)")
 endif()
-set(CMX_FUZZ_TARGETS fuzz_image fuzz_camera_json fuzz_tum_lists fuzz_npy fuzz_ply fuzz_options fuzz_scene)
+set(CMX_FUZZ_TARGETS fuzz_image fuzz_camera_json fuzz_tum_lists fuzz_npy fuzz_ply fuzz_options fuzz_scene
+    fuzz_scene_flow)
 foreach(t ${CMX_FUZZ_TARGETS})
   add_executable(${t} ${t}.cpp)
   target_link_libraries(${t} PRIVATE cmx_core)

@@ -15,7 +15,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$cmx" -q synth "$root/scenes/drawer_open.json" --out "$work/seq" --threads 1 --set scene.image_scale=0.05 --set scene.frames=2
 # Inputs that once failed (regression_*) are kept; the rest is made anew.
-mkdir -p "$c"/{fuzz_image,fuzz_camera_json,fuzz_tum_lists,fuzz_npy,fuzz_ply,fuzz_options,fuzz_scene}
+mkdir -p "$c"/{fuzz_image,fuzz_camera_json,fuzz_tum_lists,fuzz_npy,fuzz_ply,fuzz_options,fuzz_scene,fuzz_scene_flow}
 find "$c" -type f ! -name 'regression_*' -delete
 rgb=$(ls "$work/seq/rgb" | head -1)
 depth=$(ls "$work/seq/depth" | head -1)
@@ -37,6 +37,10 @@ def npy(path, descr, shape, data):
     open(path, "wb").write(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode() + data)
 npy(c + "/fuzz_npy/f32", "<f4", "(2, 3, 3)", struct.pack("<18f", *range(18)))
 npy(c + "/fuzz_npy/u8", "|u1", "(5,)", bytes([0, 1, 2, 1, 0]))
+npy(c + "/fuzz_npy/i32", "<i4", "(2, 2)", struct.pack("<4i", 3, -1, 7, 0))
+# A 2x2 scene flow, one pixel without flow (-inf).
+inf = float("-inf")
+open(c + "/fuzz_scene_flow/flow", "wb").write(struct.pack("<3I", 2, 2, 3) + struct.pack("<12f", 0.01, 0, inf, 0.2, 0, 0, inf, 0, 0.001, 0, inf, -0.5))
 def ply(path, props, rows):
     head = "ply\nformat binary_little_endian 1.0\nelement vertex %d\n" % len(rows)
     head += "".join("property %s %s\n" % p for p in props) + "end_header\n"
