@@ -25,16 +25,6 @@
 
 namespace cmx {
 
-Json StatsJson(const SummaryStats& s, bool with_max, bool with_p90) {
-  auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
-  Json j = Json::object();
-  j["mean"] = s.count ? num(s.mean) : Json(nullptr);
-  j["median"] = s.count ? num(s.median) : Json(nullptr);
-  if (with_max) j["max"] = s.count ? num(s.max) : Json(nullptr);
-  if (with_p90) j["p90"] = s.count ? num(s.p90) : Json(nullptr);
-  return j;
-}
-
 void EvalOptions::Check() const {
   CheckRange("eval.recall_fraction", recall_fraction, 1e-6, 10.0);
   CheckPositive("eval.max_depth_mismatch", max_depth_mismatch);
@@ -47,6 +37,19 @@ namespace {
 [[noreturn]] void Fail(const std::string& file, const std::string& what) { throw std::runtime_error(file + ": " + what); }
 
 Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+}  // namespace
+
+Json StatsJson(const SummaryStats& s, bool with_max, bool with_p90) {
+  Json j = Json::object();
+  j["mean"] = s.count ? Num(s.mean) : Json(nullptr);
+  j["median"] = s.count ? Num(s.median) : Json(nullptr);
+  if (with_max) j["max"] = s.count ? Num(s.max) : Json(nullptr);
+  if (with_p90) j["p90"] = s.count ? Num(s.p90) : Json(nullptr);
+  return j;
+}
+
+namespace {
 
 Json NullStats(bool with_max = true, bool with_p90 = false) { return StatsJson(SummaryStats{}, with_max, with_p90); }
 

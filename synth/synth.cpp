@@ -17,6 +17,7 @@
 #include "core/fs.h"
 #include "core/image_io.h"
 #include "core/log.h"
+#include "core/scene_flow.h"
 #include "core/sequence.h"
 #include "core/trajectory_io.h"
 #include "core/threads.h"
@@ -24,25 +25,6 @@
 #include "synth/raycaster.h"
 
 namespace cmx::synth {
-
-SceneFlow TrueSceneFlow(const SceneModel& m, const DepthImage& depth, const LabelImage& labels, int i) {
-  SceneFlow flow;
-  flow.Resize(depth.width, depth.height);
-  const Eigen::Isometry3d T_cam_world = m.T_world_cam.inverse();
-  std::vector<Eigen::Isometry3d> motion(m.parts.size());  // camera frame, frame i -> i + 1
-  for (size_t k = 0; k < m.parts.size(); ++k)
-    motion[k] = T_cam_world * m.T_world_part[i + 1][k] * m.T_world_part[i][k].inverse() * m.T_world_cam;
-  const Camera& c = m.camera;
-  for (int v = 0; v < depth.height; ++v)
-    for (int u = 0; u < depth.width; ++u) {
-      const float z = *depth.at(u, v);
-      const int label = *labels.at(u, v);
-      if (!(z > 0) || label < 1 || label > static_cast<int>(m.parts.size())) continue;
-      const Eigen::Vector3d p((u - c.cx) / c.fx * z, (v - c.cy) / c.fy * z, z);
-      flow.Set(u, v, (motion[label - 1] * p - p).cast<float>());
-    }
-  return flow;
-}
 
 std::string PartPosesPath(const std::string& groundtruth, int id, const std::string& name) {
   std::string safe = name;
@@ -112,6 +94,27 @@ void ApplySceneOverride(Json& scene, const std::string& assignment) {
 }
 
 namespace {
+
+// The true scene flow from frame i to frame i + 1 of `m` at every pixel of frame i's exact depth
+// and labels (-inf where nothing was hit).
+SceneFlow TrueSceneFlow(const SceneModel& m, const DepthImage& depth, const LabelImage& labels, int i) {
+  SceneFlow flow;
+  flow.Resize(depth.width, depth.height);
+  const Eigen::Isometry3d T_cam_world = m.T_world_cam.inverse();
+  std::vector<Eigen::Isometry3d> motion(m.parts.size());  // camera frame, frame i -> i + 1
+  for (size_t k = 0; k < m.parts.size(); ++k)
+    motion[k] = T_cam_world * m.T_world_part[i + 1][k] * m.T_world_part[i][k].inverse() * m.T_world_cam;
+  const Camera& c = m.camera;
+  for (int v = 0; v < depth.height; ++v)
+    for (int u = 0; u < depth.width; ++u) {
+      const float z = *depth.at(u, v);
+      const int label = *labels.at(u, v);
+      if (!(z > 0) || label < 1 || label > static_cast<int>(m.parts.size())) continue;
+      const Eigen::Vector3d p((u - c.cx) / c.fx * z, (v - c.cy) / c.fy * z, z);
+      flow.Set(u, v, (motion[label - 1] * p - p).cast<float>());
+    }
+  return flow;
+}
 
 
 Json Pose16(const Eigen::Isometry3d& T) {

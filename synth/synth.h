@@ -8,9 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/image.h"
 #include "core/options.h"
-#include "core/scene_flow.h"
 #include "synth/scene.h"
 
 namespace cmx::synth {
@@ -55,10 +53,6 @@ struct SynthSummary {
 /// Throws naming `source` on an invalid scene.
 SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int threads,
                              const std::string& source = "scene", const SynthOptions& options = {}, bool force = false);
-
-/// The true scene flow from frame i to frame i + 1 of `m` at every pixel of frame i's exact depth
-/// and labels (-inf where nothing was hit).
-SceneFlow TrueSceneFlow(const SceneModel& m, const DepthImage& depth, const LabelImage& labels, int i);
 
 /// SEQ/groundtruth/poses/part_<id>_<name>.txt: the TUM trajectory of a part in the camera frame
 /// (T_cam_part per frame), written beside parts.json; characters of the name other than letters,

@@ -44,10 +44,7 @@ TEST(DeformationGraph, NodesAreOnePointPerVoxelWithFewerUnknowns) {
 
 TEST(DeformationGraph, RigidMotionRecoveredByEveryPoint) {
   const Camera cam = testscene::SmallCamera();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()).toRotationMatrix();
-  const Eigen::Vector3d centre(0, 0, 2.0);
-  T.translation() = centre - T.linear() * centre + Eigen::Vector3d(0.012, -0.008, 0.015);
+  const Eigen::Isometry3d T = testscene::TurnAndShift();
   const auto model = testscene::RenderBumps(cam, 3, 24);
   const auto frame = testscene::RenderBumps(Camera{}, 1, 0, T);
   NonRigidIcpOptions o = GraphOptions(0.08);

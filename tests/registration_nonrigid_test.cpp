@@ -54,11 +54,7 @@ double RotationErrorDeg(const Eigen::Matrix3f& a, const Eigen::Matrix3d& b) {
 
 TEST(NonRigidIcp, RigidMotionRecoveredByEveryPoint) {
   const Camera cam = testscene::SmallCamera();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()).toRotationMatrix();
-  // 2 degrees about the middle of the scene, plus 2 cm: points move up to about 4 cm.
-  const Eigen::Vector3d centre(0, 0, 2.0);
-  T.translation() = centre - T.linear() * centre + Eigen::Vector3d(0.012, -0.008, 0.015);
+  const Eigen::Isometry3d T = testscene::TurnAndShift();
   const auto model = testscene::RenderBumps(cam, 3, 24);
   // The frame at full Kinect resolution (3.8 mm spacing at 2 m).
   const auto frame = testscene::RenderBumps(Camera{}, 1, 0, T);

@@ -75,6 +75,16 @@ inline Rendered Render(const std::vector<Rect>& rects, const Camera& cam, int st
   return out;
 }
 
+/// A rigid motion of the bumps scene (RenderBumps): 2 degrees about the middle of the scene, 2 m
+/// away, plus 2 cm; its points move by up to about 4 cm.
+inline Eigen::Isometry3d TurnAndShift() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()).toRotationMatrix();
+  const Eigen::Vector3d centre(0, 0, 2.0);
+  T.translation() = centre - T.linear() * centre + Eigen::Vector3d(0.012, -0.008, 0.015);
+  return T;
+}
+
 /// A 320x240 camera with the field of view of a Kinect (fx = 262.5).
 inline Camera SmallCamera() {
   Camera c;

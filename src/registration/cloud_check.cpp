@@ -74,4 +74,23 @@ void CheckRegistrationCloud(const PointCloud& cloud, const char* what) {
   }
 }
 
+void CheckNonRigidInput(const PointCloud& state, int points, const PointCloud& frame) {
+  if (static_cast<int>(state.size()) != points) {
+    throw std::invalid_argument("non-rigid ICP: model state has " + std::to_string(state.size()) +
+                                " points, the model has " + std::to_string(points));
+  }
+  CheckRegistrationCloud(state, "non-rigid ICP model state");
+  CheckRegistrationCloud(frame, "non-rigid ICP frame");
+}
+
+void CheckNonRigidPairs(const std::vector<int>& pairs, int points, const PointCloud& frame) {
+  if (static_cast<int>(pairs.size()) != points) {
+    throw std::invalid_argument("non-rigid ICP: " + std::to_string(pairs.size()) + " correspondences for " +
+                                std::to_string(points) + " points");
+  }
+  for (int j : pairs)
+    if (j < -1 || j >= static_cast<int>(frame.size()))
+      throw std::invalid_argument("non-rigid ICP: correspondence index " + std::to_string(j) + " out of range");
+}
+
 }  // namespace cmx

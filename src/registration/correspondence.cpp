@@ -8,6 +8,16 @@
 #include "core/point_kdtree.h"
 
 namespace cmx {
+
+int CountPairs(const std::vector<int>& pairs) {
+  return static_cast<int>(std::count_if(pairs.begin(), pairs.end(), [](int j) { return j >= 0; }));
+}
+
+int OverlayPairs(const std::vector<int>& given, std::vector<int>* pairs) {
+  for (size_t i = 0; i < given.size(); ++i)
+    if (given[i] >= 0) (*pairs)[i] = given[i];
+  return CountPairs(*pairs);
+}
 namespace {
 
 bool HasColors(const PointCloud& c) { return !c.colors.empty() && c.colors.size() == c.points.size(); }

@@ -19,6 +19,11 @@ class PointKdTree;
 /// (1/3, 1/3, 1/3). The colour the correspondence tests compare (here and in the rigid ICP).
 Eigen::Vector3f Chromaticity(const Eigen::Vector3f& rgb);
 
+/// Pairs present in `pairs` (frame index per model point, -1 = none).
+int CountPairs(const std::vector<int>& pairs);
+/// Replaces the pairs of the points that `given` pairs (-1 = keep *pairs' own); returns the pairs.
+int OverlayPairs(const std::vector<int>& given, std::vector<int>* pairs);
+
 /// The frame's nearest depth and point index on a grid of pixel_stride cells (0 and -1 = no
 /// point there), from the frame's pixels.
 class FrameGrid {

@@ -212,24 +212,7 @@ struct DeformationGraphIcp::Impl {
     }
   }
 
-  void CheckInput(const PointCloud& state, const PointCloud& frame) const {
-    if (static_cast<int>(state.size()) != n) {
-      throw std::invalid_argument("non-rigid ICP: model state has " + std::to_string(state.size()) +
-                                  " points, the model has " + std::to_string(n));
-    }
-    CheckRegistrationCloud(state, "non-rigid ICP model state");
-    CheckRegistrationCloud(frame, "non-rigid ICP frame");
-  }
 
-  void CheckCorrespondences(const std::vector<int>& cr, const PointCloud& frame) const {
-    if (static_cast<int>(cr.size()) != n) {
-      throw std::invalid_argument("non-rigid ICP: " + std::to_string(cr.size()) + " correspondences for " +
-                                  std::to_string(n) + " points");
-    }
-    for (int j : cr)
-      if (j < -1 || j >= static_cast<int>(frame.size()))
-        throw std::invalid_argument("non-rigid ICP: correspondence index " + std::to_string(j) + " out of range");
-  }
 
   // The nodes' rotations at theta (with derivatives when the step needs them).
   void Rotations(bool derivatives) {
@@ -445,13 +428,8 @@ struct DeformationGraphIcp::Impl {
     int UpdatePairs() {
       m.Rotations(false);
       m.Warp(state, true);
-      int count = m.search.Update(m.warped, m.warped_n, state, frame, &m.corr);
-      if (given_pairs) {
-        for (int i = 0; i < m.n; ++i)
-          if ((*given_pairs)[i] >= 0) m.corr[i] = (*given_pairs)[i];
-        count = static_cast<int>(std::count_if(m.corr.begin(), m.corr.end(), [](int j) { return j >= 0; }));
-      }
-      return count;
+      const int count = m.search.Update(m.warped, m.warped_n, state, frame, &m.corr);
+      return given_pairs ? OverlayPairs(*given_pairs, &m.corr) : count;
     }
     double Linearize(double lm, NonRigidIcpResult* res) {
       Stopwatch sa;
@@ -490,13 +468,13 @@ struct DeformationGraphIcp::Impl {
                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback,
                         const std::vector<int>* given_pairs) {
     Stopwatch total;
-    CheckInput(state, frame);
+    CheckNonRigidInput(state, n, frame);
     SetStart(state, initial);
     pre.Centre(centre);
-    if (given_pairs) CheckCorrespondences(*given_pairs, frame);
+    if (given_pairs) CheckNonRigidPairs(*given_pairs, n, frame);
     NonRigidIcpResult res;
     if (fixed_corr) {
-      CheckCorrespondences(*fixed_corr, frame);
+      CheckNonRigidPairs(*fixed_corr, n, frame);
       corr = *fixed_corr;
     } else {
       Stopwatch sw;
@@ -504,9 +482,8 @@ struct DeformationGraphIcp::Impl {
       res.projective_search = search.Prepare(state, frame);
       res.seconds_index = sw.seconds();
     }
-    const int start = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
     LoopHooks hooks{*this, state, frame, given_pairs};
-    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, start, callback, &res);
+    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, CountPairs(corr), callback, &res);
     search.Release();
     res.correspondences = count;
     Rotations(false);
@@ -542,18 +519,9 @@ const std::vector<int>& DeformationGraphIcp::nodes() const { return impl_->nodes
 
 void DeformationGraphIcp::TearEdges(const std::vector<char>& torn) {
   Impl& m = *impl_;
-  if (torn.size() != m.graph.edges()) {
-    throw std::invalid_argument("non-rigid ICP: " + std::to_string(torn.size()) + " edge flags for " +
-                                std::to_string(m.graph.edges()) + " graph edges");
-  }
-  if (m.weight_untorn.empty()) m.weight_untorn = m.graph.weight;
-  const bool changed = torn != m.torn;
-  for (size_t e = 0; e < torn.size(); ++e) m.graph.weight[e] = torn[e] ? 0.0 : m.weight_untorn[e];
-  m.torn = torn;
-  if (changed) {
-    m.blend.Cut(m.graph, m.torn);
-    m.BuildPreconditioner();
-  }
+  if (!TearGraphEdges(torn, &m.graph, &m.weight_untorn, &m.torn)) return;
+  m.blend.Cut(m.graph, m.torn);
+  m.BuildPreconditioner();
 }
 
 NonRigidIcpResult DeformationGraphIcp::Run(const PointCloud& state, const PointCloud& frame,
@@ -565,8 +533,8 @@ NonRigidIcpResult DeformationGraphIcp::Run(const PointCloud& state, const PointC
 double DeformationGraphIcp::Energy(const PointCloud& state, const PointCloud& frame,
                                    const std::vector<int>& correspondence, const std::vector<Vector6d>& parameters) {
   Impl& m = *impl_;
-  m.CheckInput(state, frame);
-  m.CheckCorrespondences(correspondence, frame);
+  CheckNonRigidInput(state, m.n, frame);
+  CheckNonRigidPairs(correspondence, m.n, frame);
   if (static_cast<int>(parameters.size()) != m.n) {
     throw std::invalid_argument("non-rigid ICP energy: " + std::to_string(parameters.size()) +
                                 " parameter vectors for " + std::to_string(m.n) + " points");

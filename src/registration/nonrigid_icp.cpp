@@ -103,14 +103,6 @@ struct NonRigidIcp::Impl {
     pre.BuildAggregates(graph, opt.coarse_cluster_size, cut_edges);
   }
 
-  void CheckInput(const PointCloud& state, const PointCloud& frame) const {
-    if (static_cast<int>(state.size()) != n) {
-      throw std::invalid_argument("non-rigid ICP: model state has " + std::to_string(state.size()) +
-                                  " points, the model has " + std::to_string(n));
-    }
-    CheckRegistrationCloud(state, "non-rigid ICP model state");
-    CheckRegistrationCloud(frame, "non-rigid ICP frame");
-  }
 
   void SetInitial(const std::vector<Vector6d>& initial) {
     rbuf_at_theta = false;
@@ -190,13 +182,8 @@ struct NonRigidIcp::Impl {
     const std::vector<int>* given_pairs;
     int UpdatePairs() {
       m.ComputeWarp(state);
-      int count = m.search.Update(m.warped, m.warped_n, state, frame, &m.corr);
-      if (given_pairs) {
-        for (int i = 0; i < m.n; ++i)
-          if ((*given_pairs)[i] >= 0) m.corr[i] = (*given_pairs)[i];
-        count = static_cast<int>(std::count_if(m.corr.begin(), m.corr.end(), [](int j) { return j >= 0; }));
-      }
-      return count;
+      const int count = m.search.Update(m.warped, m.warped_n, state, frame, &m.corr);
+      return given_pairs ? OverlayPairs(*given_pairs, &m.corr) : count;
     }
     double Linearize(double lm, NonRigidIcpResult* res) {
       Stopwatch sa;
@@ -233,12 +220,12 @@ struct NonRigidIcp::Impl {
                         const std::vector<Vector6d>& initial, const NonRigidCallback& callback,
                         const std::vector<int>* given_pairs = nullptr) {
     Stopwatch total;
-    CheckInput(state, frame);
+    CheckNonRigidInput(state, n, frame);
     SetInitial(initial);
-    if (given_pairs) CheckCorrespondences(*given_pairs, frame);
+    if (given_pairs) CheckNonRigidPairs(*given_pairs, n, frame);
     NonRigidIcpResult res;
     if (fixed_corr) {
-      CheckCorrespondences(*fixed_corr, frame);
+      CheckNonRigidPairs(*fixed_corr, n, frame);
       corr = *fixed_corr;
     } else {
       Stopwatch sw;
@@ -268,9 +255,8 @@ struct NonRigidIcp::Impl {
       BuildCoarse(torn_edges.empty() ? nullptr : &torn_edges);
     }
     pre.CentreAggregates(state);
-    const int start = static_cast<int>(std::count_if(corr.begin(), corr.end(), [](int j) { return j >= 0; }));
     LoopHooks hooks{*this, state, frame, given_pairs};
-    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, start, callback, &res);
+    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, CountPairs(corr), callback, &res);
     search.Release();
     res.correspondences = count;
     ComputeWarp(state);
@@ -286,17 +272,6 @@ struct NonRigidIcp::Impl {
     return res;
   }
 
-  void CheckCorrespondences(const std::vector<int>& cr, const PointCloud& frame) const {
-    if (static_cast<int>(cr.size()) != n) {
-      throw std::invalid_argument("non-rigid ICP: " + std::to_string(cr.size()) + " correspondences for " +
-                                  std::to_string(n) + " points");
-    }
-    for (int j : cr) {
-      if (j < -1 || j >= static_cast<int>(frame.size())) {
-        throw std::invalid_argument("non-rigid ICP: correspondence index " + std::to_string(j) + " out of range");
-      }
-    }
-  }
 
   // E(th); leaves th's rotations in Rbuf (so rbuf_at_theta says whether th is theta).
   double EnergyAt(const PointCloud& state, const PointCloud& frame, const std::vector<int>& cr,
@@ -331,15 +306,7 @@ void NonRigidIcp::SetCamera(const Camera& camera, int pixel_stride) {
 void NonRigidIcp::TearEdges(const std::vector<char>& torn) {
   if (graph_) return graph_->TearEdges(torn);
   Impl& m = *impl_;
-  if (torn.size() != m.graph.edges()) {
-    throw std::invalid_argument("non-rigid ICP: " + std::to_string(torn.size()) + " edge flags for " +
-                                std::to_string(m.graph.edges()) + " graph edges");
-  }
-  if (torn == m.torn_edges) return;
-  if (m.weight_untorn.empty()) m.weight_untorn = m.graph.weight;
-  for (size_t e = 0; e < torn.size(); ++e) m.graph.weight[e] = torn[e] ? 0.0 : m.weight_untorn[e];
-  m.torn_edges = torn;
-  m.BuildCoarse(&m.torn_edges);
+  if (TearGraphEdges(torn, &m.graph, &m.weight_untorn, &m.torn_edges)) m.BuildCoarse(&m.torn_edges);
 }
 const StiffnessGraph& NonRigidIcp::graph() const { return graph_ ? graph_->graph() : impl_->graph; }
 const std::vector<int>& NonRigidIcp::aggregates() const {
@@ -370,8 +337,8 @@ NonRigidIcpResult NonRigidIcp::Solve(const PointCloud& state, const PointCloud& 
 double NonRigidIcp::Energy(const PointCloud& state, const PointCloud& frame, const std::vector<int>& correspondence,
                            const std::vector<Vector6d>& parameters) const {
   if (graph_) return graph_->Energy(state, frame, correspondence, parameters);
-  impl_->CheckInput(state, frame);
-  impl_->CheckCorrespondences(correspondence, frame);
+  CheckNonRigidInput(state, impl_->n, frame);
+  CheckNonRigidPairs(correspondence, impl_->n, frame);
   if (static_cast<int>(parameters.size()) != impl_->n) {
     throw std::invalid_argument("non-rigid ICP energy: " + std::to_string(parameters.size()) + " parameter vectors for " +
                                 std::to_string(impl_->n) + " points");

@@ -84,4 +84,17 @@ StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, c
   return g;
 }
 
+bool TearGraphEdges(const std::vector<char>& torn, StiffnessGraph* graph, std::vector<double>* untorn,
+                    std::vector<char>* current) {
+  if (torn.size() != graph->edges()) {
+    throw std::invalid_argument("non-rigid ICP: " + std::to_string(torn.size()) + " edge flags for " +
+                                std::to_string(graph->edges()) + " graph edges");
+  }
+  if (torn == *current) return false;
+  if (untorn->empty()) *untorn = graph->weight;
+  for (size_t e = 0; e < torn.size(); ++e) graph->weight[e] = torn[e] ? 0.0 : (*untorn)[e];
+  *current = torn;
+  return true;
+}
+
 }  // namespace cmx

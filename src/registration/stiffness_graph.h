@@ -32,6 +32,12 @@ struct StiffnessGraph {
 StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options,
                                    const std::vector<Eigen::Vector3f>* normals = nullptr);
 
+/// Sets the flagged edges' weights to 0 and the others' back to *untorn (the weights before any
+/// tear, saved on the first call); *current holds the flags in force. Returns false when `torn`
+/// equals *current. Throws std::invalid_argument unless there is one flag per edge.
+bool TearGraphEdges(const std::vector<char>& torn, StiffnessGraph* graph, std::vector<double>* untorn,
+                    std::vector<char>* current);
+
 /// Residual of edge e = (i, j) at the parameters th (R_i, R_j: their rotations; h: half the
 /// edge vector in the state): (angles_i - angles_j, d_i - d_j + (R_i + R_j - 2I) h).
 inline Vector6d StiffnessResidual(const StiffnessGraph& graph, int e, const std::vector<Vector6d>& th,
