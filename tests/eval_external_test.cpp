@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <memory>
 #include <tuple>
 
@@ -17,6 +18,7 @@
 #include "core/trajectory_io.h"
 #include "eval/external.h"
 #include "eval/ground_truth.h"
+#include "eval/metrics.h"
 #include "synth/synth.h"
 #include "tests/support/temp_dir.h"
 
@@ -63,6 +65,49 @@ TEST(GroundTruthTum, EveryPartHasItsCameraFramePoses) {
       EXPECT_LT((poses[f].pose.matrix() - truth.matrix()).cwiseAbs().maxCoeff(), 1e-5) << p.name << " frame " << f;
     }
   }
+}
+
+// cmx's own run scored by a user with only the TUM files (as evo would): the estimate's motion
+// since its first scored frame against the truth's, from groundtruth/poses/, gives the same
+// per-frame rotation and translation errors as cmx eval's parts.json path.
+TEST(GroundTruthTum, ReScoreCmxsOwnRunToTheSameErrors) {
+  testing::TempDir dir;
+  const std::string seq = dir / "seq", run = dir / "run", bin = CMX_BINARY;
+  const std::string scene = std::string(CMX_SOURCE_DIR) + "/scenes/drawer_open.json";
+  for (const std::string& cmd : {bin + " -q synth " + scene + " --out " + seq + " --threads 2 --set scene.image_scale=0.25",
+                                 bin + " -q run " + seq + " --out " + run + " --threads 2", bin + " -q eval " + seq + " " + run})
+    ASSERT_EQ(std::system((cmd + " > " + (dir / "log.txt") + " 2>&1").c_str()), 0) << cmd << "\n" << ReadTextFile(dir / "log.txt");
+  const GroundTruth gt = LoadGroundTruth(seq);
+  const Json metrics = ReadJsonFile(run + "/metrics.json"), metrics_frames = ReadJsonFile(run + "/metrics_frames.json");
+  const Json& m = metrics["interactions"].at(0);
+  const Json& mf = metrics_frames["interactions"].at(0);
+  ASSERT_TRUE(m["detected"].get<bool>());
+  const Json& frames = mf["pose_frames"];
+  ASSERT_GE(frames.size(), 10u);
+
+  const std::vector<StampedPose> truth_tum = ReadTumTrajectory(PartTum(gt, MovedPart(gt)));
+  const Json result = ReadJsonFile(run + "/result.json");
+  const std::string est_file = run + "/" + result["interactions"].at(0)["poses_file"].get<std::string>();
+  std::map<int, Eigen::Isometry3d> est;
+  for (const auto& [f, T] : PosesByFrame(ReadTumTrajectory(est_file), est_file, gt.timestamps, 5e-4)) est[f] = T;
+  const int first = frames.front().get<int>();
+  ASSERT_TRUE(est.count(first));
+  std::vector<double> rot, tra;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const int f = frames[k].get<int>();
+    ASSERT_TRUE(est.count(f)) << f;
+    const Eigen::Isometry3d T_est = RebaseMotion(est[f], est[first]);
+    const Eigen::Isometry3d T_true = truth_tum[static_cast<size_t>(f)].pose * truth_tum[static_cast<size_t>(first)].pose.inverse();
+    const double r = RotationErrorDeg(T_est.linear(), T_true.linear()), t = TranslationErrorMm(T_est, T_true);
+    EXPECT_NEAR(r, mf["rotation_error_deg"][k].get<double>(), 1e-3) << "frame " << f;
+    EXPECT_NEAR(t, mf["translation_error_mm"][k].get<double>(), 1e-2) << "frame " << f;
+    if (f == first) continue;
+    rot.push_back(r);
+    tra.push_back(t);
+  }
+  EXPECT_NEAR(Summarize(rot).median, m["rotation_error_deg"]["median"].get<double>(), 1e-3);
+  EXPECT_NEAR(Summarize(tra).median, m["translation_error_mm"]["median"].get<double>(), 1e-2);
+  EXPECT_GT(Summarize(tra).max, 1.0) << "a run with no error would not show a difference between the two truths";
 }
 
 // A folder with poses.json naming the drawer's TUM file, `frame` and `motion` as given.
