@@ -113,7 +113,8 @@ TEST(Cli, InfoSummarizesARecording) {
 }
 
 // A static scene seen by a hand-held camera: the whole scene moves with the camera, which is
-// not the actor (before, 99 % and 64 % of these models were called the actor).
+// not the actor, and neither are the patches the tracker left behind (the depth shows them
+// where the camera's motion puts them): no actor found.
 TEST(Cli, RunOnAMovingCameraDoesNotCallTheSceneTheActor) {
   CMX_REQUIRE_REAL_DATA();
   cmx::testing::TempDir t;
@@ -123,9 +124,10 @@ TEST(Cli, RunOnAMovingCameraDoesNotCallTheSceneTheActor) {
     EXPECT_EQ(o.code, 0) << o.text;
     EXPECT_NE(o.text.find("most of the scene moves together"), std::string::npos) << o.text;
     const cmx::Json r = cmx::ReadJsonFile(t / folder + "/result.json");
-    const double points = r["model_points"].get<double>();
-    const double actor = r["actor"].contains("points") ? r["actor"]["points"].get<double>() : 0.0;
-    EXPECT_LT(actor, 0.05 * points) << folder << ": " << actor << " of " << points << " points called the actor";
+    EXPECT_EQ(r["actor"]["points"], 0) << folder << ": " << r["actor"]["points"] << " of " << r["model_points"]
+                                       << " points called the actor";
+    EXPECT_EQ(r["actor"]["rule"], "none") << folder;
+    EXPECT_TRUE(r["analysis"].contains("no_actor")) << folder;
     EXPECT_TRUE(r["interactions"].empty()) << folder;
   }
 }

@@ -201,14 +201,17 @@ TEST(ActorSegmentation, NoCandidateIsAClearError) {
 // The scene of PicksTheComponentThatMovesFirst seen by a camera that turns and slides (every
 // point moves by 2-6 cm by the last frame): the actor is what moves against the scene; with
 // only the camera moving there is none.
+// A hand-held camera's motion from frame 0 to frame t (camera frame).
+Eigen::Isometry3f CameraMotion(int t) {
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.linear() = Eigen::AngleAxisf(0.004f * t, Eigen::Vector3f(0.2f, 1.0f, 0.1f).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3f(0.004f * t, -0.002f * t, 0.001f * t);
+  return T;
+}
+
 TEST(ActorSegmentation, AMovingCameraIsNotTheActor) {
   Scene s = MakeScene();
-  auto camera_motion = [](int t) {
-    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-    T.linear() = Eigen::AngleAxisf(0.004f * t, Eigen::Vector3f(0.2f, 1.0f, 0.1f).normalized()).toRotationMatrix();
-    T.translation() = Eigen::Vector3f(0.004f * t, -0.002f * t, 0.001f * t);
-    return T;
-  };
+  const auto camera_motion = CameraMotion;
   for (int t = 0; t < s.traj.frames; ++t)
     for (int i = 0; i < s.traj.points; ++i) s.traj.at(t, i) = camera_motion(t) * s.traj.at(t, i);
   ActorSegmentationOptions o;
@@ -229,6 +232,64 @@ TEST(ActorSegmentation, AMovingCameraIsNotTheActor) {
   const ActorSegmentationResult f = SegmentActor({&fixed.model, &fixed.traj, 640, 480}, o);
   EXPECT_EQ(f.scene_motion, 0.0);
   EXPECT_EQ(f.actor_indices, r.actor_indices);
+}
+
+// The scene of MakeScene under the moving camera, plus a 20 x 20 cm patch on its own that the
+// tracker left behind (its trajectory stays at frame 0 while the camera moves: it slides along
+// itself). Each frame's depth is the true scene splatted into the image. actor_moves = false:
+// nothing moves but the camera, and the actor is skin-coloured and still.
+struct MovingCameraScene {
+  Scene s;
+  Camera camera;
+  std::vector<DepthImage> depth;
+};
+
+MovingCameraScene WithStuckPatch(bool actor_moves) {
+  MovingCameraScene m;
+  m.s = MakeScene();
+  Scene& s = m.s;
+  const size_t before = s.model.size();
+  AddGrid(&s, 5, {0.4f, -0.2f, 1.4f}, 20, 20, 0.01f, Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+  const int n = static_cast<int>(s.model.size());
+  s.traj = PointTrajectories(s.traj.frames, n);
+  for (int t = 0; t < s.traj.frames; ++t) {
+    DepthImage depth(m.camera.width, m.camera.height, 0.f);
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector3f p = s.model.points[i];
+      if (actor_moves && (s.part[i] == 2 || s.part[i] == 4)) p.x() -= 0.015f * t;
+      const Eigen::Vector3f truth = CameraMotion(t) * p;
+      s.traj.at(t, i) = static_cast<size_t>(i) >= before ? s.model.points[i] : truth;
+      const Eigen::Vector2f px = m.camera.Project(truth);
+      for (int dv = -2; dv <= 2; ++dv)
+        for (int du = -2; du <= 2; ++du) {
+          const int u = static_cast<int>(std::lround(px.x())) + du, v = static_cast<int>(std::lround(px.y())) + dv;
+          if (u < 0 || v < 0 || u >= depth.width || v >= depth.height) continue;
+          float& z = *depth.at(u, v);
+          if (z == 0 || truth.z() < z) z = truth.z();
+        }
+    }
+    m.depth.push_back(std::move(depth));
+  }
+  return m;
+}
+
+TEST(ActorSegmentation, APatchTheCameraSlidesAlongIsNotTheActor) {
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.015;
+  // Nothing but the camera moves: on the trajectories alone the stuck patch moves against the
+  // scene; the depth shows it lies where the scene's motion puts it. No actor, no skin fallback.
+  MovingCameraScene still = WithStuckPatch(false);
+  const ActorSegmentationResult blind = SegmentActor({&still.s.model, &still.s.traj, 640, 480}, o);
+  EXPECT_EQ(blind.rule, "motion");
+  EXPECT_EQ(static_cast<int>(blind.actor_indices.size()), CountPart(still.s, 5));
+  const auto depth_of = [](const MovingCameraScene& m) { return [&m](int t) { return m.depth.at(static_cast<size_t>(t)); }; };
+  EXPECT_THROW(SegmentActor({&still.s.model, &still.s.traj, 640, 480}, o, {&still.camera, depth_of(still)}), NoActorFound);
+  // The actor moving against the scene: found, and the patch is named as not told apart.
+  MovingCameraScene moving = WithStuckPatch(true);
+  const ActorSegmentationResult r = SegmentActor({&moving.s.model, &moving.s.traj, 640, 480}, o, {&moving.camera, depth_of(moving)});
+  EXPECT_EQ(r.rule, "motion");
+  EXPECT_EQ(static_cast<int>(r.actor_indices.size()), CountPart(moving.s, 2) + CountPart(moving.s, 4));
+  for (int i : r.actor_indices) ASSERT_TRUE(moving.s.part[i] == 2 || moving.s.part[i] == 4);
 }
 
 TEST(ActorSegmentation, SeedPixelOverrides) {

@@ -54,7 +54,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
   Stopwatch sw;
   if (stage) *stage = "actor";
   try {
-    out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor);
+    out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor, {camera, depth});
   } catch (const NoActorFound& e) {
     // Nothing moves and nothing looks like skin: a scene without an actor (a static scene, a
     // moving camera) has no interaction, which is a result. A seed pixel the user gave that

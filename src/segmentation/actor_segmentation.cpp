@@ -103,9 +103,40 @@ std::vector<Eigen::Isometry3d> DominantMotion(const PointTrajectories& traj, dou
   return T;
 }
 
+// Whether frame t's depth tells the tracked motion of these model points from the scene's
+// (T_scene: frame 0 -> t): the tracked points must lie on the frame's surface (median depth
+// mismatch within `margin`, the resolution motion is measured at) and the points moved with the
+// scene must not, by more than `margin` beyond that; medians over the points whose both
+// positions land on valid depth. When fewer than half land there, the frame cannot tell.
+bool DepthTellsFromScene(const std::vector<int>& points, const std::vector<Eigen::Vector3f>& model,
+                         const PointTrajectories& traj, int t, const Eigen::Isometry3f& T_scene, const Camera& camera,
+                         const DepthImage& depth, double margin) {
+  auto mismatch = [&](const Eigen::Vector3f& p, float* out) {
+    if (!(p.z() > 0)) return false;
+    const Eigen::Vector2f px = camera.Project(p);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= depth.width || v >= depth.height || !(*depth.at(u, v) > 0)) return false;
+    *out = std::abs(*depth.at(u, v) - p.z());
+    return true;
+  };
+  std::vector<float> scene, tracked;
+  for (int i : points) {
+    float a, b;
+    if (mismatch(T_scene * model[i], &a) && mismatch(traj.at(t, i), &b)) scene.push_back(a), tracked.push_back(b);
+  }
+  if (2 * scene.size() < points.size()) return false;
+  auto median = [](std::vector<float>& d) {
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    return d[d.size() / 2];
+  };
+  const float on_surface = median(tracked);
+  return on_surface <= margin && median(scene) > on_surface + margin;
+}
+
 }  // namespace
 
-ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options) {
+ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options,
+                                     const ActorDepthEvidence& evidence) {
   options.Check();
   if (!input.model) throw std::invalid_argument("SegmentActor: no model");
   const PointCloud& model = *input.model;
@@ -183,12 +214,29 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
         }
       }
       if (!decide) continue;
+      std::vector<int> moving;
       for (int c = 0; c < nc; ++c) {
         if (above_since[c] < 0) continue;  // not moving now
         res.component_motion[c] = med[c];
-        if (motion_choice < 0 || med[c] > med[motion_choice]) motion_choice = c;
+        moving.push_back(c);
+      }
+      std::stable_sort(moving.begin(), moving.end(), [&](int a, int b) { return med[a] > med[b]; });
+      DepthImage depth_t;  // read once, for the first candidate it judges
+      for (int c : moving) {
+        if (!T_undo.empty() && evidence.camera && evidence.depth && depth_t.data.empty()) depth_t = evidence.depth(t);
+        if (!depth_t.data.empty() &&
+            !DepthTellsFromScene(members[c], model.points, *traj, t, T_undo[t].inverse(), *evidence.camera, depth_t,
+                                 options.motion_threshold)) {
+          if (std::find(res.unevidenced_components.begin(), res.unevidenced_components.end(), c) ==
+              res.unevidenced_components.end())
+            res.unevidenced_components.push_back(c);
+          continue;
+        }
+        motion_choice = c;
+        break;
       }
     }
+    std::sort(res.unevidenced_components.begin(), res.unevidenced_components.end());
   }
 
   int skin_choice = -1;
@@ -237,7 +285,9 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
     res.rule = "seed_pixel";
   } else {
     const bool try_motion = options.rule == "auto" || options.rule == "motion";
-    const bool try_skin = options.rule == "auto" || options.rule == "skin";
+    // Under a moving camera, auto trusts motion alone: a still hand cannot be told from the
+    // scene's skin-coloured things (a teddy bear, a wooden desk), and it would make no interaction.
+    const bool try_skin = options.rule == "skin" || (options.rule == "auto" && T_undo.empty());
     if (try_motion && motion_choice >= 0) {
       res.actor_component = motion_choice;
       res.rule = "motion";
@@ -250,8 +300,12 @@ ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const 
       std::ostringstream s;
       s << "actor segmentation: no actor candidate among " << nc << " components (rule " << options.rule
         << ": none with >= " << options.min_component_points << " points moves by more than "
-        << options.motion_threshold << " m" << (T_undo.empty() ? "" : " against the scene's motion") << " or is >= "
-        << options.min_skin_fraction * 100 << " % skin-coloured); set actor.seed_pixel=u,v";
+        << options.motion_threshold << " m" << (T_undo.empty() ? "" : " against the scene's motion");
+      if (!res.unevidenced_components.empty())
+        s << " where the depth tells it from the scene's (" << res.unevidenced_components.size()
+          << " moving components lie where the scene's motion puts them)";
+      if (try_skin) s << " or is >= " << options.min_skin_fraction * 100 << " % skin-coloured";
+      s << "); set actor.seed_pixel=u,v";
       throw NoActorFound(s.str());
     }
     // Seed = the strongest skin response inside the actor (informative; the component is the result).

@@ -3,10 +3,13 @@
 // model points (edge when closer than a threshold), its connected components, and the choice of
 // the actor's component (or region growing from a seed point, which gives the same component).
 // Since the model's point set is fixed and tracked, the labels hold for every frame.
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "core/camera.h"
+#include "core/image.h"
 #include "core/point_cloud.h"
 #include "core/trajectories.h"
 
@@ -51,6 +54,14 @@ struct ActorSegmentationInput {
   int image_width = 0, image_height = 0;            ///< frame size, to reject a seed pixel off the image
 };
 
+/// Optional, used under a moving camera: the frames' depth (trajectory frame -> metres) seen by
+/// `camera`. A component moving against the scene is the actor only where the depth tells its
+/// motion from the scene's (a patch the tracker left sliding along its own surface is not).
+struct ActorDepthEvidence {
+  const Camera* camera = nullptr;
+  std::function<DepthImage(int frame)> depth;
+};
+
 struct ActorSegmentationResult {
   std::vector<int> component;           ///< per model point: its component id (0 = largest)
   std::vector<int> component_sizes;     ///< points per component, descending
@@ -66,6 +77,9 @@ struct ActorSegmentationResult {
   /// The most the scene's dominant rigid motion (fitted to all tracked points) moves the median
   /// point from frame 0 [m]; above motion_threshold (a moving camera) motions are taken against it.
   double scene_motion = 0;
+  /// Moving components the depth could not tell from the scene's motion (see
+  /// ActorSegmentationInput::depth), ascending; they were not chosen.
+  std::vector<int> unevidenced_components;
 };
 
 /// Skin-colour response per RGB colour in [0, 1]: 1 inside the YCrCb skin box (Chai & Ngan:
@@ -80,6 +94,7 @@ struct NoActorFound : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options = {});
+ActorSegmentationResult SegmentActor(const ActorSegmentationInput& input, const ActorSegmentationOptions& options = {},
+                                     const ActorDepthEvidence& evidence = {});
 
 }  // namespace cmx
