@@ -189,13 +189,17 @@ Json ScoreContacts(const GroundTruth& gt, const std::string& folder) {
   return {{"detected_interactions", found}, {"false_interactions", match.false_interactions}, {"interactions", list}};
 }
 
-// EXT/scene_flow/NNNNNN.sflow: the tool's scene flow from frame N to N + 1, against
-// SEQ/groundtruth/scene_flow/NNNNNN.sflow, at every pixel the truth has.
+// EXT/scene_flow/NNNNNN.sflow (frame N to N + 1) and AAAAAA_BBBBBB.sflow (frame A to B): the
+// tool's scene flow against the file of the same name in SEQ/groundtruth/scene_flow/, at every
+// pixel the truth has.
 Json ScoreSceneFlow(const std::string& seq_dir, const std::string& folder, Json* not_scored) {
   std::vector<std::string> names;
   for (const auto& e : std::filesystem::directory_iterator(folder + "/" + kSceneFlow)) {
     const std::string name = e.path().filename().string();
-    if (name.size() == 12 && name.substr(6) == ".sflow" && name.find_first_not_of("0123456789") == 6) names.push_back(name);
+    const bool next = name.size() == 12 && name.find_first_not_of("0123456789") == 6;  // NNNNNN.sflow: N -> N + 1
+    const bool pair = name.size() == 19 && name.find_first_not_of("0123456789") == 6 && name[6] == '_' &&
+                      name.find_first_not_of("0123456789", 7) == 13;  // AAAAAA_BBBBBB.sflow: A -> B
+    if ((next || pair) && name.substr(name.size() - 6) == ".sflow") names.push_back(name);
   }
   std::sort(names.begin(), names.end());
   std::vector<double> err;

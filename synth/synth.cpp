@@ -33,7 +33,20 @@ std::string PartPosesPath(const std::string& groundtruth, int id, const std::str
   return groundtruth + "/poses/part_" + std::to_string(id) + "_" + safe + ".txt";
 }
 
-void SynthOptions::Check() const { CheckThreadCount("threads", threads, 0); }
+void SynthOptions::Check() const {
+  CheckThreadCount("threads", threads, 0);
+  if (scene_flow_pairs.size() % 2 != 0)
+    throw std::invalid_argument("scene_flow_pairs must hold pairs of frames a,b,... (got " +
+                                std::to_string(scene_flow_pairs.size()) + " values)");
+  for (size_t k = 0; k < scene_flow_pairs.size(); k += 2) {
+    if (scene_flow_pairs[k] < 0 || scene_flow_pairs[k + 1] < 0)
+      throw std::invalid_argument("scene_flow_pairs: frames must be >= 0 (got " + std::to_string(scene_flow_pairs[k]) + "," +
+                                  std::to_string(scene_flow_pairs[k + 1]) + ")");
+    if (scene_flow_pairs[k] == scene_flow_pairs[k + 1])
+      throw std::invalid_argument("scene_flow_pairs: a pair joins two different frames (got " +
+                                  std::to_string(scene_flow_pairs[k]) + " twice)");
+  }
+}
 
 Json LoadSceneFile(const std::string& path) {
   const Json j = ReadJsonFile(path);
@@ -95,15 +108,15 @@ void ApplySceneOverride(Json& scene, const std::string& assignment) {
 
 namespace {
 
-// The true scene flow from frame i to frame i + 1 of `m` at every pixel of frame i's exact depth
+// The true scene flow from frame a to frame b of `m` at every pixel of frame a's exact depth
 // and labels (-inf where nothing was hit).
-SceneFlow TrueSceneFlow(const SceneModel& m, const DepthImage& depth, const LabelImage& labels, int i) {
+SceneFlow TrueSceneFlow(const SceneModel& m, const DepthImage& depth, const LabelImage& labels, int a, int b) {
   SceneFlow flow;
   flow.Resize(depth.width, depth.height);
   const Eigen::Isometry3d T_cam_world = m.T_world_cam.inverse();
-  std::vector<Eigen::Isometry3d> motion(m.parts.size());  // camera frame, frame i -> i + 1
+  std::vector<Eigen::Isometry3d> motion(m.parts.size());  // camera frame, frame a -> b
   for (size_t k = 0; k < m.parts.size(); ++k)
-    motion[k] = T_cam_world * m.T_world_part[i + 1][k] * m.T_world_part[i][k].inverse() * m.T_world_cam;
+    motion[k] = T_cam_world * m.T_world_part[b][k] * m.T_world_part[a][k].inverse() * m.T_world_cam;
   const Camera& c = m.camera;
   for (int v = 0; v < depth.height; ++v)
     for (int u = 0; u < depth.width; ++u) {
@@ -208,7 +221,12 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
                              const SynthOptions& options, bool force) {
   Stopwatch total;
   if (threads < 1) throw std::invalid_argument("SynthesizeScene: threads must be >= 1 (got " + std::to_string(threads) + ")");
+  options.Check();
   const SceneModel m = BuildScene(scene, source);
+  for (int f : options.scene_flow_pairs)
+    if (f >= m.frames)
+      throw std::invalid_argument("synth.scene_flow_pairs: frame " + std::to_string(f) + " is beyond the scene's " +
+                                  std::to_string(m.frames) + " frames");
   LogVerbose(source + ": " + std::to_string(m.parts.size()) + " parts, " + std::to_string(m.frames) + " frames, max step " +
              std::to_string(m.max_step_m * 1000) + " mm/frame, start clearance " + std::to_string(m.start_clearance_m * 1000) + " mm");
   const RayCaster caster(m);
@@ -219,7 +237,7 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
   if (options.groundtruth) {
     std::filesystem::create_directories(gt + "/labels");
     std::filesystem::create_directories(gt + "/depth");
-    if (options.scene_flow) std::filesystem::create_directories(gt + "/scene_flow");
+    if (options.scene_flow || !options.scene_flow_pairs.empty()) std::filesystem::create_directories(gt + "/scene_flow");
   }
   const bool with_flow = options.groundtruth && options.scene_flow;
   std::shared_ptr<LabelImage> prev_labels;  // frame i - 1's truth, for the scene flow to frame i
@@ -263,13 +281,21 @@ SynthSummary SynthesizeScene(const Json& scene, const std::string& out_dir, int 
         WriteFloatExr(gt + "/depth/" + FrameName(i) + ".exr", *exact);
       }
       if (with_flow && i > 0)
-        WriteSceneFlow(gt + "/scene_flow/" + FrameName(i - 1) + ".sflow", TrueSceneFlow(m, *prev_exact, *prev_labels, i - 1));
+        WriteSceneFlow(gt + "/scene_flow/" + FrameName(i - 1) + ".sflow", TrueSceneFlow(m, *prev_exact, *prev_labels, i - 1, i));
     });
     prev_labels = labels;
     prev_exact = exact;
     progress.Step(i + 1);
   }
   if (pending.valid()) pending.get();
+  // Flow between chosen frames, from frame a's truth as written above.
+  for (size_t k = 0; options.groundtruth && k < options.scene_flow_pairs.size(); k += 2) {
+    const int a = options.scene_flow_pairs[k], b = options.scene_flow_pairs[k + 1];
+    const ExpectedSize size{m.camera.width, m.camera.height};
+    WriteSceneFlow(gt + "/scene_flow/" + FrameName(a) + "_" + FrameName(b) + ".sflow",
+                   TrueSceneFlow(m, ReadFloatExr(gt + "/depth/" + FrameName(a) + ".exr", size),
+                                 ReadUint16Png(gt + "/labels/" + FrameName(a) + ".png", size), a, b));
+  }
   if (options.groundtruth) WriteGroundTruthJson(m, gt);
   writer.Finish();
   progress.Finish();

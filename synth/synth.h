@@ -20,12 +20,16 @@ struct SynthOptions {
   /// Also write SEQ/groundtruth/scene_flow/NNNNNN.sflow: each pixel's motion from frame N to N+1
   /// (core/scene_flow.h; 3.7 MB a frame at 640x480, so only on request).
   bool scene_flow = false;
+  /// Also the scene flow between chosen frames: pairs a,b,c,d,... write
+  /// SEQ/groundtruth/scene_flow/AAAAAA_BBBBBB.sflow (a -> b, c -> d, ...).
+  std::vector<int> scene_flow_pairs;
 
   template <class F>
   void ForEachField(F&& f) {
     f("threads", threads, "OpenMP threads for rendering, in [0, hardware threads] (0 = all cores)");
     f("groundtruth", groundtruth, "write SEQ/groundtruth/ (labels, exact depth, poses, interactions)");
     f("scene_flow", scene_flow, "with groundtruth: also the true scene flow from each frame to the next (groundtruth/scene_flow/)");
+    f("scene_flow_pairs", scene_flow_pairs, "with groundtruth: the true scene flow between frame pairs a,b,c,d,... (a -> b, c -> d)");
   }
   void Check() const;
 };

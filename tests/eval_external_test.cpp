@@ -43,6 +43,8 @@ const Sequence& Drawer() {
     synth::ApplySceneOverride(scene, "frames=" + std::to_string(scene["frames"].get<int>() / 3));
     synth::SynthOptions with_flow;
     with_flow.scene_flow = true;
+    const int last = scene["frames"].get<int>() - 1;
+    with_flow.scene_flow_pairs = {0, last, last, 2};
     synth::SynthesizeScene(scene, s->seq, 2, "drawer_open", with_flow);
     s->gt = LoadGroundTruth(s->seq);
   }
@@ -127,38 +129,61 @@ std::string FlowName(int i) {
   return b;
 }
 
+// Pixels of frame a moved by the true flow file `name` (a -> b): how many land in view on frame
+// b's exact depth, how many of these agree with it (on the surface, or hidden behind something
+// nearer), how many move.
+struct FlowCheck {
+  long checked = 0, agree = 0, moving = 0;
+};
+void CheckFlowLandsOnSurface(const Sequence& s, const std::string& name, int a, int b, FlowCheck* out) {
+  const Camera& c = s.gt.camera;
+  const SceneFlow flow = ReadSceneFlow(s.gt.folder + "/scene_flow/" + name);
+  ASSERT_EQ(flow.width, c.width);
+  ASSERT_EQ(flow.height, c.height);
+  const DepthImage here = ReadFloatExr(GtDepthPath(s.seq, a)), there = ReadFloatExr(GtDepthPath(s.seq, b));
+  for (int v = 0; v < c.height; ++v)
+    for (int u = 0; u < c.width; ++u) {
+      const float z = *here.at(u, v);
+      ASSERT_EQ(flow.Valid(u, v), z > 0) << name << " pixel " << u << "," << v;
+      if (!(z > 0)) continue;
+      const Eigen::Vector3f p((u - c.cx) / c.fx * z, (v - c.cy) / c.fy * z, z);
+      const Eigen::Vector3f q = p + flow.At(u, v);
+      out->moving += flow.At(u, v).norm() > 1e-3f ? 1 : 0;
+      const int u2 = static_cast<int>(std::lround(c.fx * q.x() / q.z() + c.cx)), v2 = static_cast<int>(std::lround(c.fy * q.y() / q.z() + c.cy));
+      if (u2 < 0 || v2 < 0 || u2 >= c.width || v2 >= c.height || !(*there.at(u2, v2) > 0)) continue;
+      ++out->checked;
+      // On the surface within 2 cm (a pixel is about 1.5 cm here), or hidden: b sees something nearer.
+      out->agree += std::abs(*there.at(u2, v2) - q.z()) < 0.02f || *there.at(u2, v2) < q.z() - 0.02f ? 1 : 0;
+    }
+}
+
 // Each pixel moved by the true scene flow lands where frame i + 1's own exact depth sees a
 // surface at that depth (unless something hides it there): the flow agrees with the rendering.
 TEST(GroundTruthSceneFlow, FlowCarriesPixelsOntoTheNextFramesSurface) {
   const Sequence& s = Drawer();
-  const Camera& c = s.gt.camera;
-  long checked = 0, agree = 0, moving = 0;
-  for (int i = 0; i + 1 < s.gt.frames; ++i) {
-    const SceneFlow flow = ReadSceneFlow(s.gt.folder + "/scene_flow/" + FlowName(i));
-    ASSERT_EQ(flow.width, c.width);
-    ASSERT_EQ(flow.height, c.height);
-    const DepthImage here = ReadFloatExr(GtDepthPath(s.seq, i)), next = ReadFloatExr(GtDepthPath(s.seq, i + 1));
-    for (int v = 0; v < c.height; ++v)
-      for (int u = 0; u < c.width; ++u) {
-        const float z = *here.at(u, v);
-        ASSERT_EQ(flow.Valid(u, v), z > 0) << "frame " << i << " pixel " << u << "," << v;
-        if (!(z > 0)) continue;
-        const Eigen::Vector3f p((u - c.cx) / c.fx * z, (v - c.cy) / c.fy * z, z);
-        const Eigen::Vector3f q = p + flow.At(u, v);
-        moving += flow.At(u, v).norm() > 1e-3f ? 1 : 0;
-        const int u2 = static_cast<int>(std::lround(c.fx * q.x() / q.z() + c.cx)), v2 = static_cast<int>(std::lround(c.fy * q.y() / q.z() + c.cy));
-        if (u2 < 0 || v2 < 0 || u2 >= c.width || v2 >= c.height || !(*next.at(u2, v2) > 0)) continue;
-        ++checked;
-        // Not hidden and on the surface: within 2 cm (a pixel is about 1.5 cm here); hidden: the
-        // next frame sees something nearer.
-        agree += std::abs(*next.at(u2, v2) - q.z()) < 0.02f || *next.at(u2, v2) < q.z() - 0.02f ? 1 : 0;
-      }
+  FlowCheck k;
+  for (int i = 0; i + 1 < s.gt.frames; ++i) CheckFlowLandsOnSurface(s, FlowName(i), i, i + 1, &k);
+  std::printf("scene flow: %ld pixels landed in view, %.2f %% agree with the next depth; %ld moving\n", k.checked,
+              100.0 * k.agree / k.checked, k.moving);
+  EXPECT_GT(k.checked, 1000);
+  EXPECT_GT(k.moving, 100);
+  EXPECT_GT(static_cast<double>(k.agree) / k.checked, 0.97);
+}
+
+// The flow between chosen frames (synth.scene_flow_pairs), forwards across the whole drawer
+// motion and backwards: it carries frame a's pixels onto frame b's surface as well.
+TEST(GroundTruthSceneFlow, FlowBetweenChosenFramesCarriesPixelsOntoTheirSurface) {
+  const Sequence& s = Drawer();
+  const int last = s.gt.frames - 1;
+  for (const auto& [a, b] : {std::make_pair(0, last), std::make_pair(last, 2)}) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d_%06d.sflow", a, b);
+    FlowCheck k;
+    CheckFlowLandsOnSurface(s, name, a, b, &k);
+    EXPECT_GT(k.checked, 1000) << name;
+    EXPECT_GT(k.moving, 100) << name;
+    EXPECT_GT(static_cast<double>(k.agree) / k.checked, 0.95) << name;
   }
-  std::printf("scene flow: %ld pixels landed in view, %.2f %% agree with the next depth; %ld moving\n", checked,
-              100.0 * agree / checked, moving);
-  EXPECT_GT(checked, 1000);
-  EXPECT_GT(moving, 100);
-  EXPECT_GT(static_cast<double>(agree) / checked, 0.97);
 }
 
 TEST(EvaluateExternal, SceneFlowOfTheTruthOffsetByFiveMillimetres) {
@@ -172,8 +197,10 @@ TEST(EvaluateExternal, SceneFlowOfTheTruthOffsetByFiveMillimetres) {
         if (f.Valid(u, v)) f.Set(u, v, f.At(u, v) + Eigen::Vector3f(0.003f, 0, 0.004f));
     WriteSceneFlow(dir / "scene_flow" + "/" + FlowName(i), f);
   }
+  const std::string pair = "000000_" + FlowName(s.gt.frames - 1);  // the truth has this pair (the fixture asks for it)
+  WriteSceneFlow(dir / "scene_flow" + "/" + pair, ReadSceneFlow(s.gt.folder + "/scene_flow/" + pair));
   const Json m = EvaluateExternal(s.seq, dir.path());
-  EXPECT_EQ(m["scene_flow"]["frames"].get<int>(), 3);
+  EXPECT_EQ(m["scene_flow"]["frames"].get<int>(), 4);
   EXPECT_NEAR(m["scene_flow"]["epe_mm"]["median"].get<double>(), 5.0, 1e-3);
   EXPECT_EQ(m["scene_flow"]["pixels_missing"].get<long long>(), 0);
   EXPECT_EQ(m["scene_flow"]["fraction_below_20mm"].get<double>(), 1.0);
