@@ -6,6 +6,9 @@ add_library(cmx_eval STATIC
   evaluate.cpp
   external.cpp
   report.cpp
+  report_rows.cpp
+  sweep_decision.cpp
+  targets.cpp
   plot.cpp
   sweep.cpp
 )

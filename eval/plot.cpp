@@ -70,7 +70,8 @@ void DrawPanel(cv::Mat& img, const PlotPanel& p, cv::Rect area) {
     }
   for (const auto& iv : p.shaded_x) x0 = std::min(x0, iv.first), x1 = std::max(x1, iv.second);
   for (const auto& iv : p.marked_x) x0 = std::min(x0, iv.first), x1 = std::max(x1, iv.second);
-  for (double h : p.h_lines) y0 = std::min(y0, h), y1 = std::max(y1, h);
+  for (const PlotLine& h : p.h_lines) y0 = std::min(y0, h.y), y1 = std::max(y1, h.y);
+  if (p.x_range.second > p.x_range.first) x0 = p.x_range.first, x1 = p.x_range.second;
   if (!std::isfinite(x0)) x0 = 0, x1 = 1;
   if (!std::isfinite(y0)) y0 = 0, y1 = 1;
   if (p.y_from_zero) y0 = std::min(y0, 0.0), y1 = std::max(y1, 0.0);
@@ -90,8 +91,8 @@ void DrawPanel(cv::Mat& img, const PlotPanel& p, cv::Rect area) {
     cv::line(img, {X(t), plot.y + plot.height}, {X(t), plot.y + plot.height + 4}, Rgb(60, 60, 60), 1);
     Text(img, Num(t), {X(t), plot.y + plot.height + 18}, 0.4, Rgb(60, 60, 60), 1);
   }
-  for (double h : p.h_lines)
-    for (int x = plot.x; x < plot.x + plot.width; x += 12) cv::line(img, {x, Y(h)}, {std::min(x + 6, plot.x + plot.width), Y(h)}, Rgb(200, 40, 40), 1);
+  for (const PlotLine& h : p.h_lines)
+    for (int x = plot.x; x < plot.x + plot.width; x += 12) cv::line(img, {x, Y(h.y)}, {std::min(x + 6, plot.x + plot.width), Y(h.y)}, Rgb(h.rgb), 1);
   for (const auto& iv : p.marked_x)
     cv::rectangle(img, cv::Point(X(iv.first), plot.y + plot.height - 6), cv::Point(X(iv.second), plot.y + plot.height - 1), Rgb(255, 127, 14), cv::FILLED);
   cv::rectangle(img, plot, Rgb(60, 60, 60), 1);
@@ -125,9 +126,10 @@ void DrawPanel(cv::Mat& img, const PlotPanel& p, cv::Rect area) {
     Text(img, "detected", {plot.x + plot.width + 35, legend_y}, 0.4);
     legend_y += 18;
   }
-  if (!p.h_lines.empty()) {
-    cv::line(img, {plot.x + plot.width + 10, legend_y - 4}, {plot.x + plot.width + 30, legend_y - 4}, Rgb(200, 40, 40), 1);
-    Text(img, "threshold", {plot.x + plot.width + 35, legend_y}, 0.4);
+  for (const PlotLine& h : p.h_lines) {
+    for (int x = plot.x + plot.width + 10; x < plot.x + plot.width + 30; x += 8) cv::line(img, {x, legend_y - 4}, {x + 4, legend_y - 4}, Rgb(h.rgb), 1);
+    Text(img, h.label.empty() ? "threshold" : h.label, {plot.x + plot.width + 35, legend_y}, 0.4);
+    legend_y += 18;
   }
   Text(img, p.x_label, {plot.x + plot.width / 2, area.y + area.height - 6}, 0.45, Rgb(30, 30, 30), 1);
   // Vertical y label: draw horizontally into a small image and rotate it.
@@ -152,13 +154,25 @@ ColorImage RenderLinePlot(const std::vector<PlotPanel>& panels, int width, int p
   return ToImage(img);
 }
 
+// Heat-map colour of s in [0, 1]: 0 = best (green) .. 1 = worst (red), through yellow.
+cv::Scalar Goodness(double s) {
+  const int red = static_cast<int>(std::lround(s < 0.5 ? 80 + 2 * s * 175 : 255));
+  const int green = static_cast<int>(std::lround(s < 0.5 ? 190 : 190 - (s - 0.5) * 2 * 120));
+  return Rgb(red, green, 90);
+}
+
 ColorImage RenderHeatMap(const HeatMap& map, int cell_width, int cell_height) {
   const int rows = static_cast<int>(map.values.size());
   int cols = 0;
   for (const auto& r : map.values) cols = std::max(cols, static_cast<int>(r.size()));
-  const int left = 120, top = 50, bottom = 50, right = 20;
-  cv::Mat img(top + bottom + std::max(1, rows) * cell_height, left + right + std::max(1, cols) * cell_width, CV_8UC3, cv::Scalar(255, 255, 255));
-  Text(img, map.title, {left, 22}, 0.5);
+  int left = 40;
+  for (const std::string& t : map.y_ticks) left = std::max(left, cv::getTextSize(t, kFont, 0.42, 1, nullptr).width + 20);
+  const int top = 50, bottom = 50, bar = 110;  // bar: the colour bar and its labels at the right
+  int base = 0;
+  const int title_width = cv::getTextSize(map.title, kFont, 0.5, 1, &base).width;
+  const int width = std::max(left + std::max(1, cols) * cell_width + bar, title_width + 30);
+  cv::Mat img(top + bottom + std::max(1, rows) * cell_height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  Text(img, map.title, {15, 22}, 0.5);
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (const auto& r : map.values)
     for (double v : r)
@@ -170,12 +184,9 @@ ColorImage RenderHeatMap(const HeatMap& map, int cell_width, int cell_height) {
       const cv::Rect cell(left + c * cell_width, top + r * cell_height, cell_width, cell_height);
       cv::Scalar col = Rgb(235, 235, 235);
       if (std::isfinite(v)) {
-        // 0 = best (green) .. 1 = worst (red), through yellow.
         double s = hi > lo ? (v - lo) / (hi - lo) : 0.0;
         if (map.higher_is_better) s = 1.0 - s;
-        const int red = static_cast<int>(std::lround(s < 0.5 ? 80 + 2 * s * 175 : 255));
-        const int green = static_cast<int>(std::lround(s < 0.5 ? 190 : 190 - (s - 0.5) * 2 * 120));
-        col = Rgb(red, green, 90);
+        col = Goodness(s);
       }
       cv::rectangle(img, cell, col, cv::FILLED);
       cv::rectangle(img, cell, Rgb(255, 255, 255), 2);
@@ -189,6 +200,14 @@ ColorImage RenderHeatMap(const HeatMap& map, int cell_width, int cell_height) {
     Text(img, map.y_ticks[static_cast<size_t>(r)], {left - 8, top + r * cell_height + cell_height / 2 + 5}, 0.42, Rgb(30, 30, 30), 2);
   Text(img, map.x_label, {left + cols * cell_width / 2, top + rows * cell_height + 40}, 0.45, Rgb(30, 30, 30), 1);
   Text(img, map.y_label, {8, top - 10}, 0.45, Rgb(30, 30, 30));
+  // Colour bar: best at the top, worst at the bottom, with the values they stand for.
+  if (std::isfinite(lo)) {
+    const int x0 = left + std::max(1, cols) * cell_width + 15, h = std::max(1, rows) * cell_height;
+    for (int y = 0; y < h; ++y) cv::line(img, {x0, top + y}, {x0 + 16, top + y}, Goodness(h > 1 ? static_cast<double>(y) / (h - 1) : 0.0));
+    cv::rectangle(img, cv::Rect(x0, top, 17, h), Rgb(120, 120, 120), 1);
+    Text(img, Num(map.higher_is_better ? hi : lo) + " best", {x0 + 22, top + 10}, 0.4);
+    Text(img, Num(map.higher_is_better ? lo : hi), {x0 + 22, top + h}, 0.4);
+  }
   return ToImage(img);
 }
 

@@ -17,13 +17,21 @@ struct PlotSeries {
   std::array<uint8_t, 3> rgb = {31, 119, 180};
 };
 
+/// A dashed horizontal line with its legend entry (e.g. a threshold).
+struct PlotLine {
+  double y = 0;
+  std::string label;
+  std::array<uint8_t, 3> rgb = {200, 40, 40};
+};
+
 struct PlotPanel {
   std::string title, x_label, y_label;
   std::vector<PlotSeries> series;
   std::vector<std::pair<double, double>> shaded_x;  ///< x intervals drawn as grey bands (e.g. the true contact)
   std::vector<std::pair<double, double>> marked_x;  ///< x intervals drawn as a bar under the axis (e.g. detections)
-  std::vector<double> h_lines;                      ///< dashed horizontal lines (e.g. a threshold)
+  std::vector<PlotLine> h_lines;
   bool y_from_zero = true;                          ///< include 0 in the y range
+  std::pair<double, double> x_range = {0, 0};       ///< fixed x range when non-empty (e.g. the whole sequence), else the data's
 };
 
 /// Panels stacked vertically, each `panel_height` pixels high.

@@ -1,9 +1,9 @@
 #pragma once
 // `cmx report DIR... --out reports/`: merges any number of RUN/metrics.json (found recursively)
-// into one results table written three ways with the same numbers (Markdown, CSV, JSON), each
-// headed by the command and the commit that made it, plus PNG plots: per-frame pose error and
-// contact distance of every run (from RUN/metrics_frames.json), and sweep heat maps when the
-// runs differ in parameters.
+// into a Markdown report (the targets met, a headline table with a mark per target, and for runs
+// that differ in parameters the sweep's decision), a CSV and a JSON table of every metric (same
+// numbers; the JSON holds the provenance), plus PNG plots: per-frame pose error and contact
+// distance of every run (from RUN/metrics_frames.json), and sweep heat maps.
 #include <string>
 #include <vector>
 
@@ -17,6 +17,9 @@ struct ReportOptions {
   std::string command;              ///< the command line that made the report (header)
   bool plots = true;                ///< write PNG plots under <out_dir>/plots/
   int decimals = 3;                 ///< digits after the point in all three tables
+  std::string objective;            ///< a sweep's objective: report columns in order ("" = targets_met,adds_mm,seg_iou)
+  /// Not an option: the default pipeline options {stage: {key: value}}, to mark a sweep's default cell.
+  Json defaults = Json::object();
 
   template <class F>
   void ForEachField(F&& f) {
@@ -25,6 +28,7 @@ struct ReportOptions {
     f("command", command, "command line written into the headers");
     f("plots", plots, "write PNG plots");
     f("decimals", decimals, "digits after the decimal point");
+    f("objective", objective, "a sweep's objective: report columns compared in order (empty = targets_met,adds_mm,seg_iou)");
   }
   void Check() const;
 };
@@ -36,20 +40,15 @@ std::vector<std::string> FindMetricsFiles(const std::vector<std::string>& dirs);
 struct ReportResult {
   int runs = 0;
   std::vector<std::string> files;  ///< everything written
+  std::vector<std::string> plots;  ///< of these, the PNG plots
   Json table;                      ///< the JSON table (as written to <name>.json)
-  std::string markdown;            ///< the Markdown table (as written to <name>.md)
+  std::string markdown;            ///< the Markdown report (as written to <name>.md)
+  std::string summary;             ///< a few lines for the terminal: targets met per group, a sweep's answer
 };
 
 /// Builds and writes the report. Throws std::runtime_error when no metrics.json is found
 /// ("no metrics.json under ...: run cmx eval first") or one is malformed (naming it).
 ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptions& options = {});
-
-/// The run's headline numbers as named columns (interaction metrics averaged over the true
-/// interactions; missed interactions count in `detected` and the IoU/recall, not in errors).
-/// Exposed for `cmx sweep` and the regression check.
-std::vector<std::pair<std::string, double>> HeadlineMetrics(const Json& metrics);
-/// True when a larger value of the headline column is better (IoU, recall, detected, fps).
-bool HigherIsBetter(const std::string& column);
 
 /// Regression check of the runs under `dirs` against thresholds
 /// {"checks": [{"scene": "drawer_open" | "*", "noise": "none" | "*", "metric": <report column>,

@@ -143,20 +143,32 @@ std::string ShellQuote(const std::string& a) {
 }
 
 std::string CellJobLine(const SweepCell& cell, const SweepOptions& o) {
-  // Self-contained: the cell synthesizes its own private SEQ, so lines can run in any order on
-  // any host sharing the folder, without two jobs writing one sequence.
-  SweepCell c = cell;
-  const std::string seq = c.dir + "/seq";
-  BuildCommands(c, seq, o);
   auto join = [](const std::vector<std::string>& argv) {
     std::string s;
     for (const auto& a : argv) s += (s.empty() ? "" : " ") + ShellQuote(a);
     return s;
   };
-  std::string line = "mkdir -p " + ShellQuote(c.dir) + " && " + join(c.synth_cmd) + " && " + join(c.run_cmd) + " && " + join(c.eval_cmd);
-  if (!o.keep_sequences) line += " && rm -rf " + ShellQuote(seq);
+  SweepCell c = cell;
+  std::string synth;
+  if (o.keep_sequences) {
+    // One SEQ per scene (and scene parameters), made by whichever cell gets there first.
+    const std::string check = "test -e " + ShellQuote(c.seq_dir + "/groundtruth/interactions.json");
+    synth = "flock " + ShellQuote(c.seq_dir + ".lock") + " sh -c " + ShellQuote(check + " || " + join(c.synth_cmd));
+  } else {
+    BuildCommands(c, c.dir + "/seq", o);
+    synth = join(c.synth_cmd);
+  }
+  std::string steps = synth + " && " + join(c.run_cmd) + " && " + join(c.eval_cmd);
+  if (!o.keep_sequences) steps += " && rm -rf " + ShellQuote(c.dir + "/seq");
+  const std::string log = ShellQuote(c.dir + "/log.txt");
+  std::string line = "mkdir -p " + ShellQuote(c.dir) + " && ";
+  if (!o.force) line += "{ test -e " + ShellQuote(c.run_dir + "/metrics.json") + " || ";
+  line += "{ set -x; " + steps + "; } >> " + log + " 2>&1";  // the log shows each command
+  if (!o.force) line += "; }";
   return line;
 }
+
+bool CellScored(const SweepCell& cell) { return PathExists(cell.run_dir + "/metrics.json"); }
 
 int WriteJobsFile(const std::string& path, const std::vector<SweepCell>& cells, const SweepOptions& o) {
   std::string text;

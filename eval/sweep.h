@@ -27,7 +27,8 @@ struct SweepOptions {
   std::string out_dir = "sweep";   ///< one folder per scene and cell below it
   std::string cmx = "cmx";         ///< the cmx binary used in the commands
   int threads = 2;                 ///< --threads of cmx synth and cmx run
-  bool keep_sequences = true;      ///< keep each cell's SEQ (jobs: false deletes it after eval)
+  bool keep_sequences = true;      ///< keep the SEQs (false: jobs synthesize a private SEQ per cell and delete it after eval)
+  bool force = false;              ///< redo cells whose RUN/metrics.json exists (else they are skipped)
   std::vector<std::string> synth_sets;  ///< extra --set for every synth (e.g. scene.image_scale=0.25)
   std::vector<std::string> run_sets;    ///< extra --set for every run
 };
@@ -50,9 +51,14 @@ std::vector<SweepCell> PlanSweep(const std::vector<std::string>& scene_files, co
 
 /// POSIX-shell quoting of one argument (bare when safe, else single quotes).
 std::string ShellQuote(const std::string& arg);
-/// The self-contained shell line of a cell: synth into the cell's own SEQ, run, eval, and
-/// (unless keep_sequences) remove the SEQ; `&&` so a failed step stops the line.
+/// The self-contained shell line of a cell, with every path as planned (PlanSweep makes them
+/// absolute when given absolute): unless the cell is scored already (and not options.force), the
+/// scene's SEQ is synthesized once under a lock shared by the cells (flock; keep_sequences false:
+/// a private SEQ, removed after eval), then run and eval, all output appended to the cell's
+/// log.txt (with each command, `set -x`); `&&` so a failed step stops the line.
 std::string CellJobLine(const SweepCell& cell, const SweepOptions& options);
+/// Whether the cell's RUN/metrics.json exists (a finished cell).
+bool CellScored(const SweepCell& cell);
 /// Writes one CellJobLine per cell (atomically); returns the number of lines.
 int WriteJobsFile(const std::string& path, const std::vector<SweepCell>& cells, const SweepOptions& options);
 

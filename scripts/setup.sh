@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Installs the missing Debian 12 packages (as root) and configures + builds cmx in Release.
-# Sourced by demo.sh and test.sh. BUILD_DIR (default build/) and CMAKE_ARGS may be set.
+# Sourced by demo.sh and test.sh. BUILD_DIR (default build/), CMAKE_ARGS and BUILD_TARGET may be set.
 set -euo pipefail
 
-PACKAGES=(build-essential cmake pkg-config git
+PACKAGES=(build-essential cmake pkg-config git python3 util-linux
   libeigen3-dev libpcl-dev libceres-dev libopencv-dev libembree-dev libosmesa6-dev
   libopenimageio-dev openimageio-tools libgtest-dev libgmock-dev libbenchmark-dev nlohmann-json3-dev
   libcli11-dev libnanoflann-dev libspectra-dev libtbb-dev)
@@ -27,4 +27,5 @@ fi
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD_DIR="${BUILD_DIR:-$ROOT/build}"
 cmake -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release ${CMAKE_ARGS:-} >/dev/null
-cmake --build "$BUILD_DIR" -j"$(nproc)"
+# BUILD_TARGET: what to build (default everything configured; demo.sh: the cmx binary alone).
+cmake --build "$BUILD_DIR" -j"$(nproc)" ${BUILD_TARGET:+--target "$BUILD_TARGET"}

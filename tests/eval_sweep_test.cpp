@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "core/fs.h"
 #include "eval/sweep.h"
@@ -78,13 +79,23 @@ TEST(EvalSweep, JobLinesAreSelfContainedAndQuoted) {
   o.keep_sequences = false;
   const auto cells = PlanSweep({"scenes/drawer_open.json"}, {ParseGridArgument("nonrigid.huber_delta=1e-5,1e-4")}, o);
   const std::string line = CellJobLine(cells[1], o);
+  const std::string cell = "'my sweep/drawer_open/huber_delta-1e-4'";
   EXPECT_EQ(line,
-            "mkdir -p 'my sweep/drawer_open/huber_delta-1e-4' && "
+            "mkdir -p " + cell + " && { test -e 'my sweep/drawer_open/huber_delta-1e-4/run/metrics.json' || { set -x; "
             "cmx synth scenes/drawer_open.json --out 'my sweep/drawer_open/huber_delta-1e-4/seq' --threads 2 && "
             "cmx run 'my sweep/drawer_open/huber_delta-1e-4/seq' --out 'my sweep/drawer_open/huber_delta-1e-4/run' --threads 2 "
             "--set nonrigid.huber_delta=1e-4 && "
             "cmx eval 'my sweep/drawer_open/huber_delta-1e-4/seq' 'my sweep/drawer_open/huber_delta-1e-4/run' && "
-            "rm -rf 'my sweep/drawer_open/huber_delta-1e-4/seq'");
+            "rm -rf 'my sweep/drawer_open/huber_delta-1e-4/seq'; } >> 'my sweep/drawer_open/huber_delta-1e-4/log.txt' 2>&1; }");
+  // Keeping sequences, the cells share the scene's one SEQ, made under a lock by the first; with
+  // force, a scored cell is redone.
+  o.keep_sequences = true;
+  o.force = true;
+  const std::string shared = CellJobLine(cells[1], o);
+  EXPECT_NE(shared.find("flock 'my sweep/drawer_open/seq.lock' sh -c 'test -e '\\''my sweep/drawer_open/seq/groundtruth/interactions.json'\\'' || cmx synth"),
+            std::string::npos) << shared;
+  EXPECT_EQ(shared.find("test -e 'my sweep/drawer_open/huber_delta-1e-4/run/metrics.json'"), std::string::npos) << shared;
+  o.keep_sequences = false;
   const std::string d = TempDir("jobs");
   EXPECT_EQ(WriteJobsFile(d + "/jobs.txt", cells, o), 2);
   const std::string text = ReadTextFile(d + "/jobs.txt");
@@ -138,12 +149,13 @@ synth) out=""; while [ $# -gt 0 ]; do [ "$1" = --out ] && out=$2; shift; done
        mkdir -p "$out/groundtruth" && echo '{}' > "$out/groundtruth/interactions.json"; echo synth >> "$out/../synth_calls" ;;
 run)   seq=$1; out=""; w=0; while [ $# -gt 0 ]; do [ "$1" = --out ] && out=$2
          case $2 in nonrigid.stiffness_weight=*) w=${2#*=} ;; esac; shift; done
-       mkdir -p "$out" && echo "{\"parameters\":{\"nonrigid\":{\"stiffness_weight\":$w}}}" > "$out/result.json" ;;
+       mkdir -p "$out" && echo "{\"parameters\":{\"nonrigid\":{\"stiffness_weight\":$w}}}" > "$out/result.json"
+       echo run >> "$seq/../run_calls" ;;
 eval)  seq=$1; run=$2; w=$(sed 's/.*stiffness_weight":\([0-9]*\).*/\1/' "$run/result.json")
        [ "$w" = 400 ] && exit 1
        d=$(( w > 200 ? w - 200 : 200 - w ))
        cat > "$run/metrics.json" <<EOF
-{"scene":"fake","noise":"none","seed":1,"interactions":[{"detected":true,"add_mm":{"mean":$d}}],
+{"scene":"fake","noise":"none","seed":1,"interactions":[{"detected":true,"add_mm":{"mean":$d},"adds_mm":{"mean":$d}}],
  "tracking_epe_mm":{},"parameters":{"nonrigid":{"stiffness_weight":$w}}}
 EOF
        ;;
@@ -173,25 +185,71 @@ TEST(EvalSweep, WholeSweepThroughAFakeCmx) {
   EXPECT_EQ(ReadTextFile(out + "/toy/synth_calls"), "synth\n");
   const Json rep = ReadJsonFile(out + "/report/report.json");
   EXPECT_EQ(rep["runs"], 3);
-  bool found = false;
-  for (const Json& b : rep["best_cells"])
-    if (b["metric"] == "add_mm") {
-      found = true;
-      EXPECT_EQ(b["cell"]["nonrigid.stiffness_weight"], "200");
-      EXPECT_NEAR(b["value"].get<double>(), 0.0, 1e-12);
-    }
-  EXPECT_TRUE(found) << rep.dump(2);
-  // --emit-jobs writes the lines and runs nothing.
-  const std::string jobs_cmd = std::string(CMX_BINARY) + " sweep --cmx " + fake + " --grid nonrigid.stiffness_weight=1,2 " + d +
-                               "/toy.json --out " + d + "/jobs_out --emit-jobs " + d + "/jobs.txt > " + log + " 2>&1";
+  const Json& best = rep["decision"]["scopes"][0]["ranked"][0];
+  EXPECT_EQ(best["cell"]["nonrigid.stiffness_weight"], "200") << rep.dump(2);
+  EXPECT_NEAR(best["adds_mm"]["mean"].get<double>(), 0.0, 1e-12);
+  EXPECT_TRUE(best["is_default"].get<bool>());  // cmx run's stiffness_weight is 200
+  // A second sweep runs only the cell that failed; --force runs them all again.
+  EXPECT_EQ(ReadTextFile(out + "/toy/run_calls"), "run\nrun\nrun\nrun\n");
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  EXPECT_NE(ReadTextFile(log).find("1 cells run, 3 already scored"), std::string::npos) << ReadTextFile(log);
+  EXPECT_EQ(ReadTextFile(out + "/toy/run_calls"), "run\nrun\nrun\nrun\nrun\n");
+  const std::string forced = cmd.substr(0, cmd.find(" > ")) + " --force > " + log + " 2>&1";
+  EXPECT_NE(std::system(forced.c_str()), 0);
+  EXPECT_NE(ReadTextFile(log).find("4 cells run, 0 already scored"), std::string::npos) << ReadTextFile(log);
+  EXPECT_NE(ReadTextFile(out + "/toy/stiffness_weight-50/log.txt").find("$ " + fake + " run"), std::string::npos);
+  // --emit-jobs writes the lines and runs nothing; given relative paths, the lines hold absolute
+  // ones and run from any folder; the two cells share one synthesized sequence.
+  const std::string jobs_cmd = "cd " + d + " && " + std::string(CMX_BINARY) + " sweep --cmx " + fake +
+                               " --grid nonrigid.stiffness_weight=1,2 toy.json --out jobs_out --emit-jobs jobs.txt > " + log + " 2>&1";
   EXPECT_EQ(std::system(jobs_cmd.c_str()), 0) << ReadTextFile(log);
   EXPECT_FALSE(fs::exists(d + "/jobs_out/toy/stiffness_weight-1/run"));
   const std::string jobs = ReadTextFile(d + "/jobs.txt");
   EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 2);
-  // A job line runs unchanged in a shell.
-  const std::string first = jobs.substr(0, jobs.find('\n'));
-  EXPECT_EQ(std::system(("/bin/sh -c " + ShellQuote(first)).c_str()), 0);
+  EXPECT_NE(jobs.find(d + "/jobs_out/toy/"), std::string::npos) << jobs;
+  EXPECT_NE(jobs.find(d + "/toy.json"), std::string::npos) << jobs;
+  const std::string elsewhere = TempDir("elsewhere");
+  std::stringstream lines(jobs);
+  for (std::string line; std::getline(lines, line);)
+    EXPECT_EQ(std::system(("cd " + elsewhere + " && /bin/sh -c " + ShellQuote(line)).c_str()), 0) << line;
   EXPECT_TRUE(fs::exists(d + "/jobs_out/toy/stiffness_weight-1/run/metrics.json"));
+  EXPECT_TRUE(fs::exists(d + "/jobs_out/toy/stiffness_weight-2/run/metrics.json"));
+  EXPECT_TRUE(fs::is_empty(elsewhere));
+  EXPECT_EQ(ReadTextFile(d + "/jobs_out/toy/synth_calls"), "synth\n");
+  EXPECT_NE(ReadTextFile(d + "/jobs_out/toy/stiffness_weight-2/log.txt").find(fake + " run"), std::string::npos)
+      << ReadTextFile(d + "/jobs_out/toy/stiffness_weight-2/log.txt");
+  // A finished job line does nothing when run again.
+  EXPECT_EQ(std::system(("/bin/sh -c " + ShellQuote(jobs.substr(0, jobs.find('\n')))).c_str()), 0);
+  EXPECT_EQ(ReadTextFile(d + "/jobs_out/toy/run_calls"), "run\nrun\n");
+  fs::remove_all(elsewhere);
+  fs::remove_all(d);
+}
+
+// The real cmx on a tiny scene (the drawer at 160x120): a 2 x 2 stiffness x Huber sweep whose
+// report names one best cell and its margin and marks the default; a second sweep runs no cell.
+TEST(EvalSweep, ARealTwoByTwoSweepDecidesAndRerunsNothing) {
+  const std::string d = TempDir("real");
+  const std::string cmd = std::string(CMX_BINARY) + " sweep --grid nonrigid.stiffness_weight=100,200 --grid nonrigid.huber_delta=1e-4,1e-3 " +
+                          CMX_SOURCE_DIR + "/scenes/drawer_open.json --synth-set scene.image_scale=0.25 --out " + d + "/sw > " + d +
+                          "/log.txt 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadTextFile(d + "/log.txt");
+  EXPECT_NE(ReadTextFile(d + "/log.txt").find("4 cells run, 0 already scored"), std::string::npos) << ReadTextFile(d + "/log.txt");
+  const Json rep = ReadJsonFile(d + "/sw/report/report.json");
+  const Json& all = rep["decision"]["scopes"][0];
+  ASSERT_EQ(all["ranked"].size(), 4u);
+  EXPECT_EQ(all["tied"], 1) << rep["decision"].dump(2);
+  EXPECT_EQ(all["default_rank"].is_number(), true);  // stiffness 200, delta 1e-4 is a cell
+  const std::string sentence = rep["decision"]["sentence"];
+  EXPECT_NE(sentence.find(" is best over all 4 runs ("), std::string::npos) << sentence;
+  EXPECT_NE(sentence.find("; the runner-up, "), std::string::npos) << sentence;
+  EXPECT_NE(sentence.find(" against "), std::string::npos) << sentence;  // the margin
+  const std::string md = ReadTextFile(d + "/sw/report/report.md");
+  EXPECT_NE(md.find(sentence), std::string::npos);
+  EXPECT_NE(md.find("**default**"), std::string::npos);
+  const auto mtime = fs::last_write_time(d + "/sw/drawer_open/stiffness_weight-100_huber_delta-1e-4/run/metrics.json");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadTextFile(d + "/log.txt");
+  EXPECT_NE(ReadTextFile(d + "/log.txt").find("0 cells run, 4 already scored"), std::string::npos) << ReadTextFile(d + "/log.txt");
+  EXPECT_EQ(fs::last_write_time(d + "/sw/drawer_open/stiffness_weight-100_huber_delta-1e-4/run/metrics.json"), mtime);
   fs::remove_all(d);
 }
 

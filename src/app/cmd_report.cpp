@@ -25,6 +25,8 @@ void AddReportCommand(CLI::App& app) {
   sub->add_option("--check", args->check, "regression thresholds (e.g. tests/regression_thresholds.json): exit 1 and print what regressed")
       ->check(CLI::ExistingFile);
   sub->add_flag("--no-plots", [args](int64_t) { args->report.plots = false; }, "tables only");
+  sub->add_option("--objective", args->report.objective,
+                  "a sweep: report columns the best cell is chosen on, in order (default targets_met,adds_mm,seg_iou)");
   AddConfigArgs(sub, &args->config);
   sub->callback([args] {
     OptionSet options;
@@ -36,13 +38,13 @@ void AddReportCommand(CLI::App& app) {
       cmd += " --out " + args->report.out_dir;
       if (args->report.name != "report") cmd += " --name " + args->report.name;
       if (!args->report.plots) cmd += " --no-plots";
+      if (!args->report.objective.empty()) cmd += " --objective " + args->report.objective;
       if (!args->check.empty()) cmd += " --check " + args->check;
       args->report.command = cmd;
     }
+    args->report.defaults = DefaultPipelineParameters();
     const ReportResult r = WriteReport(args->dirs, args->report);
-    std::cout << r.markdown << std::flush;
-    LogInfo("merged " + std::to_string(r.runs) + " runs into " + args->report.out_dir + "/" + args->report.name +
-            ".{md,csv,json} (" + std::to_string(r.files.size() - 3) + " plots)");
+    std::cout << r.summary << std::flush;
     if (!args->check.empty()) {
       const Json reg = CheckRegression(args->dirs, ReadJsonFile(args->check), args->check);
       WriteJsonFile(args->report.out_dir + "/regression.json", reg);

@@ -12,6 +12,7 @@
 #include "core/log.h"
 #include "eval/report.h"
 #include "eval/sweep.h"
+#include "eval/sweep_decision.h"
 
 namespace cmx::app {
 
@@ -26,7 +27,7 @@ std::string SelfBinary() {
 void AddSweepCommand(CLI::App& app) {
   struct Args {
     std::vector<std::string> scenes, grid, synth_sets, run_sets;
-    std::string seeds, noise, emit_jobs, cmx;
+    std::string seeds, noise, emit_jobs, cmx, objective;
     bool drop_sequences = false;
     SweepOptions options;
   };
@@ -43,6 +44,9 @@ void AddSweepCommand(CLI::App& app) {
   sub->add_option("--emit-jobs", args->emit_jobs, "write one self-contained command line per cell to this file instead of running");
   sub->add_flag("--drop-sequences", args->drop_sequences, "delete each synthesized SEQ once its cells are scored");
   sub->add_option("--cmx", args->cmx, "cmx binary used in the commands (default: this one)");
+  sub->add_flag("--force", args->options.force, "redo cells whose RUN/metrics.json exists (by default they are skipped)");
+  sub->add_option("--objective", args->objective,
+                  "report columns the best cell is chosen on, in order (default targets_met,adds_mm,seg_iou)");
   sub->footer(
       "Examples:\n"
       "  cmx sweep --grid nonrigid.stiffness_weight=50,100,200,400 --grid nonrigid.huber_delta=1e-5,1e-4,1e-3 scenes/*.json\n"
@@ -55,11 +59,18 @@ void AddSweepCommand(CLI::App& app) {
     if (!args->seeds.empty()) axes.push_back(ParseGridArgument("scene.seed=" + args->seeds));
     if (!args->noise.empty()) axes.push_back(ParseGridArgument("scene.noise=" + args->noise));
     SweepOptions& o = args->options;
+    if (!args->objective.empty()) ParseObjective(args->objective);  // a bad objective fails before any work
+    // Absolute paths, so that emitted jobs run from any folder and on any host sharing it.
+    const std::string out_given = o.out_dir;
+    o.out_dir = std::filesystem::absolute(o.out_dir).lexically_normal().string();
+    std::vector<std::string> scenes;
+    for (const auto& s : args->scenes) scenes.push_back(std::filesystem::absolute(s).lexically_normal().string());
     o.cmx = args->cmx.empty() ? SelfBinary() : args->cmx;
+    if (o.cmx.find('/') != std::string::npos) o.cmx = std::filesystem::absolute(o.cmx).lexically_normal().string();
     o.synth_sets = args->synth_sets;
     o.run_sets = args->run_sets;
     o.keep_sequences = !args->drop_sequences;
-    const std::vector<SweepCell> cells = PlanSweep(args->scenes, axes, o);
+    const std::vector<SweepCell> cells = PlanSweep(scenes, axes, o);
 
     if (!args->emit_jobs.empty()) {
       const int n = WriteJobsFile(args->emit_jobs, cells, o);
@@ -67,18 +78,24 @@ void AddSweepCommand(CLI::App& app) {
                 << "  local:  parallel --jobs 2 < " << args->emit_jobs << "\n"
                 << "  hosts:  parallel --sshloginfile HOSTS --jobs 1 < " << args->emit_jobs << "\n"
                 << "  Slurm:  sbatch --array=1-" << n << " scripts/sweep.sbatch " << args->emit_jobs << "\n"
-                << "then:     cmx report " << o.out_dir << " --out " << o.out_dir << "/report\n";
+                << "then:     cmx report " << out_given << " --out " << out_given << "/report\n";
       return;
     }
 
     std::map<std::string, int> uses;  // seq_key -> cells still to run on it
     for (const auto& c : cells) ++uses[c.seq_key];
     std::map<std::string, bool> seq_ok;
-    int failed = 0;
+    int failed = 0, skipped = 0;
     Progress progress("sweep", static_cast<int>(cells.size()));
     for (size_t i = 0; i < cells.size(); ++i) {
       const SweepCell& c = cells[i];
       const std::string log = c.dir + "/log.txt";
+      if (!o.force && CellScored(c)) {  // finished by an earlier sweep or job: kept
+        ++skipped;
+        if (--uses[c.seq_key] == 0 && !o.keep_sequences) std::filesystem::remove_all(c.seq_dir);
+        progress.Step(static_cast<int>(i + 1));
+        continue;
+      }
       std::filesystem::create_directories(c.dir);
       if (!seq_ok.count(c.seq_key)) {
         // A complete sequence (groundtruth written last) is reused: reruns skip synthesis.
@@ -95,6 +112,8 @@ void AddSweepCommand(CLI::App& app) {
       progress.Step(static_cast<int>(i + 1));
     }
     progress.Finish();
+    LogInfo("sweep: " + std::to_string(cells.size() - skipped) + " cells run, " + std::to_string(skipped) +
+            " already scored" + (skipped ? " (--force redoes them)" : ""));
     std::string cmd = "cmx sweep";
     for (const auto& g : args->grid) cmd += " --grid " + g;
     if (!args->seeds.empty()) cmd += " --seeds " + args->seeds;
@@ -102,14 +121,18 @@ void AddSweepCommand(CLI::App& app) {
     for (const auto& s : args->synth_sets) cmd += " --synth-set " + s;
     for (const auto& s : args->run_sets) cmd += " --run-set " + s;
     for (const auto& s : args->scenes) cmd += " " + s;
-    cmd += " --out " + o.out_dir;
+    cmd += " --out " + out_given;
+    if (!args->objective.empty()) cmd += " --objective " + args->objective;
     ReportOptions ro;
     ro.out_dir = o.out_dir + "/report";
     ro.command = cmd;
+    ro.objective = args->objective;
+    ro.defaults = DefaultPipelineParameters();
     if (failed < static_cast<int>(cells.size())) {
       const ReportResult r = WriteReport({o.out_dir}, ro);
-      std::cout << r.markdown;
-      LogInfo("sweep: " + std::to_string(cells.size() - failed) + " of " + std::to_string(cells.size()) + " cells scored; report in " + ro.out_dir);
+      std::cout << r.summary;
+      LogInfo("sweep: " + std::to_string(cells.size() - failed) + " of " + std::to_string(cells.size()) + " cells scored; report in " +
+              out_given + "/report");
     }
     if (failed) throw std::runtime_error("sweep: " + std::to_string(failed) + " of " + std::to_string(cells.size()) + " cells failed");
   });

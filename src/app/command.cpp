@@ -58,6 +58,13 @@ void AddPipelineArgs(CLI::App* sub, PipelineArgs* args, const std::string& write
               " engineering limits and solver internals: cmx options");
 }
 
+Json DefaultPipelineParameters() {
+  PipelineOptions defaults;
+  OptionSet set;
+  BindOptions(set, defaults);
+  return set.ToJson();
+}
+
 void ResolvePipelineOptions(const PipelineArgs& args, PipelineOptions* options) {
   OptionSet set;
   BindOptions(set, *options);

@@ -36,6 +36,8 @@ struct PipelineArgs {
 void AddPipelineArgs(CLI::App* sub, PipelineArgs* args, const std::string& writes);
 /// The options of `args` (defaults, --config, --set, --threads, --frames), checked.
 void ResolvePipelineOptions(const PipelineArgs& args, PipelineOptions* options);
+/// The pipeline's default options as {stage: {key: value}} (a report marks a sweep's default cell).
+Json DefaultPipelineParameters();
 
 // One registration function per subcommand (src/app/cmd_<name>.cpp).
 void AddInfoCommand(CLI::App& app);
