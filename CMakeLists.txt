@@ -10,8 +10,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(CMX_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
-option(CMX_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(CMX_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+option(CMX_BUILD_TESTS "Build the GoogleTest suite (./test.sh turns it on)" OFF)
+option(CMX_BUILD_BENCH "Build the Google Benchmark micro-benchmarks (./test.sh turns it on)" OFF)
 
 option(CMX_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; instruments the whole build)" OFF)
 

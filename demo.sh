@@ -17,5 +17,8 @@ USAGE
     exit 0
   fi
 done
+# Only the cmx binary: the tests and benchmarks are test.sh's (a first build takes about 12 min on
+# 2 quiet cores, the demo about 1 min; see README).
+BUILD_TARGET=cmx_app
 source scripts/setup.sh
 exec "$BUILD_DIR/cmx" demo "$@"

@@ -1,30 +1,40 @@
 #!/usr/bin/env bash
-# Regenerates the committed results table reports/standard.{md,csv,json} (+ plots): the three
-# standard scenes x {none, kinect} x seeds 1..3 through synth -> run -> eval -> report.
-#   scripts/results_table.sh [BUILD_DIR (default build)] [WORK (default build/results)]
-# Environment: CMX_SCALE (scene.image_scale, default 0.5), CMX_FPS (default 30, the scenes' own), CMX_THREADS (2).
+# Regenerates a committed results table reports/<NAME>.{md,csv,json} (+ plots): the three
+# standard scenes, noise-free and with Kinect noise for seeds 1..5, through synth -> run -> eval
+# -> report, at the camera's native 640x480 by default.
+#   scripts/results_table.sh [BUILD_DIR (default build)] [WORK (default BUILD_DIR/results)]
+# Environment: CMX_SCALE (scene.image_scale, default 1: 640x480), CMX_FPS (default 30, the
+# scenes' own), CMX_SEEDS (kinect seeds, default "1 2 3 4 5"), CMX_THREADS (2), CMX_NAME
+# (default standard). Run from anywhere; the report names the runs relative to WORK.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-build="${1:-$root/build}"
+build="$(cd "${1:-$root/build}" && pwd)"
 work="${2:-$build/results}"
 cmx="$build/cmx"
-scale="${CMX_SCALE:-0.5}"
+scale="${CMX_SCALE:-1}"
 fps="${CMX_FPS:-30}"
+seeds="${CMX_SEEDS:-1 2 3 4 5}"
 threads="${CMX_THREADS:-2}"
+name="${CMX_NAME:-standard}"
 rm -rf "$work" && mkdir -p "$work"
+work="$(cd "$work" && pwd)"
 for scene in drawer_open door_open pitcher_flip; do
   # The same motion at a lower frame rate: frames scale with fps (scenes are 30 fps).
   frames=$(python3 -c "import json;print(round(json.load(open('$root/scenes/$scene.json'))['frames']*$fps/30))")
-  for noise in none kinect; do
-    for seed in 1 2 3; do
-      cell="$work/${scene}_${noise}_s${seed}"
-      echo "== $scene noise=$noise seed=$seed" >&2
-      "$cmx" -q synth "$root/scenes/$scene.json" --out "$cell/seq" --threads "$threads" \
-        --set scene.image_scale="$scale" --set scene.fps="$fps" --set scene.frames="$frames" \
-        --set scene.noise="$noise" --set scene.seed="$seed"
-      "$cmx" -q run "$cell/seq" --out "$cell/run" --threads "$threads" --set run.seed="$seed"
-      "$cmx" -q eval "$cell/seq" "$cell/run" >/dev/null
-    done
+  # Noise-free runs do not depend on the seed: one of them.
+  for cell in none:1 $(for s in $seeds; do echo "kinect:$s"; done); do
+    noise="${cell%%:*}"
+    seed="${cell##*:}"
+    dir="$work/${scene}_${noise}_s${seed}"
+    echo "== $scene noise=$noise seed=$seed" >&2
+    "$cmx" -q synth "$root/scenes/$scene.json" --out "$dir/seq" --threads "$threads" \
+      --set scene.image_scale="$scale" --set scene.fps="$fps" --set scene.frames="$frames" \
+      --set scene.noise="$noise" --set scene.seed="$seed"
+    "$cmx" -q run "$dir/seq" --out "$dir/run" --threads "$threads" --set run.seed="$seed"
+    "$cmx" -q eval "$dir/seq" "$dir/run" >/dev/null
   done
 done
-"$cmx" report "$work" --out "$root/reports" --name standard
+# The report's command line is written into the tables: relative paths only.
+cd "$work/.."
+"$cmx" report "$(basename "$work")" --out "$root/reports" --name "$name" \
+  --set report.command="CMX_SCALE=$scale CMX_FPS=$fps CMX_SEEDS='$seeds' scripts/results_table.sh BUILD WORK"

@@ -28,7 +28,7 @@ fi
 CORE_TESTS=(core_camera_test core_sequence_test core_backproject_test core_real_data_test core_options_test core_io_test
             core_output_dir_test core_run_folder_test core_frame_store_test)
 cmake -S "$ROOT" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
-  -DCMX_FUZZ=ON -DCMX_BUILD_BENCH=OFF >/dev/null
+  -DCMX_FUZZ=ON -DCMX_BUILD_TESTS=ON -DCMX_BUILD_BENCH=OFF >/dev/null
 cmake --build "$BUILD" -j"$(nproc)" --target "${CORE_TESTS[@]}" output_fault_helper fuzz_all
 
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1"

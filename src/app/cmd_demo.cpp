@@ -2,6 +2,7 @@
 // (with ground truth), run the pipeline on it, score the run, render its figures, and print a
 // metrics table with the paths of everything written.
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -89,6 +90,15 @@ void AddDemoCommand(CLI::App& app) {
               << "metrics                  " << run << "/metrics.json\n"
               << "report (tables, plots)   " << report << "/\n";
     if (!figure_files.empty()) std::cout << "figures                  " << figures << "/ (" << figure_files.size() << " files)\n";
+    // Where these numbers stand in the committed tables: a standard scene with every default is a row of them.
+    const std::string stem = std::filesystem::path(args->scene).stem().string();
+    const bool standard = stem == "drawer_open" || stem == "door_open" || stem == "pitcher_flip";
+    if (standard && args->config.sets.empty() && args->config.config_file.empty())
+      std::cout << "\nThese are the row " << stem << " / none / seed 1 of reports/standard.md (640x480, default options;\n"
+                << "run times there were measured on another machine).\n";
+    else
+      std::cout << "\nWith this scene or these settings the run is not a row of reports/standard.md (its rows: the\n"
+                << "three standard scenes at 640x480 with default options).\n";
   });
 }
 
