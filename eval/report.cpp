@@ -267,18 +267,26 @@ ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptio
   md << "Per run: ✓ / ✗ = target met or not; onset / offset error in frames (positive = late), rotation and translation "
         "error medians over the interaction, ADD-S mean, EPE median over all points and frames. Bold: the mean of the "
         "runs above (seeds). Interaction values are means over a run's true interactions.\n\n|";
+  // Runs that scene, noise, axes and seed do not tell apart (e.g. the same scene at other frame
+  // rates) are told by their folder.
+  std::set<std::vector<std::string>> seen;
+  bool collide = false;
+  for (const HeadLine& l : lines)
+    if (!l.mean) collide |= !seen.insert(l.id).second;
   std::vector<std::string> heads = {"scene", "noise"};
   for (const auto& a : axes) heads.push_back(a.substr(a.find_last_of('.') + 1));
-  for (const char* h : {"seed", "targets", "onset / offset [fr]", "seg IoU", "rot [deg]", "trans [mm]", "ADD-S [mm]", "false",
-                        "EPE [mm]", "fps"})
+  heads.push_back("seed");
+  if (collide) heads.push_back("run");
+  for (const char* h : {"targets", "onset / offset [fr]", "seg IoU", "rot [deg]", "trans [mm]", "ADD-S [mm]", "false", "EPE [mm]", "fps"})
     heads.push_back(h);
   for (const auto& h : heads) md << " " << h << " |";
   md << "\n|";
-  for (size_t i = 0; i < heads.size(); ++i) md << (i < 3 + axes.size() ? "---|" : "---:|");
+  for (size_t i = 0; i < heads.size(); ++i) md << (i < 3 + axes.size() + (collide ? 1 : 0) ? "---|" : "---:|");
   md << "\n";
   for (const HeadLine& l : lines) {
     md << "|";
     for (const auto& s : l.id) md << " " << (l.mean && &s == &l.id.back() ? "**" + s + "**" : s) << " |";
+    if (collide) md << " " << (l.mean ? "" : l.runs.front()->run) << " |";
     for (const auto& s : HeadlineCells(l)) md << " " << (l.mean && !s.empty() ? "**" + s + "**" : s) << " |";
     md << "\n";
   }
@@ -339,7 +347,7 @@ ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptio
     fs::create_directories(pdir);
     std::ostringstream links;
     for (const ReportRow& r : rows) {
-      if (r.frames_file.empty()) continue;
+      if (r.frames_file.empty() || !options.run_plots) continue;
       try {
         WriteRunPlots(r, pdir, out.plots);
         links << "- " << r.scene << " / " << r.noise << " / seed " << r.seed;

@@ -16,6 +16,7 @@ struct ReportOptions {
   std::string name = "report";      ///< file stem: <name>.md, <name>.csv, <name>.json
   std::string command;              ///< the command line that made the report (header)
   bool plots = true;                ///< write PNG plots under <out_dir>/plots/
+  bool run_plots = true;            ///< with plots: also each run's pose and contact plots (else a sweep's heat maps only)
   int decimals = 3;                 ///< digits after the point in all three tables
   std::string objective;            ///< a sweep's objective: report columns in order ("" = targets_met,adds_mm,seg_iou)
   /// Not an option: the default pipeline options {stage: {key: value}}, to mark a sweep's default cell.
@@ -27,6 +28,7 @@ struct ReportOptions {
     f("name", name, "file stem of the tables");
     f("command", command, "command line written into the headers");
     f("plots", plots, "write PNG plots");
+    f("run_plots", run_plots, "with plots: each run's pose and contact plots too (false: a sweep's heat maps only)");
     f("decimals", decimals, "digits after the decimal point");
     f("objective", objective, "a sweep's objective: report columns compared in order (empty = targets_met,adds_mm,seg_iou)");
   }

@@ -1,10 +1,11 @@
 # GoogleTest, one test file per module, registered with ctest.
 include(GoogleTest)
 find_package(Threads REQUIRED)
-# Test recordings live outside the repository (../shared/data/real); look beside the checkout
-# first, then at the workplace's shared folder. Tests that need them skip when none is found.
+# Test recordings live outside the repository (shared/data/real): the folder the environment's
+# CMX_SHARED_DATA names, else shared/data beside the checkout or one level up. Tests that need
+# them skip when none is found.
 set(_cmx_data_default "${CMAKE_SOURCE_DIR}/../shared/data")
-foreach(_candidate "${CMAKE_SOURCE_DIR}/../shared/data" "/work/shared/data")
+foreach(_candidate "$ENV{CMX_SHARED_DATA}" "${CMAKE_SOURCE_DIR}/../shared/data" "${CMAKE_SOURCE_DIR}/../../shared/data")
   if(EXISTS "${_candidate}/real")
     set(_cmx_data_default "${_candidate}")
     break()

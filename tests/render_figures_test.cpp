@@ -13,6 +13,7 @@
 #include "core/image_io.h"
 #include "core/trajectory_io.h"
 #include "render/figures.h"
+#include "render/panels.h"
 #include "support/synthetic_run.h"
 #include "support/temp_dir.h"
 
@@ -64,14 +65,24 @@ TEST(RenderFigures, WritesEveryFigureWithTheRequestedSize) {
   const std::string out = fx.tmp / "fig";
   const RenderRunResult r = RenderRun(fx.run, fx.seq, out, o);
   const ColorImage tracking = ReadColorPng(out + "/tracking_1.png");
+  // The panels, then the legend below them.
   EXPECT_EQ(tracking.width, 3 * 200 + 2 * 4);
-  EXPECT_EQ(tracking.height, 3 * 150 + 2 * 4);
+  EXPECT_EQ(tracking.height, 3 * 150 + 2 * 4 + kLegendHeight);
   const ColorImage seg = ReadColorPng(out + "/segmentation_1.png");
   EXPECT_EQ(seg.width, 3 * 200 + 2 * 4);
-  EXPECT_EQ(seg.height, 150);
+  EXPECT_EQ(seg.height, 150 + kLegendHeight);
   const ColorImage pose = ReadColorPng(out + "/pose_1.png");
   EXPECT_EQ(pose.width, 4 * 200 + 3 * 4);
-  EXPECT_EQ(pose.height, 150);
+  EXPECT_EQ(pose.height, 150 + kLegendHeight);
+  // Every panel has its title: the caption band darkens its top-left corner and holds white text.
+  for (const auto& [fig, cols] : {std::make_pair(&tracking, 3), std::make_pair(&seg, 3), std::make_pair(&pose, 4)})
+    for (int c = 0; c < cols; ++c) {
+      const ColorImage p = Panel(*fig, c, 0, o);
+      int white = 0;
+      for (int v = 0; v < 14; ++v)
+        for (int u = 0; u < 60; ++u) white += p.at(u, v)[0] > 200 && p.at(u, v)[1] > 200 && p.at(u, v)[2] > 200;
+      EXPECT_GT(white, 10) << "panel " << c << " of a " << cols << "-panel figure (" << fig->height << " high) has no caption";
+    }
   for (int f = 0; f < fx.truth.frames; ++f) {
     char name[64];
     std::snprintf(name, sizeof(name), "/overlay/%06d.png", f);
@@ -211,7 +222,7 @@ TEST(RenderFigures, ChosenFramesMakeOneTrackingFigure) {
   RenderRun(fx.run, fx.seq, out, o);
   const ColorImage t = ReadColorPng(out + "/tracking.png");
   EXPECT_EQ(t.width, 3 * 100 + 2 * 2);
-  EXPECT_EQ(t.height, 4 * 80 + 3 * 2);
+  EXPECT_EQ(t.height, 4 * 80 + 3 * 2 + kLegendHeight);
   EXPECT_FALSE(PathExists(out + "/tracking_1.png"));
   EXPECT_FALSE(PathExists(out + "/overlay"));
 }

@@ -10,5 +10,5 @@ add_library(cmx_render STATIC
   views.cpp
 )
 target_include_directories(cmx_render PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(cmx_render PUBLIC cmx_core PRIVATE PkgConfig::OSMESA OpenMP::OpenMP_CXX)
+target_link_libraries(cmx_render PUBLIC cmx_core PRIVATE PkgConfig::OSMESA OpenMP::OpenMP_CXX opencv_imgproc)
 cmx_warnings(cmx_render)

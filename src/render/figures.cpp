@@ -104,8 +104,9 @@ LocalFrame PrincipalFrame(const std::vector<Eigen::Vector3f>& pts, const Eigen::
   return fr;
 }
 
+constexpr Rgb8 kAxis[3] = {{255, 60, 60}, {60, 255, 60}, {80, 160, 255}};  // x, y, z of a local frame
+
 void AddFrame(RenderScene& scene, const LocalFrame& fr, const Eigen::Isometry3d& T, const RenderOptions& o) {
-  static const Rgb8 kAxis[3] = {{255, 60, 60}, {60, 255, 60}, {80, 160, 255}};
   std::vector<Eigen::Vector3f> v;
   std::vector<Rgb8> c;
   const Eigen::Vector3d origin = T * fr.origin;
@@ -137,11 +138,10 @@ struct Context {
 // Renders with a depth cue: points further from the view are darker (by up to
 // render.depth_shading over the model's depth range), so flat-colored surfaces stay readable.
 // Per vertex and deterministic; layers drawn on top (depth_test off) keep their exact color.
-ColorImage RenderView(const Context& cx, const RenderScene& scene, int view) {
-  const ViewCamera& v = cx.views.at(view);
+ColorImage RenderFramed(const Context& cx, const RenderScene& scene, const ViewCamera& v, const Framing& framing) {
   const double strength = cx.o.depth_shading;
   if (strength <= 0) return cx.renderer.Render(scene, v).color;
-  const double dc = (v.T_view_world * cx.framing.center).z(), r = cx.framing.radius;
+  const double dc = (v.T_view_world * framing.center).z(), r = framing.radius;
   const Eigen::Matrix<float, 1, 3> row = v.T_view_world.linear().row(2).cast<float>();
   const float t = static_cast<float>(v.T_view_world.translation().z());
   RenderScene shaded = scene;
@@ -158,6 +158,8 @@ ColorImage RenderView(const Context& cx, const RenderScene& scene, int view) {
   }
   return cx.renderer.Render(shaded, v).color;
 }
+
+ColorImage RenderView(const Context& cx, const RenderScene& scene, int view) { return RenderFramed(cx, scene, cx.views.at(view), cx.framing); }
 
 ColorImage ColorPanel(const Context& cx, int frame) {
   return FitInto(ReadColorPng(cx.seq.rgb_path(frame)), cx.o.width, cx.o.height, kPanelBackground);
@@ -202,12 +204,20 @@ ColorImage TrackingFigure(const Context& cx, const std::vector<int>& frames) {
       scene.layers.push_back(DrawLayer::Lines(std::move(lines), {kDisplacementColor}, static_cast<float>(cx.o.line_width), false));
     }
     panels.push_back(ColorPanel(cx, f));
+    Caption(panels.back(), "frame " + std::to_string(f) + ": colour");
     for (size_t v = 0; v < std::min<size_t>(2, cx.views.size()); ++v) {
       scene.layers[0].size = cx.point_size[v];
       panels.push_back(RenderView(cx, scene, v));
+      Caption(panels.back(), "frame " + std::to_string(f) + ": tracked model, view " + std::to_string(v + 1));
     }
   }
-  return Compose(panels, 1 + static_cast<int>(std::min<size_t>(2, cx.views.size())), cx.o.width, cx.o.height, cx.o.gutter);
+  char scale[32];
+  std::snprintf(scale, sizeof scale, "%g", cx.o.displacement_scale);
+  return WithLegend(Compose(panels, 1 + static_cast<int>(std::min<size_t>(2, cx.views.size())), cx.o.width, cx.o.height, cx.o.gutter),
+                    {{kActorColor, "actor"},
+                     {kBackgroundColor, "background"},
+                     {kContactAreaColor, "contact area"},
+                     {kDisplacementColor, std::string("motion to the next frame (x") + scale + ")"}});
 }
 
 // Model indices (non-actor) within the contact radius of the interaction's first contact point,
@@ -247,8 +257,11 @@ ColorImage SegmentationFigure(const Context& cx, const RunDataInteraction& it) {
     scene.background = kPanelBackground;
     scene.layers.push_back(DrawLayer::Points(pts, std::move(col), cx.point_size[cx.segmentation_view]));
     panels.push_back(RenderView(cx, scene, cx.segmentation_view));
+    static const char* kTitles[] = {"model (frame ", "contact area and moving cluster", "object segment"};
+    Caption(panels.back(), panel == 0 ? kTitles[0] + std::to_string(run.first_frame) + ")" : kTitles[panel]);
   }
-  return Compose(panels, 3, cx.o.width, cx.o.height, cx.o.gutter);
+  return WithLegend(Compose(panels, 3, cx.o.width, cx.o.height, cx.o.gutter),
+                    {{kContactColor, "contact area"}, {kSegmentColor, "moving cluster / object segment"}});
 }
 
 // Mean of (a sample of) the interaction's color frames, as a panel.
@@ -299,11 +312,23 @@ ColorImage PoseFigure(const Context& cx, const RunDataInteraction& it, std::vect
     const Eigen::Matrix3d R = it.contact_axes.count(it.onset) ? it.contact_axes.at(it.onset) : it.contact_axes.begin()->second;
     if (!R.isIdentity(1e-9)) frame.axes = R;
   }
-  const float ps = cx.point_size[cx.pose_view];
   auto motion_at = [&](int f) {
     const auto m = it.motion.find(f);
     return m == it.motion.end() ? Eigen::Isometry3d::Identity() : m->second;
   };
+  // The view is framed on the object over its motion (render.views; fixed render.look_at views stay).
+  ViewCamera view = cx.views.at(cx.pose_view);
+  Framing framing = cx.framing;
+  float ps = cx.point_size[cx.pose_view];
+  if (!object.empty() && cx.o.look_at.empty()) {
+    PointCloud swept;
+    const Eigen::Isometry3f T_end = (it.motion.empty() ? Eigen::Isometry3d::Identity() : it.motion.rbegin()->second).cast<float>();
+    for (const Eigen::Vector3f& p : object) swept.points.push_back(p), swept.points.push_back(T_end * p);
+    framing = FrameModel(swept);
+    framing.radius = std::max(framing.radius, 2 * cx.o.axis_length);  // the axes fit too
+    view = MakeViews(cx.o, framing, cx.seq.camera()).at(static_cast<size_t>(cx.pose_view));
+    ps = cx.o.point_size > 0 ? static_cast<float>(cx.o.point_size) : AutoPointSize(ModelDensity(run.model, cx.seq.camera()), framing, view);
+  }
   auto base = [&]() {
     RenderScene s;
     s.background = kPanelBackground;
@@ -318,12 +343,14 @@ ColorImage PoseFigure(const Context& cx, const RunDataInteraction& it, std::vect
   };
   std::vector<ColorImage> panels;
   panels.push_back(Accumulation(cx, it));
+  Caption(panels.back(), "mean colour, frames " + std::to_string(it.onset) + "-" + std::to_string(it.offset));
   {  // before
     RenderScene s = base();
     s.layers.push_back(DrawLayer::Points(object, {kSegmentColor}, ps));
     AddFrame(s, frame, Eigen::Isometry3d::Identity(), cx.o);
     s.layers.push_back(ContactMarker3d(origin.cast<float>(), ps));
-    panels.push_back(RenderView(cx, s, cx.pose_view));
+    panels.push_back(RenderFramed(cx, s, view, framing));
+    Caption(panels.back(), "before: frame " + std::to_string(it.onset));
   }
   {  // trajectory: frames at evenly spaced poses, their origins joined
     RenderScene s = base();
@@ -342,7 +369,8 @@ ColorImage PoseFigure(const Context& cx, const RunDataInteraction& it, std::vect
       const size_t at = k > 1 ? static_cast<size_t>(std::lround(double(j) * (with_pose.size() - 1) / (k - 1))) : 0;
       AddFrame(s, frame, motion_at(with_pose[at]), cx.o);
     }
-    panels.push_back(RenderView(cx, s, cx.pose_view));
+    panels.push_back(RenderFramed(cx, s, view, framing));
+    Caption(panels.back(), "trajectory: " + std::to_string(k) + " of " + std::to_string(with_pose.size()) + " poses");
   }
   {  // after
     const Eigen::Isometry3d T = it.motion.empty() ? Eigen::Isometry3d::Identity() : it.motion.rbegin()->second;
@@ -350,9 +378,15 @@ ColorImage PoseFigure(const Context& cx, const RunDataInteraction& it, std::vect
     s.layers.push_back(DrawLayer::Points(moved(T), {kSegmentColor}, ps));
     AddFrame(s, frame, T, cx.o);
     s.layers.push_back(ContactMarker3d((T * origin).cast<float>(), ps));
-    panels.push_back(RenderView(cx, s, cx.pose_view));
+    panels.push_back(RenderFramed(cx, s, view, framing));
+    Caption(panels.back(), "after: frame " + std::to_string(it.motion.empty() ? it.onset : it.motion.rbegin()->first));
   }
-  return Compose(panels, 4, cx.o.width, cx.o.height, cx.o.gutter);
+  return WithLegend(Compose(panels, 4, cx.o.width, cx.o.height, cx.o.gutter),
+                    {{kSegmentColor, "object"},
+                     {kContactColor, "contact point and its path"},
+                     {kAxis[0], "x"},
+                     {kAxis[1], "y"},
+                     {kAxis[2], "z (local frame)"}});
 }
 
 // The color frame with the model's labels projected (z-buffered square splats) and the contact

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 #include "render/figures.h"
 
@@ -78,6 +79,45 @@ void DrawContactMarker(ColorImage& img, double u, double v) {
       const bool cross = (dx == 0 || dy == 0) && r <= 3.0;
       if (ring || cross) PutPixel(img, cu + dx, cv + dy, kContactColor);
     }
+}
+
+namespace {
+
+// An OpenCV view of the image's own pixels (RGB, 8 bit): drawing on it draws on the image.
+cv::Mat View(ColorImage& img) { return cv::Mat(img.height, img.width, CV_8UC3, img.data.data()); }
+
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+
+}  // namespace
+
+void Caption(ColorImage& panel, const std::string& text) {
+  if (text.empty() || panel.width < 8 || panel.height < 24) return;
+  cv::Mat m = View(panel);
+  const double scale = std::clamp(panel.height / 480.0, 0.35, 0.6);
+  int base = 0;
+  const cv::Size sz = cv::getTextSize(text, kFont, scale, 1, &base);
+  const cv::Rect band(0, 0, std::min(panel.width, sz.width + 12), std::min(panel.height, sz.height + base + 8));
+  cv::Mat roi = m(band);
+  roi = roi * 0.35;  // darken what is under the band
+  cv::putText(m, text, {6, sz.height + 4}, kFont, scale, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+}
+
+ColorImage WithLegend(const ColorImage& figure, const std::vector<std::pair<Rgb8, std::string>>& entries) {
+  ColorImage out(figure.width, figure.height + kLegendHeight);
+  std::copy(figure.data.begin(), figure.data.end(), out.data.begin());
+  cv::Mat m = View(out);
+  m(cv::Rect(0, figure.height, figure.width, kLegendHeight)).setTo(cv::Scalar(kPanelBackground[0], kPanelBackground[1], kPanelBackground[2]));
+  int x = 8;
+  const int y = figure.height + kLegendHeight / 2;
+  for (const auto& [c, label] : entries) {
+    if (x + 14 >= figure.width) break;
+    cv::rectangle(m, cv::Rect(x, y - 6, 12, 12), cv::Scalar(c[0], c[1], c[2]), cv::FILLED);
+    int base = 0;
+    const cv::Size sz = cv::getTextSize(label, kFont, 0.42, 1, &base);
+    cv::putText(m, label, {x + 18, y + sz.height / 2}, kFont, 0.42, cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
+    x += 18 + sz.width + 22;
+  }
+  return out;
 }
 
 }  // namespace cmx

@@ -1,7 +1,9 @@
 #pragma once
 // 2D drawing of the figures' panels: colours, filled and letterboxed panels, grids of panels,
-// the contact marker.
+// captions and legends, the contact marker.
 #include <Eigen/Core>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "core/image.h"
@@ -19,6 +21,12 @@ ColorImage Filled(int w, int h, Rgb8 c);
 ColorImage FitInto(const ColorImage& src, int w, int h, Rgb8 bg);
 /// Panels (all w x h) in a grid of `cols` columns, row by row, `gutter` pixels apart.
 ColorImage Compose(const std::vector<ColorImage>& panels, int cols, int w, int h, int gutter);
+/// Writes `text` into the panel's top-left corner on a dark band (the panel's title).
+void Caption(ColorImage& panel, const std::string& text);
+/// Height of the band WithLegend adds [px].
+inline constexpr int kLegendHeight = 26;
+/// The figure with a band of kLegendHeight below it: a colour swatch and a label per entry.
+ColorImage WithLegend(const ColorImage& figure, const std::vector<std::pair<Rgb8, std::string>>& entries);
 /// Sets one pixel; outside the image: nothing.
 void PutPixel(ColorImage& img, int u, int v, Rgb8 c);
 /// Contact marker: a ring (radius 7 px, 2 px thick) and a cross centred on (u, v). Symmetric,
