@@ -199,6 +199,7 @@ ReportResult WriteReport(const std::vector<std::string>& dirs, const ReportOptio
   options.Check();
   const auto& cols = ReportColumns();
   std::vector<ReportRow> rows = LoadReportRows(dirs);
+  FillMissingParameters(rows, options.defaults);
   const std::vector<std::string> axes = SweepAxesOf(rows);
   std::sort(rows.begin(), rows.end(), [&](const ReportRow& a, const ReportRow& b) {
     if (a.scene != b.scene) return a.scene < b.scene;

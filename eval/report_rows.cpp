@@ -67,7 +67,7 @@ void Flatten(const Json& j, const std::string& prefix, std::map<std::string, std
 
 // Parameters that identify a run rather than configure the method are never sweep axes.
 bool IsIdentityKey(const std::string& k) {
-  for (const char* s : {"seed", "folder", "path", "file", "out", "threads", "verbose"})
+  for (const char* s : {"seed", "folder", "path", "file", "out", "threads", "verbose", "memory"})
     if (k.find(s) != std::string::npos) return true;
   return false;
 }
@@ -242,6 +242,13 @@ std::vector<ReportRow> LoadReportRows(const std::vector<std::string>& dirs) {
     r.slug = slug;
   }
   return rows;
+}
+
+void FillMissingParameters(std::vector<ReportRow>& rows, const Json& defaults) {
+  std::map<std::string, std::string> flat;
+  Flatten(defaults, "", flat);
+  for (ReportRow& r : rows)
+    for (const auto& [k, v] : flat) r.params.emplace(k, v);  // keeps the run's own value
 }
 
 std::vector<std::string> SweepAxesOf(const std::vector<ReportRow>& rows) {

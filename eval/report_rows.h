@@ -44,6 +44,9 @@ struct ReportRow {
 /// Every metrics.json under the folders as a row. Throws std::runtime_error when there is none
 /// ("run `cmx eval SEQ/ RUN/` first") or one is not a cmx metrics.json (naming it).
 std::vector<ReportRow> LoadReportRows(const std::vector<std::string>& dirs);
+/// Gives each row the default (`defaults`: {stage: {key: value}}) of every parameter it lacks:
+/// a run made before an option existed ran with what became its default.
+void FillMissingParameters(std::vector<ReportRow>& rows, const Json& defaults);
 /// Parameters whose value differs between the rows (run identity keys aside): the sweep's axes.
 std::vector<std::string> SweepAxesOf(const std::vector<ReportRow>& rows);
 
