@@ -461,7 +461,6 @@ void WriteRunFolder(StagedOutputDir& out, const PipelineResult& r, const Pipelin
   RunFolder run;
   run.model = r.model;
   run.labels = a.labels;
-  run.trajectories = r.trajectories;
   run.first_frame = r.first_frame;
   for (size_t k = 0; k < a.interactions.size(); ++k) {
     const ContactInterval& ci = a.contact.interactions[a.interactions[k]];
@@ -489,7 +488,7 @@ void WriteRunFolder(StagedOutputDir& out, const PipelineResult& r, const Pipelin
   }
   run.result = RunResultJson(r, options);
   WriteRobotOutputs(out.path(), r.robot, options.robot);
-  WriteRunFolderFiles(out.path(), run);
+  WriteRunFolderFiles(out.path(), run, &r.trajectories);  // the rows as tracked: no copy of the largest output
   out.Commit();
 }
 

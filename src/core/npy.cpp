@@ -42,8 +42,12 @@ size_t Count(const std::vector<size_t>& shape) {
 }  // namespace
 
 void WriteNpyFloat32(const std::string& path, const std::vector<float>& data, const std::vector<size_t>& shape) {
-  if (Count(shape) != data.size()) throw std::invalid_argument(path + ": npy shape does not match the data size");
-  WriteNpy(path, "<f4", data.data(), data.size() * sizeof(float), shape);
+  WriteNpyFloat32(path, data.data(), data.size(), shape);
+}
+
+void WriteNpyFloat32(const std::string& path, const float* data, size_t count, const std::vector<size_t>& shape) {
+  if (Count(shape) != count) throw std::invalid_argument(path + ": npy shape does not match the data size");
+  WriteNpy(path, "<f4", data, count * sizeof(float), shape);
 }
 
 void WriteNpyUint8(const std::string& path, const std::vector<uint8_t>& data, const std::vector<size_t>& shape) {

@@ -8,6 +8,8 @@
 namespace cmx {
 
 void WriteNpyFloat32(const std::string& path, const std::vector<float>& data, const std::vector<size_t>& shape);
+/// The same from `count` floats at `data` (e.g. a vector of Eigen::Vector3f, without a copy).
+void WriteNpyFloat32(const std::string& path, const float* data, size_t count, const std::vector<size_t>& shape);
 void WriteNpyUint8(const std::string& path, const std::vector<uint8_t>& data, const std::vector<size_t>& shape);
 void WriteNpyInt32(const std::string& path, const std::vector<int32_t>& data, const std::vector<size_t>& shape);
 

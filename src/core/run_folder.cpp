@@ -39,15 +39,13 @@ std::string RunFilePath(const std::string& dir, const std::string& name) {
   return !name.empty() && name[0] == '/' ? name : dir + "/" + name;
 }
 
-void WriteRunFolderFiles(const std::string& dir, const RunFolder& run) {
+void WriteRunFolderFiles(const std::string& dir, const RunFolder& run, const PointTrajectories* trajectories) {
   WritePly(dir + "/" + run_file::kModel, run.model, &run.labels);
   {
-    const PointTrajectories& t = run.trajectories;
-    std::vector<float> data;
-    data.reserve(t.positions.size() * 3);
-    for (const Eigen::Vector3f& p : t.positions) data.insert(data.end(), {p.x(), p.y(), p.z()});
-    WriteNpyFloat32(dir + "/" + run_file::kTrajectories, data,
-                    {static_cast<size_t>(t.frames), static_cast<size_t>(t.points), size_t(3)});
+    const PointTrajectories& t = trajectories ? *trajectories : run.trajectories;
+    static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "positions are written as packed floats");
+    WriteNpyFloat32(dir + "/" + run_file::kTrajectories, t.positions.empty() ? nullptr : t.positions.front().data(),
+                    3 * t.positions.size(), {static_cast<size_t>(t.frames), static_cast<size_t>(t.points), size_t(3)});
   }
   WriteNpyUint8(dir + "/" + run_file::kLabels, run.labels, {run.labels.size()});
   for (const RunInteraction& it : run.interactions) {

@@ -57,8 +57,9 @@ struct RunFolder {
 /// Writes model.ply, trajectories.npy, labels.npy, each interaction's contact_K.txt,
 /// object_K_poses.txt and (when it has one) object_K_cluster.npy under these names (K =
 /// number; result.json, written as given, must name them so), into the existing folder `dir`
-/// (a staging folder: core/output_dir.h).
-void WriteRunFolderFiles(const std::string& dir, const RunFolder& run);
+/// (a staging folder: core/output_dir.h). `trajectories`: the rows to write instead of
+/// run.trajectories (the caller's own, so the largest output is not copied).
+void WriteRunFolderFiles(const std::string& dir, const RunFolder& run, const PointTrajectories* trajectories = nullptr);
 
 /// Reads RUN/ and checks it in itself: the model has points and pixels, labels and trajectories
 /// match its point count, trajectories are finite and as many rows as sequence.frames, the

@@ -78,7 +78,7 @@ struct ActorSegmentationResult {
   /// point from frame 0 [m]; above motion_threshold (a moving camera) motions are taken against it.
   double scene_motion = 0;
   /// Moving components the depth could not tell from the scene's motion (see
-  /// ActorSegmentationInput::depth), ascending; they were not chosen.
+  /// ActorDepthEvidence), ascending; they were not chosen.
   std::vector<int> unevidenced_components;
 };
 
