@@ -169,8 +169,7 @@ std::vector<std::string> HeadlineCells(const HeadLine& l) {
     out.push_back(found ? Fixed(r.value("rot_med_deg"), 2) + Mark(t.rotation) : "");
     out.push_back(found ? Fixed(r.value("trans_med_mm"), 1) + Mark(t.translation) : "");
     out.push_back(Fixed(r.value("adds_mm"), 1));
-    out.push_back(TableValue(ReportColumns()[static_cast<size_t>(ReportColumnIndex("false_interactions"))], r.value("false_interactions"), 0) +
-                  Mark(t.no_false));
+    out.push_back(Fixed(r.value("false_interactions"), 0) + Mark(t.no_false));
   } else {
     int met = 0;
     for (const ReportRow* r : l.runs) met += r->targets.all() ? 1 : 0;

@@ -133,6 +133,7 @@ struct Context {
   std::vector<float> point_size;  // per view [px]
   int overlay_splat = 3;          // [px]
   int segmentation_view = 0, pose_view = 0;
+  Density density;                // of the model's samples (point sizes of framed views)
 };
 
 // Renders with a depth cue: points further from the view are darker (by up to
@@ -327,7 +328,7 @@ ColorImage PoseFigure(const Context& cx, const RunDataInteraction& it, std::vect
     framing = FrameModel(swept);
     framing.radius = std::max(framing.radius, 2 * cx.o.axis_length);  // the axes fit too
     view = MakeViews(cx.o, framing, cx.seq.camera()).at(static_cast<size_t>(cx.pose_view));
-    ps = cx.o.point_size > 0 ? static_cast<float>(cx.o.point_size) : AutoPointSize(ModelDensity(run.model, cx.seq.camera()), framing, view);
+    ps = cx.o.point_size > 0 ? static_cast<float>(cx.o.point_size) : AutoPointSize(cx.density, framing, view);
   }
   auto base = [&]() {
     RenderScene s;
@@ -463,10 +464,10 @@ RenderRunResult RenderRun(const std::string& run_dir, const std::string& seq_dir
   const Framing framing = FrameModel(run.model);
   const std::vector<ViewCamera> views = MakeViews(options, framing, seq.camera());
   OffscreenRenderer renderer;
-  Context cx{run, seq, options, views, framing, renderer, {}, {}, 3, 0, 0};
+  Context cx{run, seq, options, views, framing, renderer, {}, {}, 3, 0, 0, ModelDensity(run.model, seq.camera())};
   cx.model_colors.reserve(run.model.size());
   for (const auto& c : run.model.colors) cx.model_colors.push_back(ToRgb8(c));
-  const Density density = ModelDensity(run.model, seq.camera());
+  const Density& density = cx.density;
   for (const ViewCamera& v : views)
     cx.point_size.push_back(options.point_size > 0 ? static_cast<float>(options.point_size) : AutoPointSize(density, framing, v));
   cx.overlay_splat = options.overlay_point_size > 0 ? options.overlay_point_size
