@@ -2,14 +2,13 @@
 // frame at the door test's accuracy). Scene: a door opening 1.5 degrees per frame beside a static
 // wall, floor and background, ray-cast analytically into a 640x480 Kinect frame. The model is
 // the frame-0 render subsampled (stride 8 / 4 / 2: about 5k / 20k / 77k points). Each timed
-// registration is the tracker's step for frame 2: model state after frame 1, warm-started with
-// frame 1's motion (`warm` 1; `warm` 0: from zero, as `cmx run` tracks with its default
-// tracker.warm_start=false), with the camera set as the tracker sets it (visibility test; projective
-// search when `radius` > 0, else the kd-tree). `icp` and `cg`: the solver's budget per frame
-// (max_icp_iterations, max_cg_iterations; defaults 5 and 10), for the speed-accuracy trade-off;
-// `catch_up`: nonrigid.catch_up_icp_iterations (default 0), more updates past the cap while
-// points still move; `node_mm`: nonrigid.node_spacing in mm (0: one transform per point, the
-// paper; else the deformation graph).
+// registration is the tracker's step for frame 2: model state after frame 1, from zero as
+// `cmx run` tracks (`warm` 0) or started from frame 1's motion again (`warm` 1: a start near the
+// solution, as a good initialization gives), with the camera set as the tracker sets it
+// (visibility test; projective search when `radius` > 0, else the kd-tree). `icp` and `cg`: the
+// solver's budget per frame (max_icp_iterations, max_cg_iterations; defaults 5 and 10), for the
+// speed-accuracy trade-off; `node_mm`: nonrigid.node_spacing in mm (0: one transform per point,
+// the paper; else the deformation graph).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -36,9 +35,9 @@ struct Setup {
 
 // frame_stride: every pixel (307k points) or every 2nd, as `cmx run` back-projects its frames
 // (frames.pixel_stride = 2, 77k points).
-Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int catch_up, int node_mm) {
-  static std::map<std::tuple<int, int, int, int, int, int, int>, std::unique_ptr<Setup>> cache;
-  auto& s = cache[{stride, frame_stride, radius, icp, cg, catch_up, node_mm}];
+Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int node_mm) {
+  static std::map<std::tuple<int, int, int, int, int, int>, std::unique_ptr<Setup>> cache;
+  auto& s = cache[{stride, frame_stride, radius, icp, cg, node_mm}];
   if (s) return *s;
   s = std::make_unique<Setup>();
   const Camera cam;  // 640x480, fx 525
@@ -49,7 +48,6 @@ Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int c
   options.projective_search_radius = radius;
   options.max_icp_iterations = icp;
   options.max_cg_iterations = cg;
-  options.catch_up_icp_iterations = catch_up;
   options.node_spacing = 1e-3 * node_mm;
   s->icp = std::make_unique<NonRigidIcp>(s->model.cloud, options);
   s->icp->SetCamera(cam, frame_stride);
@@ -59,7 +57,7 @@ Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int c
     s->state1.points[i] = r1.warped_points[i];
     s->state1.normals[i] = r1.warped_normals[i];
   }
-  // Constant-velocity warm start, as the tracker does: same rotation, displacement R d.
+  // Frame 1's motion again (constant velocity): same rotation, displacement R d.
   s->warm = r1.parameters;
   for (auto& p : s->warm) p.tail<3>() = EulerToRotation(p[0], p[1], p[2]) * p.tail<3>();
   return *s;
@@ -70,7 +68,7 @@ void BM_NonRigidFrame(benchmark::State& state) {
   omp_set_num_threads(static_cast<int>(state.range(1)));
   Setup& s = GetSetup(stride, static_cast<int>(state.range(2)), static_cast<int>(state.range(3)),
                       static_cast<int>(state.range(4)), static_cast<int>(state.range(5)),
-                      static_cast<int>(state.range(7)), static_cast<int>(state.range(8)));
+                      static_cast<int>(state.range(7)));
   NonRigidIcpResult r;
   std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
   for (auto _ : state) {
@@ -105,59 +103,49 @@ void BM_NonRigidFrame(benchmark::State& state) {
   state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
 }
 BENCHMARK(BM_NonRigidFrame)
-    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg", "warm", "catch_up", "node_mm"})
-    ->Args({8, 1, 1, 0, 5, 10, 1, 0, 0})
-    ->Args({8, 2, 1, 0, 5, 10, 1, 0, 0})
-    ->Args({4, 1, 1, 0, 5, 10, 1, 0, 0})
-    ->Args({4, 2, 1, 0, 5, 10, 1, 0, 0})
-    ->Args({4, 1, 2, 0, 5, 10, 1, 0, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 1, 0, 0})
-    ->Args({2, 1, 1, 0, 5, 10, 1, 0, 0})
-    ->Args({2, 2, 1, 0, 5, 10, 1, 0, 0})
-    ->Args({4, 1, 1, 3, 5, 10, 1, 0, 0})
-    ->Args({4, 2, 1, 3, 5, 10, 1, 0, 0})
-    ->Args({4, 1, 2, 3, 5, 10, 1, 0, 0})
-    ->Args({4, 2, 2, 3, 5, 10, 1, 0, 0})
+    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg", "warm", "node_mm"})
+    ->Args({8, 1, 1, 0, 5, 10, 1, 0})
+    ->Args({8, 2, 1, 0, 5, 10, 1, 0})
+    ->Args({4, 1, 1, 0, 5, 10, 1, 0})
+    ->Args({4, 2, 1, 0, 5, 10, 1, 0})
+    ->Args({4, 1, 2, 0, 5, 10, 1, 0})
+    ->Args({4, 2, 2, 0, 5, 10, 1, 0})
+    ->Args({2, 1, 1, 0, 5, 10, 1, 0})
+    ->Args({2, 2, 1, 0, 5, 10, 1, 0})
+    ->Args({4, 1, 1, 3, 5, 10, 1, 0})
+    ->Args({4, 2, 1, 3, 5, 10, 1, 0})
+    ->Args({4, 1, 2, 3, 5, 10, 1, 0})
+    ->Args({4, 2, 2, 3, 5, 10, 1, 0})
     // As `cmx run` tracks: no warm start.
-    ->Args({4, 1, 1, 0, 5, 10, 0, 0, 0})
-    ->Args({4, 2, 1, 0, 5, 10, 0, 0, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 0})
-    ->Args({4, 2, 1, 3, 5, 10, 0, 0, 0})
+    ->Args({4, 1, 1, 0, 5, 10, 0, 0})
+    ->Args({4, 2, 1, 0, 5, 10, 0, 0})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 0})
+    ->Args({4, 2, 1, 3, 5, 10, 0, 0})
     // The budget: fewer correspondence updates and CG iterations (20k points, 2 threads).
-    ->Args({4, 2, 1, 0, 3, 10, 1, 0, 0})
-    ->Args({4, 2, 1, 3, 3, 10, 1, 0, 0})
-    ->Args({4, 2, 1, 0, 2, 10, 1, 0, 0})
-    ->Args({4, 2, 1, 3, 2, 10, 1, 0, 0})
-    ->Args({4, 2, 1, 0, 5, 5, 1, 0, 0})
-    ->Args({4, 2, 1, 3, 5, 5, 1, 0, 0})
-    ->Args({4, 2, 1, 0, 3, 5, 1, 0, 0})
-    ->Args({4, 2, 1, 3, 3, 5, 1, 0, 0})
-    ->Args({4, 2, 1, 0, 2, 5, 1, 0, 0})
-    ->Args({4, 2, 1, 3, 2, 5, 1, 0, 0})
-    // A low cap with catch-up updates behind it (up to 5 in all).
-    ->Args({4, 2, 1, 0, 2, 10, 1, 3, 0})
-    ->Args({4, 2, 1, 3, 2, 10, 1, 3, 0})
-    ->Args({4, 2, 1, 3, 2, 10, 0, 3, 0})
-    ->Args({4, 2, 1, 3, 3, 10, 1, 2, 0})
-    ->Args({4, 2, 1, 3, 3, 10, 0, 2, 0})
-    ->Args({4, 2, 1, 3, 2, 6, 1, 3, 0})
-    ->Args({4, 2, 1, 3, 2, 7, 1, 3, 0})
-    ->Args({4, 2, 1, 3, 2, 8, 1, 3, 0})
-    ->Args({4, 2, 1, 3, 2, 9, 1, 3, 0})
+    ->Args({4, 2, 1, 0, 3, 10, 1, 0})
+    ->Args({4, 2, 1, 3, 3, 10, 1, 0})
+    ->Args({4, 2, 1, 0, 2, 10, 1, 0})
+    ->Args({4, 2, 1, 3, 2, 10, 1, 0})
+    ->Args({4, 2, 1, 0, 5, 5, 1, 0})
+    ->Args({4, 2, 1, 3, 5, 5, 1, 0})
+    ->Args({4, 2, 1, 0, 3, 5, 1, 0})
+    ->Args({4, 2, 1, 3, 3, 5, 1, 0})
+    ->Args({4, 2, 1, 0, 2, 5, 1, 0})
+    ->Args({4, 2, 1, 3, 2, 5, 1, 0})
     // As `cmx run` tracks (frames every 2nd pixel, no warm start): the scaling of both modes with
     // the model (5k, 20k, 77k, 307k points) and, at 20k, with the nodes (spacing 20, 30, 50 mm).
-    ->Args({8, 2, 2, 0, 5, 10, 0, 0, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 0})
-    ->Args({2, 2, 2, 0, 5, 10, 0, 0, 0})
-    ->Args({1, 2, 2, 0, 5, 10, 0, 0, 0})
-    ->Args({8, 2, 2, 0, 5, 10, 0, 0, 20})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 20})
-    ->Args({2, 2, 2, 0, 5, 10, 0, 0, 20})
-    ->Args({1, 2, 2, 0, 5, 10, 0, 0, 20})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 30})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0, 50})
-    ->Args({4, 1, 2, 0, 5, 10, 0, 0, 0})
-    ->Args({4, 1, 2, 0, 5, 10, 0, 0, 20})
+    ->Args({8, 2, 2, 0, 5, 10, 0, 0})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 0})
+    ->Args({2, 2, 2, 0, 5, 10, 0, 0})
+    ->Args({1, 2, 2, 0, 5, 10, 0, 0})
+    ->Args({8, 2, 2, 0, 5, 10, 0, 20})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 20})
+    ->Args({2, 2, 2, 0, 5, 10, 0, 20})
+    ->Args({1, 2, 2, 0, 5, 10, 0, 20})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 30})
+    ->Args({4, 2, 2, 0, 5, 10, 0, 50})
+    ->Args({4, 1, 2, 0, 5, 10, 0, 0})
+    ->Args({4, 1, 2, 0, 5, 10, 0, 20})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -3,7 +3,7 @@
 # machines drift by tens of percent within minutes, so only runs side by side compare: per
 # round, A then B, each binary's median of REPS repetitions per benchmark row; then per row the
 # ratio B / A of each round and the median ratio over the rounds.
-#   scripts/bench_ab.sh BENCH_A BENCH_B [ROUNDS (3)] [FILTER (the non-rigid fast budget)]
+#   scripts/bench_ab.sh BENCH_A BENCH_B [ROUNDS (3)] [FILTER (one non-rigid frame as cmx run tracks, 20k points)]
 # e.g. scripts/bench_ab.sh /tmp/bench_nonrigid_before build/bench/bench_nonrigid 3
 # Environment: REPS (3); OMP_WAIT_POLICY is passed on (unset: the OpenMP default, as cmx runs).
 set -euo pipefail
@@ -11,7 +11,7 @@ set -euo pipefail
 a=$1
 b=$2
 rounds=${3:-3}
-filter=${4:-'BM_NonRigidFrame/stride:4/threads:2/frame_stride:1/radius:3/icp:2/cg:10/warm:1/catch_up:3/'}
+filter=${4:-'BM_NonRigidFrame/stride:4/threads:2/frame_stride:2/radius:0/icp:5/cg:10/warm:0/node_mm:0/'}
 reps=${REPS:-3}
 for x in "$a" "$b"; do [ -x "$x" ] || { echo "bench_ab: $x is not an executable" >&2; exit 2; }; done
 [[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "bench_ab: ROUNDS must be a positive integer, got '$rounds'" >&2; exit 2; }

@@ -47,13 +47,11 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
           {{"point_to_point_weight", "stiffness_weight", "huber_delta", "neighbours", "sigma_reg", "max_distance",
             "max_normal_angle_deg", "max_color_difference", "max_icp_iterations", "gauss_newton_iterations"},
            {"neighbour_radius", "color_space", "correspondence_candidates", "occlusion_margin", "cg_tolerance",
-            "convergence_threshold", "convergence_energy_ratio", "max_step_rotation_deg", "catch_up_step",
-            "catch_up_fraction", "damping", "lm_lambda", "coarse_cluster_size", "node_cg_iterations"}});
+            "convergence_threshold", "convergence_energy_ratio", "max_step_rotation_deg", "damping", "lm_lambda",
+            "coarse_cluster_size", "node_cg_iterations"}});
   set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing",
           {{},
-           {"rigid_start_proximity", "rigid_start_min_points", "rigid_start_iterations", "rigid_start_gain",
-            "rigid_start_clearance", "flow_min_motion", "flow_scene_fraction", "flow_min_texture",
-            "coarse_max_distance", "coarse_min_motion"}});
+           {"flow_min_motion", "flow_scene_fraction", "flow_min_texture", "coarse_max_distance", "coarse_min_motion"}});
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)",
           {{"proximity_threshold", "seed_pixel"},
            {"seed_max_pixel_distance", "motion_threshold", "motion_window_frames", "min_skin_fraction", "merge_frames",
@@ -100,7 +98,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   double total = 0, frame = 0, flow = 0, coarse_level = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
   std::vector<int> icp, gauss_newton, cg, correspondences, converged, flow_pairs, coarse_pairs;
-  int caught_up = 0, rigid_started = 0, flow_paired = 0, scene_moved = 0;
+  int flow_paired = 0, scene_moved = 0;
   for (const FrameDiagnostics& d : frames) {
     total += d.seconds_total;
     frame += d.seconds_frame;
@@ -120,8 +118,6 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
     energy_final.push_back(d.energy_final);
     correspondences.push_back(d.correspondences);
     converged.push_back(d.converged ? 1 : 0);
-    caught_up += d.catch_up_iterations > 0 ? 1 : 0;
-    rigid_started += d.rigid_starts > 0 ? 1 : 0;
     flow_pairs.push_back(d.flow_pairs);
     coarse_pairs.push_back(d.coarse_correspondences);
     flow_paired += d.flow_pairs > 0 ? 1 : 0;
@@ -135,8 +131,6 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
                            {"kdtree", index},           {"correspondences", corr}, {"assembly", assembly},
                            {"coarse", coarse},          {"cg", cg_s}};
   j["converged_frames"] = std::count(converged.begin(), converged.end(), 1);
-  j["catch_up_frames"] = caught_up;  // frames that took updates past nonrigid.max_icp_iterations
-  j["rigid_start_frames"] = rigid_started;  // frames where a component started from its rigid motion
   j["flow_pair_frames"] = flow_paired;      // frames where optical flow paired model points
   j["scene_motion_frames"] = scene_moved;   // frames started from the flow's dominant rigid motion
   j["seconds"] = seconds;

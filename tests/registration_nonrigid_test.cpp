@@ -59,8 +59,8 @@ TEST(NonRigidIcp, RigidMotionRecoveredByEveryPoint) {
   // The frame at full Kinect resolution (3.8 mm spacing at 2 m).
   const auto frame = testscene::RenderBumps(Camera{}, 1, 0, T);
   ASSERT_GT(model.cloud.size(), 3000u);
-  // One frame with up to 4 cm of motion from identity: more iterations than the tracking
-  // defaults (which expect per-frame motion and a warm start).
+  // One frame with up to 4 cm of motion from identity: a wider gate and more iterations than
+  // the tracking defaults (which expect one frame's motion).
   NonRigidIcpOptions o;
   o.max_distance = 0.08;
   o.max_icp_iterations = 15;
@@ -218,45 +218,6 @@ TEST(NonRigidIcp, NoisyDepthConvergesWithinTheRotationTrustRegion) {
   EXPECT_LT(e_now.door_median_mm, 2.0);
   EXPECT_LT(e_now.wall_median_mm, 1.0);
   EXPECT_LT(e_now.door_median_mm, e_before.door_median_mm + 0.1);
-}
-
-// A bumpy wall (geometry constrains every point) moved 2.5 cm, a cap of 2 correspondence
-// updates: after them its points still move millimetres a step, so the catch-up goes on until
-// they stop, and then stops; without it the wall is left behind. At rest no catch-up update.
-TEST(NonRigidIcp, CatchUpGoesOnWhilePointsStillMove) {
-  const Camera cam = testscene::SmallCamera();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(0.015, -0.01, -0.017);  // 2.5 cm
-  const auto model = testscene::RenderBumps(cam, 3, 24);
-  const auto frame = testscene::RenderBumps(cam, 1, 0, T);
-  const auto still = testscene::RenderBumps(cam, 1, 0);
-  auto median_error_mm = [&](const NonRigidIcpResult& r) {
-    std::vector<double> e;
-    for (size_t i = 0; i < model.cloud.size(); ++i) e.push_back(1e3 * (r.warped_points[i].cast<double>() - T * model.cloud.points[i].cast<double>()).norm());
-    return Median(e);
-  };
-  NonRigidIcpOptions o;
-  o.max_icp_iterations = 2;
-  o.catch_up_icp_iterations = 5;
-  NonRigidIcpOptions off = o;
-  off.catch_up_icp_iterations = 0;
-  const NonRigidIcpResult with = RegisterNonRigid(model.cloud, frame.cloud, Env(o), Trace());
-  const NonRigidIcpResult without = RegisterNonRigid(model.cloud, frame.cloud, Env(off));
-  const NonRigidIcpResult resting = RegisterNonRigid(model.cloud, still.cloud, Env(o));
-  std::printf("moved 2.5 cm, cap 2: %d catch-up updates, median %.2f mm; without %.2f mm; at rest %d catch-up updates\n",
-              with.catch_up_iterations, median_error_mm(with), median_error_mm(without), resting.catch_up_iterations);
-  EXPECT_EQ(without.catch_up_iterations, 0);
-  EXPECT_EQ(without.icp_iterations, 2);
-  EXPECT_GT(with.catch_up_iterations, 0);
-  EXPECT_LT(with.catch_up_iterations, o.catch_up_icp_iterations);  // stopped before its own cap
-  EXPECT_EQ(with.icp_iterations, 2 + with.catch_up_iterations);
-  // It stopped because the last step moved too few points (or the frame converged).
-  const NonRigidIteration& last = with.iterations.back();
-  EXPECT_TRUE(with.converged || last.points_moving < std::ceil(o.catch_up_fraction * model.cloud.size()));
-  // Measured 1.3 mm with, 5.2 mm without: it stops within about a catch-up step of the truth.
-  EXPECT_LT(median_error_mm(with), 1e3 * o.catch_up_step);
-  EXPECT_GT(median_error_mm(without), 3.0 * median_error_mm(with));
-  EXPECT_EQ(resting.catch_up_iterations, 0);
 }
 
 TEST(StiffnessGraph, ConcaveCreasesAreCutConvexOnesKept) {

@@ -145,7 +145,6 @@ std::vector<testscene::Rect> FloatingBox(double shift) {
 
 struct SlideErrors {
   double box_mm = 0, wall_max_mm = 0;  // median box error, largest wall drift at the last frame
-  int rigid_start_frames = 0;
 };
 
 SlideErrors TrackSlidingBox(const TrackerOptions& tracking, double step, TrackingResult* result = nullptr) {
@@ -161,33 +160,7 @@ SlideErrors TrackSlidingBox(const TrackerOptions& tracking, double step, Trackin
     if (model.ids[i] >= kBox) box.push_back(1e3 * (q - model.cloud.points[i] - shift).norm());
     if (model.ids[i] == testscene::kBackground) wall.push_back(1e3 * (q - model.cloud.points[i]).norm());
   }
-  SlideErrors e{Median(box), Percentile(wall, 1.0), 0};
-  for (const FrameDiagnostics& d : r.frames) e.rigid_start_frames += d.rigid_starts > 0 ? 1 : 0;
-  return e;
-}
-
-TEST(Tracker, RigidStartCatchesAComponentTheUpdatesLeaveBehind) {
-  TrackerOptions with, without;
-  with.rigid_start = true;
-  const SlideErrors on = TrackSlidingBox(with, kSlideStep), off = TrackSlidingBox(without, kSlideStep);
-  std::printf("box slid %.0f mm: median error %.2f mm with the rigid start (%d frames), %.2f mm without; wall max "
-              "%.2f / %.2f mm\n", 1e3 * kSlideFrames * kSlideStep, on.box_mm, on.rigid_start_frames, off.box_mm,
-              on.wall_max_mm, off.wall_max_mm);
-  EXPECT_EQ(on.rigid_start_frames, kSlideFrames);
-  EXPECT_LT(on.box_mm, 1.0);
-  EXPECT_GT(off.box_mm, 3.0 * on.box_mm);
-  EXPECT_LT(on.wall_max_mm, 1.0);  // the wall, the largest component, is never started rigidly
-  // At rest the rigid fit lowers no residual: nothing is started from it.
-  const SlideErrors still = TrackSlidingBox(with, 0.0);
-  EXPECT_EQ(still.rigid_start_frames, 0);
-  EXPECT_LT(still.box_mm, 0.5);
-  // A component nearer another surface than the clearance (the box is 1.2-1.5 m from the wall)
-  // is left to the non-rigid ICP.
-  TrackerOptions near = with;
-  near.rigid_start_clearance = 1.6;
-  const SlideErrors held = TrackSlidingBox(near, kSlideStep);
-  EXPECT_EQ(held.rigid_start_frames, 0);
-  EXPECT_NEAR(held.box_mm, off.box_mm, 0.5);
+  return SlideErrors{Median(box), Percentile(wall, 1.0)};
 }
 
 TEST(Tracker, CoarseLevelFollowsABoxMovingPastTheGate) {
@@ -215,21 +188,6 @@ TEST(Tracker, CoarseLevelFollowsABoxMovingPastTheGate) {
   TrackSlidingBox(coarse, step, &one_thread);
   omp_set_num_threads(saved);
   EXPECT_TRUE(one_thread.trajectories.positions == two_threads.trajectories.positions);
-}
-
-TEST(Tracker, WarmStartSavesIterations) {
-  TrackerOptions warm_o, cold;
-  warm_o.warm_start = true;
-  cold.warm_start = false;
-  const DoorTrack warm_t = TrackDoor(NonRigidIcpOptions{}, warm_o);
-  const DoorTrack cold_t = TrackDoor(NonRigidIcpOptions{}, cold);
-  int warm = 0, coldn = 0;
-  for (size_t f = 1; f < warm_t.result.frames.size(); ++f) {  // frame 1 has nothing to start from
-    warm += warm_t.result.frames[f].gauss_newton_iterations;
-    coldn += cold_t.result.frames[f].gauss_newton_iterations;
-  }
-  std::printf("Gauss-Newton steps, frames 2..%d: warm start %d, from identity %d\n", kFrames, warm, coldn);
-  EXPECT_LT(warm, coldn);
 }
 
 TEST(Tracker, ReadsAFolderSequence) {

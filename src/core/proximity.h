@@ -1,7 +1,7 @@
 #pragma once
 // The proximity graph of a point set (an edge where two points are closer than a threshold):
-// its connected components and region growing over it. Used by the actor segmentation, the
-// contact detection and the tracker's rigid start.
+// its connected components and region growing over it. Used by the actor segmentation and the
+// contact detection.
 #include <Eigen/Core>
 #include <vector>
 

@@ -76,7 +76,6 @@ struct DeformationGraphIcp::Impl {
   // Per point and slot: d x_i' / d theta_k = w_ik [G_ik | I], G_ik = [dR_k/d angle (x_i - g_k)].
   std::vector<std::array<Matrix3d, kBlendNodes>> G;
   std::vector<double> partial_a, partial_b;
-  std::vector<int> partial_count;
 
   Impl(const PointCloud& model, const NonRigidIcpOptions& o) : opt(o), node_opt(NodeGraphOptions(o)), search(opt) {
     opt.Check();
@@ -102,7 +101,6 @@ struct DeformationGraphIcp::Impl {
     G.resize(n);
     partial_a.resize(Chunks(std::max(n, static_cast<int>(graph.edges()))));
     partial_b.resize(partial_a.size());
-    partial_count.resize(partial_a.size());
   }
 
   // Block (k, l), l <= k, wherever a point blends both nodes or a graph edge joins them; the
@@ -394,27 +392,18 @@ struct DeformationGraphIcp::Impl {
     return largest;
   }
 
-  // The largest point displacement between warped_before and warped, and how many points moved
-  // more than catch_up_step.
-  double StepSize(int* moving_out) {
+  // The largest point displacement between warped_before and warped.
+  double StepSize() {
     const int chunks = Chunks(n);
-    const float moving_step = static_cast<float>(opt.catch_up_step);
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double mx = 0;
-      int moving = 0;
-      for (int i = ch * kChunk, end = std::min(n, (ch + 1) * kChunk); i < end; ++i) {
-        const float step = (warped[i] - warped_before[i]).norm();
-        mx = std::max(mx, static_cast<double>(step));
-        moving += step > moving_step ? 1 : 0;
-      }
+      for (int i = ch * kChunk, end = std::min(n, (ch + 1) * kChunk); i < end; ++i)
+        mx = std::max(mx, static_cast<double>((warped[i] - warped_before[i]).norm()));
       partial_a[ch] = mx;
-      partial_count[ch] = moving;
     }
     double mx = 0;
-    int moving = 0;
-    for (int ch = 0; ch < chunks; ++ch) mx = std::max(mx, partial_a[ch]), moving += partial_count[ch];
-    *moving_out = moving;
+    for (int ch = 0; ch < chunks; ++ch) mx = std::max(mx, partial_a[ch]);
     return mx;
   }
 
@@ -458,7 +447,7 @@ struct DeformationGraphIcp::Impl {
       it->max_step_rotation_deg = m.ApplyStep() * 180.0 / M_PI;
       m.Rotations(false);
       m.Warp(state, false);
-      it->max_step = m.StepSize(&it->points_moving);
+      it->max_step = m.StepSize();
       return m.Energy(frame, m.corr);
     }
     void UndoStep() { m.theta = m.theta_saved; }
@@ -483,7 +472,7 @@ struct DeformationGraphIcp::Impl {
       res.seconds_index = sw.seconds();
     }
     LoopHooks hooks{*this, state, frame, given_pairs};
-    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, CountPairs(corr), callback, &res);
+    const int count = RunIcpLoop(hooks, opt, fixed_corr != nullptr, CountPairs(corr), callback, &res);
     search.Release();
     res.correspondences = count;
     Rotations(false);

@@ -1,17 +1,16 @@
 #pragma once
 // The non-rigid ICP's outer loop, shared by the paper's per-point warp (nonrigid_icp.cpp) and
 // the deformation graph (deformation_graph.cpp): correspondence updates up to
-// max_icp_iterations, plus catch-up updates while points still move, each followed by
-// gauss_newton_iterations Levenberg-Marquardt steps. A step that raises E is undone and lambda
-// multiplied by 5 (at least 1e-6), an accepted one divides it by 3; the loop stops when a step
-// moves no point by more than convergence_threshold or changes E by less than
-// convergence_energy_ratio of E, or when lambda passes 1e8. A Solver provides
+// max_icp_iterations, each followed by gauss_newton_iterations Levenberg-Marquardt steps. A step
+// that raises E is undone and lambda multiplied by 5 (at least 1e-6), an accepted one divides it
+// by 3; the loop stops when a step moves no point by more than convergence_threshold or changes
+// E by less than convergence_energy_ratio of E, or when lambda passes 1e8. A Solver provides
 //   int UpdatePairs();                               // warp its state, pair it; the pair count
 //   double Linearize(double lm, NonRigidIcpResult*); // E now; assembles the step's system
 //   PcgResult SolveStep(NonRigidIcpResult*);         // solves it
 //   double TakeStep(NonRigidIteration*);             // saves and steps the parameters (sets
-//                                                    // max_step, max_step_rotation_deg,
-//                                                    // points_moving); E after the step
+//                                                    // max_step, max_step_rotation_deg);
+//                                                    // E after the step
 //   void UndoStep();                                 // back to the saved parameters
 // Linearize and SolveStep add their own time to the result's phases.
 #include <algorithm>
@@ -23,21 +22,14 @@
 
 namespace cmx {
 
-/// Runs the loop from `count` pairs (fixed_pairs: the solver's pairs stay, no updates, no
-/// catch-up) for a model of `points` points; fills the result's counters, energies and
-/// iterations and returns the pairs of the last step.
+/// Runs the loop from `count` pairs (fixed_pairs: the solver's pairs stay, no updates); fills
+/// the result's counters, energies and iterations and returns the pairs of the last step.
 template <class Solver>
-int RunIcpLoop(Solver& s, const NonRigidIcpOptions& opt, int points, bool fixed_pairs, int count,
+int RunIcpLoop(Solver& s, const NonRigidIcpOptions& opt, bool fixed_pairs, int count,
                const NonRigidCallback& callback, NonRigidIcpResult* res) {
   double lm = opt.lm_lambda;
   int step = 0;
-  const int catch_up_points = static_cast<int>(std::ceil(opt.catch_up_fraction * points));
-  bool catching_up = false;
-  for (int icp = 0; !res->converged; ++icp) {
-    if (icp >= opt.max_icp_iterations) {
-      if (fixed_pairs || !catching_up || icp >= opt.max_icp_iterations + opt.catch_up_icp_iterations) break;
-      ++res->catch_up_iterations;
-    }
+  for (int icp = 0; icp < opt.max_icp_iterations && !res->converged; ++icp) {
     if (!fixed_pairs) {
       Stopwatch sw;
       count = s.UpdatePairs();
@@ -57,7 +49,6 @@ int RunIcpLoop(Solver& s, const NonRigidIcpOptions& opt, int points, bool fixed_
       it.cg_relative_residual = cg.relative_residual;
       Stopwatch se;
       it.energy_after = s.TakeStep(&it);
-      catching_up = it.points_moving >= catch_up_points;
       res->seconds_assembly += se.seconds();
       if (!std::isfinite(it.energy_after) || it.energy_after > it.energy) {
         s.UndoStep();  // the linear model was wrong over this step: damp harder

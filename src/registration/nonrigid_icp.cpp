@@ -65,10 +65,9 @@ struct NonRigidIcp::Impl {
   std::vector<Matrix3d> Rbuf;     // rotations for energy evaluation
   bool rbuf_at_theta = false;     // Rbuf holds theta's rotations (the warp reuses them)
   std::vector<double> partial_a, partial_b;
-  std::vector<int> partial_count;
   std::vector<int> corr;
   std::vector<Vector3f> warped, warped_n;
-  bool coarse_cut = false;    // aggregates were cut along the warm start's discontinuities
+  bool coarse_cut = false;    // aggregates were cut along the start's discontinuities
   std::vector<char> cut;      // per edge
   std::vector<char> torn_edges;       // per edge, set by TearEdges (empty: none torn)
   std::vector<double> weight_untorn;  // the graph's weights before any TearEdges
@@ -89,7 +88,6 @@ struct NonRigidIcp::Impl {
     pcg.Resize(n);
     partial_a.resize(Chunks(n));
     partial_b.resize(partial_a.size());
-    partial_count.resize(partial_a.size());
     corr.assign(n, -1);
     warped.resize(n);
     warped_n.resize(n);
@@ -133,17 +131,14 @@ struct NonRigidIcp::Impl {
   }
 
   // theta += x, each point's step scaled down to the rotation trust region. Returns the largest
-  // displacement change of a point in the step; *max_turn_out its largest rotation [rad],
-  // *moving_out the number of points displaced by more than catch_up_step.
-  double ApplyStep(double* max_turn_out, int* moving_out) {
+  // displacement change of a point in the step; *max_turn_out its largest rotation [rad].
+  double ApplyStep(double* max_turn_out) {
     rbuf_at_theta = false;  // theta moves
     const int chunks = Chunks(n);
     const double max_turn = opt.max_step_rotation_deg * M_PI / 180.0;
-    const double moving_step = opt.catch_up_step;
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
       double mx = 0, mt = 0;
-      int moving = 0;
       const int end = std::min(n, (ch + 1) * kChunk);
       for (int i = ch * kChunk; i < end; ++i) {
         Vector6d dx = pcg.x.segment<6>(6 * i);
@@ -156,21 +151,16 @@ struct NonRigidIcp::Impl {
         const double step = dx.tail<3>().norm();
         mx = std::max(mx, step);
         mt = std::max(mt, turn);
-        moving += step > moving_step ? 1 : 0;
       }
       partial_a[ch] = mx;
       partial_b[ch] = mt;
-      partial_count[ch] = moving;
     }
     double mx = 0, mt = 0;
-    int moving = 0;
     for (int ch = 0; ch < chunks; ++ch) {
       mx = std::max(mx, partial_a[ch]);
       mt = std::max(mt, partial_b[ch]);
-      moving += partial_count[ch];
     }
     *max_turn_out = mt;
-    *moving_out = moving;
     return mx;
   }
 
@@ -204,7 +194,7 @@ struct NonRigidIcp::Impl {
     double TakeStep(NonRigidIteration* it) {
       m.theta_saved = m.theta;
       double max_turn = 0;
-      it->max_step = m.ApplyStep(&max_turn, &it->points_moving);
+      it->max_step = m.ApplyStep(&max_turn);
       it->max_step_rotation_deg = max_turn * 180.0 / M_PI;
       return m.EnergyAt(state, frame, m.corr, m.theta);
     }
@@ -256,7 +246,7 @@ struct NonRigidIcp::Impl {
     }
     pre.CentreAggregates(state);
     LoopHooks hooks{*this, state, frame, given_pairs};
-    const int count = RunIcpLoop(hooks, opt, n, fixed_corr != nullptr, CountPairs(corr), callback, &res);
+    const int count = RunIcpLoop(hooks, opt, fixed_corr != nullptr, CountPairs(corr), callback, &res);
     search.Release();
     res.correspondences = count;
     ComputeWarp(state);

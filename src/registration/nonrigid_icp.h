@@ -37,7 +37,6 @@ struct NonRigidIteration {
   double cg_relative_residual = 0;  ///< |H dx + g| / |g| at CG exit
   double max_step = 0;              ///< largest point displacement of the step [m]
   double max_step_rotation_deg = 0; ///< largest point rotation of the step, after the trust region [deg]
-  int points_moving = 0;            ///< points displaced by more than catch_up_step in the step
   double energy_after = 0;          ///< E after the step (same correspondences)
   double lm_lambda = 0;             ///< damping used
   bool accepted = true;             ///< false: E rose, the step was undone and lambda raised
@@ -52,7 +51,6 @@ struct NonRigidIcpResult {
   std::vector<Eigen::Vector3f> warped_normals;
   std::vector<int> correspondence;  ///< frame point of each model point in the last step, -1 = none
   int icp_iterations = 0;
-  int catch_up_iterations = 0;           ///< of these, updates past max_icp_iterations (catch-up)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;                 ///< total over all steps
   double cg_relative_residual = 0;       ///< at exit of the last step's CG

@@ -31,9 +31,6 @@ void NonRigidIcpOptions::Check() const {
   CheckRange("nonrigid.convergence_threshold", convergence_threshold, 0.0, 1.0);
   CheckRange("nonrigid.convergence_energy_ratio", convergence_energy_ratio, 0.0, 1.0);
   CheckRange("nonrigid.max_step_rotation_deg", max_step_rotation_deg, 0.0, 180.0);
-  CheckRange("nonrigid.catch_up_icp_iterations", catch_up_icp_iterations, 0, 1000);
-  CheckPositiveUpTo("nonrigid.catch_up_step", catch_up_step, 1.0);
-  CheckRange("nonrigid.catch_up_fraction", catch_up_fraction, 0.0, 1.0);
   CheckRange("nonrigid.damping", damping, 0.0, 1e6);
   CheckRange("nonrigid.lm_lambda", lm_lambda, 0.0, 1e6);
   CheckRange("nonrigid.coarse_cluster_size", coarse_cluster_size, 0, 1000000);

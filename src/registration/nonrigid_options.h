@@ -63,14 +63,6 @@ struct NonRigidIcpOptions {
   /// few graph edges constrain (no pair, at a silhouette) took 30-330 deg steps there, which
   /// raised E and got the whole step undone.
   double max_step_rotation_deg = 5;
-  /// Catch-up: once max_icp_iterations updates are spent, up to this many more while the last
-  /// step displaced at least catch_up_fraction of the points by more than catch_up_step (0 =
-  /// off). Noise-free, the creep of textureless surfaces that more updates cause everywhere
-  /// moves points by far less, so it rarely triggers; with kinect noise it tracks hands the
-  /// cap loses, but moves the pipeline's cells both ways (docs/nonrigid.md): off by default.
-  int catch_up_icp_iterations = 0;
-  double catch_up_step = 0.002;     ///< [m]
-  double catch_up_fraction = 0.005; ///< of the model's points
   double damping = 1e-6;             ///< added to the diagonal of the normal equations (keeps them definite)
   /// Levenberg-Marquardt: lambda * I is added to the Gauss-Newton matrix; a step that raises E
   /// is undone and lambda multiplied by 5, an accepted one divides lambda by 3.
@@ -103,9 +95,6 @@ struct NonRigidIcpOptions {
     f("convergence_threshold", convergence_threshold, "stop when no point moves more than this in a step [m]");
     f("convergence_energy_ratio", convergence_energy_ratio, "also stop when a step changes E by less than this fraction of E (0 = off)");
     f("max_step_rotation_deg", max_step_rotation_deg, "per point, a step turning it by more is scaled down to this (0 = off) [deg]");
-    f("catch_up_icp_iterations", catch_up_icp_iterations, "more correspondence updates past the cap while points still catch up (0 = off)");
-    f("catch_up_step", catch_up_step, "catch-up: a point displaced by more than this in a step is still catching up [m]");
-    f("catch_up_fraction", catch_up_fraction, "catch-up: go on while at least this fraction of the points is catching up");
     f("damping", damping, "diagonal added to the normal equations");
     f("lm_lambda", lm_lambda, "initial Levenberg-Marquardt damping added to the diagonal (0 = plain Gauss-Newton until a step fails)");
     f("coarse_cluster_size", coarse_cluster_size, "points per aggregate of the coarse CG preconditioner level (0 = block-Jacobi only)");

@@ -6,23 +6,15 @@
 
 #include "core/check.h"
 #include "core/log.h"
-#include "core/point_kdtree.h"
-#include "core/proximity.h"
 #include "registration/coarse_level.h"
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
 #include "registration/rigid_estimation.h"
-#include "registration/rigid_icp.h"
 
 namespace cmx {
 
 void TrackerOptions::Check() const {
   CheckRange("tracker.tear_distance", tear_distance, 0.0, 1.0);
-  CheckRange("tracker.rigid_start_proximity", rigid_start_proximity, 1e-4, 1.0);
-  CheckRange("tracker.rigid_start_min_points", rigid_start_min_points, 3, 100000000);
-  CheckRange("tracker.rigid_start_iterations", rigid_start_iterations, 1, 1000);
-  CheckRange("tracker.rigid_start_gain", rigid_start_gain, 0.0, 1.0);
-  CheckRange("tracker.rigid_start_clearance", rigid_start_clearance, 0.0, 10.0);
   CheckRange("tracker.flow_min_motion", flow_min_motion, 0.0, 10.0);
   CheckRange("tracker.flow_scene_fraction", flow_scene_fraction, 0.0, 1.0);
   CheckRange("tracker.flow_min_texture", flow_min_texture, 0.0, 255.0);
@@ -32,75 +24,6 @@ void TrackerOptions::Check() const {
 }
 
 namespace {
-
-// Rigid start groups: the frame-0 model's proximity components but the largest (the scene the
-// others stand apart from: the hand and arm start clear of everything), by decreasing size.
-std::vector<std::vector<int>> RigidStartGroups(const PointCloud& model, const TrackerOptions& o) {
-  std::vector<std::vector<int>> groups;
-  if (!o.rigid_start) return groups;
-  std::vector<int> sizes;
-  const std::vector<int> component = ProximityComponents(model.points, o.rigid_start_proximity, &sizes);
-  for (size_t c = 1; c < sizes.size() && sizes[c] >= o.rigid_start_min_points; ++c) groups.emplace_back();
-  for (int i = 0; i < static_cast<int>(model.size()); ++i)
-    if (component[i] >= 1 && component[i] <= static_cast<int>(groups.size())) groups[component[i] - 1].push_back(i);
-  return groups;
-}
-
-// Registers each group clear of the rest of the model (rigid_start_clearance) rigidly from its
-// state to the frame and, where that lowers the group's truncated point-to-point residual (each
-// point's squared distance to the nearest frame point, at most max_distance^2) by at least
-// rigid_start_gain, starts the group's points from it in `initial` (sized to the model when
-// first needed). Returns the groups started so.
-int RigidStart(const PointCloud& state, const PointCloud& frame, const std::vector<std::vector<int>>& groups,
-               const NonRigidIcpOptions& o, const TrackerOptions& t, std::vector<Vector6d>* initial) {
-  if (groups.empty() || frame.size() < 3) return 0;
-  const PointKdTree tree(frame.points);
-  RigidIcpOptions ro;
-  ro.max_iterations = t.rigid_start_iterations;
-  ro.point_to_point_weight = o.point_to_point_weight;
-  ro.max_distance = o.max_distance;
-  ro.max_normal_angle_deg = o.max_normal_angle_deg;
-  if (o.color_space == "chromaticity" && o.max_color_difference < 1.8) ro.max_chromaticity_difference = o.max_color_difference;
-  const float tau_sq = static_cast<float>(o.max_distance * o.max_distance);
-  auto residual = [&](const std::vector<int>& g, const Eigen::Isometry3d& T) {
-    double sum = 0;
-    for (int i : g) {
-      float d_sq = tau_sq;
-      if (tree.Nearest((T * state.points[i].cast<double>()).cast<float>(), tau_sq, &d_sq) < 0) d_sq = tau_sq;
-      sum += d_sq;
-    }
-    return sum;
-  };
-  int started = 0;
-  std::vector<char> in_group(state.size(), 0);
-  for (const std::vector<int>& g : groups) {
-    if (t.rigid_start_clearance > 0) {
-      // Clear of the rest of the model? The nearest point outside the group, per group point.
-      std::vector<Eigen::Vector3f> others;
-      for (int i : g) in_group[i] = 1;
-      for (size_t i = 0; i < state.size(); ++i)
-        if (!in_group[i]) others.push_back(state.points[i]);
-      for (int i : g) in_group[i] = 0;
-      const PointKdTree others_tree(others);
-      const float clearance_sq = static_cast<float>(t.rigid_start_clearance * t.rigid_start_clearance);
-      bool clear = true;
-      for (size_t k = 0; k < g.size() && clear; ++k) clear = others_tree.Nearest(state.points[g[k]], clearance_sq) < 0;
-      if (!clear) continue;
-    }
-    RigidIcpResult fit;
-    try {
-      fit = RegisterRigidIcp(state.Select(g), frame, ro, Eigen::Isometry3d::Identity(), &tree);
-    } catch (const std::invalid_argument&) {
-      continue;  // a degenerate group (collinear in this state): the non-rigid ICP alone moves it
-    }
-    const double before = residual(g, Eigen::Isometry3d::Identity()), after = residual(g, fit.T_target_source);
-    if (!(after < (1 - t.rigid_start_gain) * before)) continue;
-    if (initial->empty()) initial->assign(state.size(), Vector6d::Zero());
-    for (int i : g) (*initial)[i] = IsometryToWarpParams(fit.T_target_source, state.points[i].cast<double>());
-    ++started;
-  }
-  return started;
-}
 
 // One frame as the tracker reads it: its cloud and, from a sequence, its images (for the flow).
 struct TrackedFrame {
@@ -222,9 +145,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
 
   PointCloud state = model;  // the model in its previous state (points, normals; colors stay)
   std::vector<Vector6d> initial;
-  std::vector<Vector6d> last_params;
   std::vector<char> edge_cut(icp.graph().edges(), 0);
-  const std::vector<std::vector<int>> rigid_start_groups = RigidStartGroups(model, tracking);
   FlowPairing flow(tracking, options, camera, pixel_stride);
   CoarseLevel coarse(model, options, tracking.coarse_spacing, tracking.coarse_max_distance, tracking.coarse_min_motion,
                      camera, pixel_stride);
@@ -245,24 +166,11 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
       LogWarning("tracking frame " + std::to_string(f) + ": " + std::to_string(frame.size()) +
                  " points with valid depth; the model does not move in this frame");
       for (int i = 0; i < n; ++i) out.trajectories.at(f - first_frame, i) = state.points[i];
-      last_params.clear();
       out.frames.push_back(d);
       if (callback) callback(out.frames.back(), f - first_frame, frames - 1);
       continue;
     }
-    // Warm start: the previous frame's motion again (constant velocity). The same transform
-    // T(p) = R (p - x_old) + x_old + d about the new state point x_new = x_old + d has
-    // displacement R d.
     initial.clear();
-    if (tracking.warm_start && !last_params.empty()) {
-      initial.resize(n);
-      for (int i = 0; i < n; ++i) {
-        const Eigen::Matrix3d R = EulerToRotation(last_params[i][0], last_params[i][1], last_params[i][2]);
-        initial[i] = last_params[i];
-        initial[i].tail<3>() = R * last_params[i].tail<3>();
-      }
-    }
-    d.rigid_starts = RigidStart(state, frame, rigid_start_groups, options, tracking, &initial);
     Stopwatch flow_time;
     const bool from_flow = flow.Pair(state, earlier, tracked, f, &initial, &flow_pairs, &d);
     d.seconds_flow = flow_time.seconds();
@@ -284,7 +192,6 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
       T_acc[i] = r.transforms[i].cast<double>() * T_acc[i];
       out.trajectories.at(f - first_frame, i) = r.warped_points[i];
     }
-    last_params = r.parameters;
     if (tracking.tear_distance > 0) {
       // Where the motion so far tears the model (a panel swinging away from its wall), the
       // edges across the tear go for good (once torn, always torn).
@@ -303,7 +210,6 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     }
     d.correspondences = r.correspondences;
     d.icp_iterations = r.icp_iterations;
-    d.catch_up_iterations = r.catch_up_iterations;
     d.gauss_newton_iterations = r.gauss_newton_iterations;
     d.cg_iterations = r.cg_iterations;
     for (const auto& it : r.iterations) d.max_cg_iterations_step = std::max(d.max_cg_iterations_step, it.cg_iterations);

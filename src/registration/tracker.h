@@ -17,25 +17,10 @@ namespace cmx {
 /// The tracker's own options (stage "tracker"): how each frame's registration starts and what
 /// the motion tracked so far changes in the stiffness graph.
 struct TrackerOptions {
-  bool warm_start = false;  ///< start each frame from the previous frame's motion
   /// Once the motions tracked so far move an edge's midpoint apart by more than this, the edge
   /// leaves the stiffness graph for the rest of the sequence (NonRigidIcp::TearEdges); 0 = off:
   /// the paper's fixed graph [m].
   double tear_distance = 0.005;
-  /// Before each frame, each proximity component of the frame-0 model (edges shorter than
-  /// rigid_start_proximity) but the largest, of at least rigid_start_min_points points, is
-  /// registered to the frame by rigid ICP from its previous state; the non-rigid ICP starts its
-  /// points from that motion where it lowers the component's truncated point-to-point residual
-  /// by at least the fraction rigid_start_gain: for a hand that moves more per frame than the
-  /// non-rigid ICP's updates follow.
-  bool rigid_start = false;
-  double rigid_start_proximity = 0.03;  ///< [m]
-  int rigid_start_min_points = 50;
-  int rigid_start_iterations = 10;      ///< rigid ICP iterations per component and frame
-  double rigid_start_gain = 0.2;
-  /// Only components farther than this from every other model point in their state: free of
-  /// contact, where a rigid fit cannot lock onto another surface (0 = always) [m].
-  double rigid_start_clearance = 0.05;
   /// Beyond the paper: model points that optical flow (registration/image_flow.h) moves by at
   /// least flow_min_motion from their start pair with the frame point they moved to, in every
   /// correspondence update, instead of the nearest one, so a motion past max_distance is inside
@@ -62,14 +47,7 @@ struct TrackerOptions {
 
   template <class F>
   void ForEachField(F&& f) {
-    f("warm_start", warm_start, "start each frame from the previous frame's motion");
     f("tear_distance", tear_distance, "a graph edge whose ends' tracked motions differ by more is removed for good (0 = off) [m]");
-    f("rigid_start", rigid_start, "start each proximity component but the largest from its rigid ICP motion where that lowers its residual");
-    f("rigid_start_proximity", rigid_start_proximity, "rigid start: components of the frame-0 model by edges shorter than this [m]");
-    f("rigid_start_min_points", rigid_start_min_points, "rigid start: smallest component registered");
-    f("rigid_start_iterations", rigid_start_iterations, "rigid start: rigid ICP iterations per component and frame");
-    f("rigid_start_gain", rigid_start_gain, "rigid start: kept when it lowers the component's truncated residual by at least this fraction");
-    f("rigid_start_clearance", rigid_start_clearance, "rigid start: only components this far from every other model point in their state (0 = always) [m]");
     f("flow_pairs", flow_pairs, "pair points that optical flow moves by at least flow_min_motion with the frame point they moved to (beyond the paper)");
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
     f("flow_scene_fraction", flow_scene_fraction, "flow pairs: a rigid motion that moves at least this fraction of the flow targets starts every point (camera motion; 0 = never)");
@@ -88,8 +66,6 @@ struct FrameDiagnostics {
   int frame_points = 0;     ///< points of the frame cloud
   int correspondences = 0;  ///< in the last step
   int icp_iterations = 0;
-  int catch_up_iterations = 0;      ///< of these, past the cap (NonRigidIcpOptions::catch_up_icp_iterations)
-  int rigid_starts = 0;             ///< components started from their rigid motion (TrackerOptions::rigid_start)
   int flow_pairs = 0;               ///< model points paired by optical flow (TrackerOptions::flow_pairs)
   bool scene_motion = false;        ///< every point started from the flow's dominant rigid motion
   int coarse_correspondences = 0;   ///< pairs of the coarse level (TrackerOptions::coarse_spacing)
