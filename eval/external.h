@@ -2,7 +2,8 @@
 // Scoring of another tool's results against the generator's ground truth (`cmx eval SEQ/ EXT/`
 // on a folder without result.json): object poses as TUM trajectories (poses.json), dense point
 // tracks (tracks.npy, tracks_pixels.npy, tracks.json), contact intervals (contacts.json) and
-// scene flow (scene_flow/NNNNNN.sflow), each scored where present. The layouts: docs/formats.md §7; the metrics: docs/eval.md.
+// scene flow (scene_flow/NNNNNN.sflow), each scored where present. The layouts: docs/formats.md
+// §4 ("Results of other tools"); the metrics: docs/eval.md.
 #include <string>
 
 #include "core/options.h"
