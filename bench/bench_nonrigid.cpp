@@ -116,10 +116,9 @@ BENCHMARK(BM_NonRigidFrame)
     ->Args({4, 2, 1, 3, 5, 10, 1, 0})
     ->Args({4, 1, 2, 3, 5, 10, 1, 0})
     ->Args({4, 2, 2, 3, 5, 10, 1, 0})
-    // As `cmx run` tracks: no warm start.
+    // As `cmx run` tracks: no warm start (frame_stride 2 with the scaling rows below).
     ->Args({4, 1, 1, 0, 5, 10, 0, 0})
     ->Args({4, 2, 1, 0, 5, 10, 0, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0})
     ->Args({4, 2, 1, 3, 5, 10, 0, 0})
     // The budget: fewer correspondence updates and CG iterations (20k points, 2 threads).
     ->Args({4, 2, 1, 0, 3, 10, 1, 0})

@@ -21,15 +21,11 @@ src, out, commit = sys.argv[1:]
 data = json.load(open(src))
 # No machine paths in the committed JSON: keep the context's host facts and the medians.
 ctx = {k: data["context"].get(k) for k in ("date", "num_cpus", "mhz_per_cpu")}
-rows, seen = [], set()
+rows = []
 for b in data["benchmarks"]:
     if b.get("aggregate_name") != "median":
         continue
     args = dict(a.split(":") for a in b["run_name"].split("/")[1:] if ":" in a)
-    key = (args["stride"], args["node_mm"])
-    if key in seen:
-        continue
-    seen.add(key)
     rows.append({"model_points": int(b["points"]), "unknown_blocks": int(b["graph_vertices"]),
                  "node_mm": int(args["node_mm"]), "ms": round(b["real_time"], 1),
                  "assembly_ms": round(b["ms_assembly"], 1), "cg_ms": round(b["ms_cg"], 1),
