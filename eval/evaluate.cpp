@@ -317,7 +317,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
       m["offset_error_ms"] = nullptr;
       m["bop_recall"] = 0.0;
       m["adds_mm"] = NullStats();
-      m["translation_error_at_centroid_mm"] = NullStats();
+      m["translation_error_camera_origin_mm"] = NullStats();
       m["add_recall"] = 0.0;
       m["adds_recall"] = 0.0;
       m["add_auc"] = 0.0;
@@ -395,9 +395,9 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     for (const auto& fp : FramePoses(di.poses, di.has_poses, RunFilePath(run_dir, di.poses_file), gt.timestamps,
                                      options.timestamp_tolerance))
       if (fp.first >= it.onset_frame && fp.first <= it.offset_frame) est.push_back(fp);
-    std::vector<double> rot, tra, add, adds, tra_c;
+    std::vector<double> rot, tra, add, adds, tra_cam;
     Json pf = Json::array(), pr = Json::array(), pt = Json::array(), pa = Json::array(), pas = Json::array(),
-         ptc = Json::array();
+         pt_cam = Json::array();
     double diameter = 0;
     if (!est.empty()) {
       const int first = est.front().first;
@@ -413,22 +413,24 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
         const Eigen::Isometry3d T_est = RebaseMotion(T, est.front().second);
         const Eigen::Isometry3d T_true = gt.PartMotionCam(*part, first, f);
         const double r = RotationErrorDeg(T_est.linear(), T_true.linear());
-        const double tr = TranslationErrorMm(T_est, T_true);
+        // At the object's centroid, as for other tools' poses (external.cpp): a rotation error is
+        // not multiplied by the object's distance from the camera. The camera-origin value beside.
+        const double tr = seg_first.empty() ? NAN : PointTranslationErrorMm(T_est, T_true, centroid);
+        const double tc = TranslationErrorMm(T_est, T_true);
         const double a = seg_first.empty() ? NAN : AddMm(T_est, T_true, seg_first);
         const double as = seg_first.empty() ? NAN : AddSMm(T_est, T_true, seg_first);
-        const double tc = seg_first.empty() ? NAN : PointTranslationErrorMm(T_est, T_true, centroid);
         pf.push_back(f);
         pr.push_back(Num(r));
         pt.push_back(Num(tr));
         pa.push_back(Num(a));
         pas.push_back(Num(as));
-        ptc.push_back(Num(tc));
+        pt_cam.push_back(Num(tc));
         if (f == first) continue;  // identity against identity by construction: not a measurement
         rot.push_back(r);
         tra.push_back(tr);
         add.push_back(a);
         adds.push_back(as);
-        tra_c.push_back(tc);
+        tra_cam.push_back(tc);
       }
     }
     m["rotation_error_deg"] = StatsJson(Summarize(rot));
@@ -436,7 +438,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     m["add_mm"] = StatsJson(Summarize(add));
     m["bop_recall"] = AddRecall(add, diameter, options.recall_fraction);  // = add_recall (its first name)
     m["adds_mm"] = StatsJson(Summarize(adds));
-    m["translation_error_at_centroid_mm"] = StatsJson(Summarize(tra_c));
+    m["translation_error_camera_origin_mm"] = StatsJson(Summarize(tra_cam));
     m["add_recall"] = AddRecall(add, diameter, options.recall_fraction);
     m["adds_recall"] = AddRecall(adds, diameter, options.recall_fraction);
     m["add_auc"] = AccuracyAuc(add);
@@ -448,7 +450,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     mf["translation_error_mm"] = pt;
     mf["add_mm"] = pa;
     mf["adds_mm"] = pas;
-    mf["translation_error_at_centroid_mm"] = ptc;
+    mf["translation_error_camera_origin_mm"] = pt_cam;
     if (has_robot) {
       const RobotSummary& est_k = robot_est[static_cast<size_t>(d)];
       m["robot"] = RobotScoresToJson(est_k, ScoreRobot(est_k, RobotTruthOf(gt, interactions_json, scene_json, k)));
@@ -625,8 +627,8 @@ std::string FormatMetricsTable(const Json& m) {
     row("segmentation IoU", Fmt(At(it, {"segmentation_iou"}), 3));
     row("rotation error mean/max [deg]", Fmt(At(it, {"rotation_error_deg", "mean"})) + " / " + Fmt(At(it, {"rotation_error_deg", "max"})));
     row("translation error mean/max [mm]", Fmt(At(it, {"translation_error_mm", "mean"})) + " / " + Fmt(At(it, {"translation_error_mm", "max"})));
-    row("  at the centroid mean/max [mm]", Fmt(At(it, {"translation_error_at_centroid_mm", "mean"})) + " / " +
-                                            Fmt(At(it, {"translation_error_at_centroid_mm", "max"})));
+    row("  at the camera origin mean/max [mm]", Fmt(At(it, {"translation_error_camera_origin_mm", "mean"})) + " / " +
+                                                 Fmt(At(it, {"translation_error_camera_origin_mm", "max"})));
     row("ADD / ADD-S mean [mm]", Fmt(At(it, {"add_mm", "mean"})) + " / " + Fmt(At(it, {"adds_mm", "mean"})));
     row("ADD / ADD-S recall (< 0.1 diameter)", Fmt(At(it, {"add_recall"}), 3) + " / " + Fmt(At(it, {"adds_recall"}), 3));
     row("ADD / ADD-S AUC (0-100 mm)", Fmt(At(it, {"add_auc"}), 3) + " / " + Fmt(At(it, {"adds_auc"}), 3));

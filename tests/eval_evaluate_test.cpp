@@ -298,7 +298,7 @@ TEST_F(EvalEvaluate, PlantedErrorsAreMeasured) {
   EXPECT_EQ(it["pose_frames"], kOffset - kOnset);
   for (const char* k : {"mean", "median", "max"}) {
     EXPECT_NEAR(it["rotation_error_deg"][k].get<double>(), 2.0, 1e-6) << k;
-    EXPECT_NEAR(it["translation_error_mm"][k].get<double>(), 5.0, 1e-6) << k;
+    EXPECT_NEAR(it["translation_error_camera_origin_mm"][k].get<double>(), 5.0, 1e-6) << k;
   }
   // ADD recomputed here from the truth segment at frame 3.
   std::vector<Eigen::Vector3d> seg;
@@ -317,7 +317,7 @@ TEST_F(EvalEvaluate, PlantedErrorsAreMeasured) {
   EXPECT_NEAR(it["add_mm"]["max"].get<double>(), s.max, 1e-4);
   EXPECT_NEAR(it["object_diameter_mm"].get<double>(), DiameterMm(seg), 1e-6);
   EXPECT_NEAR(it["bop_recall"].get<double>(), AddRecall(add, DiameterMm(seg)), 1e-12);
-  // The same frames by the symmetric and the object-frame metrics, recomputed alike.
+  // The same frames by the symmetric and the object-centred metrics, recomputed alike.
   std::vector<double> adds, at_centroid;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& p : seg) centroid += p;
@@ -329,7 +329,10 @@ TEST_F(EvalEvaluate, PlantedErrorsAreMeasured) {
   }
   EXPECT_NEAR(it["adds_mm"]["mean"].get<double>(), Summarize(adds).mean, 1e-4);
   EXPECT_LE(it["adds_mm"]["mean"].get<double>(), it["add_mm"]["mean"].get<double>() + 1e-9);
-  EXPECT_NEAR(it["translation_error_at_centroid_mm"]["mean"].get<double>(), Summarize(at_centroid).mean, 1e-4);
+  EXPECT_NEAR(it["translation_error_mm"]["mean"].get<double>(), Summarize(at_centroid).mean, 1e-4);
+  EXPECT_NEAR(it["translation_error_mm"]["max"].get<double>(), Summarize(at_centroid).max, 1e-4);
+  // The planted 2 deg turn about the camera origin moves the centroid too: the two differ.
+  EXPECT_GT(std::abs(Summarize(at_centroid).mean - 5.0), 0.5);
   EXPECT_NEAR(it["add_recall"].get<double>(), it["bop_recall"].get<double>(), 1e-12);
   EXPECT_NEAR(it["adds_recall"].get<double>(), AddRecall(adds, DiameterMm(seg)), 1e-12);
   EXPECT_NEAR(it["add_auc"].get<double>(), AccuracyAuc(add), 1e-6);
@@ -477,7 +480,7 @@ TEST_F(EvalEvaluate, CommandLineEvalAndReport) {
   ASSERT_EQ(RunCmx("eval " + root_ + "/seq " + run, log), 0) << ReadTextFile(log);
   EXPECT_NE(ReadTextFile(log).find("segmentation IoU"), std::string::npos);
   const Json m = ReadJsonFile(run + "/metrics.json");
-  EXPECT_NEAR(m["interactions"][0]["translation_error_mm"]["mean"].get<double>(), 5.0, 1e-6);
+  EXPECT_NEAR(m["interactions"][0]["translation_error_camera_origin_mm"]["mean"].get<double>(), 5.0, 1e-6);
   WriteSeq(root_ + "/other_cli", 2.7);
   EXPECT_NE(RunCmx("eval " + root_ + "/other_cli " + run, log), 0);
   EXPECT_NE(ReadTextFile(log).find("another sequence"), std::string::npos) << ReadTextFile(log);
