@@ -5,7 +5,7 @@
 // registration is the tracker's step for frame 2: model state after frame 1, from zero as
 // `cmx run` tracks (`warm` 0) or started from frame 1's motion again (`warm` 1: a start near the
 // solution, as a good initialization gives), with the camera set as the tracker sets it
-// (visibility test; projective search when `radius` > 0, else the kd-tree). `icp` and `cg`: the
+// (visibility test). `icp` and `cg`: the
 // solver's budget per frame (max_icp_iterations, max_cg_iterations; defaults 5 and 10), for the
 // speed-accuracy trade-off; `node_mm`: nonrigid.node_spacing in mm (0: one transform per point,
 // the paper; else the deformation graph).
@@ -35,9 +35,9 @@ struct Setup {
 
 // frame_stride: every pixel (307k points) or every 2nd, as `cmx run` back-projects its frames
 // (frames.pixel_stride = 2, 77k points).
-Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int node_mm) {
-  static std::map<std::tuple<int, int, int, int, int, int>, std::unique_ptr<Setup>> cache;
-  auto& s = cache[{stride, frame_stride, radius, icp, cg, node_mm}];
+Setup& GetSetup(int stride, int frame_stride, int icp, int cg, int node_mm) {
+  static std::map<std::tuple<int, int, int, int, int>, std::unique_ptr<Setup>> cache;
+  auto& s = cache[{stride, frame_stride, icp, cg, node_mm}];
   if (s) return *s;
   s = std::make_unique<Setup>();
   const Camera cam;  // 640x480, fx 525
@@ -45,7 +45,6 @@ Setup& GetSetup(int stride, int frame_stride, int radius, int icp, int cg, int n
   const PointCloud frame1 = testscene::Render(testscene::DoorScene(kStep), cam, frame_stride).cloud;
   s->frame2 = testscene::Render(testscene::DoorScene(2 * kStep), cam, frame_stride).cloud;
   NonRigidIcpOptions options;
-  options.projective_search_radius = radius;
   options.max_icp_iterations = icp;
   options.max_cg_iterations = cg;
   options.node_spacing = 1e-3 * node_mm;
@@ -67,12 +66,11 @@ void BM_NonRigidFrame(benchmark::State& state) {
   const int stride = static_cast<int>(state.range(0));
   omp_set_num_threads(static_cast<int>(state.range(1)));
   Setup& s = GetSetup(stride, static_cast<int>(state.range(2)), static_cast<int>(state.range(3)),
-                      static_cast<int>(state.range(4)), static_cast<int>(state.range(5)),
-                      static_cast<int>(state.range(7)));
+                      static_cast<int>(state.range(4)), static_cast<int>(state.range(6)));
   NonRigidIcpResult r;
   std::vector<double> t_index, t_corr, t_asm, t_coarse, t_cg;
   for (auto _ : state) {
-    r = s.icp->Register(s.state1, s.frame2, state.range(6) ? s.warm : std::vector<Vector6d>{});
+    r = s.icp->Register(s.state1, s.frame2, state.range(5) ? s.warm : std::vector<Vector6d>{});
     t_index.push_back(r.seconds_index);
     t_corr.push_back(r.seconds_correspondences);
     t_asm.push_back(r.seconds_assembly);
@@ -103,48 +101,38 @@ void BM_NonRigidFrame(benchmark::State& state) {
   state.counters["ms_cg"] = 1e3 * testscene::Median(t_cg);
 }
 BENCHMARK(BM_NonRigidFrame)
-    ->ArgNames({"stride", "threads", "frame_stride", "radius", "icp", "cg", "warm", "node_mm"})
-    ->Args({8, 1, 1, 0, 5, 10, 1, 0})
-    ->Args({8, 2, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 1, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 2, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 1, 2, 0, 5, 10, 1, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 1, 0})
-    ->Args({2, 1, 1, 0, 5, 10, 1, 0})
-    ->Args({2, 2, 1, 0, 5, 10, 1, 0})
-    ->Args({4, 1, 1, 3, 5, 10, 1, 0})
-    ->Args({4, 2, 1, 3, 5, 10, 1, 0})
-    ->Args({4, 1, 2, 3, 5, 10, 1, 0})
-    ->Args({4, 2, 2, 3, 5, 10, 1, 0})
+    ->ArgNames({"stride", "threads", "frame_stride", "icp", "cg", "warm", "node_mm"})
+    ->Args({8, 1, 1, 5, 10, 1, 0})
+    ->Args({8, 2, 1, 5, 10, 1, 0})
+    ->Args({4, 1, 1, 5, 10, 1, 0})
+    ->Args({4, 2, 1, 5, 10, 1, 0})
+    ->Args({4, 1, 2, 5, 10, 1, 0})
+    ->Args({4, 2, 2, 5, 10, 1, 0})
+    ->Args({2, 1, 1, 5, 10, 1, 0})
+    ->Args({2, 2, 1, 5, 10, 1, 0})
     // As `cmx run` tracks: no warm start (frame_stride 2 with the scaling rows below).
-    ->Args({4, 1, 1, 0, 5, 10, 0, 0})
-    ->Args({4, 2, 1, 0, 5, 10, 0, 0})
-    ->Args({4, 2, 1, 3, 5, 10, 0, 0})
+    ->Args({4, 1, 1, 5, 10, 0, 0})
+    ->Args({4, 2, 1, 5, 10, 0, 0})
     // The budget: fewer correspondence updates and CG iterations (20k points, 2 threads).
-    ->Args({4, 2, 1, 0, 3, 10, 1, 0})
-    ->Args({4, 2, 1, 3, 3, 10, 1, 0})
-    ->Args({4, 2, 1, 0, 2, 10, 1, 0})
-    ->Args({4, 2, 1, 3, 2, 10, 1, 0})
-    ->Args({4, 2, 1, 0, 5, 5, 1, 0})
-    ->Args({4, 2, 1, 3, 5, 5, 1, 0})
-    ->Args({4, 2, 1, 0, 3, 5, 1, 0})
-    ->Args({4, 2, 1, 3, 3, 5, 1, 0})
-    ->Args({4, 2, 1, 0, 2, 5, 1, 0})
-    ->Args({4, 2, 1, 3, 2, 5, 1, 0})
+    ->Args({4, 2, 1, 3, 10, 1, 0})
+    ->Args({4, 2, 1, 2, 10, 1, 0})
+    ->Args({4, 2, 1, 5, 5, 1, 0})
+    ->Args({4, 2, 1, 3, 5, 1, 0})
+    ->Args({4, 2, 1, 2, 5, 1, 0})
     // As `cmx run` tracks (frames every 2nd pixel, no warm start): the scaling of both modes with
     // the model (5k, 20k, 77k, 307k points) and, at 20k, with the nodes (spacing 20, 30, 50 mm).
-    ->Args({8, 2, 2, 0, 5, 10, 0, 0})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 0})
-    ->Args({2, 2, 2, 0, 5, 10, 0, 0})
-    ->Args({1, 2, 2, 0, 5, 10, 0, 0})
-    ->Args({8, 2, 2, 0, 5, 10, 0, 20})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 20})
-    ->Args({2, 2, 2, 0, 5, 10, 0, 20})
-    ->Args({1, 2, 2, 0, 5, 10, 0, 20})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 30})
-    ->Args({4, 2, 2, 0, 5, 10, 0, 50})
-    ->Args({4, 1, 2, 0, 5, 10, 0, 0})
-    ->Args({4, 1, 2, 0, 5, 10, 0, 20})
+    ->Args({8, 2, 2, 5, 10, 0, 0})
+    ->Args({4, 2, 2, 5, 10, 0, 0})
+    ->Args({2, 2, 2, 5, 10, 0, 0})
+    ->Args({1, 2, 2, 5, 10, 0, 0})
+    ->Args({8, 2, 2, 5, 10, 0, 20})
+    ->Args({4, 2, 2, 5, 10, 0, 20})
+    ->Args({2, 2, 2, 5, 10, 0, 20})
+    ->Args({1, 2, 2, 5, 10, 0, 20})
+    ->Args({4, 2, 2, 5, 10, 0, 30})
+    ->Args({4, 2, 2, 5, 10, 0, 50})
+    ->Args({4, 1, 2, 5, 10, 0, 0})
+    ->Args({4, 1, 2, 5, 10, 0, 20})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

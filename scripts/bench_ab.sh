@@ -11,7 +11,7 @@ set -euo pipefail
 a=$1
 b=$2
 rounds=${3:-3}
-filter=${4:-'BM_NonRigidFrame/stride:4/threads:2/frame_stride:2/radius:0/icp:5/cg:10/warm:0/node_mm:0/'}
+filter=${4:-'BM_NonRigidFrame/stride:4/threads:2/frame_stride:2/icp:5/cg:10/warm:0/node_mm:0/'}
 reps=${REPS:-3}
 for x in "$a" "$b"; do [ -x "$x" ] || { echo "bench_ab: $x is not an executable" >&2; exit 2; }; done
 [[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "bench_ab: ROUNDS must be a positive integer, got '$rounds'" >&2; exit 2; }

@@ -11,7 +11,7 @@ build="${1:-$root/build}"
 bench="$build/bench/bench_nonrigid"
 [ -x "$bench" ] || { echo "scaling_table: $bench not built (configure with -DCMX_BUILD_BENCH=ON)" >&2; exit 2; }
 json="$root/reports/scaling.json"
-"$bench" --benchmark_filter='threads:2/frame_stride:2/radius:0/icp:5/cg:10/warm:0/node_mm:' \
+"$bench" --benchmark_filter='threads:2/frame_stride:2/icp:5/cg:10/warm:0/node_mm:' \
   --benchmark_repetitions=3 --benchmark_report_aggregates_only=true \
   --benchmark_out="$json" --benchmark_out_format=json > /dev/null
 commit=$(git -C "$root" rev-parse --short HEAD)

@@ -86,7 +86,6 @@ TEST(PipelineOptions, BadValuesNameTheKey) {
   expect_error("actor.seed_pixel=1,2,3", "actor.seed_pixel");
   expect_error("run.end_frame=0", "run.end_frame");
   expect_error("nonrigid.occlusion_margin=-1", "nonrigid.occlusion_margin");
-  expect_error("nonrigid.projective_search_radius=65", "nonrigid.projective_search_radius");
   PipelineOptions o;
   OptionSet set;
   BindOptions(set, o);

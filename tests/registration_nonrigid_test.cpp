@@ -310,46 +310,6 @@ TEST(NonRigidIcp, ConvergedInputStaysPut) {
 
 // A wall, and in the frame a same-coloured panel 2.5 cm in front of part of it (a hand over a
 // handle): the covered wall points must not pair with the panel when the camera is known.
-// Projective search (pairs among the frame pixels around the projection) against the kd-tree
-// on one tracking step of the door (1.5 degrees: its far edge moves 1.6 cm): the same accuracy and
-// mostly the same pairs; without a camera the option falls back to the kd-tree.
-TEST(NonRigidIcp, ProjectiveSearchPairsLikeTheKdTree) {
-  const Camera cam = testscene::SmallCamera();
-  const double angle = 1.5 * M_PI / 180.0;
-  const auto model = testscene::Render(testscene::DoorScene(0.0), cam, 4);
-  const auto frame = testscene::Render(testscene::DoorScene(angle), cam, 2);
-  NonRigidIcpOptions o;  // a cold start: more steps than a warm-started tracking frame
-  o.max_icp_iterations = 10;
-  o.max_cg_iterations = 20;
-  NonRigidIcp tree_icp(model.cloud, o);
-  tree_icp.SetCamera(cam, 2);
-  const NonRigidIcpResult rt = tree_icp.Register(model.cloud, frame.cloud);
-  o.projective_search_radius = 3;
-  NonRigidIcp projective_icp(model.cloud, o);
-  projective_icp.SetCamera(cam, 2);
-  const NonRigidIcpResult rp = projective_icp.Register(model.cloud, frame.cloud);
-  const NonRigidIcpResult blind = RegisterNonRigid(model.cloud, frame.cloud, o);
-  EXPECT_FALSE(rt.projective_search);
-  EXPECT_TRUE(rp.projective_search);
-  EXPECT_FALSE(blind.projective_search);
-  const DoorErrors et = DoorErrorsOf(model, rt.warped_points, angle);
-  const DoorErrors ep = DoorErrorsOf(model, rp.warped_points, angle);
-  int same = 0, paired = 0;
-  for (size_t i = 0; i < model.cloud.size(); ++i) {
-    paired += rp.correspondence[i] >= 0;
-    same += rp.correspondence[i] >= 0 && rp.correspondence[i] == rt.correspondence[i];
-  }
-  std::printf("kd-tree: door median %.3f mm, wall max %.3f mm; projective: %.3f mm, %.3f mm; %d of %d pairs the same, "
-              "index %.2f vs %.2f ms, correspondences %.2f vs %.2f ms\n", et.door_median_mm, et.wall_max_mm,
-              ep.door_median_mm, ep.wall_max_mm, same, paired, 1e3 * rt.seconds_index, 1e3 * rp.seconds_index,
-              1e3 * rt.seconds_correspondences, 1e3 * rp.seconds_correspondences);
-  EXPECT_LT(ep.door_median_mm, 2.0);  // the door test's bound
-  EXPECT_LT(ep.wall_max_mm, 1.0);
-  EXPECT_NEAR(ep.door_median_mm, et.door_median_mm, 0.2);
-  EXPECT_GT(paired, static_cast<int>(model.cloud.size()) * 9 / 10);
-  EXPECT_GT(same, paired * 9 / 10);
-}
-
 TEST(NonRigidIcp, OccludedPointsGetNoCorrespondence) {
   const Camera cam = testscene::SmallCamera();
   const Eigen::Vector3f grey(0.5f, 0.5f, 0.5f);
@@ -501,15 +461,13 @@ TEST(NonRigidIcp, PointsWithoutCorrespondencesFollowTheirNeighbours) {
 }
 
 // The door turned 3 degrees, registered from its frame-0 model (every model_stride-th pixel)
-// once per thread count; with `camera` the camera is set (visibility test, pixel grid) and the
-// correspondences come from the projective search.
+// once per thread count; with `camera` the camera is set (visibility test on the pixel grid).
 std::vector<NonRigidIcpResult> RegisterDoorOnThreads(int model_stride, const std::vector<int>& threads, bool camera) {
   const Camera cam = testscene::SmallCamera();
   const auto model = testscene::Render(testscene::DoorScene(0.0), cam, model_stride);
   const auto frame = testscene::Render(testscene::DoorScene(3.0 * M_PI / 180.0), cam, 1);
   NonRigidIcpOptions o;
   o.max_icp_iterations = 4;
-  if (camera) o.projective_search_radius = 2;
   const int saved = omp_get_max_threads();
   std::vector<NonRigidIcpResult> runs;
   for (int t : threads) {
@@ -531,13 +489,12 @@ TEST(NonRigidIcp, SameResultOnAnyThreadCount) {
   EXPECT_EQ(a.energy, b.energy);
 }
 
-// With the camera set: the frame's pixel grid (visibility test, projective search), filled by
+// With the camera set: the frame's pixel grid (visibility test), filled by
 // each thread in its own band of rows, and the CG in one parallel region whose threads each
 // add the partial sums: 1, 2 and 3 threads (an odd split of the rows) give the same bits.
 // Model rows every 3rd pixel: some fall on the 3-thread split's band edges (rows 79-80, 159-160).
 TEST(NonRigidIcp, SameResultOnAnyThreadCountWithTheCameraSet) {
   const std::vector<NonRigidIcpResult> runs = RegisterDoorOnThreads(3, {1, 2, 3}, true);
-  ASSERT_TRUE(runs[0].projective_search);
   ASSERT_GT(runs[0].cg_iterations, 0);
   for (size_t k = 1; k < runs.size(); ++k) {
     const NonRigidIcpResult &a = runs[0], &b = runs[k];

@@ -93,16 +93,13 @@ void CorrespondenceSearch::SetCamera(const Camera& camera, int pixel_stride) {
   has_camera_ = true;
 }
 
-bool CorrespondenceSearch::Prepare(const PointCloud& state, const PointCloud& frame) {
-  const bool projective = has_camera_ && opt_.projective_search_radius > 0 && frame.pixels.size() == frame.size();
-  tree_.reset();
-  if (!projective) tree_ = std::make_unique<PointKdTree>(frame.points);
-  if (has_camera_ && (opt_.occlusion_margin > 0 || projective)) grid_.Build(frame);
+void CorrespondenceSearch::Prepare(const PointCloud& state, const PointCloud& frame) {
+  tree_ = std::make_unique<PointKdTree>(frame.points);
+  if (has_camera_ && opt_.occlusion_margin > 0) grid_.Build(frame);
   if (opt_.color_space == "chromaticity" && HasColors(state) && HasColors(frame)) {
     ToChromaticity(frame.colors, &frame_chroma_);
     ToChromaticity(state.colors, &state_chroma_);
   }
-  return projective;
 }
 
 void CorrespondenceSearch::Release() { tree_.reset(); }
@@ -133,27 +130,6 @@ int CorrespondenceSearch::Update(const std::vector<Eigen::Vector3f>& warped,
       return warped_n[i].dot(frame.normals[j]) >= min_cos &&
              (!use_color || (ca[i] - cb[j]).squaredNorm() <= max_c2);
     };
-    if (!tree) {
-      // The closest compatible frame point among the cells around the projection.
-      int gu, gv;
-      int best = -1;
-      if (grid_.CellOf(warped[i], &gu, &gv)) {
-        float best_d2 = max_d2;
-        const int r = opt_.projective_search_radius;
-        for (int v = std::max(0, gv - r); v <= std::min(grid_.height() - 1, gv + r); ++v)
-          for (int u = std::max(0, gu - r); u <= std::min(grid_.width() - 1, gu + r); ++u) {
-            const int j = grid_.Index(u, v);
-            if (j < 0) continue;
-            const float d2 = (warped[i] - frame.points[j]).squaredNorm();
-            if (d2 < best_d2 && compatible(j)) {
-              best_d2 = d2;
-              best = j;
-            }
-          }
-      }
-      corr[i] = best;
-      continue;
-    }
     // The nearest first: it is compatible for most points, and then it is the answer. The
     // previous pair bounds its distance (points move little between ICP iterations), which
     // prunes the search; the bound is an upper one, so the answer is the same.

@@ -1,7 +1,7 @@
 #pragma once
 // Correspondences of the non-rigid ICP: each warped model point pairs with the closest frame
-// point that passes the distance, normal and colour tests, found through a kd-tree on the frame
-// or by projective search around its pixel; with a camera, a point hidden behind the frame's
+// point that passes the distance, normal and colour tests, found through a kd-tree on the frame;
+// with a camera, a point hidden behind the frame's
 // surface (or outside the image) gets no pair. Chromaticity is also the rigid ICP's colour.
 #include <Eigen/Core>
 #include <memory>
@@ -47,16 +47,15 @@ class FrameGrid {
 };
 
 /// The correspondence search of one registration: Prepare once per frame, then Update after
-/// every warp. Reads the correspondence options (max_distance .. projective_search_radius).
+/// every warp. Reads the correspondence options (max_distance .. occlusion_margin).
 class CorrespondenceSearch {
  public:
   explicit CorrespondenceSearch(const NonRigidIcpOptions& options);
   ~CorrespondenceSearch();
-  /// Enables the visibility test and the projective search.
+  /// Enables the visibility test.
   void SetCamera(const Camera& camera, int pixel_stride);
-  /// Indexes `frame` (kd-tree, or the grid for projective search) and the two clouds' colours.
-  /// Returns true when the pairs will come from projective search.
-  bool Prepare(const PointCloud& state, const PointCloud& frame);
+  /// Indexes `frame` (kd-tree; the pixel grid for the visibility test) and the two clouds' colours.
+  void Prepare(const PointCloud& state, const PointCloud& frame);
   /// Pairs of the warped model (points and normals, one per state point) in `corr` (frame
   /// index, -1 = none; its previous pairs bound the kd-tree search). Returns the pair count.
   int Update(const std::vector<Eigen::Vector3f>& warped, const std::vector<Eigen::Vector3f>& warped_normals,
@@ -68,7 +67,7 @@ class CorrespondenceSearch {
   const NonRigidIcpOptions& opt_;
   bool has_camera_ = false;
   FrameGrid grid_;
-  std::unique_ptr<PointKdTree> tree_;  // null: projective search
+  std::unique_ptr<PointKdTree> tree_;
   std::vector<Eigen::Vector3f> frame_chroma_, state_chroma_;
 };
 

@@ -468,7 +468,7 @@ struct DeformationGraphIcp::Impl {
     } else {
       Stopwatch sw;
       corr.assign(n, -1);
-      res.projective_search = search.Prepare(state, frame);
+      search.Prepare(state, frame);
       res.seconds_index = sw.seconds();
     }
     LoopHooks hooks{*this, state, frame, given_pairs};

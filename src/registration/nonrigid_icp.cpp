@@ -220,7 +220,7 @@ struct NonRigidIcp::Impl {
     } else {
       Stopwatch sw;
       corr.assign(n, -1);  // indices into the previous frame mean nothing here
-      res.projective_search = search.Prepare(state, frame);
+      search.Prepare(state, frame);
       res.seconds_index = sw.seconds();
     }
     eq.SetState(state);

@@ -58,9 +58,8 @@ struct NonRigidIcpResult {
   int correspondences = 0;               ///< pairs used in the last step
   std::vector<double> energy;            ///< before each step, then after the last one
   std::vector<NonRigidIteration> iterations;
-  bool projective_search = false;        ///< pairs found by projective search (else kd-tree or fixed)
   // Wall time per phase [s].
-  double seconds_index = 0;            ///< kd-tree or pixel grid on the frame
+  double seconds_index = 0;            ///< kd-tree (and pixel grid) on the frame
   double seconds_correspondences = 0;  ///< nearest neighbours + rejection
   double seconds_assembly = 0;         ///< Jacobians, normal equations, preconditioner, energy
   double seconds_coarse = 0;           ///< coarse preconditioner level: assembly + sparse Cholesky

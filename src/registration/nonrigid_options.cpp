@@ -19,7 +19,6 @@ void NonRigidIcpOptions::Check() const {
   CheckPositiveUpTo("nonrigid.max_distance", max_distance, 1.0);
   CheckRange("nonrigid.correspondence_candidates", correspondence_candidates, 1, kMaxCorrespondenceCandidates);
   CheckRange("nonrigid.occlusion_margin", occlusion_margin, 0.0, 10.0);
-  CheckRange("nonrigid.projective_search_radius", projective_search_radius, 0, 64);
   CheckRange("nonrigid.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckRange("nonrigid.max_color_difference", max_color_difference, 0.0, 2.0);
   if (color_space != "rgb" && color_space != "chromaticity")

@@ -44,10 +44,6 @@ struct NonRigidIcpOptions {
   /// than this much closer is occluded (the hand in front of the handle) and gets no pair, as
   /// does a point outside the image; 0 = off [m].
   double occlusion_margin = 0.02;
-  /// Projective search (needs SetCamera and frame pixels): a warped model point looks for its
-  /// pair only among the frame points within this many grid cells of its pixel (the closest
-  /// compatible one within max_distance pairs), instead of a kd-tree on the frame; 0 = kd-tree.
-  int projective_search_radius = 0;
   // Solver.
   int max_icp_iterations = 5;        ///< correspondence updates per frame
   int gauss_newton_iterations = 1;   ///< Gauss-Newton steps per correspondence update
@@ -87,7 +83,6 @@ struct NonRigidIcpOptions {
     f("color_space", color_space, "colour compared by the rejection: rgb | chromaticity");
     f("correspondence_candidates", correspondence_candidates, "nearest frame points examined per model point; the closest compatible one pairs");
     f("occlusion_margin", occlusion_margin, "a model point is occluded when the frame is this much closer at its pixel (0 = off) [m]");
-    f("projective_search_radius", projective_search_radius, "with a camera: search pairs within this many pixel-grid cells of the projection instead of a kd-tree (0 = kd-tree)");
     f("max_icp_iterations", max_icp_iterations, "correspondence updates per frame");
     f("gauss_newton_iterations", gauss_newton_iterations, "Gauss-Newton steps per correspondence update");
     f("max_cg_iterations", max_cg_iterations, "conjugate-gradient iterations per Gauss-Newton step");
