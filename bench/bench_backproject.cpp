@@ -1,4 +1,5 @@
-// Back-projection plus normals of one 640x480 frame (issue 2 target: <= 5 ms on one core).
+// Back-projection plus normals of one 640x480 frame (issue 2 target: <= 5 ms on one core);
+// `filter`: the bilateral depth filter's half-width (depth_filter_radius_px; 0 = off).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -27,16 +28,25 @@ void BM_BackProjectImageNormals(benchmark::State& state) {
   omp_set_num_threads(static_cast<int>(state.range(0)));
   const cmx::Camera cam;
   const cmx::RgbdFrame frame = SlantedPlaneFrame(cam);
+  cmx::BackProjectOptions options;
+  options.depth_filter_radius_px = static_cast<int>(state.range(1));
   size_t n = 0;
   cmx::PointCloud cloud;  // reused across frames, as in tracking
   for (auto _ : state) {
-    cmx::BackProjectFrameInto(frame, cam, {}, &cloud);
+    cmx::BackProjectFrameInto(frame, cam, options, &cloud);
     n = cloud.size();
     benchmark::DoNotOptimize(cloud.points.data());
   }
   state.counters["points"] = static_cast<double>(n);
 }
-BENCHMARK(BM_BackProjectImageNormals)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_BackProjectImageNormals)
+    ->ArgNames({"threads", "filter"})
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({1, 3})
+    ->Args({2, 3})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -32,12 +32,16 @@ PipelineOptions::PipelineOptions() {
   model.pixel_stride = 2;
   model.voxel_size = 0.01;
   frames.pixel_stride = 2;
+  // Sensor depth (not noise-free depth, core/backproject.h) is smoothed before its normals are
+  // taken, as KinectFusion-class trackers do: raw Kinect normals scatter by about 20 degrees.
+  model.depth_filter_radius_px = 3;
+  frames.depth_filter_radius_px = 3;
 }
 
 // The roles of the keys (core/options.h): the paper's parameters, and the limits and internals
 // that `cmx run --help` leaves to `cmx options`.
 void BindOptions(OptionSet& set, PipelineOptions& o) {
-  const std::vector<std::string> normals_limits = {"normals", "normal_radius_px", "max_depth_jump", "knn"};
+  const std::vector<std::string> normals_limits = {"normals", "normal_radius_px", "max_depth_jump", "knn", "depth_filter_min_noise"};
   set.Add("input", &o.input, "intrinsics for sequences without camera.json");
   set.Add("model", &o.model, "back-projection of the frame-0 model (downsampled)", {{}, normals_limits});
   std::vector<std::string> frames_limits = normals_limits;

@@ -1,10 +1,14 @@
 #include "core/backproject.h"
 
+#include <omp.h>
+
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <unordered_map>
 
 #include "core/check.h"
+#include "core/opencv_threads.h"
 #include "core/point_kdtree.h"
 
 namespace cmx {
@@ -20,6 +24,33 @@ void BackProjectOptions::Check() const {
   CheckRange("normal_radius_px", normal_radius_px, 1, 20);
   CheckPositiveUpTo("max_depth_jump", max_depth_jump, 10.0);
   CheckRange("knn", knn, 3, 200);
+  CheckRange("depth_filter_radius_px", depth_filter_radius_px, 0, 10);
+  CheckPositiveUpTo("depth_filter_sigma", depth_filter_sigma, 1.0);
+  CheckRange("depth_filter_min_noise", depth_filter_min_noise, 0.0, 1.0);
+}
+
+double DepthNoise(const DepthImage& depth) {
+  const int W = depth.width, H = depth.height;
+  std::vector<double> sum(static_cast<size_t>(std::max(H, 0)), 0.0);
+  std::vector<long> count(sum.size(), 0);
+#pragma omp parallel for schedule(static)
+  for (int v = 0; v < H; ++v) {
+    const float* row = depth.at(0, v);
+    for (int u = 1; u + 1 < W; ++u) {
+      const float a = row[u - 1], z = row[u], b = row[u + 1];
+      if (!(a > 0 && z > 0 && b > 0)) continue;
+      if (std::abs(a - z) > 0.02f * z || std::abs(b - z) > 0.02f * z) continue;
+      sum[v] += std::abs(static_cast<double>(a) - 2.0 * z + b) / (static_cast<double>(z) * z);
+      ++count[v];
+    }
+  }
+  double total = 0;
+  long n = 0;
+  for (int v = 0; v < H; ++v) {  // row order: the same sum on any thread count
+    total += sum[v];
+    n += count[v];
+  }
+  return n > 0 ? total / static_cast<double>(n) : 0.0;
 }
 
 namespace {
@@ -88,6 +119,21 @@ void KnnNormals(PointCloud& cloud, int k) {
   }
 }
 
+// Bilateral filter of a depth image (OpenCV's, circular window of `radius`, spatial sigma
+// radius / 2). Missing pixels (0) differ from every depth by far more than sigma_z, so they
+// neither contribute nor get a value. Per-pixel results do not depend on the thread count.
+void BilateralFilter(const DepthImage& in, int radius, float sigma_z, DepthImage* out) {
+  out->width = in.width;
+  out->height = in.height;
+  out->data.resize(in.data.size());
+  const cv::Mat src(in.height, in.width, CV_32F, const_cast<float*>(in.data.data()));
+  cv::Mat dst(in.height, in.width, CV_32F, out->data.data());
+  const OpenCvThreads threads(omp_get_max_threads());
+  cv::bilateralFilter(src, dst, 2 * radius + 1, sigma_z, 0.5 * radius);
+  for (size_t k = 0; k < in.data.size(); ++k)
+    if (!(in.data[k] > 0)) out->data[k] = 0.f;
+}
+
 // Keeps, per voxel, the point nearest to the voxel's centroid, so every kept point is still a
 // real measurement with its own source pixel.
 PointCloud VoxelDownsample(const PointCloud& cloud, double voxel) {
@@ -131,7 +177,11 @@ PointCloud VoxelDownsample(const PointCloud& cloud, double voxel) {
 
 void BackProjectFrameInto(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options, PointCloud* out) {
   options.Check();
-  const DepthImage& depth = frame.depth;
+  thread_local DepthImage filtered;
+  const bool filter = options.depth_filter_radius_px > 0 &&
+                      (options.depth_filter_min_noise == 0 || DepthNoise(frame.depth) >= options.depth_filter_min_noise);
+  if (filter) BilateralFilter(frame.depth, options.depth_filter_radius_px, static_cast<float>(options.depth_filter_sigma), &filtered);
+  const DepthImage& depth = filter ? filtered : frame.depth;
   if (depth.width != camera.width || depth.height != camera.height)
     throw std::invalid_argument("back-projection: depth image " + std::to_string(depth.width) + "x" +
                                 std::to_string(depth.height) + " does not match the camera");

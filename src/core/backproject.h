@@ -17,6 +17,14 @@ struct BackProjectOptions {
   int normal_radius_px = 2;      ///< image normals: half-width of the central differences [px]
   double max_depth_jump = 0.05;  ///< image normals: neighbours farther in depth than this are not used [m]
   int knn = 12;                  ///< knn normals: neighbours per point
+  /// Bilateral filter of the depth before back-projection (as KinectFusion-class trackers
+  /// smooth sensor depth): half-width in pixels (spatial sigma = half of it); 0 = off, the raw
+  /// depth (the paper).
+  int depth_filter_radius_px = 0;
+  double depth_filter_sigma = 0.01;  ///< bilateral filter: depth-difference sigma [m]
+  /// The filter runs only on frames whose DepthNoise reaches this: noise-free depth stays as
+  /// it is (0 = every frame) [m at 1 m].
+  double depth_filter_min_noise = 0.0005;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -28,9 +36,17 @@ struct BackProjectOptions {
     f("normal_radius_px", normal_radius_px, "image normals: neighbourhood half-width [px]");
     f("max_depth_jump", max_depth_jump, "image normals: depth discontinuity [m]");
     f("knn", knn, "knn normals: neighbours per point");
+    f("depth_filter_radius_px", depth_filter_radius_px, "bilateral depth filter half-width before back-projection (0 = off, the raw depth) [px]");
+    f("depth_filter_sigma", depth_filter_sigma, "bilateral depth filter: depth-difference sigma [m]");
+    f("depth_filter_min_noise", depth_filter_min_noise, "bilateral depth filter: only on frames whose depth noise (mean |second difference| along rows / z^2) reaches this (0 = always) [m at 1 m]");
   }
   void Check() const;
 };
+
+/// The depth's noise level: the mean absolute second difference of depth along rows, over
+/// pixel triples on one surface (steps under 2 % of the depth), each divided by z^2 (sensor
+/// noise grows with the square of the depth) [m at 1 m]. 0 without such triples.
+double DepthNoise(const DepthImage& depth);
 
 /// Back-projects every valid pixel (stride / voxel as set); points without a valid normal
 /// (isolated pixels) are dropped. Normals face the camera (n . p < 0).

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/opencv_threads.h"
 #include "registration/correspondence.h"
 
 namespace cmx {
@@ -143,19 +144,6 @@ cv::Mat SeedFlow(const std::vector<cv::Point2f>& from, const std::vector<cv::Poi
 
 }  // namespace
 
-// OpenCV's thread count for a scope. DIS splits its images into as many stripes as OpenCV has
-// threads and propagates flow within each: its result depends on that count.
-class OpenCvThreads {
- public:
-  explicit OpenCvThreads(int threads) : saved_(cv::getNumThreads()) { cv::setNumThreads(threads); }
-  ~OpenCvThreads() { cv::setNumThreads(saved_); }
-  OpenCvThreads(const OpenCvThreads&) = delete;
-  OpenCvThreads& operator=(const OpenCvThreads&) = delete;
-
- private:
-  int saved_;
-};
-
 // DIS's medium preset with patches 4 px apart instead of 3: much faster, as accurate here.
 cv::Ptr<cv::DISOpticalFlow> CreateDis() {
   cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
@@ -183,6 +171,8 @@ void ImageFlow::Compute(const ColorImage& from, const ColorImage& to) {
   }
   // Each OpenCV call on one thread (the same bytes on any machine and --threads); the two
   // directions in parallel when OpenMP has two threads.
+  // DIS splits its images into as many stripes as OpenCV has threads and propagates flow within
+  // each: its result depends on that count.
   const OpenCvThreads serial(1);
   const cv::Mat a = Grey(from), b = Grey(to);
   const Seeds seeds = OrbSeeds(a, b);
