@@ -33,7 +33,7 @@ PipelineOptions::PipelineOptions() {
   model.voxel_size = 0.01;
   frames.pixel_stride = 2;
   // Sensor depth (not noise-free depth, core/backproject.h) is smoothed before its normals are
-  // taken, as KinectFusion-class trackers do: raw Kinect normals scatter by about 20 degrees.
+  // taken, as KinectFusion-class trackers do: raw sensor normals mislead the point-to-plane pull.
   model.depth_filter_radius_px = 3;
   frames.depth_filter_radius_px = 3;
 }

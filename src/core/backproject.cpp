@@ -177,17 +177,18 @@ PointCloud VoxelDownsample(const PointCloud& cloud, double voxel) {
 
 void BackProjectFrameInto(const RgbdFrame& frame, const Camera& camera, const BackProjectOptions& options, PointCloud* out) {
   options.Check();
-  thread_local DepthImage filtered;
-  const bool filter = options.depth_filter_radius_px > 0 &&
-                      (options.depth_filter_min_noise == 0 || DepthNoise(frame.depth) >= options.depth_filter_min_noise);
-  if (filter) BilateralFilter(frame.depth, options.depth_filter_radius_px, static_cast<float>(options.depth_filter_sigma), &filtered);
-  const DepthImage& depth = filter ? filtered : frame.depth;
-  if (depth.width != camera.width || depth.height != camera.height)
-    throw std::invalid_argument("back-projection: depth image " + std::to_string(depth.width) + "x" +
-                                std::to_string(depth.height) + " does not match the camera");
+  const DepthImage& raw = frame.depth;
+  if (raw.width != camera.width || raw.height != camera.height)
+    throw std::invalid_argument("back-projection: depth image " + std::to_string(raw.width) + "x" +
+                                std::to_string(raw.height) + " does not match the camera");
   const bool has_color = !frame.color.empty();
-  if (has_color && (frame.color.width != depth.width || frame.color.height != depth.height))
+  if (has_color && (frame.color.width != raw.width || frame.color.height != raw.height))
     throw std::invalid_argument("back-projection: color and depth images differ in size");
+  thread_local DepthImage filtered;
+  const bool filter = options.depth_filter_radius_px > 0 && !raw.empty() &&
+                      (options.depth_filter_min_noise == 0 || DepthNoise(raw) >= options.depth_filter_min_noise);
+  if (filter) BilateralFilter(raw, options.depth_filter_radius_px, static_cast<float>(options.depth_filter_sigma), &filtered);
+  const DepthImage& depth = filter ? filtered : raw;
 
   const int stride = options.pixel_stride;
   const int rows = (depth.height + stride - 1) / stride;
