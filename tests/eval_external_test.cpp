@@ -71,7 +71,8 @@ TEST(GroundTruthTum, EveryPartHasItsCameraFramePoses) {
 
 // cmx's own run scored by a user with only the TUM files (as evo would): the estimate's motion
 // since its first scored frame against the truth's, from groundtruth/poses/, gives the same
-// per-frame rotation and translation errors as cmx eval's parts.json path.
+// per-frame rotation and translation errors (about the camera origin: the TUM files carry no
+// segment centroid) as cmx eval's parts.json path.
 TEST(GroundTruthTum, ReScoreCmxsOwnRunToTheSameErrors) {
   testing::TempDir dir;
   const std::string seq = dir / "seq", run = dir / "run", bin = CMX_BINARY;
@@ -102,13 +103,13 @@ TEST(GroundTruthTum, ReScoreCmxsOwnRunToTheSameErrors) {
     const Eigen::Isometry3d T_true = truth_tum[static_cast<size_t>(f)].pose * truth_tum[static_cast<size_t>(first)].pose.inverse();
     const double r = RotationErrorDeg(T_est.linear(), T_true.linear()), t = TranslationErrorMm(T_est, T_true);
     EXPECT_NEAR(r, mf["rotation_error_deg"][k].get<double>(), 1e-3) << "frame " << f;
-    EXPECT_NEAR(t, mf["translation_error_mm"][k].get<double>(), 1e-2) << "frame " << f;
+    EXPECT_NEAR(t, mf["translation_error_camera_origin_mm"][k].get<double>(), 1e-2) << "frame " << f;
     if (f == first) continue;
     rot.push_back(r);
     tra.push_back(t);
   }
   EXPECT_NEAR(Summarize(rot).median, m["rotation_error_deg"]["median"].get<double>(), 1e-3);
-  EXPECT_NEAR(Summarize(tra).median, m["translation_error_mm"]["median"].get<double>(), 1e-2);
+  EXPECT_NEAR(Summarize(tra).median, m["translation_error_camera_origin_mm"]["median"].get<double>(), 1e-2);
   EXPECT_GT(Summarize(tra).max, 1.0) << "a run with no error would not show a difference between the two truths";
 }
 
