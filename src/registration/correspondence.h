@@ -1,8 +1,8 @@
 #pragma once
 // Correspondences of the non-rigid ICP: each warped model point pairs with the closest frame
 // point that passes the distance, normal and colour tests, found through a kd-tree on the frame;
-// with a camera, a point hidden behind the frame's
-// surface (or outside the image) gets no pair. Chromaticity is also the rigid ICP's colour.
+// with a camera, a point hidden behind the frame's surface (or outside the image) gets no pair.
+// Chromaticity is also the rigid ICP's colour.
 #include <Eigen/Core>
 #include <memory>
 #include <vector>
