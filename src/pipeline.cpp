@@ -32,6 +32,10 @@ PipelineOptions::PipelineOptions() {
   model.pixel_stride = 2;
   model.voxel_size = 0.01;
   frames.pixel_stride = 2;
+  // Sensor depth (not noise-free depth, core/backproject.h) is smoothed for the tracking, as
+  // KinectFusion-class trackers do: raw sensor normals mislead the point-to-plane pull.
+  model.depth_filter_radius_px = 3;
+  frames.depth_filter_radius_px = 3;
 }
 
 // The roles of the keys (core/options.h): the paper's parameters, and the limits and internals
@@ -235,7 +239,7 @@ void RunAnalysis(const FrameStore& frames, const PipelineOptions& options, Pipel
   std::string stage = "actor";
   try {
     const FrameDepthSource depth = [&](int f) { return frames.Depth(first + f); };
-    const FrameCloudSource frame_cloud = [&](int f) { return frames.Cloud(first + f); };
+    const FrameCloudSource frame_cloud = [&](int f) { return frames.UnfilteredCloud(first + f); };
     res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, InteractionOptionsOf(options),
                                        &res.camera, depth, frame_cloud, &stage);
     for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);

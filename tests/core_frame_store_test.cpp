@@ -66,6 +66,25 @@ TEST(FrameStore, KeepsEachFrameItReadForTheLaterStages) {
   EXPECT_GT(store.bytes_kept(), 0u);
 }
 
+// The object stage's clouds: without a depth filter the kept ones; with one, the raw depth's
+// cloud (read again), while Cloud() is the filtered one the tracker gets.
+TEST(FrameStore, UnfilteredCloudsAreTheRawDepths) {
+  const testing::TempDir dir;
+  const RgbdSequenceReader seq(WritePlaneSequence(dir));
+  BackProjectOptions bp;
+  bp.pixel_stride = 1;
+  const FrameStore plain(seq, bp, kAll);
+  ExpectSameCloud(plain.UnfilteredCloud(1), plain.Cloud(1));
+  EXPECT_EQ(plain.images_read(), 2) << "the kept cloud is the unfiltered one";
+  bp.depth_filter_radius_px = 2;
+  bp.depth_filter_min_noise = 0;  // the plane is noise-free: filter it anyway
+  const FrameStore filtered(seq, bp, kAll);
+  BackProjectOptions raw = bp;
+  raw.depth_filter_radius_px = 0;
+  ExpectSameCloud(filtered.UnfilteredCloud(1), BackProjectFrame(seq.ReadFrame(1), seq.camera(), raw));
+  EXPECT_NE(filtered.Cloud(1).points, filtered.UnfilteredCloud(1).points);
+}
+
 TEST(FrameStore, FramesBeyondTheBudgetAreReadAgainWithTheSameBytes) {
   const testing::TempDir dir;
   const RgbdSequenceReader seq(WritePlaneSequence(dir));

@@ -54,6 +54,18 @@ PointCloud FrameStore::Cloud(int i) const {
   return std::move(Read(i).cloud);
 }
 
+PointCloud FrameStore::UnfilteredCloud(int i) const {
+  if (cloud_options_.depth_filter_radius_px == 0) return Cloud(i);
+  BackProjectOptions raw = cloud_options_;
+  raw.depth_filter_radius_px = 0;
+  RgbdFrame images = sequence_.ReadFrame(i);
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    images_read_ += 2;
+  }
+  return BackProjectFrame(images, camera(), raw);
+}
+
 DepthImage FrameStore::Depth(int i) const {
   {
     const std::lock_guard<std::mutex> lock(mutex_);
