@@ -32,10 +32,6 @@ PipelineOptions::PipelineOptions() {
   model.pixel_stride = 2;
   model.voxel_size = 0.01;
   frames.pixel_stride = 2;
-  // Sensor depth (not noise-free depth, core/backproject.h) is smoothed for the tracking, as
-  // KinectFusion-class trackers do: raw sensor normals mislead the point-to-plane pull.
-  model.depth_filter_radius_px = 3;
-  frames.depth_filter_radius_px = 3;
 }
 
 // The roles of the keys (core/options.h): the paper's parameters, and the limits and internals
