@@ -6,7 +6,8 @@
 # Environment: CMX_SCENES (scene files below scenes/ without .json, default the three standard
 # ones), CMX_SCALE (scene.image_scale, default 1: 640x480), CMX_FPS (default 30, the scenes'
 # own), CMX_SEEDS (kinect seeds, default "1 2 3 4 5"; "" = noise-free only), CMX_THREADS (2),
-# CMX_NAME (default standard), CMX_PLOTS (1; 0 = tables only). Run from anywhere; the report
+# CMX_NAME (default standard), CMX_PLOTS (1; 0 = tables only), CMX_RUN_SET (extra arguments of
+# every `cmx run`, e.g. "--set frames.depth_filter_radius_px=3"). Run from anywhere; the report
 # names the runs relative to WORK.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -19,6 +20,7 @@ seeds="${CMX_SEEDS-1 2 3 4 5}"
 threads="${CMX_THREADS:-2}"
 name="${CMX_NAME:-standard}"
 scenes="${CMX_SCENES:-drawer_open door_open pitcher_flip}"
+run_set="${CMX_RUN_SET:-}"
 plots=""
 [ "${CMX_PLOTS:-1}" = 0 ] && plots="--no-plots"
 rm -rf "$work" && mkdir -p "$work"
@@ -35,11 +37,12 @@ for scene in $scenes; do
     "$cmx" -q synth "$root/scenes/$scene.json" --out "$dir/seq" --threads "$threads" \
       --set scene.image_scale="$scale" --set scene.fps="$fps" --set scene.frames="$frames" \
       --set scene.noise="$noise" --set scene.seed="$seed"
-    "$cmx" -q run "$dir/seq" --out "$dir/run" --threads "$threads" --set run.seed="$seed"
+    # shellcheck disable=SC2086  # CMX_RUN_SET is a list of arguments
+    "$cmx" -q run "$dir/seq" --out "$dir/run" --threads "$threads" --set run.seed="$seed" $run_set
     "$cmx" -q eval "$dir/seq" "$dir/run" >/dev/null
   done
 done
 # The report's command line is written into the tables: relative paths only.
 cd "$work/.."
 "$cmx" report "$(basename "$work")" --out "$root/reports" --name "$name" $plots \
-  --set report.command="CMX_SCENES='$scenes' CMX_SCALE=$scale CMX_FPS=$fps CMX_SEEDS='$seeds' scripts/results_table.sh BUILD WORK"
+  --set report.command="CMX_SCENES='$scenes' CMX_SCALE=$scale CMX_FPS=$fps CMX_SEEDS='$seeds'${run_set:+ CMX_RUN_SET='$run_set'} scripts/results_table.sh BUILD WORK"
