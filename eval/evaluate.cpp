@@ -416,7 +416,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
         // At the object's centroid, as for other tools' poses (external.cpp): a rotation error is
         // not multiplied by the object's distance from the camera. The camera-origin value beside.
         const double tr = seg_first.empty() ? NAN : PointTranslationErrorMm(T_est, T_true, centroid);
-        const double tc = TranslationErrorMm(T_est, T_true);
+        const double t_cam = TranslationErrorMm(T_est, T_true);
         const double a = seg_first.empty() ? NAN : AddMm(T_est, T_true, seg_first);
         const double as = seg_first.empty() ? NAN : AddSMm(T_est, T_true, seg_first);
         pf.push_back(f);
@@ -424,13 +424,13 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
         pt.push_back(Num(tr));
         pa.push_back(Num(a));
         pas.push_back(Num(as));
-        pt_cam.push_back(Num(tc));
+        pt_cam.push_back(Num(t_cam));
         if (f == first) continue;  // identity against identity by construction: not a measurement
         rot.push_back(r);
         tra.push_back(tr);
         add.push_back(a);
         adds.push_back(as);
-        tra_cam.push_back(tc);
+        tra_cam.push_back(t_cam);
       }
     }
     m["rotation_error_deg"] = StatsJson(Summarize(rot));
