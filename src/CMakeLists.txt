@@ -31,7 +31,9 @@ set(CMX_REGISTRATION_SOURCES
   registration/nonrigid_options.cpp
   registration/nonrigid_icp.cpp
   registration/rigid_icp.cpp
+  registration/orb_matches.cpp
   registration/image_flow.cpp
+  registration/scene_motion.cpp
   registration/voxel_subset.cpp
   registration/graph_blend.cpp
   registration/graph_preconditioner.cpp

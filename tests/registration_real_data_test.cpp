@@ -1,7 +1,7 @@
 // Tracking on captured recordings of a static scene seen by a moving camera: the tracked model
 // must follow the camera's motion as an independent method estimates it (OpenCV's RGB-D
-// odometry: photometric and point-to-plane ICP terms, coarse to fine), with the flow pairs and
-// in the paper's mode.
+// odometry: photometric and point-to-plane ICP terms, coarse to fine) by default (the tracker's
+// camera start: a coarse flow and RANSAC) and with the flow pairs; the paper's mode for scale.
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
@@ -51,7 +51,7 @@ struct Case {
 
 class StaticSceneMovingCamera : public ::testing::TestWithParam<Case> {};
 
-TEST_P(StaticSceneMovingCamera, FlowPairsFollowTheCameraMotion) {
+TEST_P(StaticSceneMovingCamera, TrackingFollowsTheCameraMotion) {
   CMX_REQUIRE_REAL_DATA();
   const Case c = GetParam();
   SequenceInputOptions input;
@@ -62,10 +62,14 @@ TEST_P(StaticSceneMovingCamera, FlowPairsFollowTheCameraMotion) {
   const double angle = Eigen::AngleAxisd(T.linear()).angle() * 180 / M_PI;
   std::printf("%s: odometry 0 -> %d moves the camera %.1f mm, %.2f deg\n", c.folder, last,
               1e3 * T.inverse().translation().norm(), angle);
-  double median[2];
-  for (int flow = 0; flow < 2; ++flow) {
+  // 0: the paper's search from the last state; 1: the default (the scene's rigid motion by a
+  // coarse flow starts every point); 2: with the flow pairs.
+  const char* mode[3] = {"paper's search", "camera start", "flow pairs"};
+  double median[3];
+  for (int m = 0; m < 3; ++m) {
     PipelineOptions options;
-    options.tracker.flow_pairs = flow == 1;
+    if (m == 0) options.tracker.flow_scene_fraction = 0;
+    options.tracker.flow_pairs = m == 2;
     const PipelineResult r = RunTracking(FrameStore(seq, options.frames, 0), options);
     std::vector<double> error, still;
     for (size_t i = 0; i < r.model.size(); ++i) {
@@ -74,11 +78,12 @@ TEST_P(StaticSceneMovingCamera, FlowPairsFollowTheCameraMotion) {
       error.push_back(1e3 * (q - T * p).norm());
       still.push_back(1e3 * (T * p - p).norm());
     }
-    median[flow] = testscene::Median(error);
+    median[m] = testscene::Median(error);
     std::printf("  %s: tracked static scene %.1f mm (median) from the odometry's motion (not moving: %.1f mm)\n",
-                flow ? "flow pairs" : "paper's search", median[flow], testscene::Median(still));
+                mode[m], median[m], testscene::Median(still));
   }
   EXPECT_LT(median[1], c.max_median_mm);
+  EXPECT_LT(median[2], c.max_median_mm);
   EXPECT_LE(median[1], median[0]);
 }
 

@@ -1,8 +1,6 @@
 #include "registration/image_flow.h"
 
 #include <cmath>
-#include <opencv2/core/hal/hal.hpp>
-#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
@@ -10,16 +8,11 @@
 
 #include "core/opencv_threads.h"
 #include "registration/correspondence.h"
+#include "registration/cv_images.h"
+#include "registration/orb_matches.h"
 
 namespace cmx {
 namespace {
-
-cv::Mat Grey(const ColorImage& image) {
-  const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.data.data()));
-  cv::Mat grey;
-  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
-  return grey;
-}
 
 // Bilinear sample of a 2-channel float image at (u, v) inside it.
 Eigen::Vector2f Sample(const cv::Mat& flow, float u, float v) {
@@ -35,16 +28,6 @@ Eigen::Vector2f Sample(const cv::Mat& flow, float u, float v) {
 
 bool Inside(const cv::Mat& m, float u, float v) { return u >= 0 && v >= 0 && u <= m.cols - 1 && v <= m.rows - 1; }
 
-// Nonzero where the depth within `radius` pixels spans more than `step` or is missing.
-cv::Mat DepthSteps(const DepthImage& depth, float step, int radius) {
-  const cv::Mat z(depth.height, depth.width, CV_32F, const_cast<float*>(depth.data.data()));
-  const cv::Mat window = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * radius + 1, 2 * radius + 1));
-  cv::Mat high, low;
-  cv::dilate(z, high, window);
-  cv::erode(z, low, window);
-  return (high - low > step) | (low <= 0.f);
-}
-
 // A starting flow for DIS from ORB matches between the two images: each match that a second one
 // within 2 kSeedRadius agrees with (a lone match may be wrong) sets the mean flow of the matches
 // covering a pixel within kSeedRadius of its keypoint; elsewhere zero. DIS refines coarse to fine
@@ -57,55 +40,10 @@ struct Seeds {
   std::vector<cv::Point2f> from, to;
 };
 
-// Mutual nearest ORB descriptors among keypoints at most kMatchRadius apart: a bounded search
-// (a brute-force match of all against all costs more than the flow itself).
-constexpr float kMatchRadius = 100.f;  // [px]
-constexpr int kMaxMatchBits = 50;     // of 256
-
-void MutualMatches(const std::vector<cv::KeyPoint>& ka, const cv::Mat& da, const std::vector<cv::KeyPoint>& kb,
-                   const cv::Mat& db, std::vector<cv::Point2f>* p, std::vector<cv::Point2f>* q) {
-  const int cell = static_cast<int>(kMatchRadius);
-  int cols = 1, rows = 1;
-  for (const cv::KeyPoint& k : kb) {
-    cols = std::max(cols, static_cast<int>(k.pt.x) / cell + 1);
-    rows = std::max(rows, static_cast<int>(k.pt.y) / cell + 1);
-  }
-  std::vector<std::vector<int>> buckets(static_cast<size_t>(cols) * rows);
-  for (int j = 0; j < static_cast<int>(kb.size()); ++j)
-    buckets[static_cast<size_t>(kb[j].pt.y) / cell * cols + static_cast<size_t>(kb[j].pt.x) / cell].push_back(j);
-  std::vector<int> best_a(ka.size(), -1), best_b(kb.size(), -1);
-  std::vector<int> dist_a(ka.size(), 257), dist_b(kb.size(), 257);
-  const float r_sq = kMatchRadius * kMatchRadius;
-  for (int i = 0; i < static_cast<int>(ka.size()); ++i) {
-    const int cu = static_cast<int>(ka[i].pt.x) / cell, cv_ = static_cast<int>(ka[i].pt.y) / cell;
-    for (int y = std::max(0, cv_ - 1); y <= std::min(rows - 1, cv_ + 1); ++y)
-      for (int x = std::max(0, cu - 1); x <= std::min(cols - 1, cu + 1); ++x)
-        for (int j : buckets[static_cast<size_t>(y) * cols + x]) {
-          const cv::Point2f d = kb[j].pt - ka[i].pt;
-          if (d.dot(d) > r_sq) continue;
-          const int h = cv::hal::normHamming(da.ptr<uchar>(i), db.ptr<uchar>(j), da.cols);
-          if (h < dist_a[i]) dist_a[i] = h, best_a[i] = j;  // the first of equals, in index order
-          if (h < dist_b[j]) dist_b[j] = h, best_b[j] = i;
-        }
-  }
-  for (int i = 0; i < static_cast<int>(ka.size()); ++i) {
-    const int j = best_a[i];
-    if (j < 0 || best_b[j] != i || dist_a[i] > kMaxMatchBits) continue;
-    p->push_back(ka[i].pt);
-    q->push_back(kb[j].pt);
-  }
-}
-
 Seeds OrbSeeds(const cv::Mat& a, const cv::Mat& b) {
-  cv::Ptr<cv::ORB> orb = cv::ORB::create(1500);
-  std::vector<cv::KeyPoint> ka, kb;
-  cv::Mat da, db;
-  orb->detectAndCompute(a, cv::noArray(), ka, da);
-  orb->detectAndCompute(b, cv::noArray(), kb, db);
   Seeds seeds;
-  if (ka.empty() || kb.empty()) return seeds;
   std::vector<cv::Point2f> p, q;
-  MutualMatches(ka, da, kb, db, &p, &q);
+  OrbMatches(a, b, 1500, 100.f, &p, &q);
   const float r_sq = kSeedRadius * kSeedRadius * 4.f;
   for (size_t i = 0; i < p.size(); ++i) {
     const cv::Point2f f = q[i] - p[i];

@@ -1,6 +1,7 @@
 #include "registration/tracker.h"
 
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -10,6 +11,7 @@
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
 #include "registration/rigid_estimation.h"
+#include "registration/scene_motion.h"
 
 namespace cmx {
 
@@ -149,8 +151,17 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
   FlowPairing flow(tracking, options, camera, pixel_stride);
   CoarseLevel coarse(model, options, tracking.coarse_spacing, tracking.coarse_max_distance, tracking.coarse_min_motion,
                      camera, pixel_stride);
+  // Without flow pairs, a coarse flow of the whole image still tells when the camera moved.
+  std::unique_ptr<SceneMotionEstimator> scene;
+  if (!flow.enabled() && tracking.flow_scene_fraction > 0 && camera) {
+    SceneMotionOptions so;
+    so.scene_fraction = tracking.flow_scene_fraction;
+    so.min_motion = 0.005;
+    scene = std::make_unique<SceneMotionEstimator>(*camera, so);
+  }
+  const bool keep_images = flow.enabled() || scene;
   RgbdFrame earlier;  // the previous frame's images, for the flow
-  if (flow.enabled()) earlier = next(first_frame).images;
+  if (keep_images) earlier = next(first_frame).images;
   std::vector<int> flow_pairs;
   for (int f = first_frame + 1; f <= last_frame; ++f) {
     FrameDiagnostics d;
@@ -173,8 +184,20 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     initial.clear();
     Stopwatch flow_time;
     const bool from_flow = flow.Pair(state, earlier, tracked, f, &initial, &flow_pairs, &d);
+    if (scene && !earlier.color.empty() && !tracked.images.color.empty()) {
+      const SceneMotion m = scene->Estimate(earlier.color, earlier.depth, tracked.images.color, tracked.images.depth);
+      LogVerbose("tracking frame " + std::to_string(f) + ": scene motion " + (m.moved ? "found" : "none") + " (" +
+                 std::to_string(m.samples) + " flow samples, " + std::to_string(m.still) + " still, " + std::to_string(m.matches) + " matches, " +
+                 std::to_string(m.inliers) + " rigid inliers)");
+      if (m.moved) {
+        const Eigen::Isometry3d& T = m.T_later_earlier;
+        initial.resize(n);
+        for (int i = 0; i < n; ++i) initial[i] = IsometryToWarpParams(T, state.points[i].cast<double>());
+        d.scene_motion = true;
+      }
+    }
     d.seconds_flow = flow_time.seconds();
-    if (flow.enabled()) earlier = std::move(tracked.images);
+    if (keep_images) earlier = std::move(tracked.images);
     if (coarse.enabled()) {
       Stopwatch coarse_time;
       d.coarse_correspondences = coarse.Start(state, frame, &initial);
