@@ -51,7 +51,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
             "coarse_cluster_size", "node_cg_iterations"}});
   set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing",
           {{},
-           {"flow_min_motion", "flow_scene_fraction", "flow_min_texture", "coarse_max_distance", "coarse_min_motion"}});
+           {"flow_min_motion", "flow_min_texture", "coarse_max_distance", "coarse_min_motion"}});
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)",
           {{"proximity_threshold", "seed_pixel"},
            {"seed_max_pixel_distance", "motion_threshold", "motion_window_frames", "min_skin_fraction", "merge_frames",
@@ -132,7 +132,7 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
                            {"coarse", coarse},          {"cg", cg_s}};
   j["converged_frames"] = std::count(converged.begin(), converged.end(), 1);
   j["flow_pair_frames"] = flow_paired;      // frames where optical flow paired model points
-  j["scene_motion_frames"] = scene_moved;   // frames started from the flow's dominant rigid motion
+  j["scene_motion_frames"] = scene_moved;   // frames started from the camera's motion
   j["seconds"] = seconds;
   j["icp_iterations"] = icp;
   j["gauss_newton_iterations"] = gauss_newton;

@@ -1,5 +1,6 @@
-// Optical-flow pairs (registration/image_flow.h) and the tracker that starts each frame from
-// them: a textured wall and a plate in front of it, ray-cast into depth and colour images.
+// Optical-flow pairs (registration/image_flow.h), the camera's motion (registration/
+// scene_motion.h) and the tracker that starts each frame from them: a textured wall and a plate
+// in front of it, ray-cast into depth and colour images.
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -10,6 +11,7 @@
 #include "core/sequence.h"
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
+#include "registration/scene_motion.h"
 #include "registration/tracker.h"
 #include "tests/registration_test_scene.h"
 
@@ -176,7 +178,7 @@ struct PlateTrack {
 
 constexpr int kTrackFrames = 4;
 
-PlateTrack TrackPlate(bool flow_pairs, bool textured) {
+PlateTrack TrackPlate(bool flow_pairs, bool textured, double scene_fraction = TrackerOptions{}.flow_scene_fraction) {
   const Camera cam;
   std::vector<Frame> frames;
   for (int f = 0; f <= kTrackFrames; ++f) frames.push_back(RenderFrame(PlateScene(PlateOffset(f)), cam, textured));
@@ -187,6 +189,7 @@ PlateTrack TrackPlate(bool flow_pairs, bool textured) {
   for (const Eigen::Vector2i& px : t.model.pixels) t.model_ids.push_back(IdAt(frames[0], px));
   TrackerOptions tracking;
   tracking.flow_pairs = flow_pairs;
+  tracking.flow_scene_fraction = scene_fraction;
   t.result = TrackSequence([&](int f) { return frames[f].images; }, cam, 0, kTrackFrames, t.model, {}, tracking, bp);
   return t;
 }
@@ -207,6 +210,10 @@ void PlateErrors(const PlateTrack& t, int f, double* plate_median, double* wall_
 TEST(Tracker, FlowPairsFollowAPlateMovingTwiceTheGatePerFrame) {
   const PlateTrack paper = TrackPlate(false, true);
   const PlateTrack flow = TrackPlate(true, true);
+  // The camera stands still: its motion never starts a frame, so the paper's search alone
+  // (flow_scene_fraction 0) gives the same trajectories.
+  const PlateTrack no_camera_start = TrackPlate(false, true, 0.0);
+  EXPECT_TRUE(paper.result.trajectories.positions == no_camera_start.result.trajectories.positions);
   for (int f = 1; f <= kTrackFrames; ++f) {
     double plate_paper, wall_paper, plate_flow, wall_flow;
     PlateErrors(paper, f, &plate_paper, &wall_paper);
@@ -219,6 +226,8 @@ TEST(Tracker, FlowPairsFollowAPlateMovingTwiceTheGatePerFrame) {
     EXPECT_GT(plate_paper, 20.0) << "frame " << f << ": the paper's search should lose a 6 cm step";
     EXPECT_GT(d.flow_pairs, 0);
     EXPECT_EQ(paper.result.frames[f - 1].flow_pairs, 0);
+    EXPECT_FALSE(paper.result.frames[f - 1].scene_motion) << "frame " << f;
+    EXPECT_FALSE(flow.result.frames[f - 1].scene_motion) << "frame " << f;
   }
 }
 
@@ -248,6 +257,79 @@ TEST(Tracker, AFrameWithoutDepthKeepsTheModelWhereItWas) {
     for (int i = 0; i < r.trajectories.points; ++i) ASSERT_EQ(r.trajectories.at(2, i), r.trajectories.at(1, i));
     EXPECT_GT(r.frames[2].correspondences, 0);  // tracking goes on after it
   }
+}
+
+// --- a moving camera: the whole view moves (registration/scene_motion.h) -------------------
+
+// The camera at frame f: 5 cm to the side, 1 cm down and 1.5 deg about its vertical axis per
+// frame (the scene moves past the ICP's 3 cm gate each frame).
+Eigen::Isometry3d CameraPose(int f) {
+  return Eigen::Translation3d(0.05 * f, 0.01 * f, 0.0) * Eigen::AngleAxisd(1.5 * f * M_PI / 180, Eigen::Vector3d::UnitY());
+}
+
+// The plate scene (the plate at rest) seen from CameraPose(f), tracked on `threads` threads.
+PlateTrack TrackFromAMovingCamera(double scene_fraction, int threads = 1) {
+  const Camera cam;
+  std::vector<Frame> frames;
+  for (int f = 0; f <= kTrackFrames; ++f) {
+    std::vector<Rect> rects = PlateScene(Eigen::Vector3d::Zero());
+    for (Rect& r : rects) r = testscene::Transformed(r, CameraPose(f).inverse());
+    frames.push_back(RenderFrame(rects, cam, true));
+  }
+  BackProjectOptions bp;
+  bp.pixel_stride = 2;
+  PlateTrack t;
+  t.model = BackProjectFrame(frames[0].images, cam, bp);
+  TrackerOptions tracking;
+  tracking.flow_scene_fraction = scene_fraction;
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(threads);
+  t.result = TrackSequence([&](int f) { return frames[f].images; }, cam, 0, kTrackFrames, t.model, {}, tracking, bp);
+  omp_set_num_threads(saved);
+  return t;
+}
+
+// Median distance of the tracked model at frame f from where the camera's motion puts it [mm].
+double CameraMotionError(const PlateTrack& t, int f) {
+  std::vector<double> e;
+  const Eigen::Isometry3d T = CameraPose(f).inverse();  // frame-0 camera coordinates -> frame f's
+  for (size_t i = 0; i < t.model.size(); ++i)
+    e.push_back(1e3 * (t.result.trajectories.at(f, static_cast<int>(i)).cast<double>() -
+                       T * t.model.points[i].cast<double>()).norm());
+  return Median(e);
+}
+
+TEST(Tracker, TheCamerasMotionStartsEveryPoint) {
+  const PlateTrack start = TrackFromAMovingCamera(TrackerOptions{}.flow_scene_fraction);
+  const PlateTrack paper = TrackFromAMovingCamera(0.0);
+  for (int f = 1; f <= kTrackFrames; ++f) {
+    const double with = CameraMotionError(start, f), without = CameraMotionError(paper, f);
+    std::printf("frame %d: tracked scene %.2f mm from the camera's motion (without the start %.1f mm), %.1f ms\n", f,
+                with, without, 1e3 * start.result.frames[f - 1].seconds_flow);
+    EXPECT_TRUE(start.result.frames[f - 1].scene_motion) << "frame " << f;
+    EXPECT_FALSE(paper.result.frames[f - 1].scene_motion) << "frame " << f;
+    EXPECT_LT(with, 0.75 * f) << "frame " << f << ": drifting by more than 0.75 mm a frame";
+    EXPECT_GT(without, 20.0) << "frame " << f << ": the paper's search should lose a 5 cm step";
+  }
+}
+
+TEST(Tracker, TheCamerasMotionIsTheSameOnAnyThreadCount) {
+  const PlateTrack one = TrackFromAMovingCamera(TrackerOptions{}.flow_scene_fraction, 1);
+  const PlateTrack two = TrackFromAMovingCamera(TrackerOptions{}.flow_scene_fraction, 2);
+  EXPECT_TRUE(one.result.trajectories.positions == two.result.trajectories.positions);
+}
+
+TEST(SceneMotion, ImagesOfAnotherSizeTellNothing) {
+  const Camera cam;
+  const Frame f0 = RenderFrame(PlateScene(Eigen::Vector3d::Zero()), cam, true);
+  SceneMotionEstimator estimator(cam);
+  const SceneMotion none = estimator.Estimate(f0.images.color, f0.images.depth, ColorImage(8, 8, 0), DepthImage(8, 8, 1.f));
+  EXPECT_FALSE(none.moved);
+  EXPECT_EQ(none.samples, 0);
+  const SceneMotion same = estimator.Estimate(f0.images.color, f0.images.depth, f0.images.color, f0.images.depth);
+  EXPECT_FALSE(same.moved);
+  EXPECT_GT(same.still, same.samples / 2);
+  EXPECT_THROW(SceneMotionEstimator(cam, SceneMotionOptions{0}), std::invalid_argument);
 }
 
 }  // namespace

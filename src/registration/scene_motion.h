@@ -1,10 +1,9 @@
 #pragma once
 // The rigid motion of the whole view between two consecutive RGB-D frames (a moving camera),
 // beyond the paper. A coarse optical flow of the whole image (OpenCV's DIS on downscaled grey
-// images, both directions, kept where they agree), lifted through both depth images, tells a
-// static camera cheaply: most of the view stands still. Otherwise ORB matches lifted the same
-// way and a RANSAC rigid fit give the motion. The tracker starts every point from it
-// (docs/tracker.md, "Camera motion").
+// images, both directions, kept where they agree) tells a static camera cheaply: most of the
+// view stands still. Otherwise ORB matches lifted through both depth images and a RANSAC rigid
+// fit give the motion. The tracker starts every point from it (docs/tracker.md, "Camera motion").
 #include <Eigen/Geometry>
 #include <memory>
 
@@ -21,17 +20,18 @@ struct SceneMotionOptions {
   double scene_fraction = 0.5;      ///< the fit carries at least this fraction of the matches (0, 1]
   double min_motion = 0.01;         ///< ... and moves their median by at least this [m]
   double max_still_fraction = 0.1;  ///< more flow samples than this fraction standing still: no camera motion
-  double still_threshold = 0.005;   ///< a flow sample that moved less stands still [m]
-  double inlier_threshold = 0.02;   ///< RANSAC's on the matches (depth noise and keypoint position at 1-3 m) [m]
-  float max_depth_step = 0.03f;     ///< samples within 1 px (of the small image) of a larger step are dropped [m]
+  float still_px = 0.5f;            ///< a flow sample that moved less stands still [px of the small image]
   float max_px = 1.0f;              ///< forward-backward disagreement tolerated [px of the small image]
+  double inlier_threshold = 0.02;   ///< RANSAC's on the matches (depth noise and keypoint position at 1-3 m) [m]
+  double refit_threshold = 0.005;   ///< the final least-squares fit takes the matches within this [m]
+  float max_depth_step = 0.03f;     ///< matches with a larger step (or a hole) in their 3x3 pixels are dropped [m]
 };
 
 struct SceneMotion {
   bool moved = false;  ///< the whole view moved rigidly (the camera, or all of the scene)
   Eigen::Isometry3d T_later_earlier = Eigen::Isometry3d::Identity();  ///< earlier's camera frame -> later's
-  int samples = 0;  ///< flow samples lifted to 3D in both frames
-  int still = 0;    ///< of them within still_threshold of where they were
+  int samples = 0;  ///< flow samples (forward and backward agree)
+  int still = 0;    ///< of them moved less than still_px
   int matches = 0;  ///< ORB matches lifted to 3D (0 when the view stood still)
   int inliers = 0;  ///< of them, the rigid fit's (0 when none was fitted)
 };

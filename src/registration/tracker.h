@@ -28,10 +28,11 @@ struct TrackerOptions {
   /// images. false: the paper's search only.
   bool flow_pairs = false;
   double flow_min_motion = 0.01;     ///< flow pairs closer than this are left to the search [m]
-  /// When one rigid motion (RANSAC, 1 cm inliers) carries at least this fraction of the points
-  /// with a flow target to it, and the median of them by at least flow_min_motion, the camera
-  /// (or the whole scene) moved: every point starts from that motion, and the search takes over
-  /// where a point is then within flow_min_motion of its target (0 = never).
+  /// When one rigid motion carries at least this fraction of the view's correspondences, the
+  /// camera (or the whole scene) moved: every point starts from that motion. Without flow pairs
+  /// the correspondences are ORB matches, tried where a coarse flow finds the view moving
+  /// (registration/scene_motion.h); with them, the flow targets (RANSAC, 1 cm inliers, their
+  /// median moved by at least flow_min_motion). 0 = never (the paper).
   double flow_scene_fraction = 0.5;
   /// Texture (ImageFlow::Texture: the weaker direction of the grey gradients over 7x7) below
   /// which a pixel's flow is not trusted [grey levels per pixel].
@@ -50,7 +51,7 @@ struct TrackerOptions {
     f("tear_distance", tear_distance, "a graph edge whose ends' tracked motions differ by more is removed for good (0 = off) [m]");
     f("flow_pairs", flow_pairs, "pair points that optical flow moves by at least flow_min_motion with the frame point they moved to (beyond the paper)");
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
-    f("flow_scene_fraction", flow_scene_fraction, "flow pairs: a rigid motion that moves at least this fraction of the flow targets starts every point (camera motion; 0 = never)");
+    f("flow_scene_fraction", flow_scene_fraction, "camera motion: a rigid motion that carries at least this fraction of the view's matches starts every point (0 = never, the paper)");
     f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
     f("coarse_spacing", coarse_spacing, "coarse to fine: first register one model point per voxel of this edge with a wide gate, then all (0 = off; beyond the paper) [m]");
     f("coarse_max_distance", coarse_max_distance, "coarse to fine: the coarse level's correspondence rejection distance [m]");
@@ -67,7 +68,7 @@ struct FrameDiagnostics {
   int correspondences = 0;  ///< in the last step
   int icp_iterations = 0;
   int flow_pairs = 0;               ///< model points paired by optical flow (TrackerOptions::flow_pairs)
-  bool scene_motion = false;        ///< every point started from the flow's dominant rigid motion
+  bool scene_motion = false;        ///< every point started from the camera's motion (flow_scene_fraction)
   int coarse_correspondences = 0;   ///< pairs of the coarse level (TrackerOptions::coarse_spacing)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
