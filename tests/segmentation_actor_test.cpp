@@ -292,6 +292,50 @@ TEST(ActorSegmentation, APatchTheCameraSlidesAlongIsNotTheActor) {
   for (int i : r.actor_indices) ASSERT_TRUE(moving.s.part[i] == 2 || moving.s.part[i] == 4);
 }
 
+// The scene of MakeScene under the moving camera with nothing but the camera moving, plus a
+// far wall patch 3.5 m away whose depth reads 2 cm too far from frame 1 on (the resolution of
+// a triangulating sensor there is several centimetres) and whose tracked points lie on that
+// depth, slid 3 cm along it: on the trajectories it moves against the scene.
+TEST(ActorSegmentation, AFarPatchOffByLessThanTheDepthsResolutionIsNotTheActor) {
+  MovingCameraScene m;
+  m.s = MakeScene();
+  Scene& s = m.s;
+  for (int t = 0; t < s.traj.frames; ++t)
+    for (int i = 0; i < s.traj.points; ++i) s.traj.at(t, i) = CameraMotion(t) * s.model.points[i];
+  const size_t before = s.model.size();
+  AddGrid(&s, 5, {0.9f, -0.6f, 3.5f}, 25, 30, 0.04f, Eigen::Vector3f(0.5f, 0.5f, 0.5f));  // beside the rest
+  const int n = static_cast<int>(s.model.size());
+  PointTrajectories traj(s.traj.frames, n);
+  for (int t = 0; t < traj.frames; ++t) {
+    DepthImage depth(m.camera.width, m.camera.height, 0.f);
+    for (int i = 0; i < n; ++i) {
+      const bool far = static_cast<size_t>(i) >= before;
+      const Eigen::Vector3f truth = CameraMotion(t) * s.model.points[i];
+      const Eigen::Vector3f read = far && t > 0 ? Eigen::Vector3f(truth * (1 + 0.02f / truth.z())) : truth;
+      traj.at(t, i) = far ? Eigen::Vector3f(read + Eigen::Vector3f(0.03f * t / (traj.frames - 1), 0, 0)) : truth;
+      const Eigen::Vector2f px = m.camera.Project(read);
+      const int r = far ? 4 : 2;
+      for (int dv = -r; dv <= r; ++dv)
+        for (int du = -r; du <= r; ++du) {
+          const int u = static_cast<int>(std::lround(px.x())) + du, v = static_cast<int>(std::lround(px.y())) + dv;
+          if (u < 0 || v < 0 || u >= depth.width || v >= depth.height) continue;
+          float& z = *depth.at(u, v);
+          if (z == 0 || read.z() < z) z = read.z();
+        }
+    }
+    m.depth.push_back(std::move(depth));
+  }
+  s.traj = std::move(traj);
+  for (auto& c : s.model.colors) c = Eigen::Vector3f(0.2f, 0.3f, 0.9f);  // no skin to fall back on
+  ActorSegmentationOptions o;
+  o.proximity_threshold = 0.05;
+  o.rule = "motion";
+  const auto depth_of = [&m](int t) { return m.depth.at(static_cast<size_t>(t)); };
+  const ActorSegmentationResult blind = SegmentActor({&s.model, &s.traj, 640, 480}, o);
+  EXPECT_EQ(static_cast<int>(blind.actor_indices.size()), CountPart(s, 5));  // on the trajectories alone
+  EXPECT_THROW(SegmentActor({&s.model, &s.traj, 640, 480}, o, {&m.camera, depth_of}), NoActorFound);
+}
+
 TEST(ActorSegmentation, SeedPixelOverrides) {
   const Scene s = MakeScene();
   ActorSegmentationOptions o;

@@ -116,7 +116,8 @@ bool DepthTellsFromScene(const std::vector<int>& points, const std::vector<Eigen
     const Eigen::Vector2f px = camera.Project(p);
     const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
     if (u < 0 || v < 0 || u >= depth.width || v >= depth.height || !(*depth.at(u, v) > 0)) return false;
-    *out = std::abs(*depth.at(u, v) - p.z());
+    // In units of the depth's resolution, which a triangulating sensor loses with z^2 (1 at 1 m).
+    *out = std::abs(*depth.at(u, v) - p.z()) / std::max(1.f, p.z() * p.z());
     return true;
   };
   std::vector<float> scene, tracked;
