@@ -1,5 +1,5 @@
 // Back-projection plus normals of one 640x480 frame (issue 2 target: <= 5 ms on one core);
-// `filter`: the bilateral depth filter's half-width (depth_filter_radius_px; 0 = off).
+// `filter`: the bilateral depth filter's half-width in pixels (depth_filter_radius = filter / fx; 0 = off).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -29,7 +29,8 @@ void BM_BackProjectImageNormals(benchmark::State& state) {
   const cmx::Camera cam;
   const cmx::RgbdFrame frame = SlantedPlaneFrame(cam);
   cmx::BackProjectOptions options;
-  options.depth_filter_radius_px = static_cast<int>(state.range(1));
+  options.depth_filter_radius = static_cast<double>(state.range(1)) / cam.fx;
+  options.depth_filter_min_noise = 0;  // the plane is noise-free: filter it anyway
   size_t n = 0;
   cmx::PointCloud cloud;  // reused across frames, as in tracking
   for (auto _ : state) {

@@ -32,6 +32,10 @@ PipelineOptions::PipelineOptions() {
   model.pixel_stride = 2;
   model.voxel_size = 0.01;
   frames.pixel_stride = 2;
+  // Noisy sensor depth is smoothed before the tracking sees it (3 px at 640x480, 1 at 320x240):
+  // on Kinect noise the raw depth's normals scatter by some 20 deg and the hand is lost.
+  model.depth_filter_radius = 0.005;
+  frames.depth_filter_radius = 0.005;
 }
 
 // The roles of the keys (core/options.h): the paper's parameters, and the limits and internals

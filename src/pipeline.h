@@ -60,7 +60,7 @@ struct PipelineOptions {
   RobotOptions robot;              ///< stage "robot": grasp primitive, articulation, exports (paper §5)
   RunOptions run;                  ///< stage "run"
 
-  PipelineOptions();  ///< the pipeline's defaults (model: every 2nd pixel, 1 cm voxels; frames: every 2nd pixel)
+  PipelineOptions();  ///< the pipeline's defaults (model: every 2nd pixel, 1 cm voxels; frames: every 2nd pixel; both: noisy depth filtered)
 };
 
 /// Binds every stage of `options` (which must outlive `set`) under its stage name.

@@ -124,7 +124,7 @@ TEST(BackProject, BilateralFilterSteadiesNormalsOfNoisyDepth) {
   BackProjectOptions o;
   o.pixel_stride = 2;
   const auto raw = median_angle_and_distance(BackProjectFrame(frame, cam, o));
-  o.depth_filter_radius_px = 3;
+  o.depth_filter_radius = 3.0 / cam.fx;
   o.depth_filter_sigma = 0.015;
   const auto filtered = median_angle_and_distance(BackProjectFrame(frame, cam, o));
   std::printf("median normal error raw %.2f deg, filtered %.2f deg; distance to the plane %.3f / %.3f mm\n", raw.first,
@@ -146,7 +146,7 @@ TEST(BackProject, BilateralFilterKeepsDepthStepsAndHoles) {
       if (u >= 100 && u < 110 && v >= 100 && v < 110) *frame.depth.at(u, v) = 0.f;
     }
   BackProjectOptions o;
-  o.depth_filter_radius_px = 3;
+  o.depth_filter_radius = 3.0 / cam.fx;
   o.depth_filter_sigma = 0.015;
   o.depth_filter_min_noise = 0;
   const int saved = omp_get_max_threads();
@@ -169,7 +169,7 @@ TEST(BackProject, BilateralFilterKeepsDepthStepsAndHoles) {
   o.depth_filter_min_noise = 0.0005;  // the default: this depth is noise-free
   EXPECT_LT(DepthNoise(frame.depth), 1e-6);
   EXPECT_EQ(BackProjectFrame(frame, cam, o).points, raw);
-  o.depth_filter_radius_px = 0;
+  o.depth_filter_radius = 0;
   o.depth_filter_min_noise = 0;
   EXPECT_EQ(BackProjectFrame(frame, cam, o).points, raw);
 }
@@ -184,7 +184,7 @@ TEST(BackProject, RejectsBadOptionsAndMismatchedImages) {
   o.normals = "magic";
   EXPECT_THROW(BackProjectFrame(f, cam, o), std::invalid_argument);
   o = {};
-  o.depth_filter_radius_px = 11;
+  o.depth_filter_radius = 0.021;
   EXPECT_THROW(BackProjectFrame(f, cam, o), std::invalid_argument);
   o = {};
   o.depth_filter_sigma = 0;

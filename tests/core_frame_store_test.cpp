@@ -76,11 +76,11 @@ TEST(FrameStore, UnfilteredCloudsAreTheRawDepths) {
   const FrameStore plain(seq, bp, kAll);
   ExpectSameCloud(plain.UnfilteredCloud(1), plain.Cloud(1));
   EXPECT_EQ(plain.images_read(), 2) << "the kept cloud is the unfiltered one";
-  bp.depth_filter_radius_px = 2;
+  bp.depth_filter_radius = 2.0 / seq.camera().fx;
   bp.depth_filter_min_noise = 0;  // the plane is noise-free: filter it anyway
   const FrameStore filtered(seq, bp, kAll);
   BackProjectOptions raw = bp;
-  raw.depth_filter_radius_px = 0;
+  raw.depth_filter_radius = 0;
   ExpectSameCloud(filtered.UnfilteredCloud(1), BackProjectFrame(seq.ReadFrame(1), seq.camera(), raw));
   EXPECT_NE(filtered.Cloud(1).points, filtered.UnfilteredCloud(1).points);
 }

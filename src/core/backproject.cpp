@@ -24,9 +24,13 @@ void BackProjectOptions::Check() const {
   CheckRange("normal_radius_px", normal_radius_px, 1, 20);
   CheckPositiveUpTo("max_depth_jump", max_depth_jump, 10.0);
   CheckRange("knn", knn, 3, 200);
-  CheckRange("depth_filter_radius_px", depth_filter_radius_px, 0, 10);
+  CheckRange("depth_filter_radius", depth_filter_radius, 0.0, 0.02);
   CheckPositiveUpTo("depth_filter_sigma", depth_filter_sigma, 1.0);
   CheckRange("depth_filter_min_noise", depth_filter_min_noise, 0.0, 1.0);
+}
+
+int DepthFilterRadiusPx(const BackProjectOptions& options, const Camera& camera) {
+  return static_cast<int>(std::min(10L, std::lround(camera.fx * options.depth_filter_radius)));
 }
 
 double DepthNoise(const DepthImage& depth) {
@@ -185,9 +189,10 @@ void BackProjectFrameInto(const RgbdFrame& frame, const Camera& camera, const Ba
   if (has_color && (frame.color.width != raw.width || frame.color.height != raw.height))
     throw std::invalid_argument("back-projection: color and depth images differ in size");
   thread_local DepthImage filtered;
-  const bool filter = options.depth_filter_radius_px > 0 && !raw.empty() &&
+  const int radius_px = DepthFilterRadiusPx(options, camera);
+  const bool filter = radius_px > 0 && !raw.empty() &&
                       (options.depth_filter_min_noise == 0 || DepthNoise(raw) >= options.depth_filter_min_noise);
-  if (filter) BilateralFilter(raw, options.depth_filter_radius_px, static_cast<float>(options.depth_filter_sigma), &filtered);
+  if (filter) BilateralFilter(raw, radius_px, static_cast<float>(options.depth_filter_sigma), &filtered);
   const DepthImage& depth = filter ? filtered : raw;
 
   const int stride = options.pixel_stride;

@@ -18,9 +18,10 @@ struct BackProjectOptions {
   double max_depth_jump = 0.05;  ///< image normals: neighbours farther in depth than this are not used [m]
   int knn = 12;                  ///< knn normals: neighbours per point
   /// Bilateral filter of the depth before back-projection (as KinectFusion-class trackers
-  /// smooth sensor depth): half-width in pixels (spatial sigma = half of it); 0 = off, the raw
-  /// depth (the paper).
-  int depth_filter_radius_px = 0;
+  /// smooth sensor depth): its half-width on a surface 1 m away, DepthFilterRadiusPx pixels
+  /// (spatial sigma = half of it), so that it covers the same surface at any resolution; 0 =
+  /// off, the raw depth (the paper; the pipeline's default is 5 mm) [m].
+  double depth_filter_radius = 0;
   double depth_filter_sigma = 0.01;  ///< bilateral filter: depth-difference sigma [m]
   /// The filter runs only on frames whose DepthNoise reaches this: noise-free depth stays as
   /// it is (0 = every frame) [m at 1 m].
@@ -36,12 +37,16 @@ struct BackProjectOptions {
     f("normal_radius_px", normal_radius_px, "image normals: neighbourhood half-width [px]");
     f("max_depth_jump", max_depth_jump, "image normals: depth discontinuity [m]");
     f("knn", knn, "knn normals: neighbours per point");
-    f("depth_filter_radius_px", depth_filter_radius_px, "bilateral depth filter half-width before back-projection (0 = off, the raw depth) [px]");
+    f("depth_filter_radius", depth_filter_radius, "bilateral depth filter half-width before back-projection, on a surface 1 m away: fx times this pixels, at most 10 (0 = off, the raw depth, the paper) [m]");
     f("depth_filter_sigma", depth_filter_sigma, "bilateral depth filter: depth-difference sigma [m]");
     f("depth_filter_min_noise", depth_filter_min_noise, "bilateral depth filter: only on frames whose depth noise (mean |second difference| along rows / z^2) reaches this (0 = always) [m at 1 m]");
   }
   void Check() const;
 };
+
+/// The bilateral filter's half-width in pixels: fx * depth_filter_radius rounded, at most 10
+/// (0 = no filter).
+int DepthFilterRadiusPx(const BackProjectOptions& options, const Camera& camera);
 
 /// The depth's noise level: the mean absolute second difference of depth along rows, over
 /// pixel triples on one surface (steps under 2 % of the depth), each divided by z^2 (sensor

@@ -55,9 +55,9 @@ PointCloud FrameStore::Cloud(int i) const {
 }
 
 PointCloud FrameStore::UnfilteredCloud(int i) const {
-  if (cloud_options_.depth_filter_radius_px == 0) return Cloud(i);
+  if (DepthFilterRadiusPx(cloud_options_, camera()) == 0) return Cloud(i);
   BackProjectOptions raw = cloud_options_;
-  raw.depth_filter_radius_px = 0;
+  raw.depth_filter_radius = 0;
   RgbdFrame images = sequence_.ReadFrame(i);
   {
     const std::lock_guard<std::mutex> lock(mutex_);
