@@ -7,7 +7,7 @@
 # ones), CMX_SCALE (scene.image_scale, default 1: 640x480), CMX_FPS (default 30, the scenes'
 # own), CMX_SEEDS (kinect seeds, default "1 2 3 4 5"; "" = noise-free only), CMX_THREADS (2),
 # CMX_NAME (default standard), CMX_PLOTS (1; 0 = tables only), CMX_RUN_SET (extra arguments of
-# every `cmx run`, e.g. "--set frames.depth_filter_radius_px=3"). Run from anywhere; the report
+# every `cmx run`, e.g. "--set frames.depth_filter_radius=0"). Run from anywhere; the report
 # names the runs relative to WORK.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"

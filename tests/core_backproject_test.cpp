@@ -184,7 +184,7 @@ TEST(BackProject, RejectsBadOptionsAndMismatchedImages) {
   o.normals = "magic";
   EXPECT_THROW(BackProjectFrame(f, cam, o), std::invalid_argument);
   o = {};
-  o.depth_filter_radius = 0.021;
+  o.depth_filter_radius = 1.5;
   EXPECT_THROW(BackProjectFrame(f, cam, o), std::invalid_argument);
   o = {};
   o.depth_filter_sigma = 0;

@@ -24,7 +24,7 @@ void BackProjectOptions::Check() const {
   CheckRange("normal_radius_px", normal_radius_px, 1, 20);
   CheckPositiveUpTo("max_depth_jump", max_depth_jump, 10.0);
   CheckRange("knn", knn, 3, 200);
-  CheckRange("depth_filter_radius", depth_filter_radius, 0.0, 0.02);
+  CheckRange("depth_filter_radius", depth_filter_radius, 0.0, 1.0);
   CheckPositiveUpTo("depth_filter_sigma", depth_filter_sigma, 1.0);
   CheckRange("depth_filter_min_noise", depth_filter_min_noise, 0.0, 1.0);
 }
