@@ -77,7 +77,11 @@ TEST(FrameStore, UnfilteredCloudsAreTheRawDepths) {
   ExpectSameCloud(plain.UnfilteredCloud(1), plain.Cloud(1));
   EXPECT_EQ(plain.images_read(), 2) << "the kept cloud is the unfiltered one";
   bp.depth_filter_radius = 2.0 / seq.camera().fx;
-  bp.depth_filter_min_noise = 0;  // the plane is noise-free: filter it anyway
+  // The plane is noise-free: by default the filter leaves it raw, and the kept cloud is the raw one.
+  const FrameStore gated(seq, bp, kAll);
+  ExpectSameCloud(gated.UnfilteredCloud(1), gated.Cloud(1));
+  EXPECT_EQ(gated.images_read(), 2) << "a frame the filter left raw is not read again";
+  bp.depth_filter_min_noise = 0;  // filter it anyway
   const FrameStore filtered(seq, bp, kAll);
   BackProjectOptions raw = bp;
   raw.depth_filter_radius = 0;

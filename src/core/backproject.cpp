@@ -33,6 +33,11 @@ int DepthFilterRadiusPx(const BackProjectOptions& options, const Camera& camera)
   return static_cast<int>(std::min(10L, std::lround(camera.fx * options.depth_filter_radius)));
 }
 
+bool DepthFilterApplies(const DepthImage& depth, const BackProjectOptions& options, const Camera& camera) {
+  return DepthFilterRadiusPx(options, camera) > 0 && !depth.empty() &&
+         (options.depth_filter_min_noise == 0 || DepthNoise(depth) >= options.depth_filter_min_noise);
+}
+
 double DepthNoise(const DepthImage& depth) {
   const int W = depth.width, H = depth.height;
   std::vector<double> sum(static_cast<size_t>(std::max(H, 0)), 0.0);
@@ -189,10 +194,8 @@ void BackProjectFrameInto(const RgbdFrame& frame, const Camera& camera, const Ba
   if (has_color && (frame.color.width != raw.width || frame.color.height != raw.height))
     throw std::invalid_argument("back-projection: color and depth images differ in size");
   thread_local DepthImage filtered;
-  const int radius_px = DepthFilterRadiusPx(options, camera);
-  const bool filter = radius_px > 0 && !raw.empty() &&
-                      (options.depth_filter_min_noise == 0 || DepthNoise(raw) >= options.depth_filter_min_noise);
-  if (filter) BilateralFilter(raw, radius_px, static_cast<float>(options.depth_filter_sigma), &filtered);
+  const bool filter = DepthFilterApplies(raw, options, camera);
+  if (filter) BilateralFilter(raw, DepthFilterRadiusPx(options, camera), static_cast<float>(options.depth_filter_sigma), &filtered);
   const DepthImage& depth = filter ? filtered : raw;
 
   const int stride = options.pixel_stride;

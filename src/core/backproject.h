@@ -48,6 +48,10 @@ struct BackProjectOptions {
 /// (0 = no filter).
 int DepthFilterRadiusPx(const BackProjectOptions& options, const Camera& camera);
 
+/// Whether BackProjectFrame filters this depth: a half-width of at least a pixel and, unless
+/// depth_filter_min_noise is 0, DepthNoise at least depth_filter_min_noise.
+bool DepthFilterApplies(const DepthImage& depth, const BackProjectOptions& options, const Camera& camera);
+
 /// The depth's noise level: the mean absolute second difference of depth along rows, over
 /// pixel triples on one surface (steps under 2 % of the depth), each divided by z^2 (sensor
 /// noise grows with the square of the depth) [m at 1 m]. 0 without such triples.

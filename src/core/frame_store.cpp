@@ -56,13 +56,20 @@ PointCloud FrameStore::Cloud(int i) const {
 
 PointCloud FrameStore::UnfilteredCloud(int i) const {
   if (DepthFilterRadiusPx(cloud_options_, camera()) == 0) return Cloud(i);
-  BackProjectOptions raw = cloud_options_;
-  raw.depth_filter_radius = 0;
+  const Kept* kept = nullptr;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    kept = Find(i);  // entries are never removed: the pointer stays valid
+  }
+  // A frame whose depth the filter left as it was (noise-free): its cloud is the raw one.
+  if (kept && !DepthFilterApplies(kept->depth, cloud_options_, camera())) return kept->cloud;
   RgbdFrame images = sequence_.ReadFrame(i);
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     images_read_ += 2;
   }
+  BackProjectOptions raw = cloud_options_;
+  raw.depth_filter_radius = 0;
   return BackProjectFrame(images, camera(), raw);
 }
 

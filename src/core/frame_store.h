@@ -32,8 +32,9 @@ class FrameStore {
   Frame Read(int i) const;
   /// Frame i's cloud: a copy of the kept one, or read and back-projected.
   PointCloud Cloud(int i) const;
-  /// Frame i's cloud of the raw depth: Cloud(i) when cloud_options() filter no depth, else read
-  /// and back-projected again with the depth filter off (not kept). The object stage's rigid
+  /// Frame i's cloud of the raw depth: Cloud(i) when cloud_options() filter no depth or the kept
+  /// frame's depth was left raw (DepthFilterApplies), else read and back-projected again with
+  /// the depth filter off (not kept). The object stage's rigid
   /// tracking fits the sensor's own surfaces: on smoothed depth its model drifts along the
   /// blended edges (docs/object.md).
   PointCloud UnfilteredCloud(int i) const;
