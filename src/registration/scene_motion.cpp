@@ -90,7 +90,8 @@ SceneMotion SceneMotionEstimator::Estimate(const ColorImage& earlier_color, cons
   // each is checked.
   const cv::Mat za(c.height, c.width, CV_32F, const_cast<float*>(earlier_depth.data.data()));
   const cv::Mat zb(c.height, c.width, CV_32F, const_cast<float*>(later_depth.data.data()));
-  const cv::Mat edges_a = DepthSteps(earlier_depth, o.max_depth_step, 1), edges_b = DepthSteps(later_depth, o.max_depth_step, 1);
+  const cv::Mat edges_a = DepthSteps(earlier_depth, o.max_depth_step, 1);
+  const cv::Mat edges_b = DepthSteps(later_depth, o.max_depth_step, 1);
   std::vector<Eigen::Vector3f> from, to;
   for (size_t k = 0; k < p.size(); ++k) {
     const float z0 = DepthAt(za, edges_a, p[k].x, p[k].y), z1 = DepthAt(zb, edges_b, q[k].x, q[k].y);
@@ -112,7 +113,8 @@ SceneMotion SceneMotionEstimator::Estimate(const ColorImage& earlier_color, cons
   for (size_t k = 0; k < from.size(); ++k)
     if (((fit.T_dst_src * from[k].cast<double>()).cast<float>() - to[k]).squaredNorm() < refit_sq)
       close.push_back(static_cast<int>(k));
-  const Eigen::Isometry3d T = static_cast<int>(close.size()) >= kMinSamples ? EstimateRigidUmeyama(from, to, close) : fit.T_dst_src;
+  const Eigen::Isometry3d T =
+      static_cast<int>(close.size()) >= kMinSamples ? EstimateRigidUmeyama(from, to, close) : fit.T_dst_src;
   std::vector<float> moved(from.size());
   for (size_t k = 0; k < from.size(); ++k)
     moved[k] = ((T * from[k].cast<double>()).cast<float>() - from[k]).norm();

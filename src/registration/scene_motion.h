@@ -18,7 +18,7 @@ struct SceneMotionOptions {
   int features = 1000;              ///< ORB keypoints per image for the fit
   float match_radius_px = 160;      ///< ORB matches at most this far apart in the image [px]
   double scene_fraction = 0.5;      ///< the fit carries at least this fraction of the matches (0, 1]
-  double min_motion = 0.01;         ///< ... and moves their median by at least this [m]
+  double min_motion = 0.005;        ///< ... and moves their median by at least this [m]
   double max_still_fraction = 0.1;  ///< more flow samples than this fraction standing still: no camera motion
   float still_px = 0.5f;            ///< a flow sample that moved less stands still [px of the small image]
   float max_px = 1.0f;              ///< forward-backward disagreement tolerated [px of the small image]

@@ -156,7 +156,6 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
   if (!flow.enabled() && tracking.flow_scene_fraction > 0 && camera) {
     SceneMotionOptions so;
     so.scene_fraction = tracking.flow_scene_fraction;
-    so.min_motion = 0.005;
     scene = std::make_unique<SceneMotionEstimator>(*camera, so);
   }
   const bool keep_images = flow.enabled() || scene;
@@ -186,13 +185,12 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     const bool from_flow = flow.Pair(state, earlier, tracked, f, &initial, &flow_pairs, &d);
     if (scene && !earlier.color.empty() && !tracked.images.color.empty()) {
       const SceneMotion m = scene->Estimate(earlier.color, earlier.depth, tracked.images.color, tracked.images.depth);
-      LogVerbose("tracking frame " + std::to_string(f) + ": scene motion " + (m.moved ? "found" : "none") + " (" +
-                 std::to_string(m.samples) + " flow samples, " + std::to_string(m.still) + " still, " + std::to_string(m.matches) + " matches, " +
-                 std::to_string(m.inliers) + " rigid inliers)");
+      LogVerbose("tracking frame " + std::to_string(f) + ": camera motion " + (m.moved ? "found" : "none") + " (" +
+                 std::to_string(m.samples) + " flow samples, " + std::to_string(m.still) + " still, " +
+                 std::to_string(m.matches) + " matches, " + std::to_string(m.inliers) + " rigid inliers)");
       if (m.moved) {
-        const Eigen::Isometry3d& T = m.T_later_earlier;
         initial.resize(n);
-        for (int i = 0; i < n; ++i) initial[i] = IsometryToWarpParams(T, state.points[i].cast<double>());
+        for (int i = 0; i < n; ++i) initial[i] = IsometryToWarpParams(m.T_later_earlier, state.points[i].cast<double>());
         d.scene_motion = true;
       }
     }
