@@ -77,9 +77,11 @@ TEST(FrameStore, UnfilteredCloudsAreTheRawDepths) {
   ExpectSameCloud(plain.UnfilteredCloud(1), plain.Cloud(1));
   EXPECT_EQ(plain.images_read(), 2) << "the kept cloud is the unfiltered one";
   bp.depth_filter_radius = 2.0 / seq.camera().fx;
-  // The plane is noise-free: by default the filter leaves it raw, and the kept cloud is the raw one.
+  // The plane is noise-free: by default the filter leaves it raw, and the kept cloud is the raw
+  // one (kept first: the order of a call's arguments is the compiler's).
   const FrameStore gated(seq, bp, kAll);
-  ExpectSameCloud(gated.UnfilteredCloud(1), gated.Cloud(1));
+  const PointCloud kept = gated.Cloud(1);
+  ExpectSameCloud(gated.UnfilteredCloud(1), kept);
   EXPECT_EQ(gated.images_read(), 2) << "a frame the filter left raw is not read again";
   bp.depth_filter_min_noise = 0;  // filter it anyway
   const FrameStore filtered(seq, bp, kAll);
