@@ -103,5 +103,15 @@ TEST(RigidEstimation, RansacFailsCleanlyOnTooFewPoints) {
   EXPECT_TRUE(r.T_dst_src.matrix().isIdentity());
 }
 
+TEST(RigidEstimation, MedianDisplacementOfAMotion) {
+  // A turn of 90 deg about z moves a point at radius r by r sqrt(2).
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const std::vector<Eigen::Vector3f> points = {{0.1f, 0, 0}, {0.2f, 0, 0}, {0.3f, 0, 0}, {0, 0, 1}};
+  EXPECT_NEAR(MedianDisplacement(T, points), 0.2 * std::sqrt(2.0), 1e-6);  // the upper middle of 0, 0.14, 0.28, 0.42
+  EXPECT_EQ(MedianDisplacement(Eigen::Isometry3d::Identity(), points), 0.f);
+  EXPECT_EQ(MedianDisplacement(T, {}), 0.f);
+}
+
 }  // namespace
 }  // namespace cmx

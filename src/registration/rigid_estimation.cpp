@@ -159,4 +159,12 @@ RansacRigidResult EstimateRigidRansac(const std::vector<Eigen::Vector3f>& src, c
   return result;
 }
 
+float MedianDisplacement(const Eigen::Isometry3d& T, const std::vector<Eigen::Vector3f>& points) {
+  if (points.empty()) return 0.f;
+  std::vector<float> moved(points.size());
+  for (size_t k = 0; k < points.size(); ++k) moved[k] = ((T * points[k].cast<double>()).cast<float>() - points[k]).norm();
+  std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
+  return moved[moved.size() / 2];
+}
+
 }  // namespace cmx

@@ -43,6 +43,9 @@ Eigen::Isometry3d EstimateRigidUmeyama(const std::vector<Eigen::Vector3f>& src, 
 Eigen::Isometry3d EstimateRigidUmeyama(const std::vector<Eigen::Vector3f>& src, const std::vector<Eigen::Vector3f>& dst,
                                        const std::vector<int>& subset);
 
+/// The median of |T p - p| over the points (the upper middle for an even count); 0 for none.
+float MedianDisplacement(const Eigen::Isometry3d& T, const std::vector<Eigen::Vector3f>& points);
+
 /// RANSAC over minimal samples of 3 correspondences, scored by the MSAC cost (sum of squared
 /// residuals truncated at the threshold), the best refined on its inliers. Same input + seed = same result (serial, so
 /// callers can parallelize over problems).

@@ -115,11 +115,7 @@ SceneMotion SceneMotionEstimator::Estimate(const ColorImage& earlier_color, cons
       close.push_back(static_cast<int>(k));
   const Eigen::Isometry3d T =
       static_cast<int>(close.size()) >= kMinSamples ? EstimateRigidUmeyama(from, to, close) : fit.T_dst_src;
-  std::vector<float> moved(from.size());
-  for (size_t k = 0; k < from.size(); ++k)
-    moved[k] = ((T * from[k].cast<double>()).cast<float>() - from[k]).norm();
-  std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
-  if (out.inliers >= o.scene_fraction * out.matches && moved[moved.size() / 2] >= o.min_motion) {
+  if (out.inliers >= o.scene_fraction * out.matches && MedianDisplacement(T, from) >= o.min_motion) {
     out.moved = true;
     out.T_later_earlier = T;
   }

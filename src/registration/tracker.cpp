@@ -88,11 +88,8 @@ class FlowPairing {
         const RansacRigidResult fit = EstimateRigidRansac(src, dst, scene_ransac_);
         // Taken when it carries the median point by at least min_motion (the camera moved,
         // not only the flow's noise about a static scene).
-        std::vector<float> moved(src.size());
-        for (size_t k = 0; k < src.size(); ++k)
-          moved[k] = ((fit.T_dst_src * src[k].cast<double>()).cast<float>() - src[k]).norm();
-        std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
-        if (fit.success && fit.inliers.size() >= scene_fraction_ * src.size() && moved[moved.size() / 2] >= min_motion_) {
+        if (fit.success && fit.inliers.size() >= scene_fraction_ * src.size() &&
+            MedianDisplacement(fit.T_dst_src, src) >= min_motion_) {
           initial->resize(n);
           for (int i = 0; i < n; ++i) (*initial)[i] = IsometryToWarpParams(fit.T_dst_src, state.points[i].cast<double>());
           d->scene_motion = true;
