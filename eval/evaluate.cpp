@@ -186,13 +186,17 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
   const int P = static_cast<int>(model.size());
   const std::vector<uint8_t>& labels = run.labels;
   auto tracked = [&](int t, int i) { return run.trajectories.at(t, i); };
+  // A model that grew: each point is scored from the row where it was first seen.
+  auto first_row = [&](int i) { return run.first_rows.empty() ? 0 : run.first_rows[static_cast<size_t>(i)]; };
 
   // Bad pair, by the geometry: the model's depth at its pixels must be the SEQ's depth of the
-  // reference frame (same scene, same noise draw) up to downsampling and quantisation.
+  // reference frame (same scene, same noise draw) up to downsampling and quantisation; the
+  // points the model gained later are checked in the frames they were first seen.
   {
     const RgbdFrame frame = seq.ReadFrame(f0);
     std::vector<double> diff;
     for (int i = 0; i < P; ++i) {
+      if (first_row(i) != 0) continue;
       const Eigen::Vector2i px = model.pixels[static_cast<size_t>(i)];
       if (px.x() < 0 || px.y() < 0 || px.x() >= frame.depth.width || px.y() >= frame.depth.height)
         Fail(model_file, "point " + std::to_string(i) + " has pixel (" + std::to_string(px.x()) + ", " + std::to_string(px.y()) +
@@ -200,6 +204,22 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
                              " images of " + seq_dir + ": a run of another sequence");
       const float z = *frame.depth.at(px.x(), px.y());
       diff.push_back(z > 0 ? std::abs(static_cast<double>(model.points[static_cast<size_t>(i)].z()) - z) : 1.0);
+    }
+    std::vector<int> rows(run.first_rows);
+    std::sort(rows.begin(), rows.end());
+    rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
+    for (int r : rows) {
+      if (r == 0) continue;
+      const RgbdFrame later = seq.ReadFrame(f0 + r);
+      for (int i = 0; i < P; ++i) {
+        if (first_row(i) != r) continue;
+        const Eigen::Vector2i px = model.pixels[static_cast<size_t>(i)];
+        if (px.x() < 0 || px.y() < 0 || px.x() >= later.depth.width || px.y() >= later.depth.height)
+          Fail(model_file, "point " + std::to_string(i) + " has pixel (" + std::to_string(px.x()) + ", " +
+                               std::to_string(px.y()) + ") outside the images of " + seq_dir + ": a run of another sequence");
+        const float z = *later.depth.at(px.x(), px.y());
+        diff.push_back(z > 0 ? std::abs(static_cast<double>(tracked(r, i).z()) - z) : 1.0);
+      }
     }
     const double med = Quantile(diff, 0.5);
     if (med > options.max_depth_mismatch) {
@@ -210,7 +230,9 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
     }
   }
 
-  const ModelPointTruth truth = ComputeModelPointTruth(gt, model.pixels, seq_dir, f0);
+  std::vector<int> pixel_frames;
+  for (int r : run.first_rows) pixel_frames.push_back(f0 + r);
+  const ModelPointTruth truth = ComputeModelPointTruth(gt, model.pixels, pixel_frames, seq_dir, f0);
   std::vector<Eigen::Vector3d> p_cam_ref(static_cast<size_t>(P));
   for (int i = 0; i < P; ++i) p_cam_ref[static_cast<size_t>(i)] = gt.T_world_cam.inverse() * truth.p_world[static_cast<size_t>(i)];
   // Camera-frame motion of every part from the reference frame to frame f.
@@ -503,7 +525,7 @@ EvaluationResult EvaluateRunDetailed(const std::string& seq_dir, const std::stri
       const Eigen::Vector3f x = tracked(t, i);
       if (options.contact_distance_series) (labels[static_cast<size_t>(i)] == 1 ? a_est : b_est).push_back(x);
       const uint8_t c = cls[static_cast<size_t>(i)];
-      if (c == kNone) continue;
+      if (c == kNone || t < first_row(i)) continue;
       const Eigen::Vector3d y = true_pos(mot, i);
       if (options.contact_distance_series) (c == kActor ? a_true : b_true).push_back(y.cast<float>());
       const double err = 1000.0 * (x.cast<double>() - y).norm();

@@ -244,6 +244,36 @@ ModelPointTruth ComputeModelPointTruth(const GroundTruth& gt, const std::vector<
   return ComputeModelPointTruth(gt, pixels, labels, depth, reference_frame);
 }
 
+ModelPointTruth ComputeModelPointTruth(const GroundTruth& gt, const std::vector<Eigen::Vector2i>& pixels,
+                                       const std::vector<int>& pixel_frames, const std::string& seq_dir,
+                                       int reference_frame) {
+  if (pixel_frames.empty()) return ComputeModelPointTruth(gt, pixels, seq_dir, reference_frame);
+  if (pixel_frames.size() != pixels.size())
+    throw std::invalid_argument("ComputeModelPointTruth: one pixel frame per pixel expected");
+  ModelPointTruth t;
+  t.reference_frame = reference_frame;
+  t.part_index.assign(pixels.size(), -1);
+  t.p_world.assign(pixels.size(), Eigen::Vector3d::Zero());
+  std::vector<int> frames = pixel_frames;
+  std::sort(frames.begin(), frames.end());
+  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
+  for (int f : frames) {
+    std::vector<size_t> at;
+    std::vector<Eigen::Vector2i> px;
+    for (size_t i = 0; i < pixels.size(); ++i)
+      if (pixel_frames[i] == f) at.push_back(i), px.push_back(pixels[i]);
+    const ModelPointTruth tf = ComputeModelPointTruth(gt, px, seq_dir, f);
+    for (size_t k = 0; k < at.size(); ++k) {
+      if (!tf.valid(k)) continue;
+      const GtPart& part = gt.parts.at(static_cast<size_t>(tf.part_index[k]));
+      t.part_index[at[k]] = tf.part_index[k];
+      t.p_world[at[k]] = part.T_world_part.at(static_cast<size_t>(reference_frame)) *
+                         (part.T_world_part.at(static_cast<size_t>(f)).inverse() * tf.p_world[k]);
+    }
+  }
+  return t;
+}
+
 Eigen::Vector3d TruePointCam(const GroundTruth& gt, const ModelPointTruth& truth, size_t i, int frame) {
   const GtPart& part = gt.parts.at(static_cast<size_t>(truth.part_index.at(i)));
   const Eigen::Isometry3d& R = part.T_world_part.at(static_cast<size_t>(truth.reference_frame));

@@ -87,6 +87,12 @@ ModelPointTruth ComputeModelPointTruth(const GroundTruth& gt, const std::vector<
 /// As above, reading the reference frame's images from SEQ/groundtruth/.
 ModelPointTruth ComputeModelPointTruth(const GroundTruth& gt, const std::vector<Eigen::Vector2i>& pixels,
                                        const std::string& seq_dir, int reference_frame);
+/// As above for points seen first in other frames (`pixel_frames`, per point, the frame of its
+/// pixel; empty = all reference_frame): each point's truth there, moved with its part to the
+/// reference frame.
+ModelPointTruth ComputeModelPointTruth(const GroundTruth& gt, const std::vector<Eigen::Vector2i>& pixels,
+                                       const std::vector<int>& pixel_frames, const std::string& seq_dir,
+                                       int reference_frame);
 
 /// True position of model point i at frame t, camera frame [m]:
 /// T_cam_world T_world_part(t) T_world_part(ref)^-1 p_world. Requires truth.valid(i).

@@ -39,6 +39,7 @@ set(CMX_REGISTRATION_SOURCES
   registration/graph_preconditioner.cpp
   registration/deformation_graph.cpp
   registration/coarse_level.cpp
+  registration/model_growth.cpp
   registration/tracker.cpp
 )
 set(CMX_SEGMENTATION_SOURCES

@@ -96,14 +96,19 @@ InteractionOptions InteractionOptionsOf(const PipelineOptions& o) {
 namespace {
 
 // Per-frame solver diagnostics: a solver that always stops at its caps is not converging.
-Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
+Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames, bool growing) {
   Json j;
   j["frames"] = frames.size();
   double total = 0, frame = 0, flow = 0, coarse_level = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
   std::vector<int> icp, gauss_newton, cg, correspondences, converged, flow_pairs, coarse_pairs;
-  int flow_paired = 0, scene_moved = 0;
+  int flow_paired = 0, scene_moved = 0, grown = 0;
+  double growth = 0;
+  std::vector<int> grown_points;
   for (const FrameDiagnostics& d : frames) {
+    grown += d.grown_points;
+    growth += d.seconds_growth;
+    grown_points.push_back(d.grown_points);
     total += d.seconds_total;
     frame += d.seconds_frame;
     flow += d.seconds_flow;
@@ -148,6 +153,11 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames) {
   j["converged"] = converged;
   j["flow_pairs"] = flow_pairs;
   j["coarse_correspondences"] = coarse_pairs;  // pairs of the coarse level (tracker.coarse_spacing)
+  if (growing) {  // tracker.grow_distance: the points the model gained, apart
+    j["seconds_by_phase"]["growth"] = growth;
+    j["grown_points_total"] = grown;
+    j["grown_points"] = grown_points;
+  }
   return j;
 }
 
@@ -218,7 +228,13 @@ PipelineResult RunTracking(const FrameStore& frames, const PipelineOptions& opti
     TrackingResult tr = TrackSequence(frames, first, last, res.model, options.nonrigid, options.tracker, cb);
     progress.Finish();
     res.trajectories = std::move(tr.trajectories);
-    res.tracking = SummarizeTracking(tr.frames);
+    res.tracking = SummarizeTracking(tr.frames, options.tracker.grow_distance > 0);
+    if (!tr.grown.empty()) {
+      // The gained points join the model: row 0 carried back, pixels where they appeared.
+      for (size_t i = 0; i < tr.grown.size(); ++i) res.model.push_back_from(tr.grown, i);
+      res.first_rows = std::move(tr.first_rows);
+      LogInfo("tracking: the model gained " + std::to_string(tr.grown.size()) + " points (tracker.grow_distance)");
+    }
     // Frames that stop at the update cap are within the budget, not converged: say how many.
     std::ostringstream s;
     s << "tracking: " << tr.frames.size() << " frames, " << res.tracking["converged_frames"].get<long>()
@@ -459,6 +475,7 @@ void WriteRunFolder(StagedOutputDir& out, const PipelineResult& r, const Pipelin
   RunFolder run;
   run.model = r.model;
   run.labels = a.labels;
+  run.first_rows = r.first_rows;
   run.first_frame = r.first_frame;
   for (size_t k = 0; k < a.interactions.size(); ++k) {
     const ContactInterval& ci = a.contact.interactions[a.interactions[k]];

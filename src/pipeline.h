@@ -78,6 +78,9 @@ struct PipelineResult {
   Camera camera;
   PointCloud model;                  ///< frame first_frame, downsampled; pixels = source (u, v)
   PointTrajectories trajectories;    ///< [processed frames, model points], camera frame
+  /// Per model point, the trajectory row from which it is tracked: the model grew
+  /// (tracker.grow_distance) by the points after the first frame's; empty = all from row 0.
+  std::vector<int> first_rows;
   Json tracking;                     ///< tracking summary (per-frame diagnostics)
   InteractionAnalysis analysis;
   std::vector<RobotResult> robot;    ///< per kept interaction (same order as analysis.interactions)

@@ -100,6 +100,7 @@ cmx_add_test(registration_ceres_test)
 target_link_libraries(registration_ceres_test PRIVATE Ceres::ceres)
 cmx_add_test(registration_tracker_test)
 cmx_add_test(registration_flow_test)
+cmx_add_test(registration_model_growth_test)
 # The independent camera-motion estimate: OpenCV's RGB-D odometry (contrib rgbd module).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc rgbd)
 cmx_add_test(registration_real_data_test)

@@ -97,6 +97,23 @@ TEST(Ply, RoundTripWithLabelsAndPixels) {
   }
 }
 
+TEST(Ply, FirstRowsOfAGrownModelRoundTrip) {
+  testing::TempDir dir;
+  PointCloud c;
+  for (int i = 0; i < 4; ++i) {
+    c.points.emplace_back(0.1f * i, 0, 1);
+    c.pixels.emplace_back(i, 0);
+  }
+  const std::vector<int> first_rows = {0, 0, 7, 12};
+  WritePly(dir / "m.ply", c, nullptr, &first_rows);
+  std::vector<int> got;
+  ReadPly(dir / "m.ply", nullptr, &got);
+  EXPECT_EQ(got, first_rows);
+  WritePly(dir / "m.ply", c);  // a model that did not grow has no such property
+  ReadPly(dir / "m.ply", nullptr, &got);
+  EXPECT_TRUE(got.empty());
+}
+
 TEST(TumTrajectory, RoundTripAndFormat) {
   testing::TempDir dir;
   std::vector<StampedPose> poses(3);

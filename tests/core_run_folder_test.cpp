@@ -148,6 +148,8 @@ TEST(RunFolder, InconsistentFoldersAreRefusedNamingTheFile) {
   expect(error([](RunFolder& r) { r.result["interactions"] = 3; }), result, "\"interactions\" must be an array");
   expect(error([](RunFolder& r) { r.interactions[0].cluster.pop_back(); }), dir / "object_1_cluster.npy", "uint8 mask [6]");
   expect(error([](RunFolder& r) { r.model.pixels.clear(); }), dir / "model.ply", "lacks the per-point source pixel");
+  expect(error([](RunFolder& r) { r.first_rows = {0, 0, 0, 0, 1, 4}; }), dir / "model.ply",
+         "point 5 has first_row 4 outside the trajectories' rows 0..3");
   expect(ErrorOf([&] { ReadRunFolder(dir / "nothing"); }), dir / "nothing", "not a folder");
 }
 

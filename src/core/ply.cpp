@@ -10,10 +10,12 @@
 
 namespace cmx {
 
-void WritePly(const std::string& path, const PointCloud& cloud, const std::vector<uint8_t>* labels) {
+void WritePly(const std::string& path, const PointCloud& cloud, const std::vector<uint8_t>* labels,
+              const std::vector<int>* first_rows) {
   cloud.CheckConsistent();
   const size_t n = cloud.size();
   if (labels && labels->size() != n) throw std::invalid_argument(path + ": one label per point expected");
+  if (first_rows && first_rows->size() != n) throw std::invalid_argument(path + ": one first row per point expected");
   const bool has_normals = cloud.normals.size() == n && n > 0;
   const bool has_pixels = cloud.pixels.size() == n && n > 0;
   std::ostringstream h;
@@ -23,6 +25,7 @@ void WritePly(const std::string& path, const PointCloud& cloud, const std::vecto
   h << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   if (labels) h << "property uchar label\n";
   if (has_pixels) h << "property int u\nproperty int v\n";
+  if (first_rows) h << "property int first_row\n";
   h << "end_header\n";
   std::string out = h.str();
   auto put = [&out](const void* p, size_t bytes) { out.append(static_cast<const char*>(p), bytes); };
@@ -36,6 +39,7 @@ void WritePly(const std::string& path, const PointCloud& cloud, const std::vecto
     }
     if (labels) put(&(*labels)[i], 1);
     if (has_pixels) put(cloud.pixels[i].data(), 8);
+    if (first_rows) put(&(*first_rows)[i], 4);
   }
   WriteTextFile(path, out);
 }
@@ -80,7 +84,7 @@ bool ParseCount(const std::string& text, uint64_t& out) {
 
 }  // namespace
 
-PointCloud ReadPly(const std::string& path, std::vector<uint8_t>* labels) {
+PointCloud ReadPly(const std::string& path, std::vector<uint8_t>* labels, std::vector<int>* first_rows) {
   const std::string bytes = ReadTextFile(path);
   auto fail = [&](const std::string& what) { return std::runtime_error(path + ": " + what); };
   if (bytes.compare(0, 4, "ply\n") != 0 && bytes.compare(0, 5, "ply\r\n") != 0) throw fail("not a PLY file");
@@ -186,12 +190,14 @@ PointCloud ReadPly(const std::string& path, std::vector<uint8_t>* labels) {
   const int ir = group({"red", "green", "blue"}, "uchar", false);
   const int il = group({"label"}, "uchar", false);
   const int iu = group({"u", "v"}, "int", false);
+  const int iff = group({"first_row"}, "int", false);
 
   const size_t n = static_cast<size_t>(vertex->count), stride = vertex->stride;
   auto at = [&](int k) { return props[static_cast<size_t>(k)].offset; };
   PointCloud cloud;
   cloud.reserve(n);  // n * stride bytes are known to be in the file (checked above)
   if (labels) labels->clear();
+  if (first_rows) first_rows->clear();
   for (size_t i = 0; i < n; ++i) {
     const char* p = bytes.data() + offset + i * stride;
     Eigen::Vector3f v;
@@ -210,6 +216,11 @@ PointCloud ReadPly(const std::string& path, std::vector<uint8_t>* labels) {
       Eigen::Vector2i uv;
       std::memcpy(uv.data(), p + at(iu), 8);
       cloud.pixels.push_back(uv);
+    }
+    if (iff >= 0 && first_rows) {
+      int32_t r;
+      std::memcpy(&r, p + at(iff), 4);
+      first_rows->push_back(r);
     }
   }
   return cloud;

@@ -40,7 +40,7 @@ std::string RunFilePath(const std::string& dir, const std::string& name) {
 }
 
 void WriteRunFolderFiles(const std::string& dir, const RunFolder& run, const PointTrajectories* trajectories) {
-  WritePly(dir + "/" + run_file::kModel, run.model, &run.labels);
+  WritePly(dir + "/" + run_file::kModel, run.model, &run.labels, run.first_rows.empty() ? nullptr : &run.first_rows);
   {
     const PointTrajectories& t = trajectories ? *trajectories : run.trajectories;
     static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "positions are written as packed floats");
@@ -85,7 +85,7 @@ RunFolder ReadRunFolder(const std::string& dir, const std::string& cluster_patte
 
   // The model and its per-point files.
   std::vector<uint8_t> ply_labels;
-  run.model = ReadPly(model_path, &ply_labels);
+  run.model = ReadPly(model_path, &ply_labels, &run.first_rows);
   const size_t n = run.model.size();
   if (n == 0) Fail(model_path, "holds no points");
   if (run.model.pixels.size() != n) Fail(model_path, "lacks the per-point source pixel (u, v)");
@@ -111,6 +111,10 @@ RunFolder ReadRunFolder(const std::string& dir, const std::string& cluster_patte
       run.trajectories.positions[i] = p;
     }
   }
+  for (size_t i = 0; i < run.first_rows.size(); ++i)
+    if (run.first_rows[i] < 0 || run.first_rows[i] >= F)
+      Fail(model_path, "point " + std::to_string(i) + " has first_row " + std::to_string(run.first_rows[i]) +
+                           " outside the trajectories' rows 0.." + std::to_string(F - 1));
 
   // The interactions.
   const Json ij = result.contains("interactions") ? result["interactions"] : Json::array();

@@ -45,6 +45,9 @@ struct RunFolder {
   PointCloud model;                ///< model.ply: the points of frame first_frame (with pixels)
   std::vector<uint8_t> labels;     ///< labels.npy: 0 background, 1 actor, K + 1 object of interaction K
   PointTrajectories trajectories;  ///< trajectories.npy: row r = sequence frame first_frame + r
+  /// model.ply first_row: per point, the row from which it is tracked (a model that grew:
+  /// TrackerOptions::grow_distance); empty = every point from row 0.
+  std::vector<int> first_rows;
   int first_frame = 0;             ///< result.json sequence.first_frame
   int sequence_frames = -1;        ///< result.json sequence.sequence_frames (-1 = not stated)
   std::vector<double> timestamps;  ///< result.json sequence.timestamps, one per row (empty = not stated)

@@ -4,12 +4,14 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <unordered_set>
 
 #include "core/check.h"
 #include "core/log.h"
 #include "registration/coarse_level.h"
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
+#include "registration/model_growth.h"
 #include "registration/rigid_estimation.h"
 #include "registration/scene_motion.h"
 
@@ -23,6 +25,12 @@ void TrackerOptions::Check() const {
   if (coarse_spacing != 0) CheckRange("tracker.coarse_spacing", coarse_spacing, 0.005, 0.5);
   CheckRange("tracker.coarse_max_distance", coarse_max_distance, 1e-3, 1.0);
   CheckRange("tracker.coarse_min_motion", coarse_min_motion, 0.0, 1.0);
+  if (grow_distance != 0) CheckRange("tracker.grow_distance", grow_distance, 0.002, 1.0);
+  CheckRange("tracker.grow_spacing", grow_spacing, 1e-3, 1.0);
+  CheckRange("tracker.grow_min_points", grow_min_points, 1, 100000000);
+  CheckRange("tracker.grow_every", grow_every, 1, 1000000);
+  CheckRange("tracker.grow_max_color_difference", grow_max_color_difference, 0.0, 2.0);
+  CheckRange("tracker.grow_max_fraction", grow_max_fraction, 0.0, 100.0);
 }
 
 namespace {
@@ -121,6 +129,118 @@ class FlowPairing {
   bool warned_ = false;
 };
 
+// The model's growth (TrackerOptions::grow_distance): the points it gained, their first rows,
+// anchors and rows so far. Points are indexed after the frame-0 model's.
+class ModelGrowth {
+ public:
+  ModelGrowth(const TrackerOptions& t, int model_points, int frames)
+      : enabled_(t.grow_distance > 0), every_(t.grow_every), n0_(model_points), frames_(frames) {
+    options_.distance = t.grow_distance;
+    options_.spacing = t.grow_spacing;
+    options_.min_points = t.grow_min_points;
+    options_.max_color_difference = t.grow_max_color_difference;
+    cap_ = static_cast<int>(std::min(1e9, std::floor(t.grow_max_fraction * model_points)));
+  }
+  bool Due(int row) const { return enabled_ && row % every_ == 0; }
+  int gained() const { return static_cast<int>(first_rows_.size()); }
+
+  // The points of `frame` (its first frame_points) that `state` lacks, appended to the state
+  // and the canonical model (carried to frame 0 by their nearest point's motion so far), with
+  // the motion so far; returns how many.
+  int Grow(const PointCloud& frame, int frame_points, int row, int f, PointCloud* state,
+           PointCloud* canonical, std::vector<Eigen::Isometry3d>* T_acc) {
+    if (frame.pixels.size() != frame.size() || frame.normals.size() != frame.size()) {
+      if (!warned_pixels_) LogWarning("tracking: frames without pixels or normals; the model does not grow (said once)");
+      warned_pixels_ = true;
+      return 0;
+    }
+    const int budget = cap_ - gained();
+    if (budget <= 0) {
+      if (!warned_cap_)
+        LogWarning("tracking frame " + std::to_string(f) + ": the model has gained " + std::to_string(gained()) +
+                   " points, tracker.grow_max_fraction's cap; it grows no further (said once)");
+      warned_cap_ = true;
+      return 0;
+    }
+    const UnexplainedPoints u = FindUnexplainedPoints(*state, frame, frame_points, options_, budget);
+    for (size_t k = 0; k < u.frame_points.size(); ++k) {
+      const int idx = u.frame_points[k];
+      const Eigen::Isometry3d T = (*T_acc)[u.anchors[k][0]];
+      state->points.push_back(frame.points[idx]);
+      state->normals.push_back(frame.normals[idx]);
+      const Eigen::Vector3f color = frame.colors.empty() ? Eigen::Vector3f::Zero() : frame.colors[idx];
+      if (!state->colors.empty()) state->colors.push_back(color);
+      if (!state->pixels.empty()) state->pixels.push_back(frame.pixels[idx]);
+      canonical->points.push_back((T.inverse() * frame.points[idx].cast<double>()).cast<float>());
+      canonical->normals.push_back((T.linear().transpose() * frame.normals[idx].cast<double>()).cast<float>());
+      if (!canonical->colors.empty()) canonical->colors.push_back(color);
+      if (!canonical->pixels.empty()) canonical->pixels.push_back(frame.pixels[idx]);
+      T_acc->push_back(T);
+      first_rows_.push_back(row);
+      anchors_.push_back(u.anchors[k]);
+      rows_.emplace_back(frames_, Eigen::Vector3f::Zero());
+      born_.push_back_from(*state, state->size() - 1);
+    }
+    return static_cast<int>(u.frame_points.size());
+  }
+  void SetRow(int row, int i, const Eigen::Vector3f& p) { rows_[i - n0_][row] = p; }
+
+  // The whole trajectories (frame-0 model's `model_rows` and the gained points' rows, carried
+  // back before their first rows) into *out.
+  void Finish(PointTrajectories&& model_rows, TrackingResult* out) {
+    if (first_rows_.empty()) {
+      out->trajectories = std::move(model_rows);
+      return;
+    }
+    const int n = n0_ + gained();
+    PointTrajectories all(frames_, n);
+    for (int r = 0; r < frames_; ++r) {
+      std::copy_n(&model_rows.at(r, 0), n0_, &all.at(r, 0));
+      for (int g = 0; g < gained(); ++g) all.at(r, n0_ + g) = rows_[g][r];
+    }
+    out->first_rows.assign(n0_, 0);
+    out->first_rows.insert(out->first_rows.end(), first_rows_.begin(), first_rows_.end());
+    std::vector<Eigen::Vector3f> normals(n);
+    for (int g = 0; g < gained(); ++g) normals[n0_ + g] = born_.normals[g];
+    CarryBackGrownPoints(out->first_rows, n0_, anchors_, &all, &normals);
+    out->grown = born_;
+    for (int g = 0; g < gained(); ++g) {
+      out->grown.points[g] = all.at(0, n0_ + g);
+      out->grown.normals[g] = normals[n0_ + g];
+    }
+    out->trajectories = std::move(all);
+  }
+
+ private:
+  bool enabled_;
+  int every_, n0_, frames_, cap_ = 0;
+  GrowthOptions options_;
+  std::vector<int> first_rows_;
+  std::vector<GrowthAnchors> anchors_;
+  std::vector<std::vector<Eigen::Vector3f>> rows_;
+  PointCloud born_;  // at their first rows
+  bool warned_cap_ = false, warned_pixels_ = false;
+};
+
+// Edge flags of `graph` (vertices `vertex`, model indices): torn where the motions so far
+// (T_acc, about the canonical model) move the edge's midpoint apart by more than limit, or
+// where `keep` (already flagged) says so; `cut`: model-index pairs torn in an earlier graph.
+void FlagTornEdges(const StiffnessGraph& g, const std::vector<int>& vertex, const PointCloud& canonical,
+                   const std::vector<Eigen::Isometry3d>& T_acc, double limit,
+                   const std::unordered_set<uint64_t>* cut, std::vector<char>* edge_cut) {
+#pragma omp parallel for schedule(static)
+  for (int e = 0; e < static_cast<int>(g.edges()); ++e) {
+    if ((*edge_cut)[e]) continue;  // once torn, always torn
+    const int a = vertex[g.edge_i[e]], b = vertex[g.edge_j[e]];
+    if (cut && cut->count((uint64_t(std::min(a, b)) << 32) | uint64_t(std::max(a, b)))) {
+      (*edge_cut)[e] = 1;
+      continue;
+    }
+    const Eigen::Vector3d mid = 0.5 * (canonical.points[a] + canonical.points[b]).cast<double>();
+    if ((T_acc[a] * mid - T_acc[b] * mid).norm() > limit) (*edge_cut)[e] = 1;
+  }
+}
+
 TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_frame, int last_frame,
                      const PointCloud& model, const NonRigidIcpOptions& options, const TrackerOptions& tracking,
                      const TrackingCallback& callback, const Camera* camera = nullptr, int pixel_stride = 1) {
@@ -130,24 +250,41 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     throw std::invalid_argument("tracking: bad frame range [" + std::to_string(first_frame) + ", " +
                                 std::to_string(last_frame) + "]");
   }
-  NonRigidIcp icp(model, options);
-  if (camera) icp.SetCamera(*camera, pixel_stride);
-  const int n = static_cast<int>(model.size());
+  auto make_icp = [&](const PointCloud& m) {
+    auto icp = std::make_unique<NonRigidIcp>(m, options);
+    if (camera) icp->SetCamera(*camera, pixel_stride);
+    return icp;
+  };
+  auto make_coarse = [&](const PointCloud& m) {
+    return std::make_unique<CoarseLevel>(m, options, tracking.coarse_spacing, tracking.coarse_max_distance,
+                                         tracking.coarse_min_motion, camera, pixel_stride);
+  };
+  std::unique_ptr<NonRigidIcp> icp = make_icp(model);
+  const int n0 = static_cast<int>(model.size());
+  int n = n0;  // grows with the model (TrackerOptions::grow_distance)
   const int frames = last_frame - first_frame + 1;
   TrackingResult out;
   out.first_frame = first_frame;
   out.last_frame = last_frame;
-  out.trajectories = PointTrajectories(frames, n);
-  for (int i = 0; i < n; ++i) out.trajectories.at(0, i) = model.points[i];
-  out.T_last_first.assign(n, Eigen::Isometry3f::Identity());
+  PointTrajectories model_rows(frames, n0);  // the frame-0 model's points
+  for (int i = 0; i < n0; ++i) model_rows.at(0, i) = model.points[i];
   std::vector<Eigen::Isometry3d> T_acc(n, Eigen::Isometry3d::Identity());
+  ModelGrowth growth(tracking, n0, frames);
+  // The model with its gained points carried to frame 0 (only when it grows).
+  PointCloud canonical = tracking.grow_distance > 0 ? model : PointCloud{};
+  const PointCloud* reference = &model;  // what the graph and tearing are about
+  auto set_row = [&](int row, int i, const Eigen::Vector3f& p) {
+    if (i < n0)
+      model_rows.at(row, i) = p;
+    else
+      growth.SetRow(row, i, p);
+  };
 
   PointCloud state = model;  // the model in its previous state (points, normals; colors stay)
   std::vector<Vector6d> initial;
-  std::vector<char> edge_cut(icp.graph().edges(), 0);
+  std::vector<char> edge_cut(icp->graph().edges(), 0);
   FlowPairing flow(tracking, options, camera, pixel_stride);
-  CoarseLevel coarse(model, options, tracking.coarse_spacing, tracking.coarse_max_distance, tracking.coarse_min_motion,
-                     camera, pixel_stride);
+  std::unique_ptr<CoarseLevel> coarse = make_coarse(model);
   // Without flow pairs, a coarse flow of the whole image still tells when the camera moved.
   std::unique_ptr<SceneMotionEstimator> scene;
   if (!flow.enabled() && tracking.flow_scene_fraction > 0 && camera) {
@@ -172,7 +309,7 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
       // frame's flow starts from the last frame that had depth.
       LogWarning("tracking frame " + std::to_string(f) + ": " + std::to_string(frame.size()) +
                  " points with valid depth; the model does not move in this frame");
-      for (int i = 0; i < n; ++i) out.trajectories.at(f - first_frame, i) = state.points[i];
+      for (int i = 0; i < n; ++i) set_row(f - first_frame, i, state.points[i]);
       out.frames.push_back(d);
       if (callback) callback(out.frames.back(), f - first_frame, frames - 1);
       continue;
@@ -193,14 +330,14 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
     }
     d.seconds_flow = flow_time.seconds();
     if (keep_images) earlier = std::move(tracked.images);
-    if (coarse.enabled()) {
+    if (coarse->enabled()) {
       Stopwatch coarse_time;
-      d.coarse_correspondences = coarse.Start(state, frame, &initial);
+      d.coarse_correspondences = coarse->Start(state, frame, &initial);
       d.seconds_coarse_level = coarse_time.seconds();
     }
     NonRigidIcpResult r;
     try {
-      r = from_flow ? icp.RegisterWithPairs(state, frame, flow_pairs, initial) : icp.Register(state, frame, initial);
+      r = from_flow ? icp->RegisterWithPairs(state, frame, flow_pairs, initial) : icp->Register(state, frame, initial);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("tracking frame " + std::to_string(f) + ": " + e.what());
     }
@@ -208,23 +345,44 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
       state.points[i] = r.warped_points[i];
       state.normals[i] = r.warped_normals[i].normalized();
       T_acc[i] = r.transforms[i].cast<double>() * T_acc[i];
-      out.trajectories.at(f - first_frame, i) = r.warped_points[i];
+      set_row(f - first_frame, i, r.warped_points[i]);
     }
     if (tracking.tear_distance > 0) {
       // Where the motion so far tears the model (a panel swinging away from its wall), the
       // edges across the tear go for good (once torn, always torn).
-      const StiffnessGraph& g = icp.graph();
-      const std::vector<int>& vertex = icp.graph_points();
-      const double limit = tracking.tear_distance;
-#pragma omp parallel for schedule(static)
-      for (int e = 0; e < static_cast<int>(g.edges()); ++e) {
-        if (edge_cut[e]) continue;  // once torn, always torn
-        const int a = vertex[g.edge_i[e]], b = vertex[g.edge_j[e]];
-        const Eigen::Vector3d mid = 0.5 * (model.points[a] + model.points[b]).cast<double>();
-        if ((T_acc[a] * mid - T_acc[b] * mid).norm() > limit) edge_cut[e] = 1;
+      FlagTornEdges(icp->graph(), icp->graph_points(), *reference, T_acc, tracking.tear_distance, nullptr, &edge_cut);
+      icp->TearEdges(edge_cut);
+      coarse->Tear(T_acc, tracking.tear_distance);
+    }
+    if (growth.Due(f - first_frame)) {
+      Stopwatch growth_time;
+      const int added =
+          growth.Grow(frame, d.frame_points, f - first_frame, f, &state, &canonical, &T_acc);
+      if (added > 0) {
+        // The graph of the grown model; edges torn before stay torn.
+        reference = &canonical;
+        n += added;
+        std::unordered_set<uint64_t> cut;
+        const StiffnessGraph& g = icp->graph();
+        for (size_t e = 0; e < g.edges(); ++e)
+          if (edge_cut[e]) {
+            const int a = icp->graph_points()[g.edge_i[e]], b = icp->graph_points()[g.edge_j[e]];
+            cut.insert((uint64_t(std::min(a, b)) << 32) | uint64_t(std::max(a, b)));
+          }
+        icp = make_icp(canonical);
+        coarse = make_coarse(canonical);
+        edge_cut.assign(icp->graph().edges(), 0);
+        if (tracking.tear_distance > 0) {
+          FlagTornEdges(icp->graph(), icp->graph_points(), canonical, T_acc, tracking.tear_distance, &cut, &edge_cut);
+          icp->TearEdges(edge_cut);
+          coarse->Tear(T_acc, tracking.tear_distance);
+        }
+        for (int i = n - added; i < n; ++i) set_row(f - first_frame, i, state.points[i]);
+        d.grown_points = added;
+        LogVerbose("tracking frame " + std::to_string(f) + ": the model gained " + std::to_string(added) + " points (" +
+                   std::to_string(growth.gained()) + " in all)");
       }
-      icp.TearEdges(edge_cut);
-      coarse.Tear(T_acc, limit);
+      d.seconds_growth = growth_time.seconds();
     }
     d.correspondences = r.correspondences;
     d.icp_iterations = r.icp_iterations;
@@ -247,8 +405,10 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
                std::to_string(d.energy_initial) + " -> " + std::to_string(d.energy_final));
     if (callback) callback(out.frames.back(), f - first_frame, frames - 1);
   }
+  out.T_last_first.resize(n);
   for (int i = 0; i < n; ++i) out.T_last_first[i] = T_acc[i].cast<float>();
   out.last_normals = state.normals;
+  growth.Finish(std::move(model_rows), &out);
   return out;
 }
 

@@ -45,6 +45,18 @@ struct TrackerOptions {
   /// Only points whose nearest coarse point moved at least this start from the level's motion;
   /// slower ones are inside the paper's basin and keep their start [m].
   double coarse_min_motion = 0.01;
+  /// Beyond the paper, a model that grows (registration/model_growth.h): every grow_every
+  /// frames, frame points farther than grow_distance from every tracked point, in pixel-connected
+  /// sets of at least grow_min_points, join the model (one per grow_spacing voxel) and are
+  /// tracked from that frame on. 0 = off: the frame-0 model only [m].
+  double grow_distance = 0;
+  double grow_spacing = 0.01;  ///< [m], as model.voxel_size
+  int grow_min_points = 30;
+  int grow_every = 5;          ///< frames
+  double grow_max_color_difference = 0.05;  ///< chromaticity; neighbours of one surface differ by less
+  /// The model gains at most this fraction of its frame-0 size in all (noisy depth would
+  /// otherwise add points without bound).
+  double grow_max_fraction = 0.5;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -56,6 +68,12 @@ struct TrackerOptions {
     f("coarse_spacing", coarse_spacing, "coarse to fine: first register one model point per voxel of this edge with a wide gate, then all (0 = off; beyond the paper) [m]");
     f("coarse_max_distance", coarse_max_distance, "coarse to fine: the coarse level's correspondence rejection distance [m]");
     f("coarse_min_motion", coarse_min_motion, "coarse to fine: only points the level moved at least this start from its motion [m]");
+    f("grow_distance", grow_distance, "growing model: frame points farther than this from every tracked point join the model (0 = off, the paper's frame-0 model) [m]");
+    f("grow_spacing", grow_spacing, "growing model: at most one new point per voxel of this edge [m]");
+    f("grow_min_points", grow_min_points, "growing model: only pixel-connected sets of at least this many unexplained frame points join");
+    f("grow_every", grow_every, "growing model: frames between two growth steps");
+    f("grow_max_color_difference", grow_max_color_difference, "growing model: neighbouring pixels continue one surface when their chromaticities differ by at most this (0 = depth alone)");
+    f("grow_max_fraction", grow_max_fraction, "growing model: at most this fraction of the frame-0 model's points is added in all");
   }
   void Check() const;
 };
@@ -70,6 +88,7 @@ struct FrameDiagnostics {
   int flow_pairs = 0;               ///< model points paired by optical flow (TrackerOptions::flow_pairs)
   bool scene_motion = false;        ///< every point started from the camera's motion (flow_scene_fraction)
   int coarse_correspondences = 0;   ///< pairs of the coarse level (TrackerOptions::coarse_spacing)
+  int grown_points = 0;             ///< points the model gained after this frame (TrackerOptions::grow_distance)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
@@ -80,14 +99,23 @@ struct FrameDiagnostics {
   double seconds_frame = 0;  ///< reading + back-projection of the frame
   double seconds_flow = 0;   ///< optical flow and its pairs
   double seconds_coarse_level = 0;  ///< the coarse level's registration
+  double seconds_growth = 0;        ///< finding the model's new points and rebuilding its graph
   double seconds_index = 0, seconds_correspondences = 0, seconds_assembly = 0, seconds_coarse = 0, seconds_cg = 0;
   double seconds_total = 0;  ///< registration
 };
 
 struct TrackingResult {
   int first_frame = 0, last_frame = 0;
-  /// [last - first + 1 frames, model points], camera frame; frame 0 (= first_frame) is the model.
+  /// [last - first + 1 frames, points], camera frame; frame 0 (= first_frame) is the model. The
+  /// frame-0 model's points come first, then the points it gained (TrackerOptions::grow_distance)
+  /// in the order they appeared.
   PointTrajectories trajectories;
+  /// Per point, the row from which it is tracked (0 for the frame-0 model; empty when the model
+  /// did not grow). A gained point's earlier rows follow its nearest points (model_growth.h).
+  std::vector<int> first_rows;
+  /// The points gained: at row 0 (position and normal carried back), with their colour and
+  /// pixel in the frame where they appeared.
+  PointCloud grown;
   /// Per model point: its frame-0 position -> its position in the last frame.
   std::vector<Eigen::Isometry3f> T_last_first;
   /// Normals of the model in the last frame.
