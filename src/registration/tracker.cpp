@@ -145,8 +145,8 @@ class ModelGrowth {
   int gained() const { return static_cast<int>(first_rows_.size()); }
 
   // The points of `frame` (its first frame_points) that `state` lacks, appended to the state
-  // and the canonical model (carried to frame 0 by their nearest point's motion so far), with
-  // the motion so far; returns how many.
+  // and to the canonical model (carried to frame 0 by their first anchor's motion so far, which
+  // they take over); returns how many.
   int Grow(const PointCloud& frame, int frame_points, int row, int f, PointCloud* state,
            PointCloud* canonical, std::vector<Eigen::Isometry3d>* T_acc) {
     if (frame.pixels.size() != frame.size() || frame.normals.size() != frame.size()) {
@@ -222,9 +222,9 @@ class ModelGrowth {
   bool warned_cap_ = false, warned_pixels_ = false;
 };
 
-// Edge flags of `graph` (vertices `vertex`, model indices): torn where the motions so far
-// (T_acc, about the canonical model) move the edge's midpoint apart by more than limit, or
-// where `keep` (already flagged) says so; `cut`: model-index pairs torn in an earlier graph.
+// Flags the edges of `g` (vertices `vertex`: model indices) that tear: the motions so far
+// (T_acc, about `canonical`) move the edge's midpoint apart by more than limit, or its ends are
+// a pair in `cut` (torn in an earlier graph). Flagged edges stay flagged.
 void FlagTornEdges(const StiffnessGraph& g, const std::vector<int>& vertex, const PointCloud& canonical,
                    const std::vector<Eigen::Isometry3d>& T_acc, double limit,
                    const std::unordered_set<uint64_t>* cut, std::vector<char>* edge_cut) {
