@@ -233,6 +233,7 @@ PipelineResult RunTracking(const FrameStore& frames, const PipelineOptions& opti
       // The gained points join the model: row 0 carried back, pixels where they appeared.
       for (size_t i = 0; i < tr.grown.size(); ++i) res.model.push_back_from(tr.grown, i);
       res.first_rows = std::move(tr.first_rows);
+      res.grown_anchors = std::move(tr.grown_anchors);
       LogInfo("tracking: the model gained " + std::to_string(tr.grown.size()) + " points (tracker.grow_distance)");
     }
     // Frames that stop at the update cap are within the budget, not converged: say how many.
@@ -256,8 +257,13 @@ void RunAnalysis(const FrameStore& frames, const PipelineOptions& options, Pipel
   try {
     const FrameDepthSource depth = [&](int f) { return frames.Depth(first + f); };
     const FrameCloudSource frame_cloud = [&](int f) { return frames.UnfilteredCloud(first + f); };
+    GainedPoints gained;
+    if (!res.first_rows.empty()) {
+      gained.first_rows = res.first_rows;
+      gained.anchors = res.grown_anchors;
+    }
     res.analysis = AnalyzeTrajectories(res.model, res.trajectories, res.camera.width, res.camera.height, InteractionOptionsOf(options),
-                                       &res.camera, depth, frame_cloud, &stage);
+                                       &res.camera, depth, frame_cloud, &stage, res.first_rows.empty() ? nullptr : &gained);
     for (const auto& s : res.analysis.stage_seconds) res.stage_seconds.push_back(s);
 
     stage = "robot";

@@ -3,6 +3,7 @@
 // frame-0 model -> non-rigid tracking (dense trajectories) -> actor segmentation -> contact
 // detection -> contact-guided object segmentation and 6DOF motion per interaction.
 // Never reads ground truth. WriteRunFolder writes RUN/ (docs/formats.md §4).
+#include <array>
 #include <functional>
 #include <string>
 #include <utility>
@@ -81,6 +82,7 @@ struct PipelineResult {
   /// Per model point, the trajectory row from which it is tracked: the model grew
   /// (tracker.grow_distance) by the points after the first frame's; empty = all from row 0.
   std::vector<int> first_rows;
+  std::vector<std::array<int, 6>> grown_anchors;  ///< per gained point: the points that carried it back
   Json tracking;                     ///< tracking summary (per-frame diagnostics)
   InteractionAnalysis analysis;
   std::vector<RobotResult> robot;    ///< per kept interaction (same order as analysis.interactions)

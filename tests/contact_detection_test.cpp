@@ -178,6 +178,34 @@ TEST(DetectContacts, DistancesAndContactPointFromTrajectories) {
   EXPECT_TRUE(c.point[10].isApprox(Eigen::Vector3f(0, -0.005f, 1), 1e-6f));
 }
 
+// A model that grew: a background point first seen at frame 15 sits on the actor's path from
+// frame 0 (its carried-back rows); before frame 15 it is no evidence of contact.
+TEST(DetectContacts, APointCountsFromTheFrameItWasFirstSeen) {
+  const int frames = 20;
+  PointTrajectories traj(frames, 3);
+  const std::vector<uint8_t> is_actor = {0, 1, 0};
+  for (int t = 0; t < frames; ++t) {
+    traj.at(t, 0) = Eigen::Vector3f(0, 0.5f, 1);
+    traj.at(t, 1) = Eigen::Vector3f(0, 0, 1);
+    traj.at(t, 2) = Eigen::Vector3f(0.004f, 0, 1);
+  }
+  ContactOptions o = Thresholds();
+  const ContactResult all = DetectContacts({&traj, &is_actor}, o);
+  ASSERT_EQ(all.interactions.size(), 1u);
+  EXPECT_EQ(all.interactions[0].onset, 0);
+  const std::vector<int> first_rows = {0, 0, 15};
+  const ContactResult seen = DetectContacts({&traj, &is_actor, &first_rows}, o);
+  EXPECT_NEAR(seen.distance[14], 0.5f, 1e-6);
+  EXPECT_NEAR(seen.distance[15], 0.004f, 1e-6);
+  ASSERT_EQ(seen.interactions.size(), 1u);
+  EXPECT_EQ(seen.interactions[0].onset, 15);
+  // An actor not seen yet: no distance (far).
+  const std::vector<int> actor_later = {0, 10, 15};
+  const ContactResult later = DetectContacts({&traj, &is_actor, &actor_later}, o);
+  EXPECT_TRUE(std::isinf(later.distance[9]));
+  EXPECT_NEAR(later.distance[10], 0.5f, 1e-6);
+}
+
 TEST(DetectContacts, NoActorIsAnError) {
   PointTrajectories traj(3, 2);
   std::vector<uint8_t> none = {0, 0};

@@ -185,10 +185,13 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
   if (static_cast<int>(is_actor.size()) != traj.points)
     throw std::invalid_argument("DetectContacts: " + std::to_string(is_actor.size()) + " labels for " +
                                 std::to_string(traj.points) + " points");
-  std::vector<int> actor, background;
-  for (int i = 0; i < traj.points; ++i) (is_actor[i] ? actor : background).push_back(i);
-  if (actor.empty()) throw std::invalid_argument("contact detection: no actor points");
-  if (background.empty()) throw std::invalid_argument("contact detection: no background points");
+  if (input.first_rows && static_cast<int>(input.first_rows->size()) != traj.points)
+    throw std::invalid_argument("DetectContacts: " + std::to_string(input.first_rows->size()) + " first rows for " +
+                                std::to_string(traj.points) + " points");
+  std::vector<int> actor_all, background_all;
+  for (int i = 0; i < traj.points; ++i) (is_actor[i] ? actor_all : background_all).push_back(i);
+  if (actor_all.empty()) throw std::invalid_argument("contact detection: no actor points");
+  if (background_all.empty()) throw std::invalid_argument("contact detection: no background points");
 
   const int frames = traj.frames;
   ContactResult res;
@@ -202,6 +205,20 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
   // Frames are independent: each builds its own tree, so the result does not depend on threads.
 #pragma omp parallel for schedule(dynamic, 1)
   for (int t = 0; t < frames; ++t) {
+    // The points seen by frame t (all, unless the model grew).
+    std::vector<int> actor_seen, background_seen;
+    if (input.first_rows) {
+      for (int i : actor_all)
+        if ((*input.first_rows)[i] <= t) actor_seen.push_back(i);
+      for (int i : background_all)
+        if ((*input.first_rows)[i] <= t) background_seen.push_back(i);
+    }
+    const std::vector<int>& actor = input.first_rows ? actor_seen : actor_all;
+    const std::vector<int>& background = input.first_rows ? background_seen : background_all;
+    if (actor.empty() || background.empty()) {  // one side not seen yet: no distance, far
+      res.distance[t] = std::numeric_limits<float>::infinity();
+      continue;
+    }
     std::vector<Eigen::Vector3f> a;
     const std::vector<int> kept = ActorPointsAt(traj, actor, t, options, &a, &res.actor_points_left_out[t]);
     const PointKdTree index(a);

@@ -76,6 +76,9 @@ struct ContactOptions {
 struct ContactInput {
   const PointTrajectories* trajectories = nullptr;  ///< all model points, camera frame
   const std::vector<uint8_t>* is_actor = nullptr;   ///< per model point: 1 actor, 0 background
+  /// Per model point, the first frame it was seen (a model that grew); before it, its carried-back
+  /// rows are no evidence of contact. Null = every point from frame 0.
+  const std::vector<int>* first_rows = nullptr;
 };
 
 struct ContactInterval {

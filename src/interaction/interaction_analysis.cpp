@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "core/log.h"
+#include "core/point_kdtree.h"
 
 namespace cmx {
 
@@ -40,12 +41,74 @@ void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& 
   ci.offset = held.offset;
 }
 
+// The actor of a model that grew: segmented on the frame-0 model's points (the gained points'
+// carried-back rows are not seen motion), then each gained point, in order, is the actor when
+// most of its anchors are.
+ActorSegmentationResult SegmentActorOfGrownModel(const PointCloud& model, const PointTrajectories& traj,
+                                                 const GainedPoints& gained, int width, int height,
+                                                 const ActorSegmentationOptions& options, const ActorDepthEvidence& evidence) {
+  const int n = traj.points, n0 = n - static_cast<int>(gained.anchors.size());
+  if (static_cast<int>(gained.first_rows.size()) != n || n0 <= 0)
+    throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(gained.first_rows.size()) + " first rows and " +
+                                std::to_string(gained.anchors.size()) + " gained points for " + std::to_string(n) +
+                                " trajectories");
+  std::vector<int> first(n0);
+  for (int i = 0; i < n0; ++i) first[i] = i;
+  const PointCloud model0 = model.Select(first);
+  PointTrajectories traj0(traj.frames, n0);
+  for (int t = 0; t < traj.frames; ++t) std::copy_n(&traj.at(t, 0), n0, &traj0.at(t, 0));
+  ActorSegmentationResult r = SegmentActor({&model0, &traj0, width, height}, options, evidence);
+  r.is_actor.resize(n, 0);
+  r.component.resize(n, -1);
+  for (int i = n0; i < n; ++i) {
+    int votes = 0;
+    for (int a : gained.anchors[i - n0]) {
+      if (a < 0 || a >= i) throw std::invalid_argument("AnalyzeTrajectories: gained point " + std::to_string(i) +
+                                                       " has anchor " + std::to_string(a) + ", not an earlier point");
+      votes += r.is_actor[a];
+    }
+    r.is_actor[i] = 2 * votes > static_cast<int>(gained.anchors[i - n0].size()) ? 1 : 0;
+    r.component[i] = r.component[gained.anchors[i - n0][0]];
+    if (r.is_actor[i]) r.actor_indices.push_back(i);
+  }
+  return r;
+}
+
+// The rows from which each point counts for contact: its first row, except that a gained point
+// that is not the actor but appeared within `near` of it counts never (a surface seen first
+// against the hand is the hand's own new side as often as the object's; the object's points
+// seen before tell the contact).
+std::vector<int> ContactFirstRows(const PointTrajectories& traj, const GainedPoints& gained,
+                                  const std::vector<uint8_t>& is_actor, double near) {
+  std::vector<int> rows = gained.first_rows;
+  const int n = traj.points, n0 = n - static_cast<int>(gained.anchors.size());
+  std::vector<int> actor;
+  for (int i = 0; i < n; ++i)
+    if (is_actor[i]) actor.push_back(i);
+  for (int begin = n0; begin < n;) {
+    int end = begin;
+    while (end < n && gained.first_rows[end] == gained.first_rows[begin]) ++end;
+    const int r = gained.first_rows[begin];
+    std::vector<Eigen::Vector3f> seen;
+    for (int a : actor)
+      if (gained.first_rows[a] <= r) seen.push_back(traj.at(r, a));
+    if (!seen.empty()) {
+      const PointKdTree tree(seen);
+      const float near2 = static_cast<float>(near * near);
+      for (int i = begin; i < end; ++i)
+        if (!is_actor[i] && tree.Nearest(traj.at(r, i), near2) >= 0) rows[i] = traj.frames;
+    }
+    begin = end;
+  }
+  return rows;
+}
+
 }  // namespace
 
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& traj, int image_width,
                                         int image_height, const InteractionOptions& options, const Camera* camera,
                                         const FrameDepthSource& depth, const FrameCloudSource& frame_cloud,
-                                        std::string* stage) {
+                                        std::string* stage, const GainedPoints* gained) {
   if (traj.points != static_cast<int>(model.size()))
     throw std::invalid_argument("AnalyzeTrajectories: " + std::to_string(traj.points) + " trajectories for " +
                                 std::to_string(model.size()) + " model points");
@@ -54,7 +117,11 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
   Stopwatch sw;
   if (stage) *stage = "actor";
   try {
-    out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor, {camera, depth});
+    if (gained && !gained->anchors.empty()) {
+      out.actor = SegmentActorOfGrownModel(model, traj, *gained, image_width, image_height, options.actor, {camera, depth});
+    } else {
+      out.actor = SegmentActor({&model, &traj, image_width, image_height}, options.actor, {camera, depth});
+    }
   } catch (const NoActorFound& e) {
     // Nothing moves and nothing looks like skin: a scene without an actor (a static scene, a
     // moving camera) has no interaction, which is a result. A seed pixel the user gave that
@@ -79,7 +146,9 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
 
   sw.reset();
   if (stage) *stage = "contact";
-  out.contact = DetectContacts({&traj, &out.actor.is_actor}, options.contact);
+  std::vector<int> contact_rows;
+  if (gained) contact_rows = ContactFirstRows(traj, *gained, out.actor.is_actor, options.contact.enter_threshold);
+  out.contact = DetectContacts({&traj, &out.actor.is_actor, gained ? &contact_rows : nullptr}, options.contact);
   out.stage_seconds.emplace_back("contact", sw.seconds());
   LogInfo("contact: " + std::to_string(out.contact.interactions.size()) + " interval(s)");
 

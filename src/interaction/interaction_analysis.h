@@ -5,6 +5,7 @@
 // the actor stays on the posed object, held contacts that reach the next interval join it, and
 // an interval whose object did not move is a static contact, not an interaction. Works on
 // trajectories from any tracker; the frames are optional (frame evidence, object tracking).
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -43,6 +44,14 @@ struct InteractionAnalysis {
   std::string no_actor;             ///< non-empty: no actor was found (why); nothing else ran
 };
 
+/// The points a growing model gained (tracker.grow_distance), after the frame-0 model's in the
+/// trajectories: each one's first row and the points of the surface it continues (its anchors,
+/// of lower index), whose motion carried it back to row 0.
+struct GainedPoints {
+  std::vector<int> first_rows;              ///< per point of the trajectories (0 for the frame-0 model)
+  std::vector<std::array<int, 6>> anchors;  ///< per gained point
+};
+
 /// Depth of a trajectory frame (0 = the model's frame) [m], for object.frame_evidence.
 using FrameDepthSource = std::function<DepthImage(int frame)>;
 /// Back-projected cloud of a trajectory frame, for object.track_on_frames.
@@ -53,10 +62,14 @@ using FrameCloudSource = std::function<PointCloud(int frame)>;
 /// in the result are trajectory frames. With a camera and frame sources the object stage may
 /// use the frames (object.frame_evidence, object.track_on_frames). A scene without an actor
 /// (NoActorFound) is a result: `no_actor` says why, labels are all 0, no interaction. `stage`
-/// (optional) holds the stage running, so a caller that catches an error can name it.
+/// (optional) holds the stage running, so a caller that catches an error can name it. With
+/// `gained` (a model that grew), the actor is segmented on the frame-0 model's points and each
+/// gained point is the actor when most of its anchors are; contact counts each point from its
+/// first row.
 InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTrajectories& trajectories, int image_width,
                                         int image_height, const InteractionOptions& options,
                                         const Camera* camera = nullptr, const FrameDepthSource& depth = {},
-                                        const FrameCloudSource& frame_cloud = {}, std::string* stage = nullptr);
+                                        const FrameCloudSource& frame_cloud = {}, std::string* stage = nullptr,
+                                        const GainedPoints* gained = nullptr);
 
 }  // namespace cmx

@@ -203,6 +203,8 @@ class ModelGrowth {
     std::vector<Eigen::Vector3f> normals(n);
     for (int g = 0; g < gained(); ++g) normals[n0_ + g] = born_.normals[g];
     CarryBackGrownPoints(out->first_rows, n0_, anchors_, &all, &normals);
+    static_assert(kGrowthAnchors == 6, "TrackingResult::grown_anchors holds 6 per point");
+    out->grown_anchors = anchors_;
     out->grown = born_;
     for (int g = 0; g < gained(); ++g) {
       out->grown.points[g] = all.at(0, n0_ + g);

@@ -2,6 +2,7 @@
 // Tracking through a sequence (paper §3.1-3.2): the frame-0 model is warped frame by frame to
 // each new frame, starting from its previous state, which gives dense point trajectories.
 #include <Eigen/Geometry>
+#include <array>
 #include <functional>
 #include <vector>
 
@@ -113,6 +114,8 @@ struct TrackingResult {
   /// Per point, the row from which it is tracked (0 for the frame-0 model; empty when the model
   /// did not grow). A gained point's earlier rows follow its nearest points (model_growth.h).
   std::vector<int> first_rows;
+  /// Per gained point, the points of the surface it continues (registration/model_growth.h).
+  std::vector<std::array<int, 6>> grown_anchors;
   /// The points gained: at row 0 (position and normal carried back), with their colour and
   /// pixel in the frame where they appeared.
   PointCloud grown;
