@@ -2,6 +2,9 @@
 // the tracker replaced by the scene's exact trajectories: actor, contact, object segment and
 // poses against the scene's truth, RUN/ files, no-interaction and error cases.
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
 #include <unistd.h>
 
 #include <cmath>
@@ -120,6 +123,42 @@ TEST_F(PipelineRun, DrawerInteractionSegmentAndPoses) {
   // Labels: actor 1, object 2, the rest 0.
   for (int i : a.actor.actor_indices) EXPECT_EQ(a.labels[i], 1);
   for (int i : o.segment) EXPECT_EQ(a.labels[i], 2);
+}
+
+// A model that grows (tracker.grow_distance): the surfaces the moving arm uncovers join it, and
+// each gained point that is not the actor carries the label most of its anchors carry.
+TEST_F(PipelineRun, AGrownModelsPointsTakeTheirAnchorsLabels) {
+  const RgbdSequenceReader reader(*seq_);
+  PipelineOptions o = TestOptions();
+  o.tracker.grow_distance = 0.02;
+  o.tracker.grow_every = 2;
+  const PipelineResult r = RunPipeline(reader, o);
+  const int n = static_cast<int>(r.model.size()), gained = static_cast<int>(r.grown_anchors.size());
+  ASSERT_GT(gained, 0);
+  ASSERT_EQ(static_cast<int>(r.first_rows.size()), n);
+  const std::vector<uint8_t>& labels = r.analysis.labels;
+  int checked = 0;
+  for (int i = n - gained; i < n; ++i) {
+    const std::array<int, 6>& a = r.grown_anchors[i - (n - gained)];
+    EXPECT_GT(r.first_rows[i], 0);
+    int actor_votes = 0;
+    for (int x : a) actor_votes += labels[x] == 1 ? 1 : 0;
+    if (2 * actor_votes > 6) {
+      EXPECT_EQ(labels[i], 1) << "point " << i;
+      ++checked;
+      continue;
+    }
+    for (int x : a) {
+      const int votes = static_cast<int>(std::count_if(a.begin(), a.end(), [&](int y) { return labels[y] == labels[x]; }));
+      if (labels[x] != 1 && 2 * votes > 6) {
+        EXPECT_EQ(labels[i], labels[x]) << "point " << i;
+        ++checked;
+        break;
+      }
+    }
+  }
+  std::printf("grown model: %d of %d points gained, %d labels checked against their anchors\n", gained, n, checked);
+  EXPECT_GT(checked, gained / 2);
 }
 
 TEST_F(PipelineRun, TheAnalysisReadsNoFrameTheTrackingRead) {

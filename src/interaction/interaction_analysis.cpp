@@ -214,6 +214,22 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
         if (out.labels[i] == 0) out.labels[i] = static_cast<uint8_t>(k + 1);  // an earlier interaction keeps its points
     out.objects.push_back(std::move(obj));
   }
+  if (gained && !gained->anchors.empty()) {
+    // A gained point that is not the actor takes the label most of its anchors have (the object
+    // stage's motion evidence for it before it was seen is its anchors' own).
+    const int n0 = traj.points - static_cast<int>(gained->anchors.size());
+    for (int i = n0; i < traj.points; ++i) {
+      if (out.labels[i] == 1) continue;
+      const std::array<int, 6>& a = gained->anchors[i - n0];
+      for (int x : a) {
+        const int votes = static_cast<int>(std::count_if(a.begin(), a.end(), [&](int y) { return out.labels[y] == out.labels[x]; }));
+        if (out.labels[x] != 1 && 2 * votes > static_cast<int>(a.size())) {
+          out.labels[i] = out.labels[x];
+          break;
+        }
+      }
+    }
+  }
   out.stage_seconds.emplace_back("object", sw.seconds());
   return out;
 }
