@@ -41,6 +41,15 @@ void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& 
   ci.offset = held.offset;
 }
 
+// The value more than half of a gained point's anchors have in `values`, or -1.
+int MajorityOfAnchors(const std::array<int, 6>& anchors, const std::vector<uint8_t>& values) {
+  for (int x : anchors) {
+    const int votes = static_cast<int>(std::count_if(anchors.begin(), anchors.end(), [&](int y) { return values[y] == values[x]; }));
+    if (2 * votes > static_cast<int>(anchors.size())) return values[x];
+  }
+  return -1;
+}
+
 // The actor of a model that grew: segmented on the frame-0 model's points (the gained points'
 // carried-back rows are not seen motion), then each gained point, in order, is the actor when
 // most of its anchors are.
@@ -61,13 +70,10 @@ ActorSegmentationResult SegmentActorOfGrownModel(const PointCloud& model, const 
   r.is_actor.resize(n, 0);
   r.component.resize(n, -1);
   for (int i = n0; i < n; ++i) {
-    int votes = 0;
-    for (int a : gained.anchors[i - n0]) {
+    for (int a : gained.anchors[i - n0])
       if (a < 0 || a >= i) throw std::invalid_argument("AnalyzeTrajectories: gained point " + std::to_string(i) +
                                                        " has anchor " + std::to_string(a) + ", not an earlier point");
-      votes += r.is_actor[a];
-    }
-    r.is_actor[i] = 2 * votes > static_cast<int>(gained.anchors[i - n0].size()) ? 1 : 0;
+    r.is_actor[i] = MajorityOfAnchors(gained.anchors[i - n0], r.is_actor) == 1 ? 1 : 0;
     r.component[i] = r.component[gained.anchors[i - n0][0]];
     if (r.is_actor[i]) r.actor_indices.push_back(i);
   }
@@ -220,14 +226,8 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     const int n0 = traj.points - static_cast<int>(gained->anchors.size());
     for (int i = n0; i < traj.points; ++i) {
       if (out.labels[i] == 1) continue;
-      const std::array<int, 6>& a = gained->anchors[i - n0];
-      for (int x : a) {
-        const int votes = static_cast<int>(std::count_if(a.begin(), a.end(), [&](int y) { return out.labels[y] == out.labels[x]; }));
-        if (out.labels[x] != 1 && 2 * votes > static_cast<int>(a.size())) {
-          out.labels[i] = out.labels[x];
-          break;
-        }
-      }
+      const int label = MajorityOfAnchors(gained->anchors[i - n0], out.labels);
+      if (label >= 0 && label != 1) out.labels[i] = static_cast<uint8_t>(label);
     }
   }
   out.stage_seconds.emplace_back("object", sw.seconds());

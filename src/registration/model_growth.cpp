@@ -1,13 +1,13 @@
 #include "registration/model_growth.h"
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cstdlib>
 #include <numeric>
 
 #include "core/point_kdtree.h"
 #include "registration/correspondence.h"
+#include "registration/rigid_estimation.h"
 #include "registration/voxel_subset.h"
 
 namespace cmx {
@@ -19,21 +19,15 @@ int Find(std::vector<int>& parent, int i) {
   return i;
 }
 
-// The rigid motion that carries src onto dst in the least-squares sense (Kabsch); with the
-// points (nearly) collinear, the rotation about their line is not observed: their mean
-// translation only.
-Eigen::Isometry3f FitMotion(const Eigen::Matrix<float, 3, kGrowthAnchors>& src,
-                            const Eigen::Matrix<float, 3, kGrowthAnchors>& dst, bool collinear) {
-  const Eigen::Vector3f cs = src.rowwise().mean(), cd = dst.rowwise().mean();
+// The rigid motion that carries src onto dst in the least-squares sense; with the points
+// (nearly) collinear, the rotation about their line is not observed: their mean translation.
+Eigen::Isometry3f FitMotion(const std::vector<Eigen::Vector3f>& src, const std::vector<Eigen::Vector3f>& dst,
+                            bool collinear) {
+  if (!collinear) return EstimateRigidUmeyama(src, dst).cast<float>();
+  Eigen::Vector3f shift = Eigen::Vector3f::Zero();
+  for (size_t k = 0; k < src.size(); ++k) shift += dst[k] - src[k];
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  if (!collinear) {
-    const Eigen::Matrix3f H = (src.colwise() - cs) * (dst.colwise() - cd).transpose();
-    const Eigen::JacobiSVD<Eigen::Matrix3f> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3f D = Eigen::Matrix3f::Identity();
-    D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.f : 1.f;
-    T.linear() = svd.matrixV() * D * svd.matrixU().transpose();
-  }
-  T.translation() = cd - T.linear() * cs;
+  T.translation() = shift / static_cast<float>(src.size());
   return T;
 }
 
@@ -165,16 +159,16 @@ void CarryBackGrownPoints(const std::vector<int>& first_rows, int first_grown, c
 #pragma omp parallel for schedule(static)
     for (int i = begin; i < end; ++i) {
       const GrowthAnchors& a = anchors[static_cast<size_t>(i - first_grown)];
-      Eigen::Matrix<float, 3, kGrowthAnchors> src, dst;
-      for (int k = 0; k < kGrowthAnchors; ++k) src.col(k) = tr.at(b, a[k]);
-      const Eigen::Matrix3f cov = (src.colwise() - src.rowwise().mean()) *
-                                  (src.colwise() - src.rowwise().mean()).transpose();
+      std::vector<Eigen::Vector3f> src(kGrowthAnchors), dst(kGrowthAnchors);
+      Eigen::Matrix<float, 3, kGrowthAnchors> m;
+      for (int k = 0; k < kGrowthAnchors; ++k) m.col(k) = src[k] = tr.at(b, a[k]);
+      const Eigen::Matrix3f cov = (m.colwise() - m.rowwise().mean()) * (m.colwise() - m.rowwise().mean()).transpose();
       // Spread across the line of the anchors below 1 mm: collinear.
       const bool collinear = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f>(cov, Eigen::EigenvaluesOnly).eigenvalues()(1) <
                              kGrowthAnchors * 1e-6f;
       const Eigen::Vector3f p = tr.at(b, i);
       for (int r = 0; r < b; ++r) {
-        for (int k = 0; k < kGrowthAnchors; ++k) dst.col(k) = tr.at(r, a[k]);
+        for (int k = 0; k < kGrowthAnchors; ++k) dst[k] = tr.at(r, a[k]);
         const Eigen::Isometry3f T = FitMotion(src, dst, collinear);
         tr.at(r, i) = T * p;
         if (r == 0 && row0_normals) (*row0_normals)[i] = (T.linear() * (*row0_normals)[i]).normalized();
