@@ -40,6 +40,7 @@ set(CMX_REGISTRATION_SOURCES
   registration/deformation_graph.cpp
   registration/coarse_level.cpp
   registration/model_growth.cpp
+  registration/active_region.cpp
   registration/tracker.cpp
 )
 set(CMX_SEGMENTATION_SOURCES

@@ -96,16 +96,18 @@ InteractionOptions InteractionOptionsOf(const PipelineOptions& o) {
 namespace {
 
 // Per-frame solver diagnostics: a solver that always stops at its caps is not converging.
-Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames, bool growing) {
+Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames, bool growing, bool active_region) {
   Json j;
   j["frames"] = frames.size();
   double total = 0, frame = 0, flow = 0, coarse_level = 0, index = 0, corr = 0, assembly = 0, coarse = 0, cg_s = 0;
   std::vector<double> seconds, cg_residual, energy_initial, energy_final;
   std::vector<int> icp, gauss_newton, cg, correspondences, converged, flow_pairs, coarse_pairs;
   int flow_paired = 0, scene_moved = 0, grown = 0;
-  double growth = 0;
-  std::vector<int> grown_points;
+  double growth = 0, active = 0;
+  std::vector<int> grown_points, active_points;
   for (const FrameDiagnostics& d : frames) {
+    active += d.seconds_active;
+    active_points.push_back(d.active_points);
     grown += d.grown_points;
     growth += d.seconds_growth;
     grown_points.push_back(d.grown_points);
@@ -157,6 +159,10 @@ Json SummarizeTracking(const std::vector<FrameDiagnostics>& frames, bool growing
     j["seconds_by_phase"]["growth"] = growth;
     j["grown_points_total"] = grown;
     j["grown_points"] = grown_points;
+  }
+  if (active_region) {  // tracker.active_hops: the points solved per frame and choosing them
+    j["seconds_by_phase"]["active_region"] = active;
+    j["active_points"] = active_points;
   }
   return j;
 }
@@ -228,7 +234,7 @@ PipelineResult RunTracking(const FrameStore& frames, const PipelineOptions& opti
     TrackingResult tr = TrackSequence(frames, first, last, res.model, options.nonrigid, options.tracker, cb);
     progress.Finish();
     res.trajectories = std::move(tr.trajectories);
-    res.tracking = SummarizeTracking(tr.frames, options.tracker.grow_distance > 0);
+    res.tracking = SummarizeTracking(tr.frames, options.tracker.grow_distance > 0, options.tracker.active_hops > 0);
     if (!tr.grown.empty()) {
       // The gained points join the model: row 0 carried back, pixels where they appeared.
       for (size_t i = 0; i < tr.grown.size(); ++i) res.model.push_back_from(tr.grown, i);

@@ -102,6 +102,7 @@ target_link_libraries(registration_ceres_test PRIVATE Ceres::ceres)
 cmx_add_test(registration_tracker_test)
 cmx_add_test(registration_flow_test)
 cmx_add_test(registration_model_growth_test)
+cmx_add_test(registration_active_region_test)
 # The independent camera-motion estimate: OpenCV's RGB-D odometry (contrib rgbd module).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc rgbd)
 cmx_add_test(registration_real_data_test)

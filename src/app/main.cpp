@@ -1,6 +1,8 @@
 // cmx: one binary, a table of subcommands (README.md "The command"). The command is thin: it
 // parses, calls the library, writes files. Errors print one clear line and exit non-zero.
 #include <CLI/CLI.hpp>
+#include <malloc.h>
+
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -12,6 +14,10 @@
 
 int main(int argc, char** argv) {
   cmx::UsePassiveOpenMpWaitsFor(argc, argv);
+  // Buffers freed and allocated again every frame (the active region's solver, the frames'
+  // clouds) stay with the process instead of going back to the kernel and faulting in again.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   cmx::InstallInterruptCleanup();
   CLI::App app{"cmx: contact and motion extraction from RGBD manipulation videos"};
   app.require_subcommand(1);

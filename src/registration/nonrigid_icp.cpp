@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "core/check.h"
 #include "core/log.h"
@@ -72,9 +73,10 @@ struct NonRigidIcp::Impl {
   std::vector<char> torn_edges;       // per edge, set by TearEdges (empty: none torn)
   std::vector<double> weight_untorn;  // the graph's weights before any TearEdges
 
-  explicit Impl(const PointCloud& model, const NonRigidIcpOptions& o)
+  Impl(const PointCloud& model, const NonRigidIcpOptions& o) : Impl(ModelGraph(model, Checked(o)), o) {}
+  Impl(StiffnessGraph g, const NonRigidIcpOptions& o)
       : opt(Checked(o)),
-        graph(ModelGraph(model, opt)),
+        graph(std::move(g)),
         n(graph.points),
         E(static_cast<int>(graph.edges())),
         eq(graph, opt),
@@ -280,6 +282,13 @@ NonRigidIcp::NonRigidIcp(const PointCloud& model, const NonRigidIcpOptions& opti
     graph_points_.resize(impl_->n);
     for (int i = 0; i < impl_->n; ++i) graph_points_[i] = i;
   }
+}
+NonRigidIcp::NonRigidIcp(StiffnessGraph graph, const NonRigidIcpOptions& options) {
+  if (options.node_spacing > 0)
+    throw std::invalid_argument("non-rigid ICP: a given graph needs the paper's warp (nonrigid.node_spacing = 0)");
+  impl_ = std::make_unique<Impl>(std::move(graph), options);
+  graph_points_.resize(impl_->n);
+  for (int i = 0; i < impl_->n; ++i) graph_points_[i] = i;
 }
 NonRigidIcp::~NonRigidIcp() = default;
 

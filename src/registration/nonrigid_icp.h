@@ -73,6 +73,9 @@ class NonRigidIcp {
  public:
   /// `model`: the frame-0 model (positions define the graph and its weights).
   NonRigidIcp(const PointCloud& model, const NonRigidIcpOptions& options);
+  /// With the stiffness graph given (e.g. a part of a model's graph: registration/active_region.h);
+  /// the paper's warp only (throws std::invalid_argument when options.node_spacing > 0).
+  NonRigidIcp(StiffnessGraph graph, const NonRigidIcpOptions& options);
   ~NonRigidIcp();
   NonRigidIcp(const NonRigidIcp&) = delete;
   NonRigidIcp& operator=(const NonRigidIcp&) = delete;

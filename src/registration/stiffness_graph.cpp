@@ -9,6 +9,32 @@
 
 namespace cmx {
 
+namespace {
+
+// The CSR adjacency of g's edges (offsets, adjacent, adjacent_edge).
+void FillAdjacency(StiffnessGraph* graph) {
+  StiffnessGraph& g = *graph;
+  const int n = g.points;
+  g.offsets.assign(static_cast<size_t>(n) + 1, 0);
+  for (size_t e = 0; e < g.edges(); ++e) {
+    ++g.offsets[g.edge_i[e] + 1];
+    ++g.offsets[g.edge_j[e] + 1];
+  }
+  for (int p = 0; p < n; ++p) g.offsets[p + 1] += g.offsets[p];
+  g.adjacent.resize(g.offsets[n]);
+  g.adjacent_edge.resize(g.offsets[n]);
+  std::vector<int> fill(g.offsets.begin(), g.offsets.end() - 1);
+  for (size_t e = 0; e < g.edges(); ++e) {
+    const int a = g.edge_i[e], b = g.edge_j[e];
+    g.adjacent[fill[a]] = b;
+    g.adjacent_edge[fill[a]++] = static_cast<int>(e);
+    g.adjacent[fill[b]] = a;
+    g.adjacent_edge[fill[b]++] = static_cast<int>(e);
+  }
+}
+
+}  // namespace
+
 StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options,
                                    const std::vector<Eigen::Vector3f>* normals) {
   options.Check();
@@ -66,21 +92,25 @@ StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, c
     g.weight.push_back(w);
     m = e;
   }
-  for (size_t e = 0; e < g.edges(); ++e) {
-    ++g.offsets[g.edge_i[e] + 1];
-    ++g.offsets[g.edge_j[e] + 1];
+  FillAdjacency(&g);
+  return g;
+}
+
+StiffnessGraph SubGraph(const StiffnessGraph& graph, const std::vector<int>& vertices, std::vector<int>* edge_of) {
+  std::vector<int> local(graph.points, -1);
+  for (size_t k = 0; k < vertices.size(); ++k) local[vertices[k]] = static_cast<int>(k);
+  StiffnessGraph g;
+  g.points = static_cast<int>(vertices.size());
+  if (edge_of) edge_of->clear();
+  for (size_t e = 0; e < graph.edges(); ++e) {
+    const int a = local[graph.edge_i[e]], b = local[graph.edge_j[e]];
+    if (a < 0 || b < 0) continue;
+    g.edge_i.push_back(a);  // sorted vertices keep edge_i < edge_j
+    g.edge_j.push_back(b);
+    g.weight.push_back(graph.weight[e]);
+    if (edge_of) edge_of->push_back(static_cast<int>(e));
   }
-  for (int p = 0; p < n; ++p) g.offsets[p + 1] += g.offsets[p];
-  g.adjacent.resize(g.offsets[n]);
-  g.adjacent_edge.resize(g.offsets[n]);
-  std::vector<int> fill(g.offsets.begin(), g.offsets.end() - 1);
-  for (size_t e = 0; e < g.edges(); ++e) {
-    const int a = g.edge_i[e], b = g.edge_j[e];
-    g.adjacent[fill[a]] = b;
-    g.adjacent_edge[fill[a]++] = static_cast<int>(e);
-    g.adjacent[fill[b]] = a;
-    g.adjacent_edge[fill[b]++] = static_cast<int>(e);
-  }
+  FillAdjacency(&g);
   return g;
 }
 

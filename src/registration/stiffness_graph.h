@@ -32,6 +32,10 @@ struct StiffnessGraph {
 StiffnessGraph BuildStiffnessGraph(const std::vector<Eigen::Vector3f>& points, const NonRigidIcpOptions& options,
                                    const std::vector<Eigen::Vector3f>* normals = nullptr);
 
+/// The graph on the given vertices (sorted indices of graph's), renumbered 0..k-1, weights as
+/// they are; *edge_of (if set): per edge of the result, its edge in `graph`.
+StiffnessGraph SubGraph(const StiffnessGraph& graph, const std::vector<int>& vertices, std::vector<int>* edge_of);
+
 /// Sets the flagged edges' weights to 0 and the others' back to *untorn (the weights before any
 /// tear, saved on the first call); *current holds the flags in force. Returns false when `torn`
 /// equals *current. Throws std::invalid_argument unless there is one flag per edge.

@@ -8,6 +8,7 @@
 
 #include "core/check.h"
 #include "core/log.h"
+#include "registration/active_region.h"
 #include "registration/coarse_level.h"
 #include "registration/correspondence.h"
 #include "registration/image_flow.h"
@@ -31,6 +32,10 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.grow_every", grow_every, 1, 1000000);
   CheckRange("tracker.grow_max_color_difference", grow_max_color_difference, 0.0, 2.0);
   CheckRange("tracker.grow_max_fraction", grow_max_fraction, 0.0, 100.0);
+  CheckRange("tracker.active_hops", active_hops, 0, 1000);
+  CheckRange("tracker.active_depth_change", active_depth_change, 1e-4, 1.0);
+  CheckRange("tracker.active_min_motion", active_min_motion, 0.0, 1.0);
+  CheckRange("tracker.active_max_fraction", active_max_fraction, 0.0, 1.0);
 }
 
 namespace {
@@ -298,6 +303,12 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
   RgbdFrame earlier;  // the previous frame's images, for the flow
   if (keep_images) earlier = next(first_frame).images;
   std::vector<int> flow_pairs;
+  ActiveRegionOptions region_options;
+  region_options.hops = options.node_spacing > 0 ? 0 : tracking.active_hops;  // the paper's warp only
+  region_options.depth_change = tracking.active_depth_change;
+  region_options.min_motion = tracking.active_min_motion;
+  region_options.max_fraction = tracking.active_max_fraction;
+  ActiveRegion region(region_options, camera, pixel_stride);
   for (int f = first_frame + 1; f <= last_frame; ++f) {
     FrameDiagnostics d;
     d.frame = f;
@@ -338,11 +349,17 @@ TrackingResult Track(const std::function<TrackedFrame(int)>& next, int first_fra
       d.seconds_coarse_level = coarse_time.seconds();
     }
     NonRigidIcpResult r;
+    d.active_points = n;
     try {
-      r = from_flow ? icp->RegisterWithPairs(state, frame, flow_pairs, initial) : icp->Register(state, frame, initial);
+      Stopwatch active_time;
+      const bool part = !d.scene_motion && region.Register(*icp, edge_cut, state, frame, initial,
+                                                           from_flow ? &flow_pairs : nullptr, &r, &d.active_points);
+      if (part) d.seconds_active = active_time.seconds() - r.seconds_total;
+      if (!part) r = from_flow ? icp->RegisterWithPairs(state, frame, flow_pairs, initial) : icp->Register(state, frame, initial);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("tracking frame " + std::to_string(f) + ": " + e.what());
     }
+    if (region.enabled()) region.Remember(state.points);
     for (int i = 0; i < n; ++i) {
       state.points[i] = r.warped_points[i];
       state.normals[i] = r.warped_normals[i].normalized();

@@ -58,6 +58,18 @@ struct TrackerOptions {
   /// The model gains at most this fraction of its frame-0 size in all (noisy depth would
   /// otherwise add points without bound).
   double grow_max_fraction = 0.5;
+  /// Beyond the paper, the active region (registration/active_region.h): each frame solves only
+  /// the points that may move (the frame's depth at their pixels differs from theirs, on average
+  /// over a point and its graph neighbours, by more than active_depth_change at 1 m, growing
+  /// with z^2, or it moved at least
+  /// active_min_motion in the last frame, or its start moves it) and those within active_hops
+  /// graph hops of them; the others keep their state in that frame. Every point is solved when
+  /// they would be more than active_max_fraction of the model or the camera moved, and in the
+  /// deformation-graph mode. 0 = off: every point in every frame, the paper.
+  int active_hops = 10;
+  double active_depth_change = 0.004;  ///< [m at 1 m]
+  double active_min_motion = 0.002;    ///< [m]
+  double active_max_fraction = 0.5;
 
   template <class F>
   void ForEachField(F&& f) {
@@ -75,6 +87,10 @@ struct TrackerOptions {
     f("grow_every", grow_every, "growing model: frames between two growth steps");
     f("grow_max_color_difference", grow_max_color_difference, "growing model: neighbouring pixels continue one surface when their chromaticities differ by at most this (0 = depth alone)");
     f("grow_max_fraction", grow_max_fraction, "growing model: at most this fraction of the frame-0 model's points is added in all");
+    f("active_hops", active_hops, "active region: solve only points that may move and those within this many graph hops of them (0 = off: every point, the paper)");
+    f("active_depth_change", active_depth_change, "active region: a point whose frame depth differs by more (mean over it and its graph neighbours), at 1 m (growing with z^2), may move [m]");
+    f("active_min_motion", active_min_motion, "active region: a point that moved at least this in the last frame may move [m]");
+    f("active_max_fraction", active_max_fraction, "active region: above this fraction of the model, every point is solved");
   }
   void Check() const;
 };
@@ -90,6 +106,7 @@ struct FrameDiagnostics {
   bool scene_motion = false;        ///< every point started from the camera's motion (flow_scene_fraction)
   int coarse_correspondences = 0;   ///< pairs of the coarse level (TrackerOptions::coarse_spacing)
   int grown_points = 0;             ///< points the model gained after this frame (TrackerOptions::grow_distance)
+  int active_points = 0;            ///< points solved (TrackerOptions::active_hops; else the whole model)
   int gauss_newton_iterations = 0;
   int cg_iterations = 0;            ///< total over the frame's steps
   int max_cg_iterations_step = 0;   ///< largest CG count of one step (== cap: CG did not converge)
@@ -101,6 +118,7 @@ struct FrameDiagnostics {
   double seconds_flow = 0;   ///< optical flow and its pairs
   double seconds_coarse_level = 0;  ///< the coarse level's registration
   double seconds_growth = 0;        ///< finding the model's new points and rebuilding its graph
+  double seconds_active = 0;        ///< choosing the active region and building its solver
   double seconds_index = 0, seconds_correspondences = 0, seconds_assembly = 0, seconds_coarse = 0, seconds_cg = 0;
   double seconds_total = 0;  ///< registration
 };
