@@ -20,18 +20,7 @@ constexpr double kStepDeg = 1.0;  // the door opens by this per frame
 
 // The door scene's frame f as images (depth and colour of every pixel).
 RgbdFrame DoorFrame(int f, const Camera& cam) {
-  const auto rendered = testscene::Render(testscene::DoorScene(f * kStepDeg * M_PI / 180.0), cam, 1);
-  RgbdFrame fr;
-  fr.index = f;
-  fr.timestamp = f / 30.0;
-  fr.depth = DepthImage(cam.width, cam.height, 0.0f);
-  fr.color = ColorImage(cam.width, cam.height, 0);
-  for (size_t i = 0; i < rendered.cloud.size(); ++i) {
-    const auto& px = rendered.cloud.pixels[i];
-    *fr.depth.at(px.x(), px.y()) = rendered.cloud.points[i].z();
-    for (int c = 0; c < 3; ++c) fr.color.at(px.x(), px.y())[c] = static_cast<uint8_t>(255 * rendered.cloud.colors[i][c]);
-  }
-  return fr;
+  return testscene::Images(testscene::Render(testscene::DoorScene(f * kStepDeg * M_PI / 180.0), cam, 1), cam, f, f / 30.0);
 }
 
 struct DoorRun {

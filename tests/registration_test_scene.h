@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/sequence.h"
 #include "core/point_cloud.h"
 
 namespace cmx::testscene {
@@ -73,6 +74,21 @@ inline Rendered Render(const std::vector<Rect>& rects, const Camera& cam, int st
     }
   }
   return out;
+}
+
+/// The images of a full-resolution render (stride 1): depth and colour of every pixel hit.
+inline RgbdFrame Images(const Rendered& rendered, const Camera& cam, int index, double timestamp) {
+  RgbdFrame fr;
+  fr.index = index;
+  fr.timestamp = timestamp;
+  fr.depth = DepthImage(cam.width, cam.height, 0.0f);
+  fr.color = ColorImage(cam.width, cam.height, 0);
+  for (size_t i = 0; i < rendered.cloud.size(); ++i) {
+    const auto& px = rendered.cloud.pixels[i];
+    *fr.depth.at(px.x(), px.y()) = rendered.cloud.points[i].z();
+    for (int c = 0; c < 3; ++c) fr.color.at(px.x(), px.y())[c] = static_cast<uint8_t>(255 * rendered.cloud.colors[i][c]);
+  }
+  return fr;
 }
 
 /// A rigid motion of the bumps scene (RenderBumps): 2 degrees about the middle of the scene, 2 m

@@ -203,18 +203,7 @@ TEST(Tracker, ReadsAFolderSequence) {
   {
     RgbdSequenceWriter w(dir, cam);
     for (int f = 0; f < 3; ++f) {
-      const auto rendered = testscene::Render(testscene::DoorScene(f * M_PI / 180.0), cam, 1);
-      RgbdFrame fr;
-      fr.index = f;
-      fr.timestamp = f / 30.0;
-      fr.depth = DepthImage(cam.width, cam.height, 0.0f);
-      fr.color = ColorImage(cam.width, cam.height, 0);
-      for (size_t i = 0; i < rendered.cloud.size(); ++i) {
-        const auto& px = rendered.cloud.pixels[i];
-        *fr.depth.at(px.x(), px.y()) = rendered.cloud.points[i].z();
-        for (int c = 0; c < 3; ++c) fr.color.at(px.x(), px.y())[c] = static_cast<uint8_t>(255 * rendered.cloud.colors[i][c]);
-      }
-      w.Write(fr);
+      w.Write(testscene::Images(testscene::Render(testscene::DoorScene(f * M_PI / 180.0), cam, 1), cam, f, f / 30.0));
     }
     w.Finish();
   }

@@ -202,20 +202,13 @@ bool ActiveRegion::Register(const NonRigidIcp& full, const std::vector<char>& to
     r.warped_normals[i] = s.warped_normals[k];
     r.correspondence[i] = s.correspondence[k];
   }
-  r.icp_iterations = s.icp_iterations;
-  r.gauss_newton_iterations = s.gauss_newton_iterations;
-  r.cg_iterations = s.cg_iterations;
-  r.cg_relative_residual = s.cg_relative_residual;
-  r.converged = s.converged;
-  r.correspondences = s.correspondences;
-  r.energy = std::move(s.energy);
-  r.iterations = std::move(s.iterations);
-  r.seconds_index = s.seconds_index;
-  r.seconds_correspondences = s.seconds_correspondences;
-  r.seconds_assembly = s.seconds_assembly;
-  r.seconds_coarse = s.seconds_coarse;
-  r.seconds_cg = s.seconds_cg;
-  r.seconds_total = s.seconds_total;
+  // The part's counts, energies and times with the whole model's per-point results.
+  s.parameters = std::move(r.parameters);
+  s.transforms = std::move(r.transforms);
+  s.warped_points = std::move(r.warped_points);
+  s.warped_normals = std::move(r.warped_normals);
+  s.correspondence = std::move(r.correspondence);
+  r = std::move(s);
   *active_count = m;
   return true;
 }
