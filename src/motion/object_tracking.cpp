@@ -1,5 +1,6 @@
 // object.track_on_frames: the object's poses by rigid ICP of a growing object model to each
 // frame (see TrackObjectOnFrames in object_motion.h).
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -140,20 +141,28 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     for (size_t k = 0; k < model.size(); ++k) posed[k] = Tf * model.points[k];
     for (size_t k = 0; k < others.size(); ++k) other_pts[k] = traj.at(t, others[k]);
     const PointKdTree model_tree(posed);
+    // Only frame points inside the posed model's box, widened by the growth distance, can be
+    // near it; the tree of everything else is built when a point first needs it.
+    Eigen::AlignedBox3f reach;
+    for (const Eigen::Vector3f& p : posed) reach.extend(p);
+    const float margin = static_cast<float>(options.track_grow_distance) * 1.001f + 1e-6f;
+    reach.min().array() -= margin;
+    reach.max().array() += margin;
     std::unique_ptr<PointKdTree> other_tree;
-    if (!other_pts.empty()) other_tree = std::make_unique<PointKdTree>(other_pts);
     const Eigen::Isometry3f Tinv = Tf.inverse();
     const Eigen::Matrix3f R = Tf.linear();
     const bool colors = with_colors && target.colors.size() == target.size();
     const size_t before = model.size();
     for (size_t k = 0; k < target.size() && static_cast<int>(model.size()) < options.track_max_points; ++k) {
       const Eigen::Vector3f& y = target.points[k];
+      if (!reach.contains(y)) continue;
       const int m = model_tree.Nearest(y, grow2);
       if (m < 0) continue;
       const Eigen::Vector3f local = Tinv * y;
       if (occupied.Contains(local)) continue;
       if ((R * model.normals[m]).dot(target.normals[k]) < min_cos) continue;
       if (colors && (Chromaticity(target.colors[k]) - Chromaticity(model.colors[m])).squaredNorm() > max_c2) continue;
+      if (!other_tree && !other_pts.empty()) other_tree = std::make_unique<PointKdTree>(other_pts);
       if (other_tree && other_tree->Nearest(y, clear2) >= 0) continue;
       occupied.Insert(local);
       model.points.push_back(local);
