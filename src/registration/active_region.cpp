@@ -137,7 +137,6 @@ ActiveRegion::ActiveRegion(const ActiveRegionOptions& options, const Camera* cam
 }
 ActiveRegion::~ActiveRegion() = default;
 
-
 bool ActiveRegion::Register(const NonRigidIcp& full, const std::vector<char>& torn, const PointCloud& state,
                             const PointCloud& frame, const std::vector<Vector6d>& initial,
                             const std::vector<int>* given_pairs, NonRigidIcpResult* result, int* active_count) {
