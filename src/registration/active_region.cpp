@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 
 #include "registration/correspondence.h"
@@ -13,9 +14,12 @@ std::vector<int> SelectActivePoints(const PointCloud& state, const std::vector<E
                                     const FrameGrid& grid, const StiffnessGraph& graph,
                                     const ActiveRegionOptions& options) {
   const int n = static_cast<int>(state.size());
-  std::vector<int> all(n);
-  for (int i = 0; i < n; ++i) all[i] = i;
-  if (options.hops <= 0 || graph.points != n) return all;
+  auto every_point = [n] {
+    std::vector<int> all(n);
+    std::iota(all.begin(), all.end(), 0);
+    return all;
+  };
+  if (options.hops <= 0 || graph.points != n) return every_point();
   const float motion2 = static_cast<float>(options.min_motion * options.min_motion);
   // The frame's depth at each point's pixel minus the point's (0 where the frame has none).
   std::vector<float> change(n, 0.f);
@@ -69,7 +73,7 @@ std::vector<int> SelectActivePoints(const PointCloud& state, const std::vector<E
   std::vector<int> active;
   for (int i = 0; i < n; ++i)
     if (hop[i] >= 0) active.push_back(i);
-  if (active.size() > options.max_fraction * n) return all;
+  if (active.size() > options.max_fraction * n) return every_point();
   return active;
 }
 
