@@ -262,7 +262,11 @@ void RunAnalysis(const FrameStore& frames, const PipelineOptions& options, Pipel
   std::string stage = "actor";
   try {
     const FrameDepthSource depth = [&](int f) { return frames.Depth(first + f); };
-    const FrameCloudSource frame_cloud = [&](int f) { return frames.UnfilteredCloud(first + f); };
+    const FrameCloudSource frame_cloud = [&](int f) {
+      PointCloud cloud = frames.UnfilteredCloud(first + f);
+      frames.ReadAhead(first + f + 1, FrameStore::Use::kUnfilteredCloud);  // the object stage goes in frame order
+      return cloud;
+    };
     GainedPoints gained;
     if (!res.first_rows.empty()) {
       gained.first_rows = res.first_rows;

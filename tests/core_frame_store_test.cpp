@@ -2,6 +2,9 @@
 // and the same answers from parallel callers.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
+#include <fstream>
 #include <vector>
 
 #include "core/backproject.h"
@@ -129,6 +132,40 @@ TEST(FrameStore, ParallelCallersGetTheSameClouds) {
   for (int k = 0; k < 4 * kFrames; ++k)
     ExpectSameCloud(got[k], BackProjectFrame(seq.ReadFrame(k % kFrames), seq.camera(), bp));
   EXPECT_LE(store.images_read(), 2 * 4 * kFrames);
+}
+
+// The tracker and the object stage name the frame they will ask for next; its images are decoded
+// on a second thread. The answers are the same bytes, a hint for another frame is dropped, and a
+// bad image fails the call that asks for it, not the hint.
+TEST(FrameStore, ReadAheadGivesTheSameFramesAndItsErrorsAtTheirCall) {
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(2);  // on one thread ReadAhead does nothing
+  const testing::TempDir dir;
+  const std::string folder = WritePlaneSequence(dir);
+  const RgbdSequenceReader seq(folder);
+  BackProjectOptions bp;
+  bp.depth_filter_radius = 2.0 / seq.camera().fx;
+  bp.depth_filter_min_noise = 0;  // filtered: the unfiltered clouds are decoded again
+  const FrameStore ahead(seq, bp, kAll), plain(seq, bp, kAll);
+  for (int i = 0; i < kFrames; ++i) {
+    const FrameStore::Frame a = ahead.Read(i), p = plain.Read(i);
+    ahead.ReadAhead(i + 1, FrameStore::Use::kRead);
+    ExpectSameCloud(a.cloud, p.cloud);
+    EXPECT_EQ(a.images.depth.data, p.images.depth.data);
+    EXPECT_EQ(a.images.color.data, p.images.color.data);
+  }
+  ahead.ReadAhead(3, FrameStore::Use::kUnfilteredCloud);
+  ExpectSameCloud(ahead.UnfilteredCloud(1), plain.UnfilteredCloud(1));  // the hint for 3 dropped
+  ahead.ReadAhead(2, FrameStore::Use::kUnfilteredCloud);
+  ExpectSameCloud(ahead.UnfilteredCloud(2), plain.UnfilteredCloud(2));
+  EXPECT_EQ(ahead.images_read(), plain.images_read());
+  ahead.ReadAhead(kFrames, FrameStore::Use::kRead);  // out of range: nothing
+
+  std::ofstream(seq.depth_path(3), std::ios::binary | std::ios::trunc) << "not a png";
+  const FrameStore broken(seq, BackProjectOptions{}, kAll);
+  EXPECT_NO_THROW(broken.ReadAhead(3, FrameStore::Use::kRead));
+  EXPECT_THROW(broken.Read(3), std::exception);
+  omp_set_num_threads(threads);
 }
 
 TEST(FrameStore, AFrameOutsideTheSequenceIsRefused) {

@@ -1,5 +1,7 @@
 #include "core/frame_store.h"
 
+#include <omp.h>
+
 namespace cmx {
 namespace {
 
@@ -30,9 +32,34 @@ void FrameStore::Keep(int i, const DepthImage& depth, const PointCloud& cloud) c
   bytes_kept_ += bytes;
 }
 
+RgbdFrame FrameStore::Images(int i) const {
+  std::future<RgbdFrame> ahead;
+  {
+    const std::lock_guard<std::mutex> lock(ahead_mutex_);
+    if (ahead_frame_ == i) ahead = std::move(ahead_);
+    ahead_frame_ = -1;
+  }
+  return ahead.valid() ? ahead.get() : sequence_.ReadFrame(i);
+}
+
+void FrameStore::ReadAhead(int i, Use use) const {
+  if (i < 0 || i >= sequence_.size() || omp_get_max_threads() < 2) return;
+  if (use == Use::kUnfilteredCloud) {  // the kept cloud, where it is the raw depth's
+    const std::lock_guard<std::mutex> lock(mutex_);
+    const Kept* kept = Find(i);
+    if (kept && (DepthFilterRadiusPx(cloud_options_, camera()) == 0 || !DepthFilterApplies(kept->depth, cloud_options_, camera())))
+      return;
+  }
+  const std::lock_guard<std::mutex> lock(ahead_mutex_);
+  if (ahead_frame_ == i) return;
+  if (ahead_.valid()) ahead_.wait();  // a discarded read-ahead finishes before the next starts
+  ahead_frame_ = i;
+  ahead_ = std::async(std::launch::async, [this, i] { return sequence_.ReadFrame(i); });
+}
+
 FrameStore::Frame FrameStore::Read(int i) const {
   Frame f;
-  f.images = sequence_.ReadFrame(i);
+  f.images = Images(i);
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     images_read_ += 2;
@@ -63,7 +90,7 @@ PointCloud FrameStore::UnfilteredCloud(int i) const {
   }
   // A frame whose depth the filter left as it was (noise-free): its cloud is the raw one.
   if (kept && !DepthFilterApplies(kept->depth, cloud_options_, camera())) return kept->cloud;
-  RgbdFrame images = sequence_.ReadFrame(i);
+  RgbdFrame images = Images(i);
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     images_read_ += 2;

@@ -4,6 +4,7 @@
 // stage, so the tracker, the object stage and the frame evidence can share one read per frame.
 // Frames beyond the budget are read again on demand; the results are the same bytes either way.
 #include <cstddef>
+#include <future>
 #include <map>
 #include <mutex>
 
@@ -41,6 +42,15 @@ class FrameStore {
   /// Frame i's depth [m]: a copy of the kept one, or read.
   DepthImage Depth(int i) const;
 
+  /// What a caller will ask of a frame next (ReadAhead).
+  enum class Use { kRead, kUnfilteredCloud };
+  /// A hint: the caller will next ask for frame i (Read or UnfilteredCloud). Where that call
+  /// would decode the frame's images, they are decoded now on a second thread, while the caller
+  /// works on the current frame; the next call for frame i takes them (another frame's request
+  /// discards them). Nothing on one OpenMP thread (--threads 1), nor for a frame out of range.
+  /// The results are the same bytes either way; decoding errors surface at the call for frame i.
+  void ReadAhead(int i, Use use) const;
+
   /// Image files decoded so far (a depth image or a colour image counts one each).
   long images_read() const;
   size_t bytes_kept() const;
@@ -52,6 +62,8 @@ class FrameStore {
   };
   void Keep(int i, const DepthImage& depth, const PointCloud& cloud) const;
   const Kept* Find(int i) const;  // with mutex_ held
+  RgbdFrame Images(int i) const;  // the read-ahead's images of frame i, else decoded here
+
 
   const RgbdSequenceReader& sequence_;
   BackProjectOptions cloud_options_;
@@ -60,6 +72,9 @@ class FrameStore {
   mutable std::map<int, Kept> kept_;
   mutable size_t bytes_kept_ = 0;
   mutable long images_read_ = 0;
+  mutable std::mutex ahead_mutex_;
+  mutable int ahead_frame_ = -1;
+  mutable std::future<RgbdFrame> ahead_;  // frame ahead_frame_'s images, being decoded
 };
 
 }  // namespace cmx

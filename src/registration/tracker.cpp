@@ -452,6 +452,7 @@ TrackingResult TrackSequence(const FrameStore& frames, int first_frame, int last
     Stopwatch sw;
     TrackedFrame out;
     FrameStore::Frame read = frames.Read(f);
+    if (f < last_frame) frames.ReadAhead(f + 1, FrameStore::Use::kRead);
     out.images = std::move(read.images);
     out.cloud = std::move(read.cloud);  // the flow appends its targets to it
     out.seconds = sw.seconds();
