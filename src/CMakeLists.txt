@@ -30,6 +30,7 @@ set(CMX_REGISTRATION_SOURCES
   registration/two_level_preconditioner.cpp
   registration/nonrigid_options.cpp
   registration/nonrigid_icp.cpp
+  registration/pixel_grid_nearest.cpp
   registration/rigid_icp.cpp
   registration/orb_matches.cpp
   registration/image_flow.cpp

@@ -26,7 +26,8 @@ struct NearestWithin {
   size_t size() const { return found ? 1 : 0; }
   bool full() const { return found; }
   bool addPoint(float dist, int index) {
-    // Ties go to the lower index, so the answer does not depend on the traversal.
+    // nanoflann offers only points strictly closer than worstDist(), so of equidistant points
+    // the first it meets stays.
     if (dist < best_dist || (found && dist == best_dist && index < best)) {
       best_dist = dist;
       best = index;

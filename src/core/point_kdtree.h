@@ -19,7 +19,7 @@ class PointKdTree {
 
   int size() const;
   /// Index of the nearest point with squared distance below max_dist_sq, or -1 if none.
-  /// Equidistant points go to the lower index.
+  /// Of equidistant points, the first the traversal meets (so the tree's shape decides).
   int Nearest(const Eigen::Vector3f& query, float max_dist_sq = std::numeric_limits<float>::infinity(),
               float* dist_sq = nullptr) const;
   /// Up to k nearest points, closest first; returns how many were found.

@@ -1,0 +1,44 @@
+#pragma once
+// The nearest frame point within a radius, found on the frame's pixel grid instead of a kd-tree:
+// a back-projected frame holds at most one point per grid cell, and every point within r of a
+// query projects into a window of cells about the query's projection whose half-width follows
+// from r, the query's depth and its offset from the optical axis. The answer is the kd-tree's
+// (of exactly equidistant points the lower index, where the tree keeps the first its traversal
+// meets) at a cost that does not grow with the frame.
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/point_cloud.h"
+
+namespace cmx {
+
+class PointKdTree;
+
+class PixelGridNearest {
+ public:
+  /// Indexes `frame` (which must outlive this and stay unchanged). The grid's cell is the
+  /// greatest common divisor of the points' pixel coordinates (the back-projection's stride).
+  /// Without pixels, with two points in one cell or a pixel outside the camera's image, every
+  /// query goes to a kd-tree (built here). Queries are const and thread-safe.
+  PixelGridNearest(const PointCloud& frame, const Camera& camera);
+  ~PixelGridNearest();
+  PixelGridNearest(const PixelGridNearest&) = delete;
+  PixelGridNearest& operator=(const PixelGridNearest&) = delete;
+
+  int size() const { return static_cast<int>(frame_.size()); }
+  /// True when queries are answered on the grid (else by the kd-tree).
+  bool on_grid() const { return !index_.empty(); }
+  /// Index of the nearest point with squared distance below max_dist_sq (finite), or -1.
+  int Nearest(const Eigen::Vector3f& query, float max_dist_sq) const;
+
+ private:
+  const PointCloud& frame_;
+  Camera camera_;
+  int cell_ = 1, width_ = 0, height_ = 0;
+  std::vector<int> index_;  // per cell: its point, -1 = none; empty = not on the grid
+  std::unique_ptr<PointKdTree> tree_;  // only when not on the grid
+};
+
+}  // namespace cmx

@@ -1,0 +1,81 @@
+// PixelGridNearest: the kd-tree's nearest point within a radius, found on the frame's pixel grid.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/backproject.h"
+#include "core/camera.h"
+#include "core/point_kdtree.h"
+#include "registration/pixel_grid_nearest.h"
+
+namespace cmx {
+namespace {
+
+// A 640x480 frame of a wall 2.5 m away, a slanted panel and a box edge close to the camera,
+// with sensor-like depth noise, back-projected at `stride`.
+PointCloud NoisyFrame(const Camera& c, int stride) {
+  RgbdFrame f;
+  f.depth = DepthImage(c.width, c.height);
+  f.color = ColorImage(c.width, c.height);
+  std::mt19937 rng(7);
+  std::normal_distribution<float> noise(0.f, 0.004f);
+  for (int v = 0; v < c.height; ++v)
+    for (int u = 0; u < c.width; ++u) {
+      float z = 2.5f;
+      if (u > 100 && u < 400) z = 0.9f + 0.002f * (u - 100);   // a panel turned away from the camera
+      if (u > 450 && v > 300) z = 0.35f;                         // a box near the camera
+      if ((u * 7 + v * 3) % 97 == 0) z = 0;                      // missing depth
+      *f.depth.at(u, v) = z > 0 ? z + noise(rng) * z * z : 0.f;
+    }
+  BackProjectOptions bp;
+  bp.pixel_stride = stride;
+  bp.depth_filter_radius = 0;
+  return BackProjectFrame(f, c, bp);
+}
+
+void ExpectKdTreeAnswers(const PointCloud& frame, const Camera& c, bool on_grid) {
+  const PixelGridNearest grid(frame, c);
+  EXPECT_EQ(grid.on_grid(), on_grid);
+  const PointKdTree tree(frame.points);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> offset(-0.02f, 0.02f);
+  std::uniform_int_distribution<size_t> pick(0, frame.size() - 1);
+  int found = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const Eigen::Vector3f q = frame.points[pick(rng)] + Eigen::Vector3f(offset(rng), offset(rng), offset(rng));
+    const float r2 = k % 2 ? 1e-4f : 4e-4f;  // 1 cm and 2 cm
+    const int expected = tree.Nearest(q, r2);
+    ASSERT_EQ(grid.Nearest(q, r2), expected) << "query " << q.transpose() << " radius^2 " << r2;
+    found += expected >= 0;
+  }
+  EXPECT_GT(found, 10000);  // most queries have a point within reach
+}
+
+TEST(PixelGridNearest, AnswersAsTheKdTreeOnABackProjectedFrame) {
+  const Camera c;
+  for (int stride : {1, 2, 3}) ExpectKdTreeAnswers(NoisyFrame(c, stride), c, true);
+}
+
+TEST(PixelGridNearest, AFrameWithoutOnePointPerCellGoesToAKdTree) {
+  const Camera c;
+  PointCloud frame = NoisyFrame(c, 2);
+  frame.push_back_from(frame, 0);  // two points in one cell
+  ExpectKdTreeAnswers(frame, c, false);
+  frame.pixels.clear();
+  const PixelGridNearest none(frame, c);
+  EXPECT_FALSE(none.on_grid());
+}
+
+TEST(PixelGridNearest, AQueryNearTheCameraSearchesTheWholeGrid) {
+  const Camera c;
+  const PointCloud frame = NoisyFrame(c, 2);
+  const PixelGridNearest grid(frame, c);
+  const PointKdTree tree(frame.points);
+  for (const Eigen::Vector3f& q : {Eigen::Vector3f(0.1f, 0.1f, 0.2f), Eigen::Vector3f(0.3f, 0.2f, 0.34f),
+                                  Eigen::Vector3f(0.f, 0.f, -0.1f)})
+    EXPECT_EQ(grid.Nearest(q, 0.04f), tree.Nearest(q, 0.04f));
+}
+
+}  // namespace
+}  // namespace cmx
