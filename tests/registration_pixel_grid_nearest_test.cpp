@@ -1,4 +1,5 @@
-// PixelGridNearest: the kd-tree's nearest point within a radius, found on the frame's pixel grid.
+// PixelGridNearest: the kd-tree's nearest point (and k nearest) within a radius, found on the
+// frame's pixel grid.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -48,6 +49,17 @@ void ExpectKdTreeAnswers(const PointCloud& frame, const Camera& c, bool on_grid)
     const int expected = tree.Nearest(q, r2);
     ASSERT_EQ(grid.Nearest(q, r2), expected) << "query " << q.transpose() << " radius^2 " << r2;
     found += expected >= 0;
+    // The 8 nearest within the radius: the kd-tree's Knn cut at the same bound.
+    int gi[8], ti[8];
+    float gd[8], td[8];
+    const int got = grid.Knn(q, 8, r2, gi, gd), all = tree.Knn(q, 8, ti, td);
+    int within = 0;
+    while (within < all && td[within] < r2) ++within;
+    ASSERT_EQ(got, within);
+    for (int c = 0; c < got; ++c) {
+      EXPECT_EQ(gd[c], td[c]);
+      EXPECT_EQ(gi[c], ti[c]);
+    }
   }
   EXPECT_GT(found, 10000);  // most queries have a point within reach
 }

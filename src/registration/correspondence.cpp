@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/point_kdtree.h"
+#include "registration/pixel_grid_nearest.h"
 
 namespace cmx {
 
@@ -89,12 +90,18 @@ CorrespondenceSearch::CorrespondenceSearch(const NonRigidIcpOptions& options) : 
 CorrespondenceSearch::~CorrespondenceSearch() = default;
 
 void CorrespondenceSearch::SetCamera(const Camera& camera, int pixel_stride) {
+  camera_ = camera;
   grid_.SetCamera(camera, pixel_stride);
   has_camera_ = true;
 }
 
 void CorrespondenceSearch::Prepare(const PointCloud& state, const PointCloud& frame) {
-  tree_ = std::make_unique<PointKdTree>(frame.points);
+  // The pixel grid's search: the kd-tree's pairs (but for the order of exactly equidistant
+  // points) without building a tree of the frame every frame.
+  if (has_camera_)
+    grid_search_ = std::make_unique<PixelGridNearest>(frame, camera_);
+  else
+    tree_ = std::make_unique<PointKdTree>(frame.points);
   if (has_camera_ && opt_.occlusion_margin > 0) grid_.Build(frame);
   if (opt_.color_space == "chromaticity" && HasColors(state) && HasColors(frame)) {
     ToChromaticity(frame.colors, &frame_chroma_);
@@ -102,7 +109,10 @@ void CorrespondenceSearch::Prepare(const PointCloud& state, const PointCloud& fr
   }
 }
 
-void CorrespondenceSearch::Release() { tree_.reset(); }
+void CorrespondenceSearch::Release() {
+  tree_.reset();
+  grid_search_.reset();
+}
 
 int CorrespondenceSearch::Update(const std::vector<Eigen::Vector3f>& warped,
                                  const std::vector<Eigen::Vector3f>& warped_n, const PointCloud& state,
@@ -110,6 +120,7 @@ int CorrespondenceSearch::Update(const std::vector<Eigen::Vector3f>& warped,
   std::vector<int>& corr = *corr_out;
   const int n = static_cast<int>(warped.size());
   const PointKdTree* tree = tree_.get();
+  const PixelGridNearest* search = grid_search_.get();
   const bool visibility = has_camera_ && opt_.occlusion_margin > 0;
   const float margin = static_cast<float>(opt_.occlusion_margin);
   const float max_d2 = static_cast<float>(opt_.max_distance * opt_.max_distance);
@@ -135,13 +146,13 @@ int CorrespondenceSearch::Update(const std::vector<Eigen::Vector3f>& warped,
     // prunes the search; the bound is an upper one, so the answer is the same.
     float bound = max_d2;
     if (corr[i] >= 0) bound = std::min(bound, (warped[i] - frame.points[corr[i]]).squaredNorm() * 1.0001f + 1e-12f);
-    int j = tree->Nearest(warped[i], bound);
+    int j = search ? search->Nearest(warped[i], bound) : tree->Nearest(warped[i], bound);
     const bool look_further = j >= 0 && !compatible(j) && k_max > 1;  // none within reach: none further
     if (j >= 0 && !compatible(j)) j = -1;
     if (look_further) {
       int idx[kMaxCorrespondenceCandidates];
       float d2[kMaxCorrespondenceCandidates];
-      const int found = tree->Knn(warped[i], k_max, idx, d2);
+      const int found = search ? search->Knn(warped[i], k_max, max_d2, idx, d2) : tree->Knn(warped[i], k_max, idx, d2);
       for (int c = 0; c < found && d2[c] < max_d2; ++c) {
         if (compatible(idx[c])) {
           j = idx[c];

@@ -48,13 +48,16 @@ class FrameGrid {
 
 /// The correspondence search of one registration: Prepare once per frame, then Update after
 /// every warp. Reads the correspondence options (max_distance .. occlusion_margin).
+class PixelGridNearest;
+
 class CorrespondenceSearch {
  public:
   explicit CorrespondenceSearch(const NonRigidIcpOptions& options);
   ~CorrespondenceSearch();
   /// Enables the visibility test.
   void SetCamera(const Camera& camera, int pixel_stride);
-  /// Indexes `frame` (kd-tree; the pixel grid for the visibility test) and the two clouds' colours.
+  /// Indexes `frame` (with the camera its pixel grid's nearest-point search, else a kd-tree;
+  /// the pixel grid for the visibility test) and the two clouds' colours.
   void Prepare(const PointCloud& state, const PointCloud& frame);
   /// Pairs of the warped model (points and normals, one per state point) in `corr` (frame
   /// index, -1 = none; its previous pairs bound the kd-tree search). Returns the pair count.
@@ -66,8 +69,10 @@ class CorrespondenceSearch {
  private:
   const NonRigidIcpOptions& opt_;
   bool has_camera_ = false;
+  Camera camera_;
   FrameGrid grid_;
-  std::unique_ptr<PointKdTree> tree_;
+  std::unique_ptr<PointKdTree> tree_;              // without the camera
+  std::unique_ptr<PixelGridNearest> grid_search_;  // with it
   std::vector<Eigen::Vector3f> frame_chroma_, state_chroma_;
 };
 

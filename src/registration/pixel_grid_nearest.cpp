@@ -37,6 +37,39 @@ PixelGridNearest::PixelGridNearest(const PointCloud& frame, const Camera& camera
 
 PixelGridNearest::~PixelGridNearest() = default;
 
+namespace {
+
+// Squared distance summed in the kd-tree's order, so the same pairs pass the same bound.
+float SquaredDistance(const Eigen::Vector3f& q, const Eigen::Vector3f& p) {
+  const float tx = q.x() - p.x(), ty = q.y() - p.y(), tz = q.z() - p.z();
+  float d2 = 0;
+  d2 += tx * tx;
+  d2 += ty * ty;
+  d2 += tz * tz;
+  return d2;
+}
+
+}  // namespace
+
+bool PixelGridNearest::Window(const Eigen::Vector3f& q, double r, int* u0, int* u1, int* v0, int* v1) const {
+  const double z = q.z();
+  if (!(z > r)) {  // within r of the camera's plane: every cell
+    *u0 = 0, *u1 = width_ - 1, *v0 = 0, *v1 = height_ - 1;
+    return true;
+  }
+  // Every frame point f with |f - q| <= r projects within fx r (1 + |x_q / z_q|) / (z_q - r)
+  // pixels of q's projection in u (fy and y_q in v); one pixel more for rounding.
+  const double u = camera_.fx * q.x() / z + camera_.cx, v = camera_.fy * q.y() / z + camera_.cy;
+  const double du = camera_.fx * r * (1 + std::abs(q.x() / z)) / (z - r) + 1;
+  const double dv = camera_.fy * r * (1 + std::abs(q.y() / z)) / (z - r) + 1;
+  auto cell = [&](double x, int n) { return static_cast<int>(std::floor(std::clamp(x / cell_, -1.0, n + 1.0))); };
+  *u0 = std::max(0, cell(u - du, width_));
+  *u1 = std::min(width_ - 1, cell(u + du, width_));
+  *v0 = std::max(0, cell(v - dv, height_));
+  *v1 = std::min(height_ - 1, cell(v + dv, height_));
+  return *u0 <= *u1 && *v0 <= *v1;
+}
+
 int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const {
   if (tree_) return tree_->Nearest(q, max_dist_sq);
   int best = -1;
@@ -44,41 +77,18 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
   auto test = [&](int gu, int gv) {
     const int k = index_[static_cast<size_t>(gv) * width_ + gu];
     if (k < 0) return;
-    const Eigen::Vector3f& p = frame_.points[k];
-    // Summed in the kd-tree's order, so the same pairs pass the same bound.
-    const float tx = q.x() - p.x(), ty = q.y() - p.y(), tz = q.z() - p.z();
-    float d2 = 0;
-    d2 += tx * tx;
-    d2 += ty * ty;
-    d2 += tz * tz;
+    const float d2 = SquaredDistance(q, frame_.points[k]);
     if (d2 < best_d2 || (best >= 0 && d2 == best_d2 && k < best)) {
       best_d2 = d2;
       best = k;
     }
   };
-  const double z = q.z();
-  if (!(z > std::sqrt(static_cast<double>(max_dist_sq)))) {  // within r of the camera's plane: every cell
-    for (int gv = 0; gv < height_; ++gv)
-      for (int gu = 0; gu < width_; ++gu) test(gu, gv);
-    return best;
-  }
-  // Every frame point f with |f - q| <= r projects within fx r (1 + |x_q / z_q|) / (z_q - r)
-  // pixels of q's projection in u (fy and y_q in v); one pixel more for rounding.
-  const double u = camera_.fx * q.x() / z + camera_.cx, v = camera_.fy * q.y() / z + camera_.cy;
-  const double ku = camera_.fx * (1 + std::abs(q.x() / z)), kv = camera_.fy * (1 + std::abs(q.y() / z));
   int u0, u1, v0, v1;
-  auto window = [&](double r) {
-    const double du = ku * r / (z - r) + 1, dv = kv * r / (z - r) + 1;
-    auto cell = [&](double x, int n) { return static_cast<int>(std::floor(std::clamp(x / cell_, -1.0, n + 1.0))); };
-    u0 = std::max(0, cell(u - du, width_));
-    u1 = std::min(width_ - 1, cell(u + du, width_));
-    v0 = std::max(0, cell(v - dv, height_));
-    v1 = std::min(height_ - 1, cell(v + dv, height_));
-  };
-  window(std::sqrt(static_cast<double>(max_dist_sq)));
-  if (u0 > u1 || v0 > v1) return -1;
+  if (!Window(q, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return -1;
   // Rings of cells outward from q's own; each nearer point found narrows the window to its
   // distance, so a query on the surface stops a ring or two past its nearest point.
+  const double z = q.z();
+  const double u = z > 0 ? camera_.fx * q.x() / z + camera_.cx : 0, v = z > 0 ? camera_.fy * q.y() / z + camera_.cy : 0;
   const int cu = static_cast<int>(std::floor(std::clamp(u / cell_, -1.0, width_ + 1.0)));
   const int cv = static_cast<int>(std::floor(std::clamp(v / cell_, -1.0, height_ + 1.0)));
   for (int k = 0; cu - k >= u0 || cu + k <= u1 || cv - k >= v0 || cv + k <= v1; ++k) {
@@ -96,9 +106,39 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
         for (int gv = b0; gv <= b1; ++gv) test(gu, gv);
       if (k == 0) break;
     }
-    if (best != before || best_d2 != before_d2) window(std::sqrt(static_cast<double>(best_d2)));
+    if ((best != before || best_d2 != before_d2) && !Window(q, std::sqrt(static_cast<double>(best_d2)), &u0, &u1, &v0, &v1))
+      break;
   }
   return best;
+}
+
+int PixelGridNearest::Knn(const Eigen::Vector3f& q, int k, float max_dist_sq, int* indices, float* dist_sq) const {
+  if (k <= 0) return 0;
+  if (tree_) {
+    const int found = tree_->Knn(q, k, indices, dist_sq);
+    int n = 0;
+    while (n < found && dist_sq[n] < max_dist_sq) ++n;
+    return n;
+  }
+  int u0, u1, v0, v1, n = 0;
+  if (!Window(q, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return 0;
+  for (int gv = v0; gv <= v1; ++gv)
+    for (int gu = u0; gu <= u1; ++gu) {
+      const int j = index_[static_cast<size_t>(gv) * width_ + gu];
+      if (j < 0) continue;
+      const float d2 = SquaredDistance(q, frame_.points[j]);
+      if (!(d2 < max_dist_sq)) continue;
+      if (n == k && !(d2 < dist_sq[n - 1] || (d2 == dist_sq[n - 1] && j < indices[n - 1]))) continue;
+      int c = n < k ? n++ : k - 1;  // insertion into the sorted list, the last dropped when full
+      while (c > 0 && (d2 < dist_sq[c - 1] || (d2 == dist_sq[c - 1] && j < indices[c - 1]))) {
+        indices[c] = indices[c - 1];
+        dist_sq[c] = dist_sq[c - 1];
+        --c;
+      }
+      indices[c] = j;
+      dist_sq[c] = d2;
+    }
+  return n;
 }
 
 }  // namespace cmx

@@ -32,6 +32,10 @@ class PixelGridNearest {
   bool on_grid() const { return !index_.empty(); }
   /// Index of the nearest point with squared distance below max_dist_sq (finite), or -1.
   int Nearest(const Eigen::Vector3f& query, float max_dist_sq) const;
+  /// Up to k nearest points with squared distance below max_dist_sq (finite), closest first
+  /// (equidistant: the lower index); returns how many. The kd-tree's Knn filtered by the
+  /// same bound, but for the order of exactly equidistant points.
+  int Knn(const Eigen::Vector3f& query, int k, float max_dist_sq, int* indices, float* dist_sq) const;
 
  private:
   const PointCloud& frame_;
@@ -39,6 +43,8 @@ class PixelGridNearest {
   int cell_ = 1, width_ = 0, height_ = 0;
   std::vector<int> index_;  // per cell: its point, -1 = none; empty = not on the grid
   std::unique_ptr<PointKdTree> tree_;  // only when not on the grid
+  // The cells that can hold a point within sqrt(max_dist_sq) of q: false when none.
+  bool Window(const Eigen::Vector3f& q, double r, int* u0, int* u1, int* v0, int* v1) const;
 };
 
 }  // namespace cmx
