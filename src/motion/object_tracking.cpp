@@ -13,7 +13,6 @@
 #include "core/point_kdtree.h"
 #include "motion/object_motion.h"
 #include "registration/correspondence.h"
-#include "registration/pixel_grid_nearest.h"
 #include "registration/rigid_icp.h"
 
 namespace cmx {
@@ -36,22 +35,6 @@ class VoxelSet {
   double inv_;
   std::unordered_set<int64_t> cells_;
 };
-
-// The rigid ICP of `model` to `frame` from each start: on the frame's pixel grid when the camera
-// is known (the kd-tree's pairs for a fraction of its distance tests), else on one kd-tree.
-std::vector<RigidIcpResult> FitFromStarts(const PointCloud& model, const PointCloud& frame,
-                                          const std::vector<Eigen::Isometry3d>& starts, const RigidIcpOptions& ro,
-                                          const Camera* camera) {
-  std::vector<RigidIcpResult> fits;
-  if (camera) {
-    const PixelGridNearest grid(frame, *camera);
-    for (const Eigen::Isometry3d& start : starts) fits.push_back(RegisterRigidIcp(model, frame, ro, start, grid));
-  } else {
-    const PointKdTree tree(frame.points);
-    for (const Eigen::Isometry3d& start : starts) fits.push_back(RegisterRigidIcp(model, frame, ro, start, &tree));
-  }
-  return fits;
-}
 
 }  // namespace
 
@@ -112,7 +95,8 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     if (from_trajectories) starts.push_back(res->motion[f]);
     std::vector<RigidIcpResult> tried;
     try {
-      tried = FitFromStarts(model, target, starts, ro, in.camera);
+      const PointKdTree target_tree(target.points);  // one for all starts
+      for (const Eigen::Isometry3d& start : starts) tried.push_back(RegisterRigidIcp(model, target, ro, start, &target_tree));
     } catch (const std::invalid_argument& e) {
       LogWarning("object tracking: no pose at frame " + std::to_string(t) + ": " + e.what());
     }
