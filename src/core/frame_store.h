@@ -64,7 +64,6 @@ class FrameStore {
   const Kept* Find(int i) const;  // with mutex_ held
   RgbdFrame Images(int i) const;  // the read-ahead's images of frame i, else decoded here
 
-
   const RgbdSequenceReader& sequence_;
   BackProjectOptions cloud_options_;
   size_t budget_bytes_;

@@ -46,10 +46,10 @@ class FrameGrid {
   std::vector<int> index_;
 };
 
-/// The correspondence search of one registration: Prepare once per frame, then Update after
-/// every warp. Reads the correspondence options (max_distance .. occlusion_margin).
 class PixelGridNearest;
 
+/// The correspondence search of one registration: Prepare once per frame, then Update after
+/// every warp. Reads the correspondence options (max_distance .. occlusion_margin).
 class CorrespondenceSearch {
  public:
   explicit CorrespondenceSearch(const NonRigidIcpOptions& options);
@@ -60,7 +60,7 @@ class CorrespondenceSearch {
   /// the pixel grid for the visibility test) and the two clouds' colours.
   void Prepare(const PointCloud& state, const PointCloud& frame);
   /// Pairs of the warped model (points and normals, one per state point) in `corr` (frame
-  /// index, -1 = none; its previous pairs bound the kd-tree search). Returns the pair count.
+  /// index, -1 = none; its previous pairs bound the search). Returns the pair count.
   int Update(const std::vector<Eigen::Vector3f>& warped, const std::vector<Eigen::Vector3f>& warped_normals,
              const PointCloud& state, const PointCloud& frame, std::vector<int>* corr) const;
   /// Drops the frame's index (it refers to the frame's points).
