@@ -43,7 +43,7 @@ class PixelGridNearest {
   int cell_ = 1, width_ = 0, height_ = 0;
   std::vector<int> index_;  // per cell: its point, -1 = none; empty = not on the grid
   std::unique_ptr<PointKdTree> tree_;  // only when not on the grid
-  // The cells that can hold a point within sqrt(max_dist_sq) of q: false when none.
+  // The cells that can hold a point within r of q; false when none.
   bool Window(const Eigen::Vector3f& q, double r, int* u0, int* u1, int* v0, int* v1) const;
 };
 
