@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "core/camera.h"
-#include "core/sequence.h"
 #include "core/point_cloud.h"
+#include "core/sequence.h"
 
 namespace cmx::testscene {
 

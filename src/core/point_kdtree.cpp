@@ -28,7 +28,7 @@ struct NearestWithin {
   bool addPoint(float dist, int index) {
     // nanoflann offers only points strictly closer than worstDist(), so of equidistant points
     // the first it meets stays.
-    if (dist < best_dist || (found && dist == best_dist && index < best)) {
+    if (dist < best_dist) {
       best_dist = dist;
       best = index;
       found = true;

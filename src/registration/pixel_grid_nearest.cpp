@@ -51,22 +51,27 @@ float SquaredDistance(const Eigen::Vector3f& q, const Eigen::Vector3f& p) {
 
 }  // namespace
 
-bool PixelGridNearest::Window(const Eigen::Vector3f& q, double r, int* u0, int* u1, int* v0, int* v1) const {
+PixelGridNearest::Projected PixelGridNearest::Project(const Eigen::Vector3f& q) const {
   const double z = q.z();
-  if (!(z > r)) {  // within r of the camera's plane: every cell
+  if (!(z > 0)) return {z, 0, 0, 1, 1};
+  return {z, camera_.fx * q.x() / z + camera_.cx, camera_.fy * q.y() / z + camera_.cy, 1 + std::abs(q.x() / z),
+          1 + std::abs(q.y() / z)};
+}
+
+bool PixelGridNearest::Window(const Projected& q, double r, int* u0, int* u1, int* v0, int* v1) const {
+  if (!(q.z > r)) {  // within r of the camera's plane: every cell
     *u0 = 0, *u1 = width_ - 1, *v0 = 0, *v1 = height_ - 1;
     return true;
   }
   // Every frame point f with |f - q| <= r projects within fx r (1 + |x_q / z_q|) / (z_q - r)
   // pixels of q's projection in u (fy and y_q in v); one pixel more for rounding.
-  const double u = camera_.fx * q.x() / z + camera_.cx, v = camera_.fy * q.y() / z + camera_.cy;
-  const double du = camera_.fx * r * (1 + std::abs(q.x() / z)) / (z - r) + 1;
-  const double dv = camera_.fy * r * (1 + std::abs(q.y() / z)) / (z - r) + 1;
+  const double du = camera_.fx * r * q.ax / (q.z - r) + 1;
+  const double dv = camera_.fy * r * q.ay / (q.z - r) + 1;
   auto cell = [&](double x, int n) { return static_cast<int>(std::floor(std::clamp(x / cell_, -1.0, n + 1.0))); };
-  *u0 = std::max(0, cell(u - du, width_));
-  *u1 = std::min(width_ - 1, cell(u + du, width_));
-  *v0 = std::max(0, cell(v - dv, height_));
-  *v1 = std::min(height_ - 1, cell(v + dv, height_));
+  *u0 = std::max(0, cell(q.u - du, width_));
+  *u1 = std::min(width_ - 1, cell(q.u + du, width_));
+  *v0 = std::max(0, cell(q.v - dv, height_));
+  *v1 = std::min(height_ - 1, cell(q.v + dv, height_));
   return *u0 <= *u1 && *v0 <= *v1;
 }
 
@@ -83,14 +88,13 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
       best = k;
     }
   };
+  const Projected pq = Project(q);
   int u0, u1, v0, v1;
-  if (!Window(q, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return -1;
+  if (!Window(pq, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return -1;
   // Rings of cells outward from q's own; each nearer point found narrows the window to its
   // distance, so a query on the surface stops a ring or two past its nearest point.
-  const double z = q.z();
-  const double u = z > 0 ? camera_.fx * q.x() / z + camera_.cx : 0, v = z > 0 ? camera_.fy * q.y() / z + camera_.cy : 0;
-  const int cu = static_cast<int>(std::floor(std::clamp(u / cell_, -1.0, width_ + 1.0)));
-  const int cv = static_cast<int>(std::floor(std::clamp(v / cell_, -1.0, height_ + 1.0)));
+  const int cu = static_cast<int>(std::floor(std::clamp(pq.u / cell_, -1.0, width_ + 1.0)));
+  const int cv = static_cast<int>(std::floor(std::clamp(pq.v / cell_, -1.0, height_ + 1.0)));
   for (int k = 0; cu - k >= u0 || cu + k <= u1 || cv - k >= v0 || cv + k <= v1; ++k) {
     const int before = best;
     const float before_d2 = best_d2;
@@ -106,7 +110,7 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
         for (int gv = b0; gv <= b1; ++gv) test(gu, gv);
       if (k == 0) break;
     }
-    if ((best != before || best_d2 != before_d2) && !Window(q, std::sqrt(static_cast<double>(best_d2)), &u0, &u1, &v0, &v1))
+    if ((best != before || best_d2 != before_d2) && !Window(pq, std::sqrt(static_cast<double>(best_d2)), &u0, &u1, &v0, &v1))
       break;
   }
   return best;
@@ -121,7 +125,7 @@ int PixelGridNearest::Knn(const Eigen::Vector3f& q, int k, float max_dist_sq, in
     return n;
   }
   int u0, u1, v0, v1, n = 0;
-  if (!Window(q, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return 0;
+  if (!Window(Project(q), std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return 0;
   for (int gv = v0; gv <= v1; ++gv)
     for (int gu = u0; gu <= u1; ++gu) {
       const int j = index_[static_cast<size_t>(gv) * width_ + gu];

@@ -43,8 +43,14 @@ class PixelGridNearest {
   int cell_ = 1, width_ = 0, height_ = 0;
   std::vector<int> index_;  // per cell: its point, -1 = none; empty = not on the grid
   std::unique_ptr<PointKdTree> tree_;  // only when not on the grid
-  // The cells that can hold a point within r of q; false when none.
-  bool Window(const Eigen::Vector3f& q, double r, int* u0, int* u1, int* v0, int* v1) const;
+  // A query's depth, pixel (0 behind the camera) and 1 + |x / z|, 1 + |y / z|: computed once
+  // per query, used by every window it narrows to.
+  struct Projected {
+    double z, u, v, ax, ay;
+  };
+  Projected Project(const Eigen::Vector3f& q) const;
+  // The cells that can hold a point within r of the query; false when none.
+  bool Window(const Projected& q, double r, int* u0, int* u1, int* v0, int* v1) const;
 };
 
 }  // namespace cmx
