@@ -368,6 +368,9 @@ Json RunResultJson(const PipelineResult& r, const PipelineOptions& options) {
   Json stages = Json::object();
   for (const auto& [name, s] : r.stage_seconds) stages[name] = s;
   j["stage_seconds"] = stages;
+  Json object_phases = Json::object();
+  for (const auto& [name, s] : r.analysis.object_seconds_by_phase) object_phases[name] = s;
+  j["object_seconds_by_phase"] = object_phases;
   j["total_seconds"] = r.total_seconds;
   j["peak_rss_mb"] = PeakRssMb();
 

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "core/point_kdtree.h"
 #include "registration/rigid_icp.h"
@@ -177,6 +178,41 @@ TEST(RigidIcp, ConvergesFromAStartFarFromTheSourceFrame) {
   EXPECT_LT(bottom_mm, 0.3);
 }
 
+TEST(RigidIcp, EnergyRatioEndsTheJitterOfNoisyPairs) {
+  // With depth noise the pairs change every iteration and the pose jitters above the step
+  // thresholds; the energy test ends the ICP there, no farther from the truth than the full
+  // budget, whose last iterations only follow the noise.
+  const Camera cam = testscene::SmallCamera();
+  const Eigen::Isometry3d T = testscene::TurnAndShift();
+  const auto model = testscene::RenderBumps(cam, 3, 24);
+  auto frame = testscene::RenderBumps(Camera{}, 2, 0, T);  // every 2nd pixel, as the frames
+  std::mt19937 rng(7);
+  std::normal_distribution<float> noise(0.0f, 0.004f);
+  for (auto& p : frame.cloud.points) p *= 1.0f + noise(rng) / p.z();  // along the ray, 4 mm (Kinect at 2 m)
+  // The start: the motion known to 0.3 deg and 3 mm (a tracker's last pose).
+  Eigen::Isometry3d start = T;
+  start.prerotate(Eigen::AngleAxisd(0.3 * M_PI / 180, Eigen::Vector3d::UnitY()));
+  start.pretranslate(Eigen::Vector3d(0.003, 0, 0));
+  RigidIcpOptions o;
+  o.max_distance = 0.02;
+  o.max_iterations = 30;
+  const RigidIcpResult full = RegisterRigidIcp(model.cloud, frame.cloud, o, start);
+  o.convergence_energy_ratio = 5e-4;
+  const RigidIcpResult early = RegisterRigidIcp(model.cloud, frame.cloud, o, start);
+  double to_truth = 0, full_to_truth = 0;  // worst model point [m]
+  for (const auto& p : model.cloud.points) {
+    const Eigen::Vector3d x = p.cast<double>();
+    to_truth = std::max(to_truth, (early.T_target_source * x - T * x).norm());
+    full_to_truth = std::max(full_to_truth, (full.T_target_source * x - T * x).norm());
+  }
+  std::printf("noisy pairs: %d iterations (full budget %d), worst point %.3f mm from the truth (full budget %.3f mm)\n",
+              early.iterations, full.iterations, 1e3 * to_truth, 1e3 * full_to_truth);
+  EXPECT_TRUE(early.converged);
+  EXPECT_LT(2 * early.iterations, full.iterations);
+  EXPECT_LT(to_truth, full_to_truth + 0.1e-3);  // no worse than the iterations it saved
+  EXPECT_LT(to_truth, 1.5e-3);
+}
+
 TEST(RigidIcp, DegenerateInputGetsAClearError) {
   PointCloud empty;
   const auto frame = testscene::Render(testscene::DoorScene(0.0), testscene::SmallCamera(), 4);
@@ -187,6 +223,9 @@ TEST(RigidIcp, DegenerateInputGetsAClearError) {
   EXPECT_THROW(RegisterRigidIcp(frame.cloud, frame.cloud, bad), std::invalid_argument);
   bad.max_distance = 0.03;
   bad.min_constraint_ratio = 2;
+  EXPECT_THROW(RegisterRigidIcp(frame.cloud, frame.cloud, bad), std::invalid_argument);
+  bad.min_constraint_ratio = 0;
+  bad.convergence_energy_ratio = -1e-3;
   EXPECT_THROW(RegisterRigidIcp(frame.cloud, frame.cloud, bad), std::invalid_argument);
 }
 

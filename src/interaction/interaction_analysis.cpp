@@ -161,6 +161,8 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
   sw.reset();
   if (stage) *stage = "object";
   for (int i : out.actor.actor_indices) out.labels[i] = 1;
+  ObjectStageSeconds object_seconds;
+  double hold_seconds = 0;
   for (size_t c = 0; c < out.contact.interactions.size(); ++c) {
     ContactInterval& ci = out.contact.interactions[c];
     ObjectMotionInput in;
@@ -182,6 +184,11 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
       if (hold)  // track on through the frame before the next interval
         in.track_through = c + 1 < out.contact.interactions.size() ? out.contact.interactions[c + 1].onset - 1 : traj.frames - 1;
       obj = SegmentObject(in, options.object);
+      object_seconds.segment += obj.seconds.segment;
+      object_seconds.frame_evidence += obj.seconds.frame_evidence;
+      object_seconds.track_read += obj.seconds.track_read;
+      object_seconds.track_icp += obj.seconds.track_icp;
+      object_seconds.track_grow += obj.seconds.track_grow;
       s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
         << " points, moved " << obj.max_displacement << " m";
       if (!obj.fragments.empty()) s << " (fragments set aside: " << obj.fragments.size() << " points)";
@@ -190,7 +197,9 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
         s << " (frame evidence: +" << obj.evidence_added << " -" << obj.evidence_removed << ")";
       if (!hold) break;
       const int trajectories_offset = ci.offset;
+      const Stopwatch hold_sw;
       HoldContactOnObject(traj, out.actor.actor_indices, out.actor.is_actor, c, options, &out.contact, &obj, &s);
+      hold_seconds += hold_sw.seconds();
       // Held on the posed object to within the gap merge's reach of the next interval: one
       // contact, as the gap merge would have made it had the trajectories shown the hold
       // (kinect drawer seed 4: held to 84, the hand's trajectories back at 85-90, taken for a
@@ -231,6 +240,12 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     }
   }
   out.stage_seconds.emplace_back("object", sw.seconds());
+  out.object_seconds_by_phase = {{"segment", object_seconds.segment},
+                                 {"frame_evidence", object_seconds.frame_evidence},
+                                 {"track_read", object_seconds.track_read},
+                                 {"track_icp", object_seconds.track_icp},
+                                 {"track_grow", object_seconds.track_grow},
+                                 {"hold", hold_seconds}};
   return out;
 }
 

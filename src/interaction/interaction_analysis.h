@@ -41,6 +41,9 @@ struct InteractionAnalysis {
   std::vector<ObjectMotionResult> objects;  ///< per kept interaction
   std::vector<uint8_t> labels;      ///< per model point: 0 background, 1 actor, k + 1 object of interaction k (k from 1)
   std::vector<std::pair<std::string, double>> stage_seconds;  ///< "actor", "contact", "object"
+  /// The object stage's time by part, summed over its runs (a joined interval runs it again):
+  /// ObjectStageSeconds' parts, then "hold" (HoldContactOnObject).
+  std::vector<std::pair<std::string, double>> object_seconds_by_phase;
   std::string no_actor;             ///< non-empty: no actor was found (why); nothing else ran
 };
 

@@ -38,6 +38,7 @@ void ObjectMotionOptions::Check() const {
   CheckRange("track_clear_distance", track_clear_distance, 0.0, 1.0);
   CheckRange("track_min_constraint", track_min_constraint, 0.0, 1.0);
   CheckRange("track_iterations", track_iterations, 1, 1000);
+  CheckRange("track_convergence_energy_ratio", track_convergence_energy_ratio, 0.0, 1.0);
   CheckPositiveUpTo("track_max_distance", track_max_distance, 1.0);
   CheckPositiveUpTo("track_max_correction", track_max_correction, 1.0);
   CheckRange("track_max_color_difference", track_max_color_difference, 0.0, 2.0);
@@ -310,6 +311,7 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   const std::vector<int> background = BackgroundPoints(is_actor);
 
   ObjectMotionResult res;
+  const Stopwatch total;
   // 1. Neighbourhood of the contact point at onset, subsampled (seeded) when large.
   const float r2 = static_cast<float>(options.neighbourhood_radius * options.neighbourhood_radius);
   for (int i : background)
@@ -425,7 +427,11 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
     AddPointsCloserToTheMotion(traj, on, background, failed, options, &res);
 
   // 4b. Optional frame evidence: the frames' depth decides where the two hypotheses differ.
-  if (options.frame_evidence && in.depth && in.camera && frames >= 2) ApplyFrameEvidence(in, options, background, failed, &res);
+  if (options.frame_evidence && in.depth && in.camera && frames >= 2) {
+    const Stopwatch sw;
+    ApplyFrameEvidence(in, options, background, failed, &res);
+    res.seconds.frame_evidence = sw.seconds();
+  }
 
   // 5. Optional refit on the segment: least squares over its points that fit the frame's motion,
   //    more points than the cluster, so less noise.
@@ -489,6 +495,8 @@ ObjectMotionResult SegmentObject(const ObjectMotionInput& in, const ObjectMotion
   for (int i : res.segment) seg_pts.push_back(traj.at(on, i));
   res.T_cam_local.linear() = PrincipalAxes(seg_pts, Eigen::Vector3d::Zero());
   res.T_cam_local.translation() = in.contact_point.cast<double>();
+  const ObjectStageSeconds& s = res.seconds;
+  res.seconds.segment = total.seconds() - s.frame_evidence - s.track_read - s.track_icp - s.track_grow;
   return res;
 }
 

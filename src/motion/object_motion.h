@@ -83,6 +83,9 @@ struct ObjectMotionOptions {
   /// a pitcher turning the frame-0 model's side away 17 frames early (docs/object.md).
   bool hold_contact_on_pose = true;
   int track_iterations = 10;           ///< ICP iterations per start
+  /// A start's ICP also stops when its update lowers the pairs' energy by less than this
+  /// fraction (with sensor noise the pose jitters above the step thresholds). 0 = off.
+  double track_convergence_energy_ratio = 0;
   double track_max_distance = 0.01;    ///< ICP pair rejection distance [m]
   double track_max_correction = 0.02;  ///< the trajectories' pose is also a start where it moves no segment point farther than this from the constant-velocity start [m]
   double track_max_color_difference = 0.05; ///< with colours: reject ICP pairs (and model growth) whose chromaticity differs by more (the hand in front; 0 = off)
@@ -121,6 +124,7 @@ struct ObjectMotionOptions {
     f("evidence_tangent_plane", evidence_tangent_plane, "frame evidence: expected depth from the point's tangent plane (needs normals)");
     f("track_on_frames", track_on_frames, "track the object by rigid ICP of a growing object model to each frame");
     f("track_iterations", track_iterations, "object tracking: ICP iterations per start");
+    f("track_convergence_energy_ratio", track_convergence_energy_ratio, "object tracking: a start's ICP also stops when its update lowers the pairs' energy by less than this fraction (0 = off)");
     f("track_max_distance", track_max_distance, "object tracking: ICP pair rejection distance [m]");
     f("track_max_correction", track_max_correction, "object tracking: the trajectories' pose is a start when within this of the constant-velocity one [m]");
     f("track_max_color_difference", track_max_color_difference, "object tracking: reject pairs and model growth whose chromaticity differs by more (0 = off)");
@@ -158,6 +162,15 @@ struct ObjectMotionInput {
   const std::vector<Eigen::Vector3f>* colors = nullptr;
 };
 
+/// Wall time of one SegmentObject call by part [s].
+struct ObjectStageSeconds {
+  double segment = 0;         ///< neighbourhood, similarity, clustering, RANSAC, closer-to-motion, refit
+  double frame_evidence = 0;  ///< object.frame_evidence (reads the frames' depth)
+  double track_read = 0;      ///< object.track_on_frames: getting each frame's cloud
+  double track_icp = 0;       ///< ... the ICP of every start (kd-tree of the frame included)
+  double track_grow = 0;      ///< ... the model's growth
+};
+
 struct ObjectMotionResult {
   std::vector<int> neighbourhood;  ///< model indices clustered (after subsampling), ascending
   std::vector<int> cluster;        ///< the moving cluster (model indices), ascending
@@ -182,6 +195,7 @@ struct ObjectMotionResult {
   Eigen::Isometry3d T_cam_local = Eigen::Isometry3d::Identity();
   double max_displacement = 0;  ///< the segment's largest mean displacement from onset [m]
   bool moved = false;           ///< max_displacement >= min_motion
+  ObjectStageSeconds seconds;
 };
 
 /// The closer-to-motion rule (options.closer_to_motion_ratio) over all of res->motion, which

@@ -64,6 +64,7 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
 
   RigidIcpOptions ro;
   ro.max_iterations = options.track_iterations;
+  ro.convergence_energy_ratio = options.track_convergence_energy_ratio;
   ro.max_distance = options.track_max_distance;
   ro.point_to_point_weight = 0;  // as the refinement: pure point-to-plane
   ro.min_constraint_ratio = options.track_min_constraint;
@@ -77,7 +78,10 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
   int since = 1;
   for (int f = 1; f < frames; ++f) {
     const int t = on + f;
+    Stopwatch sw;
     const PointCloud target = in.frame_cloud(t);
+    res->seconds.track_read += sw.seconds();
+    sw.reset();
     // Starts: the last tracked pose, and it moved on at its velocity (a pitcher turns a few
     // degrees per frame) over the frames since. The trajectories' pose only where it agrees
     // with the latter within track_max_correction: on a box or a cylinder a pose turned far
@@ -100,6 +104,7 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     } catch (const std::invalid_argument& e) {
       LogWarning("object tracking: no pose at frame " + std::to_string(t) + ": " + e.what());
     }
+    res->seconds.track_icp += sw.seconds();
     // Among the results with nearly the most pairs (a lagging pose keeps almost as many), the
     // closest fit.
     RigidIcpResult best;
@@ -132,6 +137,7 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     since = 1;
     ++res->tracked_frames;
     if (static_cast<int>(model.size()) >= options.track_max_points) continue;
+    sw.reset();
 
     // Growth: frame points next to the posed model (within track_grow_distance), in an empty
     // cell, with the nearest model point's colour and facing, and clear of everything else
@@ -170,6 +176,7 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
       if (with_colors) model.colors.push_back(colors ? target.colors[k] : model.colors[m]);
     }
     res->grown_points += static_cast<int>(model.size() - before);
+    res->seconds.track_grow += sw.seconds();
   }
 }
 

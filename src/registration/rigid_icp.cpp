@@ -21,6 +21,7 @@ void RigidIcpOptions::Check() const {
   CheckRange("rigid_icp.max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0);
   CheckNonNegative("rigid_icp.convergence_translation", convergence_translation);
   CheckNonNegative("rigid_icp.convergence_rotation_deg", convergence_rotation_deg);
+  CheckRange("rigid_icp.convergence_energy_ratio", convergence_energy_ratio, 0.0, 1.0);
   CheckRange("rigid_icp.min_constraint_ratio", min_constraint_ratio, 0.0, 1.0);
   CheckRange("rigid_icp.max_chromaticity_difference", max_chromaticity_difference, 0.0, 2.0);
 }
@@ -71,12 +72,12 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
     // Sums per fixed chunk, added in chunk order: the same result on any thread count.
     Matrix6d H = Matrix6d::Zero();
     Vector6d b = Vector6d::Zero();
-    double sq = 0;
+    double sq = 0, sq_point = 0;
     int count = 0;
     const int chunk = 1024, chunks = (n + chunk - 1) / chunk;
     std::vector<Matrix6d> Hc(chunks, Matrix6d::Zero());
     std::vector<Vector6d> bc(chunks, Vector6d::Zero());
-    std::vector<double> sqc(chunks, 0.0);
+    std::vector<double> sqc(chunks, 0.0), sqpc(chunks, 0.0);
     std::vector<int> cc(chunks, 0);
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
@@ -104,6 +105,7 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
           Jp.rightCols<3>().setIdentity();
           Hc[ch] += wpt * Jp.transpose() * Jp;
           bc[ch] += wpt * Jp.transpose() * res;
+          sqpc[ch] += res.squaredNorm();
         }
         ++cc[ch];
       }
@@ -112,6 +114,7 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
       H += Hc[ch];
       b += bc[ch];
       sq += sqc[ch];
+      sq_point += sqpc[ch];
       count += cc[ch];
     }
     res.iterations = it + 1;
@@ -146,8 +149,11 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
     if (angle > 0) D.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
     D.translation() = c + dx.tail<3>() - D.linear() * c;
     res.T_target_source = D * T;
-    if (dx.tail<3>().norm() < options.convergence_translation &&
-        angle * 180.0 / M_PI < options.convergence_rotation_deg) {
+    // The Gauss-Newton step's predicted decrease of the energy on these pairs is -b^T dx.
+    const double energy = sq + wpt * sq_point;
+    if ((dx.tail<3>().norm() < options.convergence_translation &&
+         angle * 180.0 / M_PI < options.convergence_rotation_deg) ||
+        (options.convergence_energy_ratio > 0 && -b.dot(dx) < options.convergence_energy_ratio * energy)) {
       res.converged = true;
       break;
     }

@@ -16,6 +16,10 @@ struct RigidIcpOptions {
   double max_normal_angle_deg = 60;    ///< reject pairs whose normals differ by more [deg]
   double convergence_translation = 1e-5;  ///< stop when the update moves less than this [m] ...
   double convergence_rotation_deg = 1e-3; ///< ... and rotates less than this [deg]
+  /// Also stop when the update lowers the pairs' energy (linearized, the same pairs) by less
+  /// than this fraction of it: with sensor noise the pairs change every iteration and the pose
+  /// jitters above the step thresholds without the fit improving. 0 = off.
+  double convergence_energy_ratio = 0;
   /// Degeneracy: the update is kept only along the directions the pairs constrain, those whose
   /// eigenvalue of the (scale-normalized) normal equations is at least this fraction of the
   /// largest; along the others (a plane sliding in itself) the pose keeps its start. 0 = off.
@@ -32,6 +36,7 @@ struct RigidIcpOptions {
     f("max_normal_angle_deg", max_normal_angle_deg, "correspondence rejection normal angle [deg]");
     f("convergence_translation", convergence_translation, "stop below this update translation [m]");
     f("convergence_rotation_deg", convergence_rotation_deg, "stop below this update rotation [deg]");
+    f("convergence_energy_ratio", convergence_energy_ratio, "also stop when the update lowers the pairs' energy by less than this fraction of it (0 = off)");
     f("max_chromaticity_difference", max_chromaticity_difference, "reject pairs whose chromaticity differs by more, with colours on both clouds (0 = off)");
     f("min_constraint_ratio", min_constraint_ratio, "update only along directions whose eigenvalue is at least this fraction of the largest (0 = off)");
   }
