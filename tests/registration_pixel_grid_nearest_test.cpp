@@ -89,5 +89,42 @@ TEST(PixelGridNearest, AQueryNearTheCameraSearchesTheWholeGrid) {
     EXPECT_EQ(grid.Nearest(q, 0.04f), tree.Nearest(q, 0.04f));
 }
 
+TEST(PixelGridNearest, ExactTiesDoNotAllGoToOneSide) {
+  // A flat wall, noise-free: the points of columns 319 and 320 lie at x = -x' exactly, so a
+  // query on the optical axis's column is exactly equidistant from both in every row. The lower
+  // index would always take column 319 (on a rendered lattice, a flat face's pairs all lean one
+  // way); the grid's rank mixes them.
+  const Camera c;
+  RgbdFrame f;
+  f.depth = DepthImage(c.width, c.height);
+  f.color = ColorImage(c.width, c.height);
+  for (int v = 0; v < c.height; ++v)
+    for (int u = 0; u < c.width; ++u) *f.depth.at(u, v) = 2.0f;
+  BackProjectOptions bp;
+  bp.pixel_stride = 1;
+  bp.depth_filter_radius = 0;
+  const PointCloud frame = BackProjectFrame(f, c, bp);
+  const PixelGridNearest grid(frame, c);
+  ASSERT_TRUE(grid.on_grid());
+  int left = 0, right = 0;
+  for (size_t i = 0; i < frame.size(); ++i) {
+    if (frame.pixels[i].x() != 319) continue;
+    const Eigen::Vector3f q(0.f, frame.points[i].y(), 2.0f);
+    const int j = grid.Nearest(q, 1e-4f);
+    ASSERT_GE(j, 0);
+    EXPECT_EQ(frame.pixels[j].y(), frame.pixels[i].y());
+    left += frame.pixels[j].x() == 319;
+    right += frame.pixels[j].x() == 320;
+    int idx[2];
+    float d2[2];
+    ASSERT_EQ(grid.Knn(q, 2, 1e-4f, idx, d2), 2);
+    EXPECT_EQ(idx[0], j);  // Knn orders the tie as Nearest chooses
+    EXPECT_EQ(d2[0], d2[1]);
+  }
+  EXPECT_EQ(left + right, c.height);
+  EXPECT_GT(left, c.height / 4);
+  EXPECT_GT(right, c.height / 4);
+}
+
 }  // namespace
 }  // namespace cmx

@@ -44,6 +44,7 @@ void ObjectMotionOptions::Check() const {
   CheckRange("track_max_color_difference", track_max_color_difference, 0.0, 2.0);
   CheckRange("track_min_pairs", track_min_pairs, 6, 100000000);
   CheckRange("track_max_points", track_max_points, 10, 100000000);
+  CheckRange("track_icp_max_points", track_icp_max_points, 10, 100000000);
 }
 
 namespace {

@@ -99,6 +99,7 @@ struct ObjectMotionOptions {
   double track_min_constraint = 0.005;
   int track_min_pairs = 30;            ///< fewer ICP pairs: the trajectories' pose stands for that frame
   int track_max_points = 20000;        ///< the model grows to at most this many points
+  int track_icp_max_points = 5000;     ///< the ICP runs on every k-th model point, at most this many
 
   template <class F>
   void ForEachField(F&& f) {
@@ -135,6 +136,7 @@ struct ObjectMotionOptions {
     f("track_min_constraint", track_min_constraint, "object tracking: update only directions whose eigenvalue is at least this fraction of the largest (0 = all)");
     f("track_min_pairs", track_min_pairs, "object tracking: least ICP pairs for a tracked pose");
     f("track_max_points", track_max_points, "object tracking: largest model");
+    f("track_icp_max_points", track_icp_max_points, "object tracking: the ICP runs on every k-th model point, at most this many");
   }
   void Check() const;
 };

@@ -13,6 +13,7 @@
 #include "core/point_kdtree.h"
 #include "motion/object_motion.h"
 #include "registration/correspondence.h"
+#include "registration/pixel_grid_nearest.h"
 #include "registration/rigid_icp.h"
 
 namespace cmx {
@@ -35,6 +36,36 @@ class VoxelSet {
   double inv_;
   std::unordered_set<int64_t> cells_;
 };
+
+// The rigid ICP of `model` to `frame` from each start: on the frame's pixel grid when the camera
+// is known (the kd-tree's pairs for a fraction of its distance tests), else on one kd-tree.
+std::vector<RigidIcpResult> FitFromStarts(const PointCloud& model, const PointCloud& frame,
+                                          const std::vector<Eigen::Isometry3d>& starts, const RigidIcpOptions& ro,
+                                          const Camera* camera) {
+  std::vector<RigidIcpResult> fits;
+  if (camera) {
+    const PixelGridNearest grid(frame, *camera);
+    for (const Eigen::Isometry3d& start : starts) fits.push_back(RegisterRigidIcp(model, frame, ro, start, grid));
+  } else {
+    const PointKdTree tree(frame.points);
+    for (const Eigen::Isometry3d& start : starts) fits.push_back(RegisterRigidIcp(model, frame, ro, start, &tree));
+  }
+  return fits;
+}
+
+// Every k-th point of the model, k the least that leaves at most max_points: a pose needs far
+// fewer pairs than a grown model's 20k points, and the subset spans the whole model.
+PointCloud IcpSubset(const PointCloud& model, int max_points) {
+  const size_t n = model.size(), k = (n + max_points - 1) / max_points;
+  PointCloud sub;
+  const bool colors = model.colors.size() == n;
+  for (size_t i = 0; i < n; i += k) {
+    sub.points.push_back(model.points[i]);
+    sub.normals.push_back(model.normals[i]);
+    if (colors) sub.colors.push_back(model.colors[i]);
+  }
+  return sub;
+}
 
 }  // namespace
 
@@ -99,8 +130,10 @@ void TrackObjectOnFrames(const ObjectMotionInput& in, const ObjectMotionOptions&
     if (from_trajectories) starts.push_back(res->motion[f]);
     std::vector<RigidIcpResult> tried;
     try {
-      const PointKdTree target_tree(target.points);  // one for all starts
-      for (const Eigen::Isometry3d& start : starts) tried.push_back(RegisterRigidIcp(model, target, ro, start, &target_tree));
+      const PointCloud subset = static_cast<int>(model.size()) > options.track_icp_max_points
+                                    ? IcpSubset(model, options.track_icp_max_points)
+                                    : PointCloud();
+      tried = FitFromStarts(subset.empty() ? model : subset, target, starts, ro, in.camera);
     } catch (const std::invalid_argument& e) {
       LogWarning("object tracking: no pose at frame " + std::to_string(t) + ": " + e.what());
     }

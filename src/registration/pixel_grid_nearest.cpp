@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 
 #include "core/point_kdtree.h"
@@ -49,6 +50,10 @@ float SquaredDistance(const Eigen::Vector3f& q, const Eigen::Vector3f& p) {
   return d2;
 }
 
+// Of exactly equidistant points the one of lower rank: a multiplicative hash of the index, so
+// ties on a rendered lattice do not all go one way (the lower index slides a flat face).
+uint32_t TieRank(int j) { return static_cast<uint32_t>(j) * 2654435761u; }
+
 }  // namespace
 
 PixelGridNearest::Projected PixelGridNearest::Project(const Eigen::Vector3f& q) const {
@@ -83,7 +88,7 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
     const int k = index_[static_cast<size_t>(gv) * width_ + gu];
     if (k < 0) return;
     const float d2 = SquaredDistance(q, frame_.points[k]);
-    if (d2 < best_d2 || (best >= 0 && d2 == best_d2 && k < best)) {
+    if (d2 < best_d2 || (best >= 0 && d2 == best_d2 && TieRank(k) < TieRank(best))) {
       best_d2 = d2;
       best = k;
     }
@@ -132,9 +137,9 @@ int PixelGridNearest::Knn(const Eigen::Vector3f& q, int k, float max_dist_sq, in
       if (j < 0) continue;
       const float d2 = SquaredDistance(q, frame_.points[j]);
       if (!(d2 < max_dist_sq)) continue;
-      if (n == k && !(d2 < dist_sq[n - 1] || (d2 == dist_sq[n - 1] && j < indices[n - 1]))) continue;
+      if (n == k && !(d2 < dist_sq[n - 1] || (d2 == dist_sq[n - 1] && TieRank(j) < TieRank(indices[n - 1])))) continue;
       int c = n < k ? n++ : k - 1;  // insertion into the sorted list, the last dropped when full
-      while (c > 0 && (d2 < dist_sq[c - 1] || (d2 == dist_sq[c - 1] && j < indices[c - 1]))) {
+      while (c > 0 && (d2 < dist_sq[c - 1] || (d2 == dist_sq[c - 1] && TieRank(j) < TieRank(indices[c - 1])))) {
         indices[c] = indices[c - 1];
         dist_sq[c] = dist_sq[c - 1];
         --c;

@@ -3,8 +3,8 @@
 // a back-projected frame holds at most one point per grid cell, and every point within r of a
 // query projects into a window of cells about the query's projection whose half-width follows
 // from r, the query's depth and its offset from the optical axis. The answer is the kd-tree's
-// (of exactly equidistant points the lower index, where the tree keeps the first its traversal
-// meets) at a cost that does not grow with the frame.
+// (of exactly equidistant points the one of lower hashed rank, where the tree keeps the first its
+// traversal meets) at a cost that does not grow with the frame.
 #include <Eigen/Core>
 #include <memory>
 #include <vector>
@@ -33,7 +33,7 @@ class PixelGridNearest {
   /// Index of the nearest point with squared distance below max_dist_sq (finite), or -1.
   int Nearest(const Eigen::Vector3f& query, float max_dist_sq) const;
   /// Up to k nearest points with squared distance below max_dist_sq (finite), closest first
-  /// (equidistant: the lower index); returns how many. The kd-tree's Knn filtered by the
+  /// (equidistant: as Nearest chooses); returns how many. The kd-tree's Knn filtered by the
   /// same bound, but for the order of exactly equidistant points.
   int Knn(const Eigen::Vector3f& query, int k, float max_dist_sq, int* indices, float* dist_sq) const;
 

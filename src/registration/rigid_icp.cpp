@@ -6,11 +6,13 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include "core/check.h"
 #include "core/point_kdtree.h"
 #include "registration/cloud_check.h"
 #include "registration/correspondence.h"
+#include "registration/pixel_grid_nearest.h"
 
 namespace cmx {
 
@@ -26,17 +28,22 @@ void RigidIcpOptions::Check() const {
   CheckRange("rigid_icp.max_chromaticity_difference", max_chromaticity_difference, 0.0, 2.0);
 }
 
-RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
-                                const Eigen::Isometry3d& initial, const PointKdTree* target_tree) {
+namespace {
+
+// The ICP on a nearest-point search over target.points (a kd-tree or the pixel grid).
+template <class Search>
+RigidIcpResult Fit(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
+                   const Eigen::Isometry3d& initial, const Search* search) {
   options.Check();
   CheckRegistrationCloud(source, "rigid ICP source");
   CheckRegistrationCloud(target, "rigid ICP target");
   const int n = static_cast<int>(source.size());
-  std::unique_ptr<PointKdTree> own;
-  if (!target_tree) own = std::make_unique<PointKdTree>(target.points);
-  const PointKdTree& tree = target_tree ? *target_tree : *own;
+  std::unique_ptr<Search> own;
+  if constexpr (std::is_same_v<Search, PointKdTree>)
+    if (!search) own = std::make_unique<PointKdTree>(target.points);
+  const Search& tree = search ? *search : *own;
   if (tree.size() != static_cast<int>(target.size()))
-    throw std::invalid_argument("rigid ICP: the target's kd-tree has " + std::to_string(tree.size()) + " points, the target " +
+    throw std::invalid_argument("rigid ICP: the target's search has " + std::to_string(tree.size()) + " points, the target " +
                                 std::to_string(target.size()));
   // Linearized about the posed source centroid, recomputed every iteration: small lever arms
   // keep the 6x6 system well scaled, and its eigenvectors separate rotations of the object
@@ -159,6 +166,18 @@ RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& targ
     }
   }
   return res;
+}
+
+}  // namespace
+
+RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
+                                const Eigen::Isometry3d& initial, const PointKdTree* target_tree) {
+  return Fit(source, target, options, initial, target_tree);  // null: a tree is built
+}
+
+RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
+                                const Eigen::Isometry3d& initial, const PixelGridNearest& target_grid) {
+  return Fit(source, target, options, initial, &target_grid);
 }
 
 }  // namespace cmx

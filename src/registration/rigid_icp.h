@@ -52,6 +52,7 @@ struct RigidIcpResult {
 };
 
 class PointKdTree;
+class PixelGridNearest;
 
 /// Point-to-plane ICP of `source` to `target` (target normals), from `initial`. Throws
 /// std::invalid_argument on degenerate clouds (see CheckRegistrationCloud). `target_tree`:
@@ -59,5 +60,9 @@ class PointKdTree;
 RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options = {},
                                 const Eigen::Isometry3d& initial = Eigen::Isometry3d::Identity(),
                                 const PointKdTree* target_tree = nullptr);
+/// The same on the target frame's pixel grid (`target_grid` indexes `target`): the same pairs
+/// as a kd-tree where the grid applies, with far fewer distance tests on a 640x480 frame.
+RigidIcpResult RegisterRigidIcp(const PointCloud& source, const PointCloud& target, const RigidIcpOptions& options,
+                                const Eigen::Isometry3d& initial, const PixelGridNearest& target_grid);
 
 }  // namespace cmx
