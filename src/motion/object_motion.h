@@ -99,7 +99,7 @@ struct ObjectMotionOptions {
   double track_min_constraint = 0.005;
   int track_min_pairs = 30;            ///< fewer ICP pairs: the trajectories' pose stands for that frame
   int track_max_points = 20000;        ///< the model grows to at most this many points
-  int track_icp_max_points = 5000;     ///< the ICP runs on every k-th model point, at most this many
+  int track_icp_max_points = 10000;    ///< the ICP runs on every k-th model point, at most this many
 
   template <class F>
   void ForEachField(F&& f) {
