@@ -78,8 +78,9 @@ struct Tracked {
   std::vector<double> rotation_deg, centre_mm;
 };
 
-// max_points: the model's cap (10: no growth); dropouts: frames whose cloud is empty.
-Tracked Track(int max_points, const std::vector<int>& dropouts = {}) {
+// max_points: the model's cap (10: no growth); dropouts: frames whose cloud is empty;
+// icp_max_points: the ICP's subset; on_grid: the camera given, so pairs come from its pixel grid.
+Tracked Track(int max_points, const std::vector<int>& dropouts = {}, int icp_max_points = 20000, bool on_grid = false) {
   Camera cam = testscene::SmallCamera();  // at half its resolution, 160 x 120: a short test
   cam.width /= 2;
   cam.height /= 2;
@@ -101,6 +102,7 @@ Tracked Track(int max_points, const std::vector<int>& dropouts = {}) {
   in.offset = kFrames - 1;
   in.normals = &first.cloud.normals;
   in.colors = &first.cloud.colors;
+  if (on_grid) in.camera = &cam;
   in.frame_cloud = [&](int t) {
     if (std::find(dropouts.begin(), dropouts.end(), t) != dropouts.end()) return PointCloud{};
     return testscene::Render(BoxScene(t), cam).cloud;
@@ -113,6 +115,7 @@ Tracked Track(int max_points, const std::vector<int>& dropouts = {}) {
   ObjectMotionOptions o;
   o.track_on_frames = true;
   o.track_max_points = max_points;
+  o.track_icp_max_points = icp_max_points;
   TrackObjectOnFrames(in, o, &r);
   for (int t = 0; t < kFrames; ++t) {
     const Eigen::Isometry3d error = r.motion[t] * BoxMotion(t).inverse();
@@ -163,6 +166,20 @@ TEST(ObjectTracking, FramesWithoutDepthKeepTheTrajectoriesPose) {
   EXPECT_LT(worst_after, 0.5);
 }
 
+// The frame's pixel grid instead of a kd-tree, and the ICP on every k-th point of a model grown
+// past twice the subset: the box is followed as closely.
+TEST(ObjectTracking, OnThePixelGridAndAModelSubsetTheBoxIsFollowedAsClosely) {
+  const Tracked r = Track(20000, {}, 1500, true);
+  const int last = kLastScored;
+  std::printf("pixel grid, ICP on at most 1500 of %d model points: worst rotation / centre error %.2f deg / %.2f mm\n",
+              static_cast<int>(r.result.segment.size()) + r.result.grown_points, Worst(r.rotation_deg, last),
+              Worst(r.centre_mm, last));
+  EXPECT_GT(static_cast<int>(r.result.segment.size()) + r.result.grown_points, 3000);  // a subset of every 2nd or 3rd point
+  EXPECT_EQ(r.result.tracked_frames, kFrames - 1);
+  EXPECT_LT(Worst(r.rotation_deg, last), 0.5);
+  EXPECT_LT(Worst(r.centre_mm, last), 2.0);
+}
+
 TEST(ObjectTracking, BadOptionsAreRejected) {
   ObjectMotionOptions o;
   o.track_grow_spacing = 0;
@@ -172,6 +189,12 @@ TEST(ObjectTracking, BadOptionsAreRejected) {
   EXPECT_THROW(o.Check(), std::invalid_argument);
   o = ObjectMotionOptions{};
   o.track_min_constraint = 1.5;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = ObjectMotionOptions{};
+  o.track_icp_max_points = 5;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = ObjectMotionOptions{};
+  o.track_convergence_energy_ratio = 2;
   EXPECT_THROW(o.Check(), std::invalid_argument);
 }
 

@@ -99,7 +99,7 @@ struct ObjectMotionOptions {
   double track_min_constraint = 0.005;
   int track_min_pairs = 30;            ///< fewer ICP pairs: the trajectories' pose stands for that frame
   int track_max_points = 20000;        ///< the model grows to at most this many points
-  int track_icp_max_points = 10000;    ///< the ICP runs on every k-th model point, at most this many
+  int track_icp_max_points = 5000;     ///< the ICP runs on every k-th model point, at most this many
 
   template <class F>
   void ForEachField(F&& f) {
@@ -169,7 +169,7 @@ struct ObjectStageSeconds {
   double segment = 0;         ///< neighbourhood, similarity, clustering, RANSAC, closer-to-motion, refit
   double frame_evidence = 0;  ///< object.frame_evidence (reads the frames' depth)
   double track_read = 0;      ///< object.track_on_frames: getting each frame's cloud
-  double track_icp = 0;       ///< ... the ICP of every start (kd-tree of the frame included)
+  double track_icp = 0;       ///< ... the ICP of every start (the frame's pixel grid or kd-tree included)
   double track_grow = 0;      ///< ... the model's growth
 };
 
