@@ -184,11 +184,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
       if (hold)  // track on through the frame before the next interval
         in.track_through = c + 1 < out.contact.interactions.size() ? out.contact.interactions[c + 1].onset - 1 : traj.frames - 1;
       obj = SegmentObject(in, options.object);
-      object_seconds.segment += obj.seconds.segment;
-      object_seconds.frame_evidence += obj.seconds.frame_evidence;
-      object_seconds.track_read += obj.seconds.track_read;
-      object_seconds.track_icp += obj.seconds.track_icp;
-      object_seconds.track_grow += obj.seconds.track_grow;
+      object_seconds += obj.seconds;
       s << "object: contact " << ci.onset << ".." << ci.offset << ": segment " << obj.segment.size()
         << " points, moved " << obj.max_displacement << " m";
       if (!obj.fragments.empty()) s << " (fragments set aside: " << obj.fragments.size() << " points)";

@@ -171,6 +171,14 @@ struct ObjectStageSeconds {
   double track_read = 0;      ///< object.track_on_frames: getting each frame's cloud
   double track_icp = 0;       ///< ... the ICP of every start (the frame's pixel grid or kd-tree included)
   double track_grow = 0;      ///< ... the model's growth
+  ObjectStageSeconds& operator+=(const ObjectStageSeconds& o) {
+    segment += o.segment;
+    frame_evidence += o.frame_evidence;
+    track_read += o.track_read;
+    track_icp += o.track_icp;
+    track_grow += o.track_grow;
+    return *this;
+  }
 };
 
 struct ObjectMotionResult {

@@ -58,12 +58,7 @@ std::vector<RigidIcpResult> FitFromStarts(const PointCloud& model, const PointCl
 PointCloud IcpSubset(const PointCloud& model, int max_points) {
   const size_t n = model.size(), k = (n + max_points - 1) / max_points;
   PointCloud sub;
-  const bool colors = model.colors.size() == n;
-  for (size_t i = 0; i < n; i += k) {
-    sub.points.push_back(model.points[i]);
-    sub.normals.push_back(model.normals[i]);
-    if (colors) sub.colors.push_back(model.colors[i]);
-  }
+  for (size_t i = 0; i < n; i += k) sub.push_back_from(model, i);
   return sub;
 }
 
