@@ -131,7 +131,7 @@ int CorrespondenceSearch::Update(const std::vector<Eigen::Vector3f>& warped,
   const std::vector<Eigen::Vector3f>& cb = chroma ? frame_chroma_ : frame.colors;
   const float max_c2 = static_cast<float>(opt_.max_color_difference * opt_.max_color_difference);
   const int k_max = opt_.correspondence_candidates;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 64)
   for (int i = 0; i < n; ++i) {
     if (visibility && !grid_.Visible(warped[i], margin)) {
       corr[i] = -1;

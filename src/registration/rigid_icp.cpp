@@ -82,12 +82,18 @@ RigidIcpResult Fit(const PointCloud& source, const PointCloud& target, const Rig
     double sq = 0, sq_point = 0;
     int count = 0;
     const int chunk = 1024, chunks = (n + chunk - 1) / chunk;
-    std::vector<Matrix6d> Hc(chunks, Matrix6d::Zero());
-    std::vector<Vector6d> bc(chunks, Vector6d::Zero());
-    std::vector<double> sqc(chunks, 0.0), sqpc(chunks, 0.0);
-    std::vector<int> cc(chunks, 0);
+    std::vector<Matrix6d> Hc(chunks);
+    std::vector<Vector6d> bc(chunks);
+    std::vector<double> sqc(chunks), sqpc(chunks);
+    std::vector<int> cc(chunks);
 #pragma omp parallel for schedule(static)
     for (int ch = 0; ch < chunks; ++ch) {
+      // Summed in locals and stored once: per-point writes to the shared per-chunk arrays
+      // (neighbouring chunks on one cache line) cost more than the pairs themselves.
+      Matrix6d Hch = Matrix6d::Zero();
+      Vector6d bch = Vector6d::Zero();
+      double sqs = 0, sqps = 0;
+      int cs = 0;
       for (int i = ch * chunk; i < std::min(n, (ch + 1) * chunk); ++i) {
         const Eigen::Vector3d p = T * source.points[i].cast<double>();
         const int j = tree.Nearest(p.cast<float>(), max_d2);
@@ -101,21 +107,26 @@ RigidIcpResult Fit(const PointCloud& source, const PointCloud& target, const Rig
         Vector6d J;
         J.head<3>() = (p - c).cross(m);
         J.tail<3>() = m;
-        Hc[ch] += J * J.transpose();
-        bc[ch] += J * r;
-        sqc[ch] += r * r;
+        Hch += J * J.transpose();
+        bch += J * r;
+        sqs += r * r;
         if (wpt > 0) {
           // Point-to-point: d(p')/dw = -[p - c]x, d(p')/dv = I.
           Eigen::Matrix<double, 3, 6> Jp;
           const Eigen::Vector3d a = p - c;
           Jp.leftCols<3>() << 0, a.z(), -a.y(), -a.z(), 0, a.x(), a.y(), -a.x(), 0;
           Jp.rightCols<3>().setIdentity();
-          Hc[ch] += wpt * Jp.transpose() * Jp;
-          bc[ch] += wpt * Jp.transpose() * res;
-          sqpc[ch] += res.squaredNorm();
+          Hch += wpt * Jp.transpose() * Jp;
+          bch += wpt * Jp.transpose() * res;
+          sqps += res.squaredNorm();
         }
-        ++cc[ch];
+        ++cs;
       }
+      Hc[ch] = Hch;
+      bc[ch] = bch;
+      sqc[ch] = sqs;
+      sqpc[ch] = sqps;
+      cc[ch] = cs;
     }
     for (int ch = 0; ch < chunks; ++ch) {
       H += Hc[ch];
