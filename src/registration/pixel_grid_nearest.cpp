@@ -80,29 +80,15 @@ bool PixelGridNearest::Window(const Projected& q, double r, int* u0, int* u1, in
   return *u0 <= *u1 && *v0 <= *v1;
 }
 
-int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const {
-  if (tree_) return tree_->Nearest(q, max_dist_sq);
-  int best = -1;
-  float best_d2 = max_dist_sq;
-  auto test = [&](int gu, int gv) {
-    const int k = index_[static_cast<size_t>(gv) * width_ + gu];
-    if (k < 0) return;
-    const float d2 = SquaredDistance(q, frame_.points[k]);
-    if (d2 < best_d2 || (best >= 0 && d2 == best_d2 && TieRank(k) < TieRank(best))) {
-      best_d2 = d2;
-      best = k;
-    }
-  };
-  const Projected pq = Project(q);
-  int u0, u1, v0, v1;
-  if (!Window(pq, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return -1;
-  // Rings of cells outward from q's own; each nearer point found narrows the window to its
-  // distance, so a query on the surface stops a ring or two past its nearest point.
+template <class Visit, class Narrow>
+void PixelGridNearest::Rings(const Projected& pq, int u0, int u1, int v0, int v1, Visit visit, Narrow narrow) const {
   const int cu = static_cast<int>(std::floor(std::clamp(pq.u / cell_, -1.0, width_ + 1.0)));
   const int cv = static_cast<int>(std::floor(std::clamp(pq.v / cell_, -1.0, height_ + 1.0)));
+  auto test = [&](int gu, int gv) {
+    const int k = index_[static_cast<size_t>(gv) * width_ + gu];
+    if (k >= 0) visit(k);
+  };
   for (int k = 0; cu - k >= u0 || cu + k <= u1 || cv - k >= v0 || cv + k <= v1; ++k) {
-    const int before = best;
-    const float before_d2 = best_d2;
     const int a0 = std::max(u0, cu - k), a1 = std::min(u1, cu + k);
     for (int gv : {cv - k, cv + k}) {
       if (gv >= v0 && gv <= v1)
@@ -115,9 +101,36 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
         for (int gv = b0; gv <= b1; ++gv) test(gu, gv);
       if (k == 0) break;
     }
-    if ((best != before || best_d2 != before_d2) && !Window(pq, std::sqrt(static_cast<double>(best_d2)), &u0, &u1, &v0, &v1))
-      break;
+    if (!narrow(&u0, &u1, &v0, &v1)) break;
   }
+}
+
+int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const {
+  if (tree_) return tree_->Nearest(q, max_dist_sq);
+  int best = -1;
+  float best_d2 = max_dist_sq;
+  const Projected pq = Project(q);
+  int u0, u1, v0, v1;
+  if (!Window(pq, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return -1;
+  // Each nearer point found narrows the window to its distance, so a query on the surface
+  // stops a ring or two past its nearest point.
+  int ring_best = best;
+  float ring_best_d2 = best_d2;
+  Rings(
+      pq, u0, u1, v0, v1,
+      [&](int k) {
+        const float d2 = SquaredDistance(q, frame_.points[k]);
+        if (d2 < best_d2 || (best >= 0 && d2 == best_d2 && TieRank(k) < TieRank(best))) {
+          best_d2 = d2;
+          best = k;
+        }
+      },
+      [&](int* a0, int* a1, int* b0, int* b1) {
+        const bool changed = best != ring_best || best_d2 != ring_best_d2;
+        ring_best = best;
+        ring_best_d2 = best_d2;
+        return !changed || Window(pq, std::sqrt(static_cast<double>(best_d2)), a0, a1, b0, b1);
+      });
   return best;
 }
 
@@ -129,24 +142,32 @@ int PixelGridNearest::Knn(const Eigen::Vector3f& q, int k, float max_dist_sq, in
     while (n < found && dist_sq[n] < max_dist_sq) ++n;
     return n;
   }
+  const Projected pq = Project(q);
   int u0, u1, v0, v1, n = 0;
-  if (!Window(Project(q), std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return 0;
-  for (int gv = v0; gv <= v1; ++gv)
-    for (int gu = u0; gu <= u1; ++gu) {
-      const int j = index_[static_cast<size_t>(gv) * width_ + gu];
-      if (j < 0) continue;
-      const float d2 = SquaredDistance(q, frame_.points[j]);
-      if (!(d2 < max_dist_sq)) continue;
-      if (n == k && !(d2 < dist_sq[n - 1] || (d2 == dist_sq[n - 1] && TieRank(j) < TieRank(indices[n - 1])))) continue;
-      int c = n < k ? n++ : k - 1;  // insertion into the sorted list, the last dropped when full
-      while (c > 0 && (d2 < dist_sq[c - 1] || (d2 == dist_sq[c - 1] && TieRank(j) < TieRank(indices[c - 1])))) {
-        indices[c] = indices[c - 1];
-        dist_sq[c] = dist_sq[c - 1];
-        --c;
-      }
-      indices[c] = j;
-      dist_sq[c] = d2;
-    }
+  if (!Window(pq, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return 0;
+  // Ring by ring; once k are found, the window narrows to the k-th's distance (a point outside
+  // it is farther than all k), so the search ends a few rings out instead of at max_dist_sq.
+  float ring_kth = -1;
+  Rings(
+      pq, u0, u1, v0, v1,
+      [&](int j) {
+        const float d2 = SquaredDistance(q, frame_.points[j]);
+        if (!(d2 < max_dist_sq)) return;
+        if (n == k && !(d2 < dist_sq[n - 1] || (d2 == dist_sq[n - 1] && TieRank(j) < TieRank(indices[n - 1])))) return;
+        int c = n < k ? n++ : k - 1;  // insertion into the sorted list, the last dropped when full
+        while (c > 0 && (d2 < dist_sq[c - 1] || (d2 == dist_sq[c - 1] && TieRank(j) < TieRank(indices[c - 1])))) {
+          indices[c] = indices[c - 1];
+          dist_sq[c] = dist_sq[c - 1];
+          --c;
+        }
+        indices[c] = j;
+        dist_sq[c] = d2;
+      },
+      [&](int* a0, int* a1, int* b0, int* b1) {
+        if (n < k || dist_sq[k - 1] == ring_kth) return true;
+        ring_kth = dist_sq[k - 1];
+        return Window(pq, std::sqrt(static_cast<double>(ring_kth)), a0, a1, b0, b1);
+      });
   return n;
 }
 

@@ -51,6 +51,11 @@ class PixelGridNearest {
   Projected Project(const Eigen::Vector3f& q) const;
   // The cells that can hold a point within r of the query; false when none.
   bool Window(const Projected& q, double r, int* u0, int* u1, int* v0, int* v1) const;
+  // Visits the points of the window's cells (visit(index)) ring by ring outward from the
+  // query's own cell; after each ring narrow(&u0, &u1, &v0, &v1) may shrink the window or end
+  // the search (false).
+  template <class Visit, class Narrow>
+  void Rings(const Projected& q, int u0, int u1, int v0, int v1, Visit visit, Narrow narrow) const;
 };
 
 }  // namespace cmx
