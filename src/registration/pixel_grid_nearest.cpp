@@ -112,10 +112,10 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
   const Projected pq = Project(q);
   int u0, u1, v0, v1;
   if (!Window(pq, std::sqrt(static_cast<double>(max_dist_sq)), &u0, &u1, &v0, &v1)) return -1;
-  // Each nearer point found narrows the window to its distance, so a query on the surface
-  // stops a ring or two past its nearest point.
-  int ring_best = best;
-  float ring_best_d2 = best_d2;
+  // A nearer point found narrows the window to its distance, so a query on the surface stops
+  // a ring or two past its nearest point. The window is recomputed only when the distance has
+  // shrunk by a fair part (a wider window only costs cells: the answer is the same).
+  float window_d2 = max_dist_sq;
   Rings(
       pq, u0, u1, v0, v1,
       [&](int k) {
@@ -126,10 +126,9 @@ int PixelGridNearest::Nearest(const Eigen::Vector3f& q, float max_dist_sq) const
         }
       },
       [&](int* a0, int* a1, int* b0, int* b1) {
-        const bool changed = best != ring_best || best_d2 != ring_best_d2;
-        ring_best = best;
-        ring_best_d2 = best_d2;
-        return !changed || Window(pq, std::sqrt(static_cast<double>(best_d2)), a0, a1, b0, b1);
+        if (!(best_d2 < 0.5f * window_d2)) return true;
+        window_d2 = best_d2;
+        return Window(pq, std::sqrt(static_cast<double>(best_d2)), a0, a1, b0, b1);
       });
   return best;
 }
