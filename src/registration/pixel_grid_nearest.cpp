@@ -13,7 +13,11 @@ PixelGridNearest::PixelGridNearest(const PointCloud& frame, const Camera& camera
   bool usable = frame.pixels.size() == frame.size() && !frame.empty();
   int g = 0;
   if (usable)
-    for (const Eigen::Vector2i& px : frame.pixels) g = std::gcd(g, std::gcd(px.x(), px.y()));
+    for (const Eigen::Vector2i& px : frame.pixels) {
+      // A coordinate that g already divides leaves it (the common case: one modulo, no gcd).
+      if (g == 0 || px.x() % g != 0) g = std::gcd(g, px.x());
+      if (g == 0 || px.y() % g != 0) g = std::gcd(g, px.y());
+    }
   cell_ = std::max(g, 1);
   width_ = (camera.width + cell_ - 1) / cell_;
   height_ = (camera.height + cell_ - 1) / cell_;
