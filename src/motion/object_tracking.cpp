@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <memory>
 #include <stdexcept>
 #include <unordered_set>
@@ -38,18 +39,34 @@ class VoxelSet {
 };
 
 // The rigid ICP of `model` to `frame` from each start: on the frame's pixel grid when the camera
-// is known (the kd-tree's pairs for a fraction of its distance tests), else on one kd-tree.
+// is known (the kd-tree's pairs for a fraction of its distance tests), else on one kd-tree. The
+// starts run side by side, one per thread, each ICP's loop over its points on its own thread: a
+// fit is the same on any thread count, and 2-3 starts keep two threads busier than 5 chunks.
 std::vector<RigidIcpResult> FitFromStarts(const PointCloud& model, const PointCloud& frame,
                                           const std::vector<Eigen::Isometry3d>& starts, const RigidIcpOptions& ro,
                                           const Camera* camera) {
-  std::vector<RigidIcpResult> fits;
-  if (camera) {
-    const PixelGridNearest grid(frame, *camera);
-    for (const Eigen::Isometry3d& start : starts) fits.push_back(RegisterRigidIcp(model, frame, ro, start, grid));
-  } else {
-    const PointKdTree tree(frame.points);
-    for (const Eigen::Isometry3d& start : starts) fits.push_back(RegisterRigidIcp(model, frame, ro, start, &tree));
+  std::unique_ptr<PixelGridNearest> grid;
+  std::unique_ptr<PointKdTree> tree;
+  if (camera)
+    grid = std::make_unique<PixelGridNearest>(frame, *camera);
+  else
+    tree = std::make_unique<PointKdTree>(frame.points);
+  auto fit = [&](int s) {
+    return grid ? RegisterRigidIcp(model, frame, ro, starts[s], *grid) : RegisterRigidIcp(model, frame, ro, starts[s], tree.get());
+  };
+  const int count = static_cast<int>(starts.size());
+  std::vector<RigidIcpResult> fits(starts.size());
+  std::vector<std::exception_ptr> errors(starts.size());
+#pragma omp parallel for schedule(dynamic, 1) if (count > 1)
+  for (int s = 0; s < count; ++s) {
+    try {
+      fits[s] = fit(s);
+    } catch (...) {
+      errors[s] = std::current_exception();
+    }
   }
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
   return fits;
 }
 
