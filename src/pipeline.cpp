@@ -55,7 +55,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
             "coarse_cluster_size", "node_cg_iterations"}});
   set.Add("tracker", &o.tracker, "frame-to-frame tracking: per-frame starts, tearing",
           {{},
-           {"flow_min_motion", "flow_min_texture", "coarse_max_distance", "coarse_min_motion"}});
+           {"flow_min_motion", "flow_min_texture", "flow_texture_noise_ratio", "coarse_max_distance", "coarse_min_motion"}});
   set.Add("actor", &o.actor, "actor segmentation (paper 3.3)",
           {{"proximity_threshold", "seed_pixel"},
            {"seed_max_pixel_distance", "motion_threshold", "motion_window_frames", "min_skin_fraction", "merge_frames",

@@ -1,10 +1,13 @@
 #include "registration/image_flow.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "core/opencv_threads.h"
 #include "registration/correspondence.h"
@@ -95,7 +98,33 @@ struct ImageFlow::Impl {
   cv::Ptr<cv::DISOpticalFlow> dis_backward = CreateDis();
   cv::Mat forward, backward;  // CV_32FC2
   cv::Mat texture;            // CV_32F, Texture() of the earlier image per pixel
+  float noise = 0;            // Noise() of the earlier image
 };
+
+namespace {
+
+// Immerkaer (1996): the 3x3 mask [1 -2 1; -2 4 -2; 1 -2 1] cancels smooth image content and
+// maps white noise of deviation s to deviation 6 s; the median of its magnitude (0.6745 of the
+// deviation for Gaussian noise) is robust to the edges and texture it does not cancel.
+float GreyNoise(const cv::Mat& grey) {
+  std::vector<float> response;
+  response.reserve(static_cast<size_t>(grey.rows / 2) * (grey.cols / 2));
+  for (int v = 1; v + 1 < grey.rows; v += 2) {
+    const uint8_t* a = grey.ptr<uint8_t>(v - 1);
+    const uint8_t* b = grey.ptr<uint8_t>(v);
+    const uint8_t* c = grey.ptr<uint8_t>(v + 1);
+    for (int u = 1; u + 1 < grey.cols; u += 2) {
+      const int r = a[u - 1] - 2 * a[u] + a[u + 1] - 2 * (b[u - 1] - 2 * b[u] + b[u + 1]) + c[u - 1] - 2 * c[u] + c[u + 1];
+      response.push_back(static_cast<float>(std::abs(r)));
+    }
+  }
+  if (response.empty()) return 0.f;
+  const auto mid = response.begin() + static_cast<std::ptrdiff_t>(response.size() / 2);
+  std::nth_element(response.begin(), mid, response.end());
+  return *mid / (6.f * 0.6745f);
+}
+
+}  // namespace
 
 ImageFlow::ImageFlow() : impl_(std::make_unique<Impl>()) {}
 ImageFlow::~ImageFlow() = default;
@@ -130,6 +159,7 @@ void ImageFlow::Compute(const ColorImage& from, const ColorImage& to) {
       cv::boxFilter(gx.mul(gx), xx, CV_32F, cv::Size(7, 7));
       cv::boxFilter(gx.mul(gy), xy, CV_32F, cv::Size(7, 7));
       cv::boxFilter(gy.mul(gy), yy, CV_32F, cv::Size(7, 7));
+      m.noise = GreyNoise(a);
       m.texture.create(a.size(), CV_32F);
       for (int v = 0; v < a.rows; ++v)
         for (int u = 0; u < a.cols; ++u) {
@@ -159,6 +189,8 @@ bool ImageFlow::Map(const Eigen::Vector2f& uv, float max_px, Eigen::Vector2f* ou
   return true;
 }
 
+float ImageFlow::Noise() const { return impl_->noise; }
+
 float ImageFlow::Texture(const Eigen::Vector2f& uv) const {
   const cv::Mat& t = impl_->texture;
   if (t.empty() || !Inside(t, uv.x(), uv.y())) return 0.f;
@@ -173,6 +205,7 @@ int FlowTargets(const ImageFlow& flow, const PointCloud& state, const Camera& ca
   if (consistent) *consistent = 0;
   for (const DepthImage* d : {&earlier_depth, &later_depth})
     if (d->width != camera.width || d->height != camera.height) return 0;
+  const float min_texture = std::max(o.min_texture, o.texture_noise_ratio * flow.Noise());
   const cv::Mat earlier_steps = DepthSteps(earlier_depth, o.max_depth_step, o.edge_radius);
   const cv::Mat later_steps = DepthSteps(later_depth, o.max_depth_step, o.edge_radius);
   const float max_motion_sq = o.max_motion * o.max_motion;
@@ -192,7 +225,7 @@ int FlowTargets(const ImageFlow& flow, const PointCloud& state, const Camera& ca
     const float z = *earlier_depth.at(u0, v0);
     if (!(z > 0.f) || std::abs(z - p.z()) > o.visibility_margin) continue;  // hidden or off the surface
     if (earlier_steps.at<uint8_t>(v0, u0)) continue;
-    if (flow.Texture(uv) < o.min_texture) continue;
+    if (flow.Texture(uv) < min_texture) continue;
     Eigen::Vector2f to;
     if (!flow.Map(uv, o.max_px, &to) || !camera.InImage(to.x(), to.y())) continue;
     ++passed;

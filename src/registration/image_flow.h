@@ -35,6 +35,10 @@ class ImageFlow {
   /// gradients' structure tensor over the 7x7 window about it [grey levels per pixel]. Low where
   /// there is no texture and along stripes: there, flow is interpolated, not measured.
   float Texture(const Eigen::Vector2f& uv) const;
+  /// The grey-level noise of `from` (its standard deviation, robustly: Immerkaer's 3x3 noise
+  /// operator, the median of its magnitude over every second pixel) [grey levels]; 0 before
+  /// Compute.
+  float Noise() const;
 
  private:
   struct Impl;
@@ -48,6 +52,9 @@ struct FlowPairOptions {
   float max_normal_angle_deg = 60;        ///< between the state's and the frame point's normals
   float max_chromaticity_difference = 1;  ///< Euclidean, rgb / (r + g + b); >= 1.8 = off
   float min_texture = 1.0f;       ///< only pixels of at least this Texture() [grey levels / px]
+  /// ... and of at least this times the image's Noise(): a sensor's noise gives weak texture a
+  /// flow that passes the backward check yet follows the noise; 0 = min_texture alone.
+  float texture_noise_ratio = 0.f;
   /// Pixels within edge_radius of a depth step larger than this (or of missing depth), in
   /// either frame, get no target: flow there smears the occluder's motion onto what it covers [m].
   float max_depth_step = 0.03f;

@@ -23,6 +23,7 @@ void TrackerOptions::Check() const {
   CheckRange("tracker.flow_min_motion", flow_min_motion, 0.0, 10.0);
   CheckRange("tracker.flow_scene_fraction", flow_scene_fraction, 0.0, 1.0);
   CheckRange("tracker.flow_min_texture", flow_min_texture, 0.0, 255.0);
+  CheckRange("tracker.flow_texture_noise_ratio", flow_texture_noise_ratio, 0.0, 1000.0);
   if (coarse_spacing != 0) CheckRange("tracker.coarse_spacing", coarse_spacing, 0.005, 0.5);
   CheckRange("tracker.coarse_max_distance", coarse_max_distance, 1e-3, 1.0);
   CheckRange("tracker.coarse_min_motion", coarse_min_motion, 0.0, 1.0);
@@ -58,6 +59,7 @@ class FlowPairing {
         scene_fraction_(t.flow_scene_fraction) {
     options_.visibility_margin = static_cast<float>(o.occlusion_margin > 0 ? o.occlusion_margin : 0.02);
     options_.min_texture = static_cast<float>(t.flow_min_texture);
+    options_.texture_noise_ratio = static_cast<float>(t.flow_texture_noise_ratio);
     options_.max_normal_angle_deg = static_cast<float>(o.max_normal_angle_deg);
     if (o.color_space == "chromaticity") options_.max_chromaticity_difference = static_cast<float>(o.max_color_difference);
     scene_ransac_.inlier_threshold = 0.01;

@@ -38,6 +38,9 @@ struct TrackerOptions {
   /// Texture (ImageFlow::Texture: the weaker direction of the grey gradients over 7x7) below
   /// which a pixel's flow is not trusted [grey levels per pixel].
   double flow_min_texture = 1.0;
+  /// ... and at least this times the frame's grey noise (ImageFlow::Noise): with a sensor's
+  /// noise, weak texture's flow follows the noise (the kinect door slid 25 mm with 1.0 alone).
+  double flow_texture_noise_ratio = 2.0;
   /// Beyond the paper, coarse to fine (registration/coarse_level.h): each frame is first
   /// registered on one model point per coarse_spacing voxel with pairs up to
   /// coarse_max_distance apart; the full registration starts from that motion. 0 = off [m].
@@ -78,6 +81,7 @@ struct TrackerOptions {
     f("flow_min_motion", flow_min_motion, "flow pairs: pairs closer than this are left to the nearest-point search [m]");
     f("flow_scene_fraction", flow_scene_fraction, "camera motion: a rigid motion that carries at least this fraction of the view's matches starts every point (0 = never, the paper)");
     f("flow_min_texture", flow_min_texture, "flow pairs: only pixels whose grey gradients over 7x7 reach this in their weaker direction [levels/px]");
+    f("flow_texture_noise_ratio", flow_texture_noise_ratio, "flow pairs: and at least this times the frame's grey noise (robust Immerkaer estimate; 0 = flow_min_texture alone) [levels/px per level]");
     f("coarse_spacing", coarse_spacing, "coarse to fine: first register one model point per voxel of this edge with a wide gate, then all (0 = off; beyond the paper) [m]");
     f("coarse_max_distance", coarse_max_distance, "coarse to fine: the coarse level's correspondence rejection distance [m]");
     f("coarse_min_motion", coarse_min_motion, "coarse to fine: only points the level moved at least this start from its motion [m]");
