@@ -5,7 +5,9 @@
 #include <omp.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdint>
+#include <random>
 
 #include "core/backproject.h"
 #include "core/sequence.h"
@@ -160,6 +162,26 @@ TEST(ImageFlow, SamePairsOnAnyThreadCount) {
   omp_set_num_threads(saved);
   EXPECT_EQ(pairs[0], pairs[1]);
   EXPECT_TRUE(frames[0].points == frames[1].points);
+}
+
+TEST(ImageFlow, NoiseIsTheImagesGreyNoiseNotItsTexture) {
+  const Camera cam;
+  const Frame f = RenderFrame(PlateScene(PlateOffset(0)), cam, true);
+  ImageFlow flow;
+  EXPECT_EQ(flow.Noise(), 0.f);  // nothing computed
+  flow.Compute(f.images.color, f.images.color);
+  EXPECT_LT(flow.Noise(), 0.3f);  // two octaves of texture, no noise
+  // Gaussian noise of 3 grey levels, the same on every channel (so the grey image's).
+  ColorImage noisy = f.images.color;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 3.0);
+  for (int v = 0; v < noisy.height; ++v)
+    for (int u = 0; u < noisy.width; ++u) {
+      const double e = n(rng);
+      for (int c = 0; c < 3; ++c) noisy.at(u, v)[c] = static_cast<uint8_t>(std::clamp(std::lround(noisy.at(u, v)[c] + e), 0l, 255l));
+    }
+  flow.Compute(noisy, noisy);
+  EXPECT_NEAR(flow.Noise(), 3.0, 0.4);
 }
 
 TEST(ImageFlow, RefusesImagesOfDifferentSizes) {
