@@ -38,8 +38,8 @@ struct TrackerOptions {
   /// Texture (ImageFlow::Texture: the weaker direction of the grey gradients over 7x7) below
   /// which a pixel's flow is not trusted [grey levels per pixel].
   double flow_min_texture = 1.0;
-  /// ... and at least this times the frame's grey noise (ImageFlow::Noise): with a sensor's
-  /// noise, weak texture's flow follows the noise (the kinect door slid 25 mm with 1.0 alone).
+  /// ... and at least this times the frame's grey noise (ImageFlow::Noise): under a sensor's
+  /// colour noise, weak texture's flow follows the noise (docs/tracker.md).
   double flow_texture_noise_ratio = 2.0;
   /// Beyond the paper, coarse to fine (registration/coarse_level.h): each frame is first
   /// registered on one model point per coarse_spacing voxel with pairs up to
