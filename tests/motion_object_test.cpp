@@ -154,15 +154,19 @@ TEST(ObjectMotion, IntersectionRemovesAPointThatDeviatesInOneFrameOnly) {
   Scene s = MakeScene(Drawer, 0.0f, 1);
   const int bad = s.moving[37];
   s.traj.at(15, bad) += Eigen::Vector3f(0.03f, 0, 0);  // one frame off the drawer's motion
-  ObjectMotionResult r = SegmentObject(InputOf(s));
+  ObjectMotionOptions near_only;  // the rule for points that moved far would take it back
+  near_only.closer_to_motion_far_ratio = 0;
+  ObjectMotionResult r = SegmentObject(InputOf(s), near_only);
   EXPECT_FALSE(std::binary_search(r.segment.begin(), r.segment.end(), bad));
   EXPECT_EQ(r.segment.size(), s.moving.size() - 1);
   // The relaxed rule (inlier in 90 % of the frames) keeps it.
-  ObjectMotionOptions o;
+  ObjectMotionOptions o = near_only;
   o.min_inlier_fraction = 0.9;
   r = SegmentObject(InputOf(s), o);
   EXPECT_TRUE(std::binary_search(r.segment.begin(), r.segment.end(), bad));
   EXPECT_EQ(r.segment, s.moving);
+  // So does the default: the point went 25 cm with the drawer, 3 cm off it in one frame.
+  EXPECT_EQ(SegmentObject(InputOf(s)).segment, s.moving);
 }
 
 // The camera at the origin of MakeScene's frame: 1 px = 1 cm at 1.2 m.
@@ -275,6 +279,44 @@ TEST(ObjectMotion, PointsCloserToTheMotionJoinTheSegment) {
   ObjectMotionOptions bad_ratio;
   bad_ratio.closer_to_motion_ratio = 1.5;
   EXPECT_THROW(SegmentObject(InputOf(s), bad_ratio), std::invalid_argument);
+}
+
+TEST(ObjectMotion, PointsThatMovedFarWithTheObjectJoinThoughTheyDrift) {
+  // The drawer's top rows drift upwards by a tenth of the drawer's travel (a surface the frames
+  // stop seeing slides along itself): up to 25 mm off the motion at the end, beyond every bound
+  // of the closer-to-motion rule, yet they moved 25 cm with the drawer. Cabinet points dragged
+  // half as far as the drawer went stay out.
+  Scene s = MakeScene(Drawer, 0.0f, 1);
+  std::vector<int> drifting, dragged;
+  for (int i : s.moving)
+    if (s.traj.at(0, i).y() > 0.075f) drifting.push_back(i);
+  for (int i = 0; i < s.traj.points; ++i) {
+    const Eigen::Vector3f p = s.traj.at(0, i);
+    if (!s.is_actor[i] && p.y() > 0.115f && p.y() < 0.135f && std::abs(p.x()) < 0.1f) dragged.push_back(i);
+  }
+  ASSERT_GE(drifting.size(), 40u);
+  ASSERT_GE(dragged.size(), 20u);
+  for (int t = 1; t < s.traj.frames; ++t) {
+    const float travel = (s.truth[t].translation() - s.truth[0].translation()).norm();
+    for (int i : drifting) s.traj.at(t, i).y() -= 0.1f * travel;
+    for (int i : dragged) s.traj.at(t, i).z() -= 0.5f * travel;
+  }
+  ObjectMotionOptions near_only;
+  near_only.closer_to_motion_far_ratio = 0;
+  const ObjectMotionResult before = SegmentObject(InputOf(s), near_only);
+  const ObjectMotionResult after = SegmentObject(InputOf(s));
+  auto count_in = [](const std::vector<int>& segment, const std::vector<int>& points) {
+    int k = 0;
+    for (int i : points) k += std::binary_search(segment.begin(), segment.end(), i);
+    return k;
+  };
+  EXPECT_EQ(count_in(before.segment, drifting), 0);
+  EXPECT_EQ(count_in(after.segment, drifting), static_cast<int>(drifting.size()));
+  EXPECT_EQ(count_in(after.segment, dragged), 0);
+  EXPECT_EQ(after.segment, s.moving);
+  ObjectMotionOptions bad;
+  bad.closer_to_motion_far_ratio = -0.1;
+  EXPECT_THROW(SegmentObject(InputOf(s), bad), std::invalid_argument);
 }
 
 constexpr int kHeldOffset = 12;

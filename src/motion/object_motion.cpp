@@ -29,6 +29,7 @@ void ObjectMotionOptions::Check() const {
   CheckPositiveUpTo("inlier_threshold", inlier_threshold, 1.0);
   CheckRange("min_inlier_fraction", min_inlier_fraction, 0.0, 1.0);
   CheckRange("closer_to_motion_ratio", closer_to_motion_ratio, 0.0, 1.0);
+  CheckRange("closer_to_motion_far_ratio", closer_to_motion_far_ratio, 0.0, 1.0);
   CheckRange("min_motion", min_motion, 0.0, 10.0);
   CheckRange("evidence_frames", evidence_frames, 0, 1000000);
   CheckPositiveUpTo("evidence_threshold", evidence_threshold, 10.0);
@@ -242,6 +243,7 @@ void AddPointsCloserToTheMotion(const PointTrajectories& traj, int on, const std
   std::vector<Eigen::Isometry3f> motion(frames);
   for (int f = 0; f < frames; ++f) motion[f] = res->motion[f].cast<float>();
   const double th = options.inlier_threshold, ratio = options.closer_to_motion_ratio;
+  const double far_ratio = options.closer_to_motion_far_ratio;
   std::vector<uint8_t> add(background.size(), 0);
 #pragma omp parallel for schedule(static)
   for (int k = 0; k < static_cast<int>(background.size()); ++k) {
@@ -261,7 +263,8 @@ void AddPointsCloserToTheMotion(const PointTrajectories& traj, int on, const std
     }
     if (used == 0) continue;
     const double moved_rms = std::sqrt(moved2 / used), static_rms = std::sqrt(static2 / used);
-    add[k] = moved_rms < th && moved_rms < ratio * static_rms && moved_max < 2 * th;
+    add[k] = (moved_rms < th && moved_rms < ratio * static_rms && moved_max < 2 * th) ||
+             (static_rms >= 3 * th && moved_rms < far_ratio * static_rms);
   }
   for (size_t k = 0; k < background.size(); ++k)
     if (add[k]) {

@@ -45,6 +45,12 @@ struct ObjectMotionOptions {
   /// Near a hinge both hypotheses keep a point within inlier_threshold, and a few mm of lag
   /// in one frame reject it; 0 = off.
   double closer_to_motion_ratio = 0.5;
+  /// Points that moved far (RMS distance to the onset position at least 3 inlier_threshold)
+  /// also join when their RMS distance to the motion is under this times that distance, with
+  /// no absolute bound: a surface the frames stop seeing (a drawer's inside, hidden by its
+  /// front) moves with its neighbours but drifts along itself in proportion to the motion;
+  /// 0 = off.
+  double closer_to_motion_far_ratio = 0.15;
   /// Where the contact is held on the posed object past the trajectories' contact (the
   /// pipeline's hold_contact_on_pose), the closer-to-motion rule runs again over the whole held
   /// interaction with the tracked poses: near a hinge the frames up to the trajectories' end
@@ -115,6 +121,7 @@ struct ObjectMotionOptions {
     f("inlier_threshold", inlier_threshold, "motion inlier distance over the background [m]");
     f("min_inlier_fraction", min_inlier_fraction, "fraction of frames a segment point must be an inlier (1 = intersection)");
     f("closer_to_motion_ratio", closer_to_motion_ratio, "add rejected points whose RMS distance to the motion is below this times that to staying put (0 = off)");
+    f("closer_to_motion_far_ratio", closer_to_motion_far_ratio, "also add points moved at least 3 inlier_threshold whose RMS distance to the motion is below this times that to staying put (0 = off)");
     f("closer_to_motion_on_hold", closer_to_motion_on_hold, "with hold_contact_on_pose: the closer-to-motion rule again over the whole held interaction");
     f("refit_poses", refit_poses, "refit the per-frame motion on the final segment");
     f("min_motion", min_motion, "least mean displacement of a moved object [m]");
