@@ -71,7 +71,7 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
             "closer_to_motion_on_hold",
             "refit_poses", "evidence_frames", "evidence_threshold", "evidence_min_votes", "evidence_tangent_plane",
             "track_iterations", "track_max_distance", "track_max_correction", "track_max_color_difference",
-            "hold_contact_on_pose", "track_grow_spacing", "track_grow_distance", "track_clear_distance",
+            "hold_contact_on_pose", "join_moved_distance", "track_grow_spacing", "track_grow_distance", "track_clear_distance",
             "track_min_constraint", "track_min_pairs", "track_max_points"}});
   set.Add("robot", &o.robot, "grasp primitive, articulation model and robot exports (paper 5)",
           {{},

@@ -448,5 +448,51 @@ TEST(PipelineRunScenes, AContactHeldOnThePosedObjectUpToTheNextIsJoinedWithIt) {
   fs::remove_all(seq);
 }
 
+// The drawer's tracked points stop at frame 20 and the arm's are flung 30 cm towards the camera
+// for frames 21..28; from 29 both are tracked again. The trajectories show two contacts, 9..20
+// and 29..34, and the posed hold cannot bridge the gap (the arm's points are far from the
+// drawer there); but the drawer, as the object tracking poses it, went on sliding 48 mm between
+// them, and the second contact touches it: objects do not move on their own, so the two are one
+// (object.join_moved_distance). Off, they are two interactions.
+TEST(PipelineRunScenes, ContactsWithTheObjectMovingBetweenThemAreOne) {
+  const test::BoxScene s = SlowlyPulledDrawer();
+  const std::string seq = TempFolder("moved_between");
+  s.Write(seq);
+  const RgbdSequenceReader reader(seq);
+  PipelineHooks hooks;
+  hooks.track = [s](const PointCloud& model, int first, int last) {
+    PointTrajectories tr = s.Trajectories(model, first, last);
+    for (size_t i = 0; i < model.size(); ++i) {
+      const int box = s.BoxOf(model.pixels[i]);
+      const int k = static_cast<int>(i);
+      for (int t = 21; t <= 28 && t < tr.frames; ++t) {
+        if (box == 2) tr.at(t, k) = tr.at(20, k);
+        if (box == 3) tr.at(t, k) += Eigen::Vector3f(0, 0, -0.3f);
+      }
+    }
+    return tr;
+  };
+  PipelineOptions off = TestOptions();
+  off.object.join_moved_distance = 0;
+  const PipelineResult two = RunPipeline(reader, off, hooks);
+  ASSERT_EQ(two.analysis.interactions.size(), 2u);
+  EXPECT_LE(two.analysis.contact.interactions[two.analysis.interactions[0]].offset, 22);
+  EXPECT_GE(two.analysis.contact.interactions[two.analysis.interactions[1]].onset, 28);
+  const PipelineResult r = RunPipeline(reader, TestOptions(), hooks);
+  ASSERT_EQ(r.analysis.contact.interactions.size(), 1u);
+  ASSERT_EQ(r.analysis.interactions.size(), 1u);
+  const ContactInterval& ci = r.analysis.contact.interactions[0];
+  EXPECT_EQ(ci.onset, 9);
+  EXPECT_EQ(ci.offset, 34);
+  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
+  const ObjectMotionResult& o = r.analysis.objects[0];
+  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
+  for (int t = ci.onset; t <= ci.offset; ++t) {
+    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
+    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 5e-3f) << "frame " << t;
+  }
+  fs::remove_all(seq);
+}
+
 }  // namespace
 }  // namespace cmx

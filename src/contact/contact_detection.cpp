@@ -31,10 +31,10 @@ double HeldDistance(const float* d, int from, int to) {
 // mm a frame; a creep is not one); never above exit_threshold; gaps of max_gap_frames allowed.
 // Without refine_ends only the exit threshold bounds it.
 int LastHeldFrame(const float* d, int onset, int offset, int last, const ContactOptions& options,
-                  bool relative_beyond_exit = false) {
+                  bool relative_beyond_exit = false, int held_from = -1) {
   double limit = options.exit_threshold, cap = options.exit_threshold;
   if (options.refine_ends) {
-    const double held = HeldDistance(d, (offset - onset) / 2, offset - onset);
+    const double held = HeldDistance(d, std::max((offset - onset) / 2, held_from - onset), offset - onset);
     // Held farther than the exit threshold (the posed segment lacks the part the hand holds):
     // that threshold says nothing about this distance; the hold is judged by the held one.
     if (relative_beyond_exit && held > options.exit_threshold) cap = held + options.hold_margin;
@@ -262,7 +262,8 @@ ContactResult DetectContacts(const ContactInput& input, const ContactOptions& op
 
 PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::vector<int>& actor,
                                       const std::vector<int>& segment, int onset, int offset, int last,
-                                      const std::vector<Eigen::Isometry3d>& motion, const ContactOptions& options) {
+                                      const std::vector<Eigen::Isometry3d>& motion, const ContactOptions& options,
+                                      int held_from) {
   options.Check();
   if (!(0 <= onset && onset <= offset && offset <= last && last < traj.frames))
     throw std::invalid_argument("HoldContactOnPosedObject: frames " + std::to_string(onset) + " <= " +
@@ -309,7 +310,8 @@ PosedContact HoldContactOnPosedObject(const PointTrajectories& traj, const std::
     midpoint[f] = options.point == "centroid" ? BandCentroid(posed, d2, res.distance[f] + options.point_band, pb)
                                               : Eigen::Vector3f(0.5f * (pa + pb));
   }
-  res.offset = LastHeldFrame(res.distance.data(), onset, offset, last, options, options.posed_hold_beyond_exit);
+  res.offset = LastHeldFrame(res.distance.data(), onset, offset, last, options, options.posed_hold_beyond_exit,
+                             std::min(held_from, offset));
   for (int t = offset + 1; t <= res.offset; ++t) res.points.push_back(midpoint[t - onset]);
   return res;
 }

@@ -127,10 +127,13 @@ struct PosedContact {
 /// interval's second half (the distance held in contact at its end) or above its minimum over
 /// the release_window_frames before (a release departs: a slow creep of the measured
 /// distance, a pose error growing, is not one), across gaps of up to max_gap_frames; it
-/// never ends before `offset` or after `last`. `motion` holds last - onset + 1 poses.
+/// never ends before `offset` or after `last`. `motion` holds last - onset + 1 poses. The held
+/// distance's frames start no earlier than `held_from` (an interval joined across frames where
+/// the hand's tracked points were lost: the last contact's frames; -1 = onset).
 /// Throws std::invalid_argument on inconsistent input (frames, sizes, empty point sets).
 PosedContact HoldContactOnPosedObject(const PointTrajectories& trajectories, const std::vector<int>& actor,
                                       const std::vector<int>& segment, int onset, int offset, int last,
-                                      const std::vector<Eigen::Isometry3d>& motion, const ContactOptions& options = {});
+                                      const std::vector<Eigen::Isometry3d>& motion, const ContactOptions& options = {},
+                                      int held_from = -1);
 
 }  // namespace cmx

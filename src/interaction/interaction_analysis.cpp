@@ -1,6 +1,8 @@
 #include "interaction/interaction_analysis.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -13,18 +15,52 @@ namespace cmx {
 
 namespace {
 
+// The posed segment's RMS displacement from frame `from` to frame `to` (both within the poses).
+double PosedDisplacement(const PointTrajectories& traj, const ObjectMotionResult& obj, int onset, int from, int to) {
+  if (obj.segment.empty()) return 0;
+  const Eigen::Isometry3d step = obj.motion[to - onset] * obj.motion[from - onset].inverse();
+  const Eigen::Isometry3d& at_from = obj.motion[from - onset];
+  double sum = 0;
+  for (int i : obj.segment) {
+    const Eigen::Vector3d p = at_from * traj.at(onset, i).cast<double>();
+    sum += (step * p - p).squaredNorm();
+  }
+  return std::sqrt(sum / static_cast<double>(obj.segment.size()));
+}
+
+// The distance from q to the nearest point of the segment as posed at frame t.
+double DistanceToPosedSegment(const PointTrajectories& traj, const ObjectMotionResult& obj, int onset, int t,
+                              const Eigen::Vector3f& q) {
+  const Eigen::Isometry3f T = obj.motion[t - onset].cast<float>();
+  float best = std::numeric_limits<float>::infinity();
+  for (int i : obj.segment) best = std::min(best, (T * traj.at(onset, i) - q).squaredNorm());
+  return std::sqrt(static_cast<double>(best));
+}
+
 // object.hold_contact_on_pose: interval c of `contact` lasts while the actor stays on its (moved)
 // object as the object tracking (through `obj`'s last pose) places it; the object's per-frame
-// arrays are then cut back to the interval.
+// arrays are then cut back to the interval; the held distance from frame held_from on (see
+// HoldContactOnPosedObject). *moved_after: the posed segment's RMS displacement
+// from the interval's (held) end to the last tracked frame, the one before the next interval,
+// when that interval's first contact point lies within contact.exit_threshold of the segment
+// posed there (else 0).
 void HoldContactOnObject(const PointTrajectories& traj, const std::vector<int>& actor,
                          const std::vector<uint8_t>& is_actor, size_t c, const InteractionOptions& options,
-                         ContactResult* contact, ObjectMotionResult* obj, std::ostringstream* log) {
+                         ContactResult* contact, ObjectMotionResult* obj, std::ostringstream* log, int held_from,
+                         double* moved_after) {
   ContactInterval& ci = contact->interactions[c];
   const int last = ci.onset + static_cast<int>(obj->motion.size()) - 1;
   PosedContact held;
   held.offset = ci.offset;  // a static contact or nothing tracked after it: the interval as it is
   if (obj->moved && last > ci.offset && !obj->segment.empty())
-    held = HoldContactOnPosedObject(traj, actor, obj->segment, ci.onset, ci.offset, last, obj->motion, options.contact);
+    held = HoldContactOnPosedObject(traj, actor, obj->segment, ci.onset, ci.offset, last, obj->motion, options.contact,
+                                    held_from);
+  *moved_after = 0;
+  if (obj->moved && last > held.offset && c + 1 < contact->interactions.size() &&
+      !contact->interactions[c + 1].points.empty() &&
+      DistanceToPosedSegment(traj, *obj, ci.onset, last, contact->interactions[c + 1].points.front()) <=
+          options.contact.exit_threshold)
+    *moved_after = PosedDisplacement(traj, *obj, ci.onset, held.offset, last);
   const size_t frames = static_cast<size_t>(held.offset - ci.onset + 1);
   obj->motion.resize(frames);
   obj->ransac_inliers.resize(frames);
@@ -180,6 +216,7 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
     const bool hold = options.object.hold_contact_on_pose && options.object.track_on_frames && frame_cloud;
     ObjectMotionResult obj;
     std::ostringstream s;
+    int held_from = -1;  // joined across a lost hand: the held distance of the last contact's frames
     for (;;) {
       if (hold)  // track on through the frame before the next interval
         in.track_through = c + 1 < out.contact.interactions.size() ? out.contact.interactions[c + 1].onset - 1 : traj.frames - 1;
@@ -194,16 +231,28 @@ InteractionAnalysis AnalyzeTrajectories(const PointCloud& model, const PointTraj
       if (!hold) break;
       const int trajectories_offset = ci.offset;
       const Stopwatch hold_sw;
-      HoldContactOnObject(traj, out.actor.actor_indices, out.actor.is_actor, c, options, &out.contact, &obj, &s);
+      double moved_after = 0;
+      HoldContactOnObject(traj, out.actor.actor_indices, out.actor.is_actor, c, options, &out.contact, &obj, &s,
+                          held_from, &moved_after);
       hold_seconds += hold_sw.seconds();
+      if (c + 1 >= out.contact.interactions.size()) break;
       // Held on the posed object to within the gap merge's reach of the next interval: one
       // contact, as the gap merge would have made it had the trajectories shown the hold
       // (kinect drawer seed 4: held to 84, the hand's trajectories back at 85-90, taken for a
-      // second, false interaction). The object stage runs again on the joined interval.
-      if (ci.offset == trajectories_offset || c + 1 >= out.contact.interactions.size() ||
-          out.contact.interactions[c + 1].onset - ci.offset - 1 > options.contact.max_gap_frames)
-        break;
+      // second, false interaction). Or the posed object went on moving up to the next
+      // interval, which touches it: the hand held it unseen. The object stage runs again on the
+      // joined interval.
+      const ContactInterval& after = out.contact.interactions[c + 1];
+      const bool held_to_next =
+          ci.offset != trajectories_offset && after.onset - ci.offset - 1 <= options.contact.max_gap_frames;
+      const bool moved_to_next =
+          options.object.join_moved_distance > 0 && moved_after >= options.object.join_moved_distance;
+      if (!held_to_next && !moved_to_next) break;
       const ContactInterval next = out.contact.interactions[c + 1];
+      if (moved_to_next && !held_to_next) {
+        s << " (the posed object moved " << moved_after << " m up to the next contact)";
+        held_from = next.onset;
+      }
       out.contact.interactions.erase(out.contact.interactions.begin() + static_cast<std::ptrdiff_t>(c + 1));
       for (int t = ci.offset + 1; t < next.onset; ++t) ci.points.push_back(out.contact.point[t]);
       ci.points.insert(ci.points.end(), next.points.begin(), next.points.end());

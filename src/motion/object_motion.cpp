@@ -30,6 +30,7 @@ void ObjectMotionOptions::Check() const {
   CheckRange("min_inlier_fraction", min_inlier_fraction, 0.0, 1.0);
   CheckRange("closer_to_motion_ratio", closer_to_motion_ratio, 0.0, 1.0);
   CheckRange("closer_to_motion_far_ratio", closer_to_motion_far_ratio, 0.0, 1.0);
+  CheckRange("join_moved_distance", join_moved_distance, 0.0, 10.0);
   CheckRange("min_motion", min_motion, 0.0, 10.0);
   CheckRange("evidence_frames", evidence_frames, 0, 1000000);
   CheckPositiveUpTo("evidence_threshold", evidence_threshold, 10.0);

@@ -88,6 +88,12 @@ struct ObjectMotionOptions {
   /// a handle dragged off with the hand ends a contact with kinect noise 28-62 frames early,
   /// a pitcher turning the frame-0 model's side away 17 frames early (docs/object.md).
   bool hold_contact_on_pose = true;
+  /// With hold_contact_on_pose: a contact whose posed object goes on moving after it (the
+  /// segment's RMS displacement from the contact's end to the frame before the next contact on
+  /// the object at least this) is joined with that next contact: objects do not move on their
+  /// own, the hand went on holding where its tracked points were lost (a pitcher lowered with
+  /// the hand behind it). 0 = off [m].
+  double join_moved_distance = 0.02;
   int track_iterations = 10;           ///< ICP iterations per start
   /// A start's ICP also stops when its update lowers the pairs' energy by less than this
   /// fraction (with sensor noise the pose jitters above the step thresholds). 0 = off.
@@ -136,6 +142,7 @@ struct ObjectMotionOptions {
     f("track_max_distance", track_max_distance, "object tracking: ICP pair rejection distance [m]");
     f("track_max_correction", track_max_correction, "object tracking: the trajectories' pose is a start when within this of the constant-velocity one [m]");
     f("track_max_color_difference", track_max_color_difference, "object tracking: reject pairs and model growth whose chromaticity differs by more (0 = off)");
+    f("join_moved_distance", join_moved_distance, "with hold_contact_on_pose: join a contact with the next one on its object when the posed object moved this much between them (0 = off) [m]");
     f("hold_contact_on_pose", hold_contact_on_pose, "with track_on_frames: the contact lasts while the actor stays on the object as its tracked poses place it");
     f("track_grow_spacing", track_grow_spacing, "object tracking: model cell size [m]");
     f("track_grow_distance", track_grow_distance, "object tracking: frame points within this of the posed model may join it [m]");
