@@ -68,11 +68,11 @@ void BindOptions(OptionSet& set, PipelineOptions& o) {
           {{"neighbourhood_radius", "similarity_sigma", "ransac_threshold", "inlier_threshold", "min_inlier_fraction"},
            {"max_cluster_points", "kmeans_restarts", "min_cluster_fraction", "fragment_motion_ratio",
             "max_fragment_splits", "ransac_iterations", "closer_to_motion_ratio", "closer_to_motion_far_ratio",
-            "closer_to_motion_on_hold",
-            "refit_poses", "evidence_frames", "evidence_threshold", "evidence_min_votes", "evidence_tangent_plane",
-            "track_iterations", "track_max_distance", "track_max_correction", "track_max_color_difference",
-            "hold_contact_on_pose", "join_moved_distance", "track_grow_spacing", "track_grow_distance", "track_clear_distance",
-            "track_min_constraint", "track_min_pairs", "track_max_points"}});
+            "closer_to_motion_on_hold", "refit_poses", "evidence_frames", "evidence_threshold", "evidence_min_votes",
+            "evidence_tangent_plane", "track_iterations", "track_max_distance", "track_max_correction",
+            "track_max_color_difference", "hold_contact_on_pose", "join_moved_distance", "track_grow_spacing",
+            "track_grow_distance", "track_clear_distance", "track_min_constraint", "track_min_pairs",
+            "track_max_points"}});
   set.Add("robot", &o.robot, "grasp primitive, articulation model and robot exports (paper 5)",
           {{},
            {"seed", "plane_distance_threshold", "plane_iterations", "plane_max_points", "planar_min_inlier_fraction",
