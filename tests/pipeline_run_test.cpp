@@ -383,6 +383,22 @@ PipelineHooks DrawerLostAtFrame20(const test::BoxScene& s, std::pair<int, int> a
   return hooks;
 }
 
+// One contact and interaction, the arm's hold 9..34, posed within 5 mm of the drawer's slide.
+void ExpectTheArmsWholeHold(const test::BoxScene& s, const PipelineResult& r) {
+  ASSERT_EQ(r.analysis.contact.interactions.size(), 1u);
+  ASSERT_EQ(r.analysis.interactions.size(), 1u);
+  const ContactInterval& ci = r.analysis.contact.interactions[0];
+  EXPECT_EQ(ci.onset, 9);
+  EXPECT_EQ(ci.offset, 34);
+  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
+  const ObjectMotionResult& o = r.analysis.objects[0];
+  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
+  for (int t = ci.onset; t <= ci.offset; ++t) {
+    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
+    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 5e-3f) << "frame " << t;
+  }
+}
+
 // The slowly pulled drawer with its tracked points lost at frame 20. The contact measured on the trajectories ends a frame or two later; held on the
 // drawer as the object tracking poses it (object.hold_contact_on_pose, the default) it lasts
 // to the arm's release, with the tracked poses and a contact point per frame.
@@ -433,18 +449,7 @@ TEST(PipelineRunScenes, AContactHeldOnThePosedObjectUpToTheNextIsJoinedWithIt) {
   s.Write(seq);
   const RgbdSequenceReader reader(seq);
   const PipelineResult r = RunPipeline(reader, TestOptions(), DrawerLostAtFrame20(s, {29, 33}));
-  ASSERT_EQ(r.analysis.contact.interactions.size(), 1u);
-  ASSERT_EQ(r.analysis.interactions.size(), 1u);
-  const ContactInterval& ci = r.analysis.contact.interactions[0];
-  EXPECT_EQ(ci.onset, 9);
-  EXPECT_EQ(ci.offset, 34);
-  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
-  const ObjectMotionResult& o = r.analysis.objects[0];
-  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
-  for (int t = ci.onset; t <= ci.offset; ++t) {
-    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
-    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 5e-3f) << "frame " << t;
-  }
+  ExpectTheArmsWholeHold(s, r);
   fs::remove_all(seq);
 }
 
@@ -479,18 +484,7 @@ TEST(PipelineRunScenes, ContactsWithTheObjectMovingBetweenThemAreOne) {
   EXPECT_LE(two.analysis.contact.interactions[two.analysis.interactions[0]].offset, 22);
   EXPECT_GE(two.analysis.contact.interactions[two.analysis.interactions[1]].onset, 28);
   const PipelineResult r = RunPipeline(reader, TestOptions(), hooks);
-  ASSERT_EQ(r.analysis.contact.interactions.size(), 1u);
-  ASSERT_EQ(r.analysis.interactions.size(), 1u);
-  const ContactInterval& ci = r.analysis.contact.interactions[0];
-  EXPECT_EQ(ci.onset, 9);
-  EXPECT_EQ(ci.offset, 34);
-  ASSERT_EQ(ci.points.size(), static_cast<size_t>(ci.frames()));
-  const ObjectMotionResult& o = r.analysis.objects[0];
-  ASSERT_EQ(o.motion.size(), static_cast<size_t>(ci.frames()));
-  for (int t = ci.onset; t <= ci.offset; ++t) {
-    const Eigen::Vector3f truth = s.boxes[2].offset(t) - s.boxes[2].offset(ci.onset);
-    EXPECT_LT((o.motion[t - ci.onset].translation().cast<float>() - truth).norm(), 5e-3f) << "frame " << t;
-  }
+  ExpectTheArmsWholeHold(s, r);
   fs::remove_all(seq);
 }
 
