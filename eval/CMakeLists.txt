@@ -13,6 +13,6 @@ add_library(cmx_eval STATIC
   sweep.cpp
 )
 target_include_directories(cmx_eval PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(cmx_eval PUBLIC cmx_robot PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS})
+target_link_libraries(cmx_eval PUBLIC cmx_robot PRIVATE ${OpenCV_LIBS})
 target_compile_definitions(cmx_eval PRIVATE CMX_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 cmx_warnings(cmx_eval)

@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(build-essential cmake pkg-config git python3 util-linux
   libeigen3-dev libpcl-dev libceres-dev libopencv-dev libembree-dev libosmesa6-dev
-  libopenimageio-dev openimageio-tools libgtest-dev libgmock-dev libbenchmark-dev nlohmann-json3-dev
+  libpng-dev libopenexr-dev libgtest-dev libgmock-dev libbenchmark-dev nlohmann-json3-dev
   libcli11-dev libnanoflann-dev libspectra-dev libtbb-dev)
 
 missing=()

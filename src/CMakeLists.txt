@@ -78,7 +78,7 @@ target_include_directories(cmx_core PRIVATE ${CMX_GENERATED_DIR})
 add_dependencies(cmx_core cmx_commit_stamp)
 target_link_libraries(cmx_core
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-  PRIVATE OpenImageIO::OpenImageIO ${OpenCV_LIBS})
+  PRIVATE PNG::PNG OpenEXR::OpenEXR ${OpenCV_LIBS})
 cmx_warnings(cmx_core)
 
 # One library per stage. The PUBLIC links follow the folder picture of docs/architecture.md, and

@@ -14,5 +14,5 @@ add_library(cmx_synth STATIC
   noise.cpp
   synth.cpp
 )
-target_link_libraries(cmx_synth PUBLIC cmx_synth_scene PRIVATE embree OpenImageIO::OpenImageIO)
+target_link_libraries(cmx_synth PUBLIC cmx_synth_scene PRIVATE embree)
 cmx_warnings(cmx_synth)

@@ -1,6 +1,5 @@
 #include "synth/synth.h"
 
-#include <OpenImageIO/imageio.h>
 #include <omp.h>
 
 #include <cctype>

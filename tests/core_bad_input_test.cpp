@@ -63,8 +63,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::TempDir;
 
-// Far below the pixel buffers of the crafted headers (10000x10000 x 16 bit is 200 MB), above the
-// 64 MiB chunk buffer OpenImageIO's scanline reader allocates for any read (even of a 32x24 image).
+// Far below the pixel buffers of the crafted headers (10000x10000 x 16 bit is 200 MB).
 constexpr size_t kSmallAllocation = size_t{128} << 20;
 
 // Tracks the largest allocation during its lifetime.

@@ -1,5 +1,5 @@
 // TUM-layout sequences: round trip, captured recordings, and one test per kind of bad input.
-#include <OpenImageIO/imageio.h>
+#include <png.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -181,11 +181,13 @@ TEST(SequenceBadInput, EightBitDepth) {
   testing::TempDir dir;
   const std::string seq = WriteSequence(dir);
   const std::string victim = FirstFile(seq + "/depth");
-  auto out = OIIO::ImageOutput::create(victim);
   std::vector<uint8_t> gray(32 * 24, 100);
-  ASSERT_TRUE(out->open(victim, OIIO::ImageSpec(32, 24, 1, OIIO::TypeDesc::UINT8)));
-  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, gray.data()));
-  out->close();
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  image.width = 32;
+  image.height = 24;
+  image.format = PNG_FORMAT_GRAY;
+  ASSERT_TRUE(png_image_write_to_file(&image, victim.c_str(), 0, gray.data(), 0, nullptr)) << image.message;
   RgbdSequenceReader r(seq);
   ExpectError([&] { r.ReadFrame(0); }, victim, "must be 16-bit");
 }

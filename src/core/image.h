@@ -1,5 +1,5 @@
 #pragma once
-// Plain row-major images, so headers need no OpenCV or OpenImageIO.
+// Plain row-major images, so headers need no OpenCV, libpng or OpenEXR.
 #include <cstdint>
 #include <vector>
 

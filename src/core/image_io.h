@@ -1,5 +1,5 @@
 #pragma once
-// Image files through OpenImageIO: 8-bit RGB PNG, 16-bit single-channel PNG, float EXR.
+// Image files: 8-bit RGB PNG and 16-bit single-channel PNG (libpng), float EXR (OpenEXR).
 // Every reader throws std::runtime_error naming the file and the problem (missing, not a regular
 // file, corrupt, too large, wrong size, channel count or bit depth).
 #include <string>

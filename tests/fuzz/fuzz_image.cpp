@@ -1,4 +1,4 @@
-// The image readers (OpenImageIO: PNG by content, also EXR): header checks before allocation,
+// The image readers (PNG through libpng, EXR through OpenEXR): header checks before allocation,
 // channel and depth checks, truncated data. The first byte picks the reader and the expected size.
 #include <exception>
 
