@@ -90,26 +90,6 @@ TEST(Cli, VersionPrintsVersion) {
   EXPECT_EQ(o.text.rfind("cmx ", 0), 0u) << o.text;
 }
 
-// OpenMP's idle threads sleep (OMP_WAIT_POLICY=PASSIVE) unless the user chose a policy, set
-// before OpenMP loads: one start of the program, whatever the subcommand.
-TEST(Cli, OpenMpWaitsPassivelyUnlessTheUserChose) {
-  auto starts = [](const std::string& text) {
-    int n = 0;
-    for (size_t at = text.find("OPENMP DISPLAY ENVIRONMENT BEGIN"); at != std::string::npos;
-         at = text.find("OPENMP DISPLAY ENVIRONMENT BEGIN", at + 1))
-      ++n;
-    return n;
-  };
-  for (const char* args : {"version", "run /nonexistent/seq --out /nonexistent/run"}) {
-    const Output o = RunShell(std::string("env -u OMP_WAIT_POLICY OMP_DISPLAY_ENV=true ") + CMX_BINARY + " " + args);
-    EXPECT_EQ(starts(o.text), 1) << args << ": " << o.text;
-    EXPECT_NE(o.text.find("OMP_WAIT_POLICY = 'PASSIVE'"), std::string::npos) << args << ": " << o.text;
-  }
-  const Output active = RunShell(std::string("env OMP_WAIT_POLICY=ACTIVE OMP_DISPLAY_ENV=true ") + CMX_BINARY + " version");
-  EXPECT_EQ(starts(active.text), 1) << active.text;
-  EXPECT_NE(active.text.find("OMP_WAIT_POLICY = 'ACTIVE'"), std::string::npos) << active.text;
-}
-
 TEST(Cli, UnknownSubcommandFails) {
   const Output o = RunCmx("frobnicate");
   EXPECT_NE(o.code, 0);

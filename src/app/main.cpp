@@ -4,29 +4,16 @@
 #include <malloc.h>
 
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
 #include <iostream>
 
 #include "app/command.h"
 #include "core/log.h"
 #include "core/output_dir.h"
-
-namespace {
-
-// OpenMP reads its wait policy once, when it is loaded: idle threads sleep instead of spinning
-// (a spinning team collapses when other processes share the cores) unless the user set
-// OMP_WAIT_POLICY. The executable's preinit functions run before any shared library's
-// initializer, so the policy is set here, in this process, without starting it a second time.
-void PassiveOpenMpWaits(int, char**, char**) {
-  if (std::getenv("OMP_WAIT_POLICY") == nullptr) ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
-}
-__attribute__((section(".preinit_array"), used)) void (*const kPassiveOpenMpWaits)(int, char**, char**) =
-    &PassiveOpenMpWaits;
-
-}  // namespace
+#include "core/threads.h"
 
 int main(int argc, char** argv) {
+  cmx::UsePassiveOpenMpWaitsFor(argc, argv);
   // Buffers freed and allocated again every frame (the active region's solver, the frames'
   // clouds) stay with the process instead of going back to the kernel and faulting in again.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);

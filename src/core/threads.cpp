@@ -1,5 +1,8 @@
 #include "core/threads.h"
 
+#include <unistd.h>
+
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -20,5 +23,25 @@ void CheckThreadCount(const char* key, int threads, int lo) {
 }
 
 int ResolveThreadCount(int threads) { return threads == 0 ? HardwareThreads() : threads; }
+
+void UsePassiveOpenMpWaits(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+  ::execv("/proc/self/exe", argv);
+  // execv failed (no /proc): carry on with OpenMP's default policy.
+}
+
+void UsePassiveOpenMpWaitsFor(int argc, char** argv) {
+  bool computes = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help" || a == "--version") return;
+    if (!computes && !a.empty() && a[0] != '-') {
+      if (a == "version" || a == "help" || a == "info" || a == "report") return;
+      computes = true;
+    }
+  }
+  if (computes) UsePassiveOpenMpWaits(argv);
+}
 
 }  // namespace cmx
