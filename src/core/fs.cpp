@@ -47,12 +47,15 @@ Json ReadJsonFile(const std::string& path) {
   return j;
 }
 
-void WriteBinaryFile(const std::string& path, const void* data, size_t size) {
+void WriteBinaryFile(const std::string& path, const void* data, size_t size) { WriteBinaryFile(path, "", data, size); }
+
+void WriteBinaryFile(const std::string& path, const std::string& head, const void* data, size_t size) {
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
   std::error_code ec;
   {
     std::ofstream out(tmp, std::ios::binary);
     if (!out) throw std::runtime_error(path + ": cannot create the file");
+    out.write(head.data(), static_cast<std::streamsize>(head.size()));
     out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
     out.close();
     if (!out) {

@@ -22,6 +22,8 @@ void WriteJsonFile(const std::string& path, const Json& json);
 void WriteTextFile(const std::string& path, const std::string& text);
 /// The same for bytes.
 void WriteBinaryFile(const std::string& path, const void* data, size_t size);
+/// The same for `head` followed by the bytes (a header before data too large to copy).
+void WriteBinaryFile(const std::string& path, const std::string& head, const void* data, size_t size);
 std::string ReadTextFile(const std::string& path);
 bool PathExists(const std::string& path);
 bool IsDirectory(const std::string& path);

@@ -29,8 +29,7 @@ void WriteNpy(const std::string& path, const char* dtype, const void* data, size
   out += static_cast<char>(len & 0xff);
   out += static_cast<char>(len >> 8);
   out += header;
-  out.append(static_cast<const char*>(data), bytes);
-  WriteTextFile(path, out);
+  WriteBinaryFile(path, out, data, bytes);  // the data from where it is: no copy of a large array
 }
 
 size_t Count(const std::vector<size_t>& shape) {
