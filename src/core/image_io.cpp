@@ -17,6 +17,7 @@
 #include <memory>
 #include <stdexcept>
 #include <unistd.h>
+#include <utility>
 #include <vector>
 
 #include "core/fs.h"
@@ -261,27 +262,31 @@ void OpenForReading(const std::string& path) {
 ColorImage ReadColorPng(const std::string& path, const ExpectedSize& expected) {
   OpenForReading(path);
   PngLayout layout;
-  const std::vector<uint8_t> rgb = DecodePng<uint8_t>(path, true, &layout, [&](const PngLayout& l) {
+  std::vector<uint8_t> rgb = DecodePng<uint8_t>(path, true, &layout, [&](const PngLayout& l) {
     CheckSize(path, l.width, l.height, expected);
     if (l.channels != 3 && l.channels != 4)
       Fail(path, "color image must have 3 (RGB) or 4 (RGBA) channels, has " + std::to_string(l.channels));
     if (l.bit_depth != 8) Fail(path, "color image must be 8-bit, is " + std::to_string(l.bit_depth) + "-bit");
   });
-  ColorImage image(static_cast<int>(layout.width), static_cast<int>(layout.height));
-  image.data = rgb;
+  ColorImage image;  // the decoded rows as they are: no second buffer
+  image.width = static_cast<int>(layout.width);
+  image.height = static_cast<int>(layout.height);
+  image.data = std::move(rgb);
   return image;
 }
 
 Depth16Image ReadUint16Png(const std::string& path, const ExpectedSize& expected) {
   OpenForReading(path);
   PngLayout layout;
-  const std::vector<uint16_t> depth = DecodePng<uint16_t>(path, false, &layout, [&](const PngLayout& l) {
+  std::vector<uint16_t> depth = DecodePng<uint16_t>(path, false, &layout, [&](const PngLayout& l) {
     CheckSize(path, l.width, l.height, expected);
     if (l.channels != 1) Fail(path, "depth image must have 1 channel, has " + std::to_string(l.channels));
     if (l.bit_depth != 16) Fail(path, "depth image must be 16-bit, is " + std::to_string(l.bit_depth) + "-bit");
   });
-  Depth16Image image(static_cast<int>(layout.width), static_cast<int>(layout.height));
-  image.data = depth;
+  Depth16Image image;
+  image.width = static_cast<int>(layout.width);
+  image.height = static_cast<int>(layout.height);
+  image.data = std::move(depth);
   return image;
 }
 
